@@ -1,0 +1,299 @@
+//! Pinhole and rectified-stereo camera models in nalgebra, built from `sensor_msgs/CameraInfo`.
+//! The right camera's projection carries the baseline: `P[0][3] = Tx = −fx·B`.
+
+use nalgebra::{Matrix3, Matrix3x4, Point2, Point3};
+
+use crate::sensor_msgs::CameraInfo;
+use crate::std_msgs::Header;
+
+/// Why a CameraInfo cannot serve as a camera model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CameraError {
+    #[error(
+        "camera_info of frame '{frame}' is uncalibrated: K has fx = {fx}, fy = {fy} (expected > 0)"
+    )]
+    Uncalibrated { frame: String, fx: f64, fy: f64 },
+    #[error("camera_info of frame '{frame}' has image size {width}×{height} (expected non-zero)")]
+    ZeroSize {
+        frame: String,
+        width: u32,
+        height: u32,
+    },
+    #[error("right camera_info '{frame}' has P[0][3] = Tx = {tx}: expected Tx = −fx·B < 0 for a rectified right camera")]
+    NoBaseline { frame: String, tx: f64 },
+    #[error("stereo camera_infos differ: left {left_w}×{left_h}, right {right_w}×{right_h}")]
+    SizeMismatch {
+        left_w: u32,
+        left_h: u32,
+        right_w: u32,
+        right_h: u32,
+    },
+}
+
+/// A pinhole camera: intrinsics K, rectified projection P, distortion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PinholeCamera {
+    pub frame_id: String,
+    pub width: u32,
+    pub height: u32,
+    pub k: Matrix3<f64>,
+    pub r: Matrix3<f64>,
+    pub p: Matrix3x4<f64>,
+    pub distortion_model: String,
+    pub d: Vec<f64>,
+}
+
+impl PinholeCamera {
+    /// Validates a CameraInfo (calibrated K, non-zero size). A P of all zeros is taken as `[K | 0]`.
+    pub fn from_camera_info(info: &CameraInfo) -> Result<Self, CameraError> {
+        let frame = info.header.frame_id.clone();
+        let k = Matrix3::from_row_slice(&info.k);
+        if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
+            return Err(CameraError::Uncalibrated {
+                frame,
+                fx: k[(0, 0)],
+                fy: k[(1, 1)],
+            });
+        }
+        if info.width == 0 || info.height == 0 {
+            return Err(CameraError::ZeroSize {
+                frame,
+                width: info.width,
+                height: info.height,
+            });
+        }
+        let mut p = Matrix3x4::from_row_slice(&info.p);
+        if p.iter().all(|v| *v == 0.0) {
+            p.fixed_view_mut::<3, 3>(0, 0).copy_from(&k);
+        }
+        let r = Matrix3::from_row_slice(&info.r);
+        let r = if r.iter().all(|v| *v == 0.0) {
+            Matrix3::identity()
+        } else {
+            r
+        };
+        Ok(PinholeCamera {
+            frame_id: frame,
+            width: info.width,
+            height: info.height,
+            k,
+            r,
+            p,
+            distortion_model: info.distortion_model.clone(),
+            d: info.d.clone(),
+        })
+    }
+
+    /// An ideal rectified camera (no distortion) with `P = [K | (tx, 0, 0)ᵀ]`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn rectified(
+        frame_id: &str,
+        width: u32,
+        height: u32,
+        fx: f64,
+        fy: f64,
+        cx: f64,
+        cy: f64,
+        tx: f64,
+    ) -> Self {
+        let k = Matrix3::new(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0);
+        let p = Matrix3x4::new(fx, 0.0, cx, tx, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0);
+        PinholeCamera {
+            frame_id: frame_id.to_owned(),
+            width,
+            height,
+            k,
+            r: Matrix3::identity(),
+            p,
+            distortion_model: "plumb_bob".into(),
+            d: vec![0.0; 5],
+        }
+    }
+
+    /// Focal length in x of the rectified projection P.
+    pub fn fx(&self) -> f64 {
+        self.p[(0, 0)]
+    }
+    pub fn fy(&self) -> f64 {
+        self.p[(1, 1)]
+    }
+    pub fn cx(&self) -> f64 {
+        self.p[(0, 2)]
+    }
+    pub fn cy(&self) -> f64 {
+        self.p[(1, 2)]
+    }
+    /// `P[0][3]`: `−fx·B` for the right camera of a rectified pair, 0 for the left.
+    pub fn tx(&self) -> f64 {
+        self.p[(0, 3)]
+    }
+
+    /// Pixel of a point in this camera's (rectified) optical frame; `None` behind the camera.
+    pub fn project(&self, point: &Point3<f64>) -> Option<Point2<f64>> {
+        if point.z <= 0.0 {
+            return None;
+        }
+        Some(Point2::new(
+            self.fx() * point.x / point.z + self.cx(),
+            self.fy() * point.y / point.z + self.cy(),
+        ))
+    }
+
+    /// The point at depth `z` seen through pixel (u, v).
+    pub fn back_project(&self, u: f64, v: f64, z: f64) -> Point3<f64> {
+        Point3::new(
+            (u - self.cx()) * z / self.fx(),
+            (v - self.cy()) * z / self.fy(),
+            z,
+        )
+    }
+
+    /// This model as a CameraInfo message.
+    pub fn to_camera_info(&self, header: Header) -> CameraInfo {
+        let mut info = CameraInfo {
+            header,
+            width: self.width,
+            height: self.height,
+            distortion_model: self.distortion_model.clone(),
+            d: self.d.clone(),
+            ..Default::default()
+        };
+        for row in 0..3 {
+            for col in 0..3 {
+                info.k[row * 3 + col] = self.k[(row, col)];
+                info.r[row * 3 + col] = self.r[(row, col)];
+            }
+            for col in 0..4 {
+                info.p[row * 4 + col] = self.p[(row, col)];
+            }
+        }
+        info
+    }
+}
+
+/// A rectified stereo pair: disparity d ↔ depth Z by `Z = f·B / d`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StereoCamera {
+    pub left: PinholeCamera,
+    pub right: PinholeCamera,
+}
+
+impl StereoCamera {
+    pub fn from_camera_infos(left: &CameraInfo, right: &CameraInfo) -> Result<Self, CameraError> {
+        let left = PinholeCamera::from_camera_info(left)?;
+        let right = PinholeCamera::from_camera_info(right)?;
+        if (left.width, left.height) != (right.width, right.height) {
+            return Err(CameraError::SizeMismatch {
+                left_w: left.width,
+                left_h: left.height,
+                right_w: right.width,
+                right_h: right.height,
+            });
+        }
+        if !(right.tx() < 0.0) {
+            return Err(CameraError::NoBaseline {
+                frame: right.frame_id.clone(),
+                tx: right.tx(),
+            });
+        }
+        Ok(StereoCamera { left, right })
+    }
+
+    /// Focal length f (pixels) of the rectified pair.
+    pub fn focal(&self) -> f64 {
+        self.right.fx()
+    }
+
+    /// Baseline B (metres): `B = −Tx / fx` of the right camera (minus the left's own Tx, normally 0).
+    pub fn baseline(&self) -> f64 {
+        -(self.right.tx() - self.left.tx()) / self.right.fx()
+    }
+
+    /// Disparity of a point at depth `z` (metres).
+    pub fn disparity_from_depth(&self, z: f64) -> f64 {
+        self.focal() * self.baseline() / z
+    }
+
+    /// Depth of disparity `d` (pixels).
+    pub fn depth_from_disparity(&self, d: f64) -> f64 {
+        self.focal() * self.baseline() / d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn zed_pair() -> (CameraInfo, CameraInfo) {
+        let f = 1384.4;
+        let left = PinholeCamera::rectified("zed_left", 1046, 606, f, f, 523.0, 303.0, 0.0);
+        let right =
+            PinholeCamera::rectified("zed_right", 1046, 606, f, f, 523.0, 303.0, -f * 0.1216);
+        (
+            left.to_camera_info(Header::default()),
+            right.to_camera_info(Header::default()),
+        )
+    }
+
+    #[test]
+    fn baseline_from_right_projection() {
+        let (l, r) = zed_pair();
+        let rig = StereoCamera::from_camera_infos(&l, &r).unwrap();
+        assert!((rig.baseline() - 0.1216).abs() < 1e-12);
+        assert!((rig.focal() - 1384.4).abs() < 1e-12);
+        assert!((rig.disparity_from_depth(0.7) - 1384.4 * 0.1216 / 0.7).abs() < 1e-9);
+        assert!((rig.depth_from_disparity(rig.disparity_from_depth(0.8)) - 0.8).abs() < 1e-12);
+    }
+
+    #[test]
+    fn camera_info_round_trip_keeps_model() {
+        let (l, _) = zed_pair();
+        let cam = PinholeCamera::from_camera_info(&l).unwrap();
+        assert_eq!(cam.to_camera_info(Header::default()), l);
+        assert_eq!(cam.distortion_model, "plumb_bob");
+        let px = cam.project(&cam.back_project(100.25, 400.5, 0.73)).unwrap();
+        assert!((px.x - 100.25).abs() < 1e-9 && (px.y - 400.5).abs() < 1e-9);
+        assert!(cam.project(&Point3::new(0.0, 0.0, -1.0)).is_none());
+    }
+
+    #[test]
+    fn bad_camera_infos_are_named() {
+        let (mut l, r) = zed_pair();
+        l.header.frame_id = "zed_left".into();
+        l.k[0] = 0.0;
+        let err = StereoCamera::from_camera_infos(&l, &r).unwrap_err();
+        assert!(
+            matches!(err, CameraError::Uncalibrated { ref frame, .. } if frame == "zed_left"),
+            "{err}"
+        );
+
+        let (l, mut r) = zed_pair();
+        r.p[3] = 0.0;
+        r.header.frame_id = "zed_right".into();
+        let err = StereoCamera::from_camera_infos(&l, &r).unwrap_err();
+        assert!(err.to_string().contains("Tx = 0"), "{err}");
+
+        let (l, mut r) = zed_pair();
+        r.width = 1920;
+        assert!(matches!(
+            StereoCamera::from_camera_infos(&l, &r),
+            Err(CameraError::SizeMismatch { .. })
+        ));
+
+        let (mut l, _) = zed_pair();
+        l.height = 0;
+        assert!(matches!(
+            PinholeCamera::from_camera_info(&l),
+            Err(CameraError::ZeroSize { .. })
+        ));
+    }
+
+    #[test]
+    fn zero_projection_falls_back_to_intrinsics() {
+        let (mut l, _) = zed_pair();
+        l.p = [0.0; 12];
+        let cam = PinholeCamera::from_camera_info(&l).unwrap();
+        assert_eq!(cam.fx(), 1384.4);
+        assert_eq!(cam.tx(), 0.0);
+    }
+}
