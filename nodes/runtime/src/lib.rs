@@ -1,1 +1,34 @@
-pub fn x() {}
+//! The runtime every plantstereo node shares: `--ros-args`, parameters, name resolution, QoS presets,
+//! DDS context on loopback when asked, approximate-time sync, logging and graceful shutdown.
+
+pub mod args;
+pub mod dds;
+pub mod logging;
+pub mod names;
+pub mod params;
+pub mod qos;
+pub mod shutdown;
+pub mod sync;
+
+pub use args::{parse_command_line, CommandLine, RosArgs};
+pub use dds::{DdsEnvironment, RosNode};
+pub use params::Parameters;
+pub use sync::ApproximateTimeSync;
+
+/// Parses the process command line: the node's own flags with clap (`C`), ROS arguments with rcl's rules,
+/// and sets up logging for `node`. Exits with a usage message on bad arguments, as clap does.
+pub fn init<C: clap::Parser>(node: &str) -> (C, RosArgs) {
+    let line = match parse_command_line(std::env::args()) {
+        Ok(line) => line,
+        Err(e) => {
+            eprintln!("{node}: {e}");
+            std::process::exit(2);
+        }
+    };
+    let cli = C::parse_from(&line.user_args);
+    logging::init(
+        line.ros.node_name.as_deref().unwrap_or(node),
+        line.ros.log_level.as_deref(),
+    );
+    (cli, line.ros)
+}

@@ -1,0 +1,228 @@
+//! The node's DDS side: a ros2-client Context confined to loopback when the ROS environment asks for it,
+//! a Node with its spinner on tokio, and typed publishers/subscriptions on resolved, remapped names.
+
+use std::net::Ipv4Addr;
+
+use anyhow::{bail, Context as _};
+use plantstereo_msgs::RosMessage;
+use ros2_client::{
+    dds::rustdds::DomainParticipantBuilder, Context, MessageTypeName, Name, NodeName, NodeOptions,
+    Publisher, QosProfile, Subscription,
+};
+
+use crate::args::RosArgs;
+use crate::names::NameResolver;
+use crate::params::Parameters;
+
+/// DDS settings read from the ROS 2 environment variables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DdsEnvironment {
+    /// `ROS_DOMAIN_ID` (default 0).
+    pub domain_id: u16,
+    /// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST|OFF` (Jazzy) or `ROS_LOCALHOST_ONLY=1` (Humble).
+    pub localhost_only: bool,
+}
+
+impl DdsEnvironment {
+    pub fn from_env() -> anyhow::Result<Self> {
+        Self::from_lookup(|k| std::env::var(k).ok())
+    }
+
+    /// Reads the variables through `lookup` (testable without touching the process environment).
+    pub fn from_lookup(lookup: impl Fn(&str) -> Option<String>) -> anyhow::Result<Self> {
+        let domain_id = match lookup("ROS_DOMAIN_ID").filter(|v| !v.trim().is_empty()) {
+            None => 0,
+            Some(v) => match v.trim().parse::<u16>() {
+                Ok(id) if id <= 232 => id,
+                _ => bail!("ROS_DOMAIN_ID='{v}' is invalid: expected an integer 0..=232"),
+            },
+        };
+        let range = lookup("ROS_AUTOMATIC_DISCOVERY_RANGE").unwrap_or_default();
+        let localhost_only = match range.trim().to_ascii_uppercase().as_str() {
+            "LOCALHOST" | "OFF" => true,
+            "SUBNET" | "SYSTEM_DEFAULT" => false,
+            "" => lookup("ROS_LOCALHOST_ONLY").is_some_and(|v| v.trim() == "1"),
+            other => bail!(
+                "ROS_AUTOMATIC_DISCOVERY_RANGE='{other}' is invalid: expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT"
+            ),
+        };
+        Ok(DdsEnvironment {
+            domain_id,
+            localhost_only,
+        })
+    }
+
+    /// A ros2-client context for these settings.
+    pub fn context(&self) -> anyhow::Result<Context> {
+        let mut builder = DomainParticipantBuilder::new(self.domain_id);
+        if self.localhost_only {
+            builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+        }
+        let participant = builder.build().with_context(|| {
+            format!(
+                "cannot create a DDS participant in domain {}",
+                self.domain_id
+            )
+        })?;
+        Context::from_domain_participant(participant).context("cannot create the ROS 2 context")
+    }
+}
+
+/// A running ROS 2 node: DDS context, node, name resolution and parameters. Create inside tokio.
+pub struct RosNode {
+    node: ros2_client::Node,
+    pub resolver: NameResolver,
+    pub params: Parameters,
+    _context: Context,
+}
+
+impl RosNode {
+    /// Starts node `default_name` (overridable by `-r __node:=`, `__ns:=`), spins it on tokio.
+    pub fn new(default_name: &str, ros: &RosArgs) -> anyhow::Result<Self> {
+        let env = DdsEnvironment::from_env()?;
+        let name = ros.node_name.as_deref().unwrap_or(default_name);
+        let namespace = ros.namespace.as_deref().unwrap_or("/");
+        let resolver = NameResolver::new(namespace, name, ros.remaps.clone());
+        let params = Parameters::resolve(&resolver.node_fqn(), ros)?;
+        let context = env.context()?;
+        let node_name = NodeName::new(&resolver.namespace, name)
+            .map_err(|e| anyhow::anyhow!("node name '{}': {e:?}", resolver.node_fqn()))?;
+        let mut node = context
+            .new_node(node_name, NodeOptions::new().enable_rosout(false))
+            .map_err(|e| anyhow::anyhow!("cannot create node '{}': {e:?}", resolver.node_fqn()))?;
+        let spinner = node
+            .spinner()
+            .map_err(|e| anyhow::anyhow!("node spinner: {e:?}"))?;
+        tokio::spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                tracing::error!("node spinner stopped: {e:?}");
+            }
+        });
+        tracing::info!(
+            node = %resolver.node_fqn(),
+            domain = env.domain_id,
+            localhost_only = env.localhost_only,
+            "node started"
+        );
+        Ok(RosNode {
+            node,
+            resolver,
+            params,
+            _context: context,
+        })
+    }
+
+    fn topic<M: RosMessage>(
+        &self,
+        name: &str,
+        qos: &QosProfile,
+    ) -> anyhow::Result<(String, ros2_client::dds::rustdds::Topic)> {
+        let resolved = self.resolver.resolve(name)?;
+        let ros_name =
+            Name::parse(&resolved).map_err(|e| anyhow::anyhow!("topic '{resolved}': {e:?}"))?;
+        let def = M::DEF;
+        let topic = self
+            .node
+            .create_topic(
+                &ros_name,
+                MessageTypeName::new(def.package(), def.name()),
+                qos,
+            )
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot create topic '{resolved}' of type {}: {e:?}",
+                    def.type_name
+                )
+            })?;
+        Ok((resolved, topic))
+    }
+
+    /// Subscribes to `name` (resolved and remapped) with `qos`.
+    pub fn subscribe<M: RosMessage>(
+        &mut self,
+        name: &str,
+        qos: QosProfile,
+    ) -> anyhow::Result<Subscription<M>> {
+        let (resolved, topic) = self.topic::<M>(name, &qos)?;
+        let sub = self
+            .node
+            .create_subscription::<M>(&topic, Some(qos))
+            .map_err(|e| anyhow::anyhow!("cannot subscribe to '{resolved}': {e:?}"))?;
+        tracing::debug!(topic = %resolved, r#type = M::DEF.type_name, "subscribed");
+        Ok(sub)
+    }
+
+    /// Advertises `name` (resolved and remapped) with `qos`.
+    pub fn publisher<M: RosMessage>(
+        &mut self,
+        name: &str,
+        qos: QosProfile,
+    ) -> anyhow::Result<Publisher<M>> {
+        let (resolved, topic) = self.topic::<M>(name, &qos)?;
+        let publisher = self
+            .node
+            .create_publisher::<M>(&topic, Some(qos))
+            .map_err(|e| anyhow::anyhow!("cannot publish on '{resolved}': {e:?}"))?;
+        tracing::debug!(topic = %resolved, r#type = M::DEF.type_name, "advertised");
+        Ok(publisher)
+    }
+
+    /// The resolved name of `name` for this node.
+    pub fn resolve(&self, name: &str) -> anyhow::Result<String> {
+        Ok(self.resolver.resolve(name)?)
+    }
+
+    /// The underlying ros2-client node (graph queries, waiting for matches).
+    pub fn inner(&self) -> &ros2_client::Node {
+        &self.node
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(vars: &[(&str, &str)]) -> anyhow::Result<DdsEnvironment> {
+        let vars: Vec<(String, String)> = vars
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        DdsEnvironment::from_lookup(|k| vars.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()))
+    }
+
+    #[test]
+    fn ros_environment_variables() {
+        assert_eq!(
+            env(&[]).unwrap(),
+            DdsEnvironment {
+                domain_id: 0,
+                localhost_only: false
+            }
+        );
+        let e = env(&[
+            ("ROS_DOMAIN_ID", "42"),
+            ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+        ])
+        .unwrap();
+        assert_eq!(
+            e,
+            DdsEnvironment {
+                domain_id: 42,
+                localhost_only: true
+            }
+        );
+        assert!(env(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap().localhost_only);
+        assert!(!env(&[("ROS_LOCALHOST_ONLY", "0")]).unwrap().localhost_only);
+        assert!(
+            !env(&[
+                ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET"),
+                ("ROS_LOCALHOST_ONLY", "1")
+            ])
+            .unwrap()
+            .localhost_only
+        );
+        let err = env(&[("ROS_DOMAIN_ID", "300")]).unwrap_err().to_string();
+        assert!(err.contains("ROS_DOMAIN_ID='300'"), "{err}");
+        assert!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).is_err());
+    }
+}

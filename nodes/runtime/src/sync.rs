@@ -1,0 +1,194 @@
+//! Approximate-time synchronisation of 2–4 topics by header stamp, with message_filters' ApproximateTime
+//! contract: each message is used at most once, sets are emitted in time order, spread ≤ slop, queues bounded.
+
+use std::collections::VecDeque;
+
+use plantstereo_msgs::builtin_interfaces::Time;
+
+/// Matches messages of `N` topics whose stamps lie within `slop` of each other.
+///
+/// Messages are pushed with their topic index. A set is emitted once it is certain that no later message
+/// could give a tighter set around the pivot (the latest of the queue heads): every topic has either a
+/// message at or after the pivot, or a newer one behind its best candidate.
+#[derive(Debug)]
+pub struct ApproximateTimeSync<M> {
+    queues: Vec<VecDeque<(i64, M)>>,
+    slop_ns: i64,
+    queue_size: usize,
+    dropped: u64,
+}
+
+impl<M> ApproximateTimeSync<M> {
+    /// `topics` in 2..=4, `slop` in seconds, `queue_size` ≥ 1 messages per topic.
+    pub fn new(topics: usize, slop: f64, queue_size: usize) -> Self {
+        assert!(
+            (2..=4).contains(&topics),
+            "ApproximateTimeSync handles 2 to 4 topics, got {topics}"
+        );
+        ApproximateTimeSync {
+            queues: (0..topics).map(|_| VecDeque::new()).collect(),
+            slop_ns: (slop * 1e9).round() as i64,
+            queue_size: queue_size.max(1),
+            dropped: 0,
+        }
+    }
+
+    /// Messages discarded so far (queue overflow, out of order, or no partner within slop).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    /// Adds a message of topic `topic` stamped `stamp`; returns a matched set (one per topic, in topic
+    /// order) when one completes.
+    pub fn push(&mut self, topic: usize, stamp: Time, msg: M) -> Option<Vec<M>> {
+        let t = stamp.as_nanos();
+        let queue = &mut self.queues[topic];
+        if queue.back().is_some_and(|(last, _)| t < *last) {
+            self.dropped += 1; // out of order: message_filters drops these too
+        } else {
+            queue.push_back((t, msg));
+            if queue.len() > self.queue_size {
+                queue.pop_front();
+                self.dropped += 1;
+            }
+        }
+        self.try_match()
+    }
+
+    fn try_match(&mut self) -> Option<Vec<M>> {
+        loop {
+            if self.queues.iter().any(|q| q.is_empty()) {
+                return None;
+            }
+            let pivot = self.queues.iter().map(|q| q[0].0).max().expect("non-empty");
+            // Best candidate of each topic: the message closest to the pivot.
+            let picks: Vec<usize> = self
+                .queues
+                .iter()
+                .map(|q| {
+                    (0..q.len())
+                        .min_by_key(|&i| ((q[i].0 - pivot).abs(), i))
+                        .expect("non-empty")
+                })
+                .collect();
+            let stamps: Vec<i64> = picks
+                .iter()
+                .zip(&self.queues)
+                .map(|(&i, q)| q[i].0)
+                .collect();
+            let spread = stamps.iter().max().unwrap() - stamps.iter().min().unwrap();
+            if spread > self.slop_ns {
+                // The oldest head cannot be part of any set within slop once a later head exists beyond it.
+                let (oldest, _) = self
+                    .queues
+                    .iter()
+                    .enumerate()
+                    .min_by_key(|(_, q)| q[0].0)
+                    .expect("non-empty");
+                self.queues[oldest].pop_front();
+                self.dropped += 1;
+                continue;
+            }
+            let settled = picks
+                .iter()
+                .zip(&self.queues)
+                .all(|(&i, q)| q[i].0 >= pivot || i + 1 < q.len());
+            if !settled {
+                return None;
+            }
+            let mut set = Vec::with_capacity(picks.len());
+            for (q, &i) in self.queues.iter_mut().zip(&picks) {
+                self.dropped += i as u64;
+                q.drain(..i);
+                set.push(q.pop_front().expect("picked").1);
+            }
+            return Some(set);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ms(v: i64) -> Time {
+        Time::from_nanos(1_000_000_000_000 + v * 1_000_000)
+    }
+
+    #[test]
+    fn exact_pairs_match_immediately() {
+        let mut sync = ApproximateTimeSync::new(2, 0.01, 5);
+        assert_eq!(sync.push(0, ms(0), "l0"), None);
+        assert_eq!(sync.push(1, ms(0), "r0"), Some(vec!["l0", "r0"]));
+        assert_eq!(sync.push(1, ms(66), "r1"), None);
+        assert_eq!(sync.push(0, ms(66), "l1"), Some(vec!["l1", "r1"]));
+        assert_eq!(sync.dropped(), 0);
+    }
+
+    #[test]
+    fn picks_the_closest_within_slop() {
+        let mut sync = ApproximateTimeSync::new(2, 0.02, 10);
+        sync.push(0, ms(100), "l100");
+        assert_eq!(
+            sync.push(1, ms(85), "r85"),
+            None,
+            "r85 is not settled: a closer right may follow"
+        );
+        assert_eq!(
+            sync.push(1, ms(98), "r98"),
+            None,
+            "r98 closest but a later one might be closer"
+        );
+        assert_eq!(sync.push(1, ms(130), "r130"), Some(vec!["l100", "r98"]));
+        assert_eq!(sync.dropped(), 1, "r85 was superseded");
+    }
+
+    #[test]
+    fn messages_without_partner_are_dropped() {
+        let mut sync = ApproximateTimeSync::new(2, 0.005, 10);
+        sync.push(0, ms(0), 0);
+        sync.push(0, ms(66), 1);
+        assert_eq!(
+            sync.push(1, ms(67), 101),
+            None,
+            "a left closer to 67 may still come"
+        );
+        assert_eq!(sync.push(0, ms(132), 2), Some(vec![1, 101]));
+        assert_eq!(sync.dropped(), 1, "left 0 had no partner");
+    }
+
+    #[test]
+    fn three_topics_and_bounded_queues() {
+        let mut sync = ApproximateTimeSync::new(3, 0.01, 2);
+        for i in 0..5 {
+            assert_eq!(sync.push(0, ms(i * 10), i), None);
+        }
+        assert_eq!(sync.dropped(), 3, "queue holds 2");
+        assert_eq!(sync.push(1, ms(40), 10), None);
+        assert_eq!(sync.push(2, ms(41), 20), None);
+        assert_eq!(
+            sync.push(0, ms(50), 5),
+            None,
+            "topic 1 could still get a message nearer 41"
+        );
+        assert_eq!(sync.push(1, ms(48), 11), Some(vec![4, 10, 20]));
+        assert_eq!(sync.dropped(), 4);
+    }
+
+    #[test]
+    fn out_of_order_messages_are_dropped() {
+        let mut sync = ApproximateTimeSync::new(2, 0.01, 5);
+        sync.push(0, ms(10), 1);
+        sync.push(0, ms(5), 2);
+        assert_eq!(sync.dropped(), 1);
+        assert_eq!(sync.push(1, ms(10), 3), Some(vec![1, 3]));
+    }
+
+    #[test]
+    fn each_message_is_used_once() {
+        let mut sync = ApproximateTimeSync::new(2, 0.05, 5);
+        assert!(sync.push(0, ms(0), 0).is_none());
+        assert_eq!(sync.push(1, ms(0), 100), Some(vec![0, 100]));
+        assert!(sync.push(1, ms(10), 101).is_none(), "left 0 was consumed");
+    }
+}
