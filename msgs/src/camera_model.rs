@@ -190,7 +190,7 @@ impl StereoCamera {
                 right_h: right.height,
             });
         }
-        if !(right.tx() < 0.0) {
+        if right.tx().is_nan() || right.tx() >= 0.0 {
             return Err(CameraError::NoBaseline {
                 frame: right.frame_id.clone(),
                 tx: right.tx(),

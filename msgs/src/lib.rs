@@ -64,7 +64,7 @@ impl MsgDef {
 
 /// A ROS 2 message type: serde in `.msg` field order plus its definition.
 pub trait RosMessage:
-    serde::Serialize + serde::de::DeserializeOwned + Clone + Send + 'static
+    serde::Serialize + serde::de::DeserializeOwned + Clone + std::fmt::Debug + Send + 'static
 {
     /// Name and `.msg` text of this type.
     const DEF: &'static MsgDef;

@@ -73,7 +73,7 @@ pub struct RosNode {
     node: ros2_client::Node,
     pub resolver: NameResolver,
     pub params: Parameters,
-    _context: Context,
+    context: Context,
 }
 
 impl RosNode {
@@ -108,7 +108,7 @@ impl RosNode {
             node,
             resolver,
             params,
-            _context: context,
+            context,
         })
     }
 
@@ -172,15 +172,54 @@ impl RosNode {
         Ok(self.resolver.resolve(name)?)
     }
 
+    /// Topics seen on the DDS graph: (ROS name, ROS type name), e.g. `/chatter`, `std_msgs/msg/String`.
+    pub fn discovered_topics(&self) -> Vec<(String, String)> {
+        self.context
+            .discovered_topics()
+            .into_iter()
+            .map(|t| (ros_topic_name(&t.name), ros_type_name(&t.type_name)))
+            .collect()
+    }
+
     /// The underlying ros2-client node (graph queries, waiting for matches).
     pub fn inner(&self) -> &ros2_client::Node {
         &self.node
     }
 }
 
+/// `rt/zed/left/image` → `/zed/left/image`; other DDS names are kept as they are.
+pub fn ros_topic_name(dds_name: &str) -> String {
+    dds_name
+        .strip_prefix("rt")
+        .map(str::to_owned)
+        .unwrap_or_else(|| dds_name.to_owned())
+}
+
+/// `sensor_msgs::msg::dds_::Image_` → `sensor_msgs/msg/Image`; other names are kept as they are.
+pub fn ros_type_name(dds_type: &str) -> String {
+    match dds_type.split_once("::msg::dds_::") {
+        Some((pkg, name)) => format!("{pkg}/msg/{}", name.trim_end_matches('_')),
+        None => dds_type.to_owned(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dds_names_to_ros_names() {
+        assert_eq!(
+            ros_topic_name("rt/zed/zed_node/left/image_rect_color"),
+            "/zed/zed_node/left/image_rect_color"
+        );
+        assert_eq!(ros_topic_name("DCPSParticipant"), "DCPSParticipant");
+        assert_eq!(
+            ros_type_name("sensor_msgs::msg::dds_::Image_"),
+            "sensor_msgs/msg/Image"
+        );
+        assert_eq!(ros_type_name("Foo"), "Foo");
+    }
 
     fn env(vars: &[(&str, &str)]) -> anyhow::Result<DdsEnvironment> {
         let vars: Vec<(String, String)> = vars

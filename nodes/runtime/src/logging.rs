@@ -6,7 +6,8 @@ use tracing_subscriber::registry::LookupSpan;
 use tracing_subscriber::EnvFilter;
 
 /// Filters applied to the DDS stack, which logs routine network events at info/warn.
-const DDS_QUIET: &str = "rustdds=error,ros2_client=warn,ros2_client::distributions=error";
+/// Teardown of a participant logs harmless errors from the two modules silenced here.
+const DDS_QUIET: &str = "rustdds=error,rustdds::network::udp_listener=off,rustdds::dds::pubsub=off,ros2_client=warn,ros2_client::distributions=error";
 
 struct NodePrefixed {
     node: String,

@@ -1,0 +1,74 @@
+//! Helpers for the end-to-end tests: locate the workspace's executables and the Python venv with the
+//! real peers, and start processes confined to loopback DDS in a domain of their own.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is in the workspace")
+        .to_owned()
+}
+
+/// A release executable of this workspace (built by `cargo build --release --bins` first, as the test
+/// script does).
+pub fn bin(name: &str) -> PathBuf {
+    let dir = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join("target"));
+    let path = dir.join("release").join(name);
+    assert!(
+        path.exists(),
+        "{} is missing: run `cargo build --release --bins` first",
+        path.display()
+    );
+    path
+}
+
+/// The Python interpreter with cyclonedds, rosbags and friends (`PLANTSTEREO_PYTHON`, else `.venv`).
+pub fn python() -> PathBuf {
+    let path = std::env::var_os("PLANTSTEREO_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join(".venv/bin/python"));
+    assert!(
+        path.exists(),
+        "{} is missing: run scripts/setup-python first",
+        path.display()
+    );
+    path
+}
+
+/// Cyclone DDS settings that keep it on `lo` with unicast discovery to 127.0.0.1.
+pub const CYCLONE_LOOPBACK: &str = "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>";
+
+/// A command that only talks DDS on loopback, in `domain` (one per test so parallel tests never meet).
+pub fn loopback(program: impl Into<PathBuf>, domain: u16) -> Command {
+    let mut cmd = Command::new(program.into());
+    cmd.env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_LOCALHOST_ONLY", "1")
+        .env("CYCLONEDDS_URI", CYCLONE_LOOPBACK)
+        .stdin(Stdio::null());
+    cmd
+}
+
+/// A child process that is killed when the test ends, pass or fail.
+pub struct Guard(pub Child);
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Parses JSON lines printed by `topic echo` or a Python peer.
+pub fn json_lines(stdout: &[u8]) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(stdout)
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad JSON line {l}: {e}")))
+        .collect()
+}
