@@ -12,13 +12,16 @@ pub fn workspace() -> PathBuf {
         .to_owned()
 }
 
-/// A release executable of this workspace (built by `cargo build --release --bins` first, as the test
-/// script does).
+/// An executable of this workspace, from the target directory this test was built into (built by
+/// `cargo build --release --bins` first, as scripts/test does).
 pub fn bin(name: &str) -> PathBuf {
-    let dir = std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join("target"));
-    let path = dir.join("release").join(name);
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/release/deps/<test> → target/release/<name>
+    let dir = exe
+        .parent()
+        .and_then(|deps| deps.parent())
+        .expect("test runs from target/<profile>/deps");
+    let path = dir.join(name);
     assert!(
         path.exists(),
         "{} is missing: run `cargo build --release --bins` first",
