@@ -201,3 +201,35 @@ fn remapped_names_and_unknown_types() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown ROS argument '--bogus'"));
 }
+
+#[test]
+fn sigterm_and_sigint_stop_a_node_cleanly() {
+    for signal in ["-TERM", "-INT"] {
+        let mut echo = loopback(bin("topic"), 34)
+            .args(["echo", "/idle", "std_msgs/msg/Header"])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        let sent = Command::new("kill")
+            .args([signal, &echo.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let started = Instant::now();
+        let status = loop {
+            if let Some(status) = echo.try_wait().unwrap() {
+                break status;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(5),
+                "node ignored {signal}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        assert!(status.success(), "{signal}: node exited with {status}");
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(echo.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+        assert!(stderr.contains("received, shutting down"), "{stderr}");
+    }
+}
