@@ -1,0 +1,273 @@
+//! Reading real rosbag2 recordings, writing bags and reading them back, and damaged bags.
+
+use std::path::{Path, PathBuf};
+
+use plantstereo_bag::{BagReader, BagWriter, Compression, WriterOptions};
+use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::cdr::{decode_any, encode_any};
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
+use plantstereo_msgs::std_msgs::Header;
+use serde::{Deserialize, Serialize};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/fixtures/rosbag2")
+        .join(name)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plantstereo-bag-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// `std_msgs/msg/String`.
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct StringMsg {
+    data: String,
+}
+
+/// `rcl_interfaces/msg/Log`.
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct Log {
+    stamp: Time,
+    level: u8,
+    name: String,
+    msg: String,
+    file: String,
+    function: String,
+    line: u32,
+}
+
+/// `test_msgs/msg/BasicTypes`.
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct BasicTypes {
+    bool_value: bool,
+    byte_value: u8,
+    char_value: u8,
+    float32_value: f32,
+    float64_value: f64,
+    int8_value: i8,
+    uint8_value: u8,
+    int16_value: i16,
+    uint16_value: u16,
+    int32_value: i32,
+    uint32_value: u32,
+    int64_value: i64,
+    uint64_value: u64,
+}
+
+/// Decodes `raw` as `T` and re-encodes it: the bytes must be those rosbag2 recorded, except alignment
+/// padding, which Fast-CDR leaves uninitialised (we write zeros there): at most 3 bytes may differ, each
+/// one we wrote as 0, and re-decoding our bytes gives the same value.
+fn reencodes<T: Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug>(
+    raw: &[u8],
+    type_name: &'static str,
+) {
+    let value: T = decode_any(raw, type_name).unwrap();
+    let again = encode_any(&value, type_name).unwrap();
+    assert!(
+        raw.len() - again.len() <= 3,
+        "{type_name}: {} trailing bytes",
+        raw.len() - again.len()
+    );
+    let differing: Vec<usize> = (0..again.len()).filter(|&i| raw[i] != again[i]).collect();
+    for &i in &differing {
+        assert_eq!(
+            again[i], 0,
+            "{type_name}: byte {i} differs and is not padding"
+        );
+    }
+    assert!(
+        differing.len() <= 3,
+        "{type_name}: {} bytes differ",
+        differing.len()
+    );
+    assert_eq!(decode_any::<T>(&again, type_name).unwrap(), value);
+}
+
+#[test]
+fn talker_bag_messages_decode_and_reencode_identically() {
+    let bag = BagReader::open(&fixture("talker")).unwrap();
+    let messages = bag.messages().unwrap();
+    assert_eq!(
+        messages.len() as u64,
+        bag.info.as_ref().unwrap().message_count
+    );
+    let strings: Vec<_> = messages.iter().filter(|m| m.topic == "/topic").collect();
+    let logs: Vec<_> = messages.iter().filter(|m| m.topic == "/rosout").collect();
+    assert_eq!((strings.len(), logs.len()), (10, 10));
+    for m in &strings {
+        assert_eq!(m.type_name, "std_msgs/msg/String");
+        reencodes::<StringMsg>(&m.data, "std_msgs/msg/String");
+    }
+    let first: StringMsg = decode_any(&strings[0].data, "std_msgs/msg/String").unwrap();
+    assert_eq!(first.data, "Hello, world! 0");
+    for m in &logs {
+        reencodes::<Log>(&m.data, "rcl_interfaces/msg/Log");
+    }
+    assert!(messages
+        .windows(2)
+        .all(|w| w[0].log_time_ns <= w[1].log_time_ns));
+}
+
+#[test]
+fn cdr_test_bag_basic_types_reencode_identically() {
+    let bag = BagReader::open(&fixture("cdr_test")).unwrap();
+    let messages = bag.messages().unwrap();
+    assert_eq!(messages.len(), 7);
+    let basic: Vec<_> = messages
+        .iter()
+        .filter(|m| m.type_name == "test_msgs/msg/BasicTypes")
+        .collect();
+    assert_eq!(basic.len(), 3);
+    for m in basic {
+        reencodes::<BasicTypes>(&m.data, "test_msgs/msg/BasicTypes");
+    }
+}
+
+fn sample_image(seq: u32) -> Image {
+    Image {
+        header: Header::new(
+            Time {
+                sec: 1_700_000_000,
+                nanosec: seq * 66_666_666,
+            },
+            "zed_left",
+        ),
+        height: 4,
+        width: 5,
+        encoding: "rgb8".into(),
+        is_bigendian: 0,
+        step: 15,
+        data: (0..60).map(|i| (i as u32 * 3 + seq) as u8).collect(),
+    }
+}
+
+fn write_sample_bag(dir: &Path, compression: Compression, frames: u32) {
+    let mut writer = BagWriter::create(
+        dir,
+        &WriterOptions {
+            compression,
+            chunk_size: 4096,
+        },
+    )
+    .unwrap();
+    for seq in 0..frames {
+        let t = 1_700_000_000_000_000_000 + seq as u64 * 66_666_666;
+        writer
+            .write("/zed/zed_node/left/image_rect_color", t, &sample_image(seq))
+            .unwrap();
+        if seq % 5 == 0 {
+            writer
+                .write("/zed/zed_node/left/camera_info", t, &CameraInfo::default())
+                .unwrap();
+        }
+    }
+    let info = writer.finish().unwrap();
+    assert_eq!(info.message_count, (frames + frames.div_ceil(5)) as u64);
+}
+
+#[test]
+fn written_bags_read_back_with_counts_times_and_bytes() {
+    for compression in [Compression::None, Compression::Zstd] {
+        let dir = scratch(&format!("{compression:?}"));
+        write_sample_bag(&dir, compression, 30);
+        let bag = BagReader::open(&dir).unwrap();
+        let info = bag.info.as_ref().unwrap();
+        assert_eq!(info.version, 5);
+        assert_eq!(info.duration.nanoseconds, 29 * 66_666_666);
+        let counts: Vec<(String, u64)> = info
+            .topics_with_message_count
+            .iter()
+            .map(|t| (t.topic_metadata.name.clone(), t.message_count))
+            .collect();
+        assert_eq!(
+            counts,
+            [
+                ("/zed/zed_node/left/camera_info".to_string(), 6),
+                ("/zed/zed_node/left/image_rect_color".to_string(), 30)
+            ]
+        );
+        let images: Vec<Image> = bag
+            .messages()
+            .unwrap()
+            .iter()
+            .filter(|m| m.topic.ends_with("image_rect_color"))
+            .map(|m| m.decode().unwrap())
+            .collect();
+        assert_eq!(images.len(), 30);
+        assert_eq!(images[7], sample_image(7));
+        let err = bag.messages().unwrap()[0]
+            .decode::<CameraInfo>()
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("not a sensor_msgs/msg/CameraInfo"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
+
+#[test]
+fn truncated_bag_without_metadata_keeps_complete_messages() {
+    let dir = scratch("truncated");
+    write_sample_bag(&dir, Compression::Zstd, 200);
+    std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
+    let file = std::fs::read_dir(&dir)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let bytes = std::fs::read(&file).unwrap();
+    std::fs::write(&file, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let bag = BagReader::open(&dir).unwrap();
+    assert!(bag.info.is_none());
+    let messages = bag.messages().unwrap();
+    assert!(
+        messages.len() > 60 && messages.len() < 240,
+        "{} messages survive",
+        messages.len()
+    );
+    for (i, m) in messages
+        .iter()
+        .filter(|m| m.topic.ends_with("image_rect_color"))
+        .enumerate()
+    {
+        assert_eq!(m.decode::<Image>().unwrap(), sample_image(i as u32));
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bad_bags_are_named() {
+    let missing = BagReader::open(Path::new("/nonexistent/bag")).unwrap_err();
+    assert!(missing.to_string().contains("/nonexistent/bag"));
+    let dir = scratch("garbage");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("x_0.mcap"), b"not an mcap file at all").unwrap();
+    let err = BagReader::open(&dir).unwrap().messages().unwrap_err();
+    assert!(format!("{err:#}").contains("x_0.mcap"), "{err:#}");
+    std::fs::write(
+        dir.join("metadata.yaml"),
+        BagReader::open(&fixture("talker"))
+            .unwrap()
+            .info
+            .unwrap()
+            .to_yaml()
+            .replace("storage_identifier: mcap", "storage_identifier: sqlite3"),
+    )
+    .unwrap();
+    let err = BagReader::open(&dir).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("storage 'sqlite3' is not supported"),
+        "{err}"
+    );
+    let Err(err) = BagWriter::create(&dir, &WriterOptions::default()) else {
+        panic!("overwrote a bag")
+    };
+    assert!(err.to_string().contains("already exists"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
