@@ -100,11 +100,7 @@ fn rosbags_and_mcap_ros2_read_our_bags() {
             .arg(&dir)
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         for reader in ["rosbags", "mcap_ros2"] {
             let counts = &summary[reader];

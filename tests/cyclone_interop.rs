@@ -53,10 +53,7 @@ fn cyclone_to_rust<M: DeserializeOwned + PartialEq + std::fmt::Debug>(
         .collect();
     assert_eq!(got.len(), 3);
     for msg in &got {
-        assert!(
-            sent.contains(msg),
-            "received {msg:?} which Cyclone never sent"
-        );
+        assert!(sent.contains(msg), "received {msg:?} which Cyclone never sent");
     }
 }
 
@@ -158,10 +155,7 @@ fn rust_image_reaches_cyclone() {
 #[test]
 fn rust_camera_info_reaches_cyclone() {
     let info = CameraInfo {
-        header: Header::new(
-            Time { sec: 7, nanosec: 8 },
-            "zed_right_camera_optical_frame",
-        ),
+        header: Header::new(Time { sec: 7, nanosec: 8 }, "zed_right_camera_optical_frame"),
         height: 606,
         width: 1046,
         distortion_model: "plumb_bob".into(),

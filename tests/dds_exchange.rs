@@ -119,10 +119,7 @@ fn camera_info_crosses_processes_intact() {
     assert_eq!((got.height, got.width), (606, 1046));
     assert_eq!(got.distortion_model, "plumb_bob");
     assert_eq!(got.d, [0.1, -0.2, 0.0, 0.0, 0.05]);
-    assert_eq!(
-        got.k,
-        [1385.88, 0.0, 523.5, 0.0, 1386.0, 303.2, 0.0, 0.0, 1.0]
-    );
+    assert_eq!(got.k, [1385.88, 0.0, 523.5, 0.0, 1386.0, 303.2, 0.0, 0.0, 1.0]);
     assert_eq!(got.r, [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
     assert_eq!(got.p[3], -168.343);
     assert_eq!((got.binning_x, got.binning_y), (1, 1));
@@ -191,9 +188,7 @@ fn remapped_names_and_unknown_types() {
         .output()
         .unwrap();
     assert!(!out.status.success());
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("unknown message type 'foo_msgs/msg/Bar'")
-    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown message type 'foo_msgs/msg/Bar'"));
     let out = Command::new(bin("topic"))
         .args(["list", "--ros-args", "--bogus"])
         .output()

@@ -5,9 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::ros_message;
 
 /// `builtin_interfaces/msg/Time`: seconds and nanoseconds since the epoch (or of sim time).
-#[derive(
-    Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct Time {
     pub sec: i32,
     pub nanosec: u32,

@@ -9,16 +9,10 @@ use crate::std_msgs::Header;
 /// Why a CameraInfo cannot serve as a camera model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CameraError {
-    #[error(
-        "camera_info of frame '{frame}' is uncalibrated: K has fx = {fx}, fy = {fy} (expected > 0)"
-    )]
+    #[error("camera_info of frame '{frame}' is uncalibrated: K has fx = {fx}, fy = {fy} (expected > 0)")]
     Uncalibrated { frame: String, fx: f64, fy: f64 },
     #[error("camera_info of frame '{frame}' has image size {width}×{height} (expected non-zero)")]
-    ZeroSize {
-        frame: String,
-        width: u32,
-        height: u32,
-    },
+    ZeroSize { frame: String, width: u32, height: u32 },
     #[error("right camera_info '{frame}' has P[0][3] = Tx = {tx}: expected Tx = −fx·B < 0 for a rectified right camera")]
     NoBaseline { frame: String, tx: f64 },
     #[error("stereo camera_infos differ: left {left_w}×{left_h}, right {right_w}×{right_h}")]
@@ -227,8 +221,7 @@ mod tests {
     fn zed_pair() -> (CameraInfo, CameraInfo) {
         let f = 1384.4;
         let left = PinholeCamera::rectified("zed_left", 1046, 606, f, f, 523.0, 303.0, 0.0);
-        let right =
-            PinholeCamera::rectified("zed_right", 1046, 606, f, f, 523.0, 303.0, -f * 0.1216);
+        let right = PinholeCamera::rectified("zed_right", 1046, 606, f, f, 523.0, 303.0, -f * 0.1216);
         (
             left.to_camera_info(Header::default()),
             right.to_camera_info(Header::default()),

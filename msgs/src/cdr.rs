@@ -51,19 +51,13 @@ pub fn encode_any<T: Serialize>(msg: &T, type_name: &'static str) -> Result<Vec<
 }
 
 /// [`decode`] for any serde type. Alignment counts from after the header; up to 3 padding bytes may follow.
-pub fn decode_any<T: DeserializeOwned>(
-    payload: &[u8],
-    type_name: &'static str,
-) -> Result<T, CdrError> {
+pub fn decode_any<T: DeserializeOwned>(payload: &[u8], type_name: &'static str) -> Result<T, CdrError> {
     let body = body(payload)?;
     let (msg, used) = cdr_encoding::from_bytes::<T, LittleEndian>(body)
         .map_err(|source| CdrError::Decode { type_name, source })?;
     let trailing = body.len() - used;
     if trailing > 3 {
-        return Err(CdrError::TrailingBytes {
-            type_name,
-            trailing,
-        });
+        return Err(CdrError::TrailingBytes { type_name, trailing });
     }
     Ok(msg)
 }
@@ -87,10 +81,7 @@ mod tests {
 
     #[test]
     fn header_is_prepended_and_checked() {
-        let h = Header::new(
-            crate::builtin_interfaces::Time { sec: 1, nanosec: 2 },
-            "cam",
-        );
+        let h = Header::new(crate::builtin_interfaces::Time { sec: 1, nanosec: 2 }, "cam");
         let bytes = encode(&h).unwrap();
         assert_eq!(&bytes[..4], &CDR_LE_HEADER);
         assert_eq!(decode::<Header>(&bytes).unwrap(), h);

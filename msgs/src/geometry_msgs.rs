@@ -61,8 +61,7 @@ ros_message!(
 impl Transform {
     /// As a nalgebra isometry (child frame → parent frame).
     pub fn to_isometry(&self) -> nalgebra::Isometry3<f64> {
-        let t =
-            nalgebra::Translation3::new(self.translation.x, self.translation.y, self.translation.z);
+        let t = nalgebra::Translation3::new(self.translation.x, self.translation.y, self.translation.z);
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
             self.rotation.w,
             self.rotation.x,

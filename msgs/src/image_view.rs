@@ -200,10 +200,7 @@ impl<'a> ImageView<'a> {
         if self.encoding == Encoding::Mono8 {
             let mut out = Vec::with_capacity(self.width * self.height);
             self.rows().for_each(|row| out.extend_from_slice(row));
-            return Ok(
-                GrayImage::from_raw(self.width as u32, self.height as u32, out)
-                    .expect("size checked"),
-            );
+            return Ok(GrayImage::from_raw(self.width as u32, self.height as u32, out).expect("size checked"));
         }
         if !self.encoding.is_color() {
             return Err(self.wrong("rgb8, bgr8, rgba8, bgra8 or mono8"));
@@ -245,10 +242,7 @@ impl<'a> ImageView<'a> {
         }
         let mut out = Vec::with_capacity(self.width * self.height);
         for row in self.rows() {
-            out.extend(
-                row.chunks_exact(2)
-                    .map(|b| u16::from_le_bytes([b[0], b[1]])),
-            );
+            out.extend(row.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])));
         }
         Ok(U16Image::from_raw(self.width as u32, self.height as u32, out).expect("size checked"))
     }
@@ -448,10 +442,7 @@ mod tests {
             Header::default(),
             &RgbImage::from_raw(1, 1, vec![30, 20, 10]).unwrap(),
         );
-        assert_eq!(
-            ImageView::new(&img).unwrap().to_luma8().unwrap().as_raw(),
-            &[22]
-        );
+        assert_eq!(ImageView::new(&img).unwrap().to_luma8().unwrap().as_raw(), &[22]);
     }
 
     #[test]

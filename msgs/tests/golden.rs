@@ -19,8 +19,7 @@ fn check_golden<M: RosMessage + PartialEq + std::fmt::Debug>() {
     let stem = M::DEF.type_name.replace("/msg/", "__");
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{stem}.json"))).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{stem}.json"))).unwrap()).unwrap();
     assert_eq!(json["type"], M::DEF.type_name);
     let value: M = serde_json::from_value(json["value"].clone()).unwrap();
     let golden = std::fs::read(dir.join(format!("{stem}.cdr"))).unwrap();
@@ -76,36 +75,26 @@ fn every_definition_has_a_golden_file() {
 }
 
 fn header() -> impl Strategy<Value = Header> {
-    (any::<i32>(), 0u32..1_000_000_000, "[a-z_/]{0,13}").prop_map(|(sec, nanosec, frame_id)| {
-        Header {
-            stamp: Time { sec, nanosec },
-            frame_id,
-        }
+    (any::<i32>(), 0u32..1_000_000_000, "[a-z_/]{0,13}").prop_map(|(sec, nanosec, frame_id)| Header {
+        stamp: Time { sec, nanosec },
+        frame_id,
     })
 }
 
 fn image() -> impl Strategy<Value = Image> {
-    (
-        header(),
-        0u32..5,
-        0u32..7,
-        "[a-z0-9]{0,6}",
-        any::<u8>(),
-        0u32..30,
-    )
-        .prop_flat_map(|(header, height, width, encoding, is_bigendian, step)| {
-            proptest::collection::vec(any::<u8>(), (height * step) as usize).prop_map(move |data| {
-                Image {
-                    header: header.clone(),
-                    height,
-                    width,
-                    encoding: encoding.clone(),
-                    is_bigendian,
-                    step,
-                    data,
-                }
+    (header(), 0u32..5, 0u32..7, "[a-z0-9]{0,6}", any::<u8>(), 0u32..30).prop_flat_map(
+        |(header, height, width, encoding, is_bigendian, step)| {
+            proptest::collection::vec(any::<u8>(), (height * step) as usize).prop_map(move |data| Image {
+                header: header.clone(),
+                height,
+                width,
+                encoding: encoding.clone(),
+                is_bigendian,
+                step,
+                data,
             })
-        })
+        },
+    )
 }
 
 fn roi() -> impl Strategy<Value = RegionOfInterest> {

@@ -44,12 +44,7 @@ pub fn describe(bag: &BagReader) -> anyhow::Result<String> {
     let files: Vec<String> = bag
         .files
         .iter()
-        .map(|f| {
-            f.file_name()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .into_owned()
-        })
+        .map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned())
         .collect();
     writeln!(out, "Files:             {}", files.join(", "))?;
     writeln!(out, "Bag size:          {:.1} KiB", size as f64 / 1024.0)?;
@@ -63,11 +58,7 @@ pub fn describe(bag: &BagReader) -> anyhow::Result<String> {
             "missing (read from the MCAP files)"
         }
     )?;
-    writeln!(
-        out,
-        "Duration:          {:.3} s",
-        (end - start) as f64 * 1e-9
-    )?;
+    writeln!(out, "Duration:          {:.3} s", (end - start) as f64 * 1e-9)?;
     writeln!(
         out,
         "Start:             {:.3} (ns since epoch {start})",
@@ -90,8 +81,8 @@ mod tests {
 
     #[test]
     fn describes_the_talker_fixture() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/fixtures/rosbag2/talker");
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/rosbag2/talker");
         let text = describe(&BagReader::open(&dir).unwrap()).unwrap();
         assert!(text.contains("Messages:          20"), "{text}");
         assert!(

@@ -22,10 +22,7 @@ fn main() -> anyhow::Result<()> {
     let (cli, _ros) = plantstereo_runtime::init::<Cli>("bag");
     match cli.command {
         Command::Info { dir } => {
-            print!(
-                "{}",
-                plantstereo_bag::info::describe(&BagReader::open(&dir)?)?
-            );
+            print!("{}", plantstereo_bag::info::describe(&BagReader::open(&dir)?)?);
             Ok(())
         }
     }

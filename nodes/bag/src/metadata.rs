@@ -30,9 +30,7 @@ fn qos_text<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error> 
 }
 
 /// `custom_data: ~` (rosbag2 writes it for an empty map) reads as an empty map.
-fn null_as_empty<'de, D: serde::Deserializer<'de>>(
-    d: D,
-) -> Result<BTreeMap<String, String>, D::Error> {
+fn null_as_empty<'de, D: serde::Deserializer<'de>>(d: D) -> Result<BTreeMap<String, String>, D::Error> {
     Ok(Option::<BTreeMap<String, String>>::deserialize(d)?.unwrap_or_default())
 }
 
@@ -141,10 +139,7 @@ pub fn qos_profile_yaml(reliable: bool, transient_local: bool, depth: u32) -> St
 mod tests {
     use super::*;
 
-    const FIXTURES: &str = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/fixtures/rosbag2"
-    );
+    const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/fixtures/rosbag2");
 
     #[test]
     fn reads_the_real_rosbag2_metadata_files() {
@@ -177,12 +172,8 @@ mod tests {
             .contains("keep_last"));
         let written = BagInfo::parse(&info.to_yaml(), "w.yaml").unwrap();
         assert_eq!(written.version, 5);
-        assert_eq!(
-            written.topics_with_message_count,
-            info.topics_with_message_count
-        );
-        let err =
-            BagInfo::parse("rosbag2_bagfile_information:\n  version: 3\n", "old.yaml").unwrap_err();
+        assert_eq!(written.topics_with_message_count, info.topics_with_message_count);
+        let err = BagInfo::parse("rosbag2_bagfile_information:\n  version: 3\n", "old.yaml").unwrap_err();
         assert!(err.to_string().starts_with("old.yaml"), "{err}");
         assert!(
             BagInfo::parse(&v9.replace("version: 9", "version: 12"), "new.yaml")

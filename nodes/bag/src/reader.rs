@@ -52,9 +52,7 @@ impl BagReader {
         let info = match std::fs::read_to_string(&meta_path) {
             Ok(text) => Some(BagInfo::parse(&text, &meta_path.display().to_string())?),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            Err(e) => {
-                return Err(e).with_context(|| format!("cannot read {}", meta_path.display()))
-            }
+            Err(e) => return Err(e).with_context(|| format!("cannot read {}", meta_path.display())),
         };
         let files = match &info {
             Some(info) => {
@@ -65,10 +63,7 @@ impl BagReader {
                         info.storage_identifier
                     );
                 }
-                info.relative_file_paths
-                    .iter()
-                    .map(|p| dir.join(p))
-                    .collect()
+                info.relative_file_paths.iter().map(|p| dir.join(p)).collect()
             }
             None => {
                 let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
@@ -77,10 +72,7 @@ impl BagReader {
                     .collect();
                 files.sort();
                 if files.is_empty() {
-                    bail!(
-                        "{} has neither metadata.yaml nor .mcap files",
-                        dir.display()
-                    );
+                    bail!("{} has neither metadata.yaml nor .mcap files", dir.display());
                 }
                 files
             }

@@ -9,9 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context as _};
 use plantstereo_msgs::{MsgDef, RosMessage};
 
-use crate::metadata::{
-    BagInfo, FileInformation, Nanoseconds, SinceEpoch, TopicMetadata, TopicWithCount,
-};
+use crate::metadata::{BagInfo, FileInformation, Nanoseconds, SinceEpoch, TopicMetadata, TopicWithCount};
 
 /// Chunk compression of the MCAP files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -66,8 +64,8 @@ impl BagWriter {
             .with_context(|| format!("cannot create bag folder {}", dir.display()))?;
         let stem = dir.file_name().and_then(|n| n.to_str()).unwrap_or("bag");
         let file_name = format!("{stem}_0.mcap");
-        let file = File::create(dir.join(&file_name))
-            .with_context(|| format!("cannot create {file_name}"))?;
+        let file =
+            File::create(dir.join(&file_name)).with_context(|| format!("cannot create {file_name}"))?;
         let compression = match options.compression {
             Compression::None => None,
             Compression::Zstd => Some(mcap::Compression::Zstd),
@@ -110,18 +108,15 @@ impl BagWriter {
         let schema_id = match self.schemas.get(def.type_name) {
             Some(id) => *id,
             None => {
-                let id =
-                    self.mcap
-                        .add_schema(def.type_name, "ros2msg", def.schema_text().as_bytes())?;
+                let id = self
+                    .mcap
+                    .add_schema(def.type_name, "ros2msg", def.schema_text().as_bytes())?;
                 self.schemas.insert(def.type_name, id);
                 id
             }
         };
         let mut metadata = BTreeMap::new();
-        metadata.insert(
-            "offered_qos_profiles".to_owned(),
-            offered_qos_profiles.to_owned(),
-        );
+        metadata.insert("offered_qos_profiles".to_owned(), offered_qos_profiles.to_owned());
         let channel_id = self.mcap.add_channel(schema_id, topic, "cdr", &metadata)?;
         self.topics.insert(
             topic.to_owned(),
@@ -169,18 +164,9 @@ impl BagWriter {
     }
 
     /// Serializes and appends a message, declaring its topic (reliable QoS, depth 10) on first use.
-    pub fn write<M: RosMessage>(
-        &mut self,
-        topic: &str,
-        log_time_ns: u64,
-        msg: &M,
-    ) -> anyhow::Result<()> {
+    pub fn write<M: RosMessage>(&mut self, topic: &str, log_time_ns: u64, msg: &M) -> anyhow::Result<()> {
         if !self.topics.contains_key(topic) {
-            self.add_topic(
-                topic,
-                M::DEF,
-                &crate::metadata::qos_profile_yaml(true, false, 10),
-            )?;
+            self.add_topic(topic, M::DEF, &crate::metadata::qos_profile_yaml(true, false, 10))?;
         }
         let cdr = plantstereo_msgs::encode(msg)?;
         self.write_raw(topic, log_time_ns, log_time_ns, &cdr)

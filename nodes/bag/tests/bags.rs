@@ -73,10 +73,7 @@ fn reencodes<T: Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::
     );
     let differing: Vec<usize> = (0..again.len()).filter(|&i| raw[i] != again[i]).collect();
     for &i in &differing {
-        assert_eq!(
-            again[i], 0,
-            "{type_name}: byte {i} differs and is not padding"
-        );
+        assert_eq!(again[i], 0, "{type_name}: byte {i} differs and is not padding");
     }
     assert!(
         differing.len() <= 3,
@@ -90,10 +87,7 @@ fn reencodes<T: Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::
 fn talker_bag_messages_decode_and_reencode_identically() {
     let bag = BagReader::open(&fixture("talker")).unwrap();
     let messages = bag.messages().unwrap();
-    assert_eq!(
-        messages.len() as u64,
-        bag.info.as_ref().unwrap().message_count
-    );
+    assert_eq!(messages.len() as u64, bag.info.as_ref().unwrap().message_count);
     let strings: Vec<_> = messages.iter().filter(|m| m.topic == "/topic").collect();
     let logs: Vec<_> = messages.iter().filter(|m| m.topic == "/rosout").collect();
     assert_eq!((strings.len(), logs.len()), (10, 10));
@@ -106,9 +100,7 @@ fn talker_bag_messages_decode_and_reencode_identically() {
     for m in &logs {
         reencodes::<Log>(&m.data, "rcl_interfaces/msg/Log");
     }
-    assert!(messages
-        .windows(2)
-        .all(|w| w[0].log_time_ns <= w[1].log_time_ns));
+    assert!(messages.windows(2).all(|w| w[0].log_time_ns <= w[1].log_time_ns));
 }
 
 #[test]
@@ -198,9 +190,7 @@ fn written_bags_read_back_with_counts_times_and_bytes() {
             .collect();
         assert_eq!(images.len(), 30);
         assert_eq!(images[7], sample_image(7));
-        let err = bag.messages().unwrap()[0]
-            .decode::<CameraInfo>()
-            .unwrap_err();
+        let err = bag.messages().unwrap()[0].decode::<CameraInfo>().unwrap_err();
         assert!(
             err.to_string().contains("not a sensor_msgs/msg/CameraInfo"),
             "{err}"
@@ -214,12 +204,7 @@ fn truncated_bag_without_metadata_keeps_complete_messages() {
     let dir = scratch("truncated");
     write_sample_bag(&dir, Compression::Zstd, 200);
     std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
-    let file = std::fs::read_dir(&dir)
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap()
-        .path();
+    let file = std::fs::read_dir(&dir).unwrap().next().unwrap().unwrap().path();
     let bytes = std::fs::read(&file).unwrap();
     std::fs::write(&file, &bytes[..bytes.len() * 2 / 3]).unwrap();
     let bag = BagReader::open(&dir).unwrap();
@@ -261,8 +246,7 @@ fn bad_bags_are_named() {
     .unwrap();
     let err = BagReader::open(&dir).unwrap_err();
     assert!(
-        err.to_string()
-            .contains("storage 'sqlite3' is not supported"),
+        err.to_string().contains("storage 'sqlite3' is not supported"),
         "{err}"
     );
     let Err(err) = BagWriter::create(&dir, &WriterOptions::default()) else {

@@ -58,9 +58,7 @@ pub struct CommandLine {
 
 /// Splits `args` (program name first) the way rcl does: any number of `--ros-args` sections, each
 /// ending at `--` or at the end of the line.
-pub fn parse_command_line<I: IntoIterator<Item = String>>(
-    args: I,
-) -> Result<CommandLine, ArgsError> {
+pub fn parse_command_line<I: IntoIterator<Item = String>>(args: I) -> Result<CommandLine, ArgsError> {
     let mut out = CommandLine::default();
     let mut it = args.into_iter();
     while let Some(arg) = it.next() {
@@ -148,12 +146,8 @@ mod tests {
     #[test]
     fn user_and_ros_args_are_separated() {
         let cl =
-            parse("stereo --method sgm --ros-args -r left:=/zed/left -p block:=3 -- --threads 2")
-                .unwrap();
-        assert_eq!(
-            cl.user_args,
-            ["stereo", "--method", "sgm", "--threads", "2"]
-        );
+            parse("stereo --method sgm --ros-args -r left:=/zed/left -p block:=3 -- --threads 2").unwrap();
+        assert_eq!(cl.user_args, ["stereo", "--method", "sgm", "--threads", "2"]);
         assert_eq!(
             cl.ros.remaps,
             [Remap {
@@ -169,8 +163,7 @@ mod tests {
     #[test]
     fn node_and_namespace_remaps() {
         let cl =
-            parse("n --ros-args -r __node:=stereo_left -r __ns:=/robot --remap talker:chatter:=hi")
-                .unwrap();
+            parse("n --ros-args -r __node:=stereo_left -r __ns:=/robot --remap talker:chatter:=hi").unwrap();
         assert_eq!(cl.ros.node_name.as_deref(), Some("stereo_left"));
         assert_eq!(cl.ros.namespace.as_deref(), Some("/robot"));
         assert_eq!(
@@ -185,10 +178,9 @@ mod tests {
 
     #[test]
     fn param_values_are_yaml_typed() {
-        let cl = parse(
-            "n --ros-args -p a:=3 -p b:=0.5 -p c:=true -p d:=sgm -p e:=[1,2] -p f:='x' --param g:=",
-        )
-        .unwrap();
+        let cl =
+            parse("n --ros-args -p a:=3 -p b:=0.5 -p c:=true -p d:=sgm -p e:=[1,2] -p f:='x' --param g:=")
+                .unwrap();
         let values: Vec<&Value> = cl.ros.params.iter().map(|p| &p.value).collect();
         assert_eq!(values[0], &Value::from(3));
         assert_eq!(values[1], &Value::from(0.5));
@@ -201,10 +193,8 @@ mod tests {
 
     #[test]
     fn params_files_and_log_level() {
-        let cl = parse(
-            "n --ros-args --params-file a.yaml --log-level debug --ros-args --params-file b.yaml",
-        )
-        .unwrap();
+        let cl = parse("n --ros-args --params-file a.yaml --log-level debug --ros-args --params-file b.yaml")
+            .unwrap();
         assert_eq!(
             cl.ros.params_files,
             [PathBuf::from("a.yaml"), PathBuf::from("b.yaml")]

@@ -6,13 +6,14 @@ use std::net::Ipv4Addr;
 use anyhow::{bail, Context as _};
 use plantstereo_msgs::RosMessage;
 use ros2_client::{
-    dds::rustdds::DomainParticipantBuilder, Context, MessageTypeName, Name, NodeName, NodeOptions,
-    Publisher, QosProfile, Subscription,
+    dds::rustdds::{self, DomainParticipantBuilder},
+    Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
 };
 
 use crate::args::RosArgs;
 use crate::names::NameResolver;
 use crate::params::Parameters;
+use crate::raw::{RawCdr, RawCdrAdapter, RawReader, RawWriter};
 
 /// DDS settings read from the ROS 2 environment variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,12 +59,9 @@ impl DdsEnvironment {
         if self.localhost_only {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
-        let participant = builder.build().with_context(|| {
-            format!(
-                "cannot create a DDS participant in domain {}",
-                self.domain_id
-            )
-        })?;
+        let participant = builder
+            .build()
+            .with_context(|| format!("cannot create a DDS participant in domain {}", self.domain_id))?;
         Context::from_domain_participant(participant).context("cannot create the ROS 2 context")
     }
 }
@@ -112,29 +110,64 @@ impl RosNode {
         })
     }
 
-    fn topic<M: RosMessage>(
+    fn topic<M: RosMessage>(&self, name: &str, qos: &QosProfile) -> anyhow::Result<(String, rustdds::Topic)> {
+        self.topic_of_type(name, M::DEF.type_name, qos)
+    }
+
+    /// Creates the DDS topic of `name` (resolved and remapped) for ROS type `type_name` (`pkg/msg/Type`).
+    fn topic_of_type(
         &self,
         name: &str,
+        type_name: &str,
         qos: &QosProfile,
-    ) -> anyhow::Result<(String, ros2_client::dds::rustdds::Topic)> {
+    ) -> anyhow::Result<(String, rustdds::Topic)> {
         let resolved = self.resolver.resolve(name)?;
-        let ros_name =
-            Name::parse(&resolved).map_err(|e| anyhow::anyhow!("topic '{resolved}': {e:?}"))?;
-        let def = M::DEF;
+        let ros_name = Name::parse(&resolved).map_err(|e| anyhow::anyhow!("topic '{resolved}': {e:?}"))?;
+        let (package, type_base) = match type_name.split('/').collect::<Vec<_>>()[..] {
+            [package, "msg", base] | [package, base] => (package, base),
+            _ => bail!("message type '{type_name}' is malformed: expected pkg/msg/Type"),
+        };
         let topic = self
             .node
-            .create_topic(
-                &ros_name,
-                MessageTypeName::new(def.package(), def.name()),
-                qos,
-            )
-            .map_err(|e| {
-                anyhow::anyhow!(
-                    "cannot create topic '{resolved}' of type {}: {e:?}",
-                    def.type_name
-                )
-            })?;
+            .create_topic(&ros_name, MessageTypeName::new(package, type_base), qos)
+            .map_err(|e| anyhow::anyhow!("cannot create topic '{resolved}' of type {type_name}: {e:?}"))?;
         Ok((resolved, topic))
+    }
+
+    /// A reader of serialized payloads of any type (the bag recorder's).
+    pub fn raw_reader(
+        &self,
+        name: &str,
+        type_name: &str,
+        qos: QosProfile,
+    ) -> anyhow::Result<(String, RawReader)> {
+        let (resolved, topic) = self.topic_of_type(name, type_name, &qos)?;
+        let policies: rustdds::QosPolicies = (&qos).into();
+        let reader = self
+            .context
+            .domain_participant()
+            .create_subscriber(&policies)
+            .and_then(|s| s.create_simple_datareader_no_key::<RawCdr, RawCdrAdapter>(&topic, Some(policies)))
+            .map_err(|e| anyhow::anyhow!("cannot subscribe to '{resolved}': {e:?}"))?;
+        Ok((resolved, reader))
+    }
+
+    /// A writer of serialized payloads of any type (the bag player's).
+    pub fn raw_writer(
+        &self,
+        name: &str,
+        type_name: &str,
+        qos: QosProfile,
+    ) -> anyhow::Result<(String, RawWriter)> {
+        let (resolved, topic) = self.topic_of_type(name, type_name, &qos)?;
+        let policies: rustdds::QosPolicies = (&qos).into();
+        let writer = self
+            .context
+            .domain_participant()
+            .create_publisher(&policies)
+            .and_then(|p| p.create_datawriter_no_key::<RawCdr, RawCdrAdapter>(&topic, Some(policies)))
+            .map_err(|e| anyhow::anyhow!("cannot publish on '{resolved}': {e:?}"))?;
+        Ok((resolved, writer))
     }
 
     /// Subscribes to `name` (resolved and remapped) with `qos`.
@@ -153,11 +186,7 @@ impl RosNode {
     }
 
     /// Advertises `name` (resolved and remapped) with `qos`.
-    pub fn publisher<M: RosMessage>(
-        &mut self,
-        name: &str,
-        qos: QosProfile,
-    ) -> anyhow::Result<Publisher<M>> {
+    pub fn publisher<M: RosMessage>(&mut self, name: &str, qos: QosProfile) -> anyhow::Result<Publisher<M>> {
         let (resolved, topic) = self.topic::<M>(name, &qos)?;
         let publisher = self
             .node
@@ -222,10 +251,7 @@ mod tests {
     }
 
     fn env(vars: &[(&str, &str)]) -> anyhow::Result<DdsEnvironment> {
-        let vars: Vec<(String, String)> = vars
-            .iter()
-            .map(|(k, v)| (k.to_string(), v.to_string()))
-            .collect();
+        let vars: Vec<(String, String)> = vars.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
         DdsEnvironment::from_lookup(|k| vars.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()))
     }
 

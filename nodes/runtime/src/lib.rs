@@ -7,6 +7,7 @@ pub mod logging;
 pub mod names;
 pub mod params;
 pub mod qos;
+pub mod raw;
 pub mod shutdown;
 pub mod sync;
 

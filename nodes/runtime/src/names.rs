@@ -127,10 +127,7 @@ mod tests {
             r.expand("/mechmind/depth_image").unwrap(),
             "/mechmind/depth_image"
         );
-        assert_eq!(
-            r.expand("~/disparity").unwrap(),
-            "/zed/zed_node/stereo/disparity"
-        );
+        assert_eq!(r.expand("~/disparity").unwrap(), "/zed/zed_node/stereo/disparity");
         let root = NameResolver::new("", "stereo", vec![]);
         assert_eq!(root.expand("chatter").unwrap(), "/chatter");
         assert_eq!(root.node_fqn(), "/stereo");

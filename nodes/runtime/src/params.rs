@@ -13,10 +13,7 @@ use crate::args::RosArgs;
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsError {
     #[error("cannot read params file {path}: {source}")]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Read { path: PathBuf, source: std::io::Error },
     #[error("params file {path} is not valid YAML{location}: {message}")]
     Yaml {
         path: PathBuf,
@@ -56,12 +53,7 @@ impl Parameters {
     }
 
     /// Merges the entries of one params file that apply to `node_fqn`.
-    pub fn merge_params_file(
-        &mut self,
-        text: &str,
-        path: &Path,
-        node_fqn: &str,
-    ) -> Result<(), ParamsError> {
+    pub fn merge_params_file(&mut self, text: &str, path: &Path, node_fqn: &str) -> Result<(), ParamsError> {
         let doc: Value = serde_yaml::from_str(text).map_err(|e| ParamsError::Yaml {
             path: path.to_owned(),
             location: e
@@ -122,9 +114,7 @@ impl Parameters {
                     node.insert(key, value.clone());
                     break;
                 }
-                let entry = node
-                    .entry(key)
-                    .or_insert_with(|| Value::Mapping(Mapping::new()));
+                let entry = node.entry(key).or_insert_with(|| Value::Mapping(Mapping::new()));
                 if !entry.is_mapping() {
                     return Err(ParamsError::Invalid {
                         name: name.clone(),
@@ -142,11 +132,7 @@ impl Parameters {
 }
 
 /// Finds every `ros__parameters` mapping; the keys above it joined with '/' form the node pattern.
-fn collect_sections(
-    map: &Mapping,
-    prefix: &str,
-    out: &mut Vec<(String, Mapping)>,
-) -> Result<(), String> {
+fn collect_sections(map: &Mapping, prefix: &str, out: &mut Vec<(String, Mapping)>) -> Result<(), String> {
     for (key, value) in map {
         let key = key
             .as_str()
@@ -159,7 +145,9 @@ fn collect_sections(
             continue;
         }
         let inner = value.as_mapping().ok_or_else(|| {
-            format!("entry '{prefix}/{key}' has no `ros__parameters` (expected a mapping under the node name)")
+            format!(
+                "entry '{prefix}/{key}' has no `ros__parameters` (expected a mapping under the node name)"
+            )
         })?;
         collect_sections(inner, &format!("{prefix}/{}", key.trim_matches('/')), out)?;
     }
@@ -319,10 +307,7 @@ mod tests {
         let mut p = Parameters::default();
         p.set("sgm.p1", Value::from("big"));
         let err = p.deserialize::<Config>().unwrap_err().to_string();
-        assert!(
-            err.contains("sgm.p1") && err.contains("invalid type"),
-            "{err}"
-        );
+        assert!(err.contains("sgm.p1") && err.contains("invalid type"), "{err}");
         let mut p = Parameters::default();
         p.set("blok_size", Value::from(3));
         let err = p.deserialize::<Config>().unwrap_err().to_string();
@@ -351,9 +336,6 @@ mod tests {
                 ..Default::default()
             },
         );
-        assert!(missing
-            .unwrap_err()
-            .to_string()
-            .contains("/nonexistent/p.yaml"));
+        assert!(missing.unwrap_err().to_string().contains("/nonexistent/p.yaml"));
     }
 }

@@ -36,10 +36,7 @@ mod tests {
     fn presets() {
         assert_eq!(sensor_data().reliability, Reliability::BestEffort);
         assert_eq!(sensor_data().history, History::KeepLast { depth: 5 });
-        assert!(matches!(
-            reliable(10).reliability,
-            Reliability::Reliable { .. }
-        ));
+        assert!(matches!(reliable(10).reliability, Reliability::Reliable { .. }));
         assert_eq!(reliable(10).history, History::KeepLast { depth: 10 });
         assert_eq!(latched().durability, Durability::TransientLocal);
     }

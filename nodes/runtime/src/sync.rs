@@ -71,11 +71,7 @@ impl<M> ApproximateTimeSync<M> {
                         .expect("non-empty")
                 })
                 .collect();
-            let stamps: Vec<i64> = picks
-                .iter()
-                .zip(&self.queues)
-                .map(|(&i, q)| q[i].0)
-                .collect();
+            let stamps: Vec<i64> = picks.iter().zip(&self.queues).map(|(&i, q)| q[i].0).collect();
             let spread = stamps.iter().max().unwrap() - stamps.iter().min().unwrap();
             if spread > self.slop_ns {
                 // The oldest head cannot be part of any set within slop once a later head exists beyond it.

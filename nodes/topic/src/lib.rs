@@ -93,8 +93,7 @@ pub fn message_from_text<M: RosMessage + Default>(text: &str) -> anyhow::Result<
     };
     let mut value = serde_json::to_value(M::default())?;
     merge(&mut value, given, M::DEF.type_name)?;
-    serde_json::from_value(value)
-        .with_context(|| format!("message text does not fit {}", M::DEF.type_name))
+    serde_json::from_value(value).with_context(|| format!("message text does not fit {}", M::DEF.type_name))
 }
 
 fn merge(base: &mut Value, given: Value, path: &str) -> anyhow::Result<()> {
@@ -124,7 +123,10 @@ mod tests {
 
     #[test]
     fn defaults_fill_missing_fields() {
-        let img: Image = message_from_text("{header: {frame_id: left}, width: 2, height: 1, encoding: mono8, step: 2, data: [7, 9]}").unwrap();
+        let img: Image = message_from_text(
+            "{header: {frame_id: left}, width: 2, height: 1, encoding: mono8, step: 2, data: [7, 9]}",
+        )
+        .unwrap();
         assert_eq!((img.width, img.height, img.step), (2, 1, 2));
         assert_eq!(img.header.frame_id, "left");
         assert_eq!(img.data, [7, 9]);
@@ -153,11 +155,10 @@ mod tests {
     #[test]
     fn type_table() {
         let name =
-            with_message_type!("sensor_msgs/CameraInfo", M => Ok(<M as RosMessage>::DEF.type_name))
-                .unwrap();
+            with_message_type!("sensor_msgs/CameraInfo", M => Ok(<M as RosMessage>::DEF.type_name)).unwrap();
         assert_eq!(name, "sensor_msgs/msg/CameraInfo");
-        let err = with_message_type!("foo_msgs/msg/Bar", M => Ok(<M as RosMessage>::DEF.type_name))
-            .unwrap_err();
+        let err =
+            with_message_type!("foo_msgs/msg/Bar", M => Ok(<M as RosMessage>::DEF.type_name)).unwrap_err();
         assert!(err
             .to_string()
             .contains("unknown message type 'foo_msgs/msg/Bar'"));

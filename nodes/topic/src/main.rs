@@ -137,8 +137,9 @@ async fn publish<M: RosMessage + Default>(
     stamp_now: bool,
 ) -> anyhow::Result<()> {
     let text = match value.strip_prefix('@') {
-        Some(path) => std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read message file {path}"))?,
+        Some(path) => {
+            std::fs::read_to_string(path).with_context(|| format!("cannot read message file {path}"))?
+        }
         None => value.to_owned(),
     };
     let mut msg: M = message_from_text(&text)?;
