@@ -23,6 +23,7 @@ fn rosbags_and_mcap_ros2_read_our_bags() {
             &WriterOptions {
                 compression,
                 chunk_size: 16 * 1024,
+                ..Default::default()
             },
         )
         .unwrap();

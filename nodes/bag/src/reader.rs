@@ -1,11 +1,13 @@
 //! Reads rosbag2 MCAP bags: metadata.yaml when present (else the MCAP files themselves), then every
-//! message in file order with topic, type, log/publish time and raw CDR; typed decoding via msgs.
+//! message in file order with its channel (topic, type, schema, QoS), times and raw CDR.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _};
 use plantstereo_msgs::RosMessage;
 
+use crate::mcap_file::ChannelInfo;
 use crate::metadata::BagInfo;
 
 /// One message of a bag.
@@ -32,6 +34,15 @@ impl BagMessage {
         }
         plantstereo_msgs::decode(&self.data).with_context(|| format!("message on {}", self.topic))
     }
+}
+
+/// What reading one MCAP file found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileScan {
+    pub path: PathBuf,
+    pub messages: u64,
+    /// The file has no footer (a recorder that was killed): it was read up to the last complete record.
+    pub truncated: bool,
 }
 
 /// An opened bag folder.
@@ -65,17 +76,7 @@ impl BagReader {
                 }
                 info.relative_file_paths.iter().map(|p| dir.join(p)).collect()
             }
-            None => {
-                let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-                    .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-                    .collect();
-                files.sort();
-                if files.is_empty() {
-                    bail!("{} has neither metadata.yaml nor .mcap files", dir.display());
-                }
-                files
-            }
+            None => mcap_files(dir)?,
         };
         Ok(BagReader {
             dir: dir.to_owned(),
@@ -84,18 +85,74 @@ impl BagReader {
         })
     }
 
-    /// Every message of every file, in file order. A file cut short (no footer) yields every complete
-    /// message before the cut; corruption is an error naming the file and the messages read before it.
+    /// The `.mcap` files present in `dir`, whatever metadata.yaml says.
+    pub fn open_files_only(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+        mcap_files(dir)
+    }
+
+    /// Calls `f` with every message in file order until it returns `Ok(false)`. A file cut short (no
+    /// footer) yields every complete message before the cut; a damaged file is an error naming it.
+    pub fn visit(
+        &self,
+        mut f: impl FnMut(&ChannelInfo, BagMessage) -> anyhow::Result<bool>,
+    ) -> anyhow::Result<Vec<FileScan>> {
+        let mut scans = Vec::new();
+        for path in &self.files {
+            let (scan, more) = visit_file(path, &mut f)?;
+            scans.push(scan);
+            if !more {
+                break;
+            }
+        }
+        Ok(scans)
+    }
+
+    /// Every message, in file order.
     pub fn messages(&self) -> anyhow::Result<Vec<BagMessage>> {
         let mut out = Vec::new();
-        for path in &self.files {
-            read_file(path, &mut out)?;
-        }
+        self.visit(|_, m| {
+            out.push(m);
+            Ok(true)
+        })?;
+        Ok(out)
+    }
+
+    /// Every message of `topic` decoded as `M`, in order — the replay harness for node library code.
+    pub fn decoded<M: RosMessage>(&self, topic: &str) -> anyhow::Result<Vec<(u64, M)>> {
+        let mut out = Vec::new();
+        self.visit(|_, m| {
+            if m.topic == topic {
+                out.push((m.log_time_ns, m.decode()?));
+            }
+            Ok(true)
+        })?;
         Ok(out)
     }
 }
 
-fn read_file(path: &Path, out: &mut Vec<BagMessage>) -> anyhow::Result<()> {
+/// The `.mcap` files of a folder, in name order (split files sort as `_0`, `_1`, …, `_10`).
+fn mcap_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot list {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    let index = |p: &PathBuf| {
+        let stem = p.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+        let n = stem.rsplit('_').next().and_then(|n| n.parse::<u64>().ok());
+        (n, stem)
+    };
+    files.sort_by_key(index);
+    if files.is_empty() {
+        bail!("{} has neither metadata.yaml nor .mcap files", dir.display());
+    }
+    Ok(files)
+}
+
+fn visit_file(
+    path: &Path,
+    f: &mut impl FnMut(&ChannelInfo, BagMessage) -> anyhow::Result<bool>,
+) -> anyhow::Result<(FileScan, bool)> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     if !bytes.starts_with(mcap::MAGIC) {
         bail!(
@@ -103,53 +160,87 @@ fn read_file(path: &Path, out: &mut Vec<BagMessage>) -> anyhow::Result<()> {
             path.display()
         );
     }
-    let complete = bytes.ends_with(mcap::MAGIC);
-    let options = if complete {
-        Default::default()
-    } else {
+    let truncated = !bytes.ends_with(mcap::MAGIC);
+    let options = if truncated {
         mcap::read::Options::IgnoreEndMagic.into()
+    } else {
+        Default::default()
     };
     let stream = mcap::MessageStream::new_with_options(&bytes, options)
         .with_context(|| format!("{} is not an MCAP file", path.display()))?;
-    let before = out.len();
+    let mut channels: HashMap<u16, ChannelInfo> = HashMap::new();
+    let mut count = 0u64;
     for item in stream {
         let msg = match item {
             Ok(msg) => msg,
-            Err(e) if !complete => {
-                tracing::warn!(
-                    file = %path.display(),
-                    read = out.len() - before,
-                    "file ends mid-record ({e}); keeping the complete messages before the cut"
-                );
+            Err(e) if truncated => {
+                tracing::warn!(file = %path.display(), read = count, "file ends mid-record ({e}); keeping the messages before the cut");
                 break;
             }
-            Err(e) => bail!(
-                "{}: corrupt after {} messages: {e}",
-                path.display(),
-                out.len() - before
-            ),
+            Err(e) => bail!("{}: damaged after {count} messages: {e}", path.display()),
         };
         if msg.channel.message_encoding != "cdr" {
             bail!(
-                "{}: topic {} uses encoding '{}' (expected cdr)",
+                "{}: topic {} uses message encoding '{}' (expected cdr)",
                 path.display(),
                 msg.channel.topic,
                 msg.channel.message_encoding
             );
         }
-        let type_name = msg
-            .channel
-            .schema
-            .as_ref()
-            .map(|s| s.name.clone())
-            .unwrap_or_default();
-        out.push(BagMessage {
+        let channel = channels.entry(msg.channel.id).or_insert_with(|| ChannelInfo {
             topic: msg.channel.topic.clone(),
-            type_name,
+            type_name: msg
+                .channel
+                .schema
+                .as_ref()
+                .map(|s| s.name.clone())
+                .unwrap_or_default(),
+            schema_text: msg
+                .channel
+                .schema
+                .as_ref()
+                .map(|s| String::from_utf8_lossy(&s.data).into_owned())
+                .unwrap_or_default(),
+            offered_qos_profiles: msg
+                .channel
+                .metadata
+                .get("offered_qos_profiles")
+                .cloned()
+                .unwrap_or_default(),
+        });
+        plantstereo_msgs::cdr::body(&msg.data).with_context(|| {
+            format!(
+                "{}: message {count} on {} (log time {})",
+                path.display(),
+                channel.topic,
+                msg.log_time
+            )
+        })?;
+        count += 1;
+        let message = BagMessage {
+            topic: channel.topic.clone(),
+            type_name: channel.type_name.clone(),
             log_time_ns: msg.log_time,
             publish_time_ns: msg.publish_time,
             data: msg.data.into_owned(),
-        });
+        };
+        if !f(channel, message)? {
+            return Ok((
+                FileScan {
+                    path: path.to_owned(),
+                    messages: count,
+                    truncated,
+                },
+                false,
+            ));
+        }
     }
-    Ok(())
+    Ok((
+        FileScan {
+            path: path.to_owned(),
+            messages: count,
+            truncated,
+        },
+        true,
+    ))
 }

@@ -1,14 +1,13 @@
-//! Writes rosbag2 bags in MCAP: `ros2` profile, `ros2msg` schemas from the message definitions, channel
-//! QoS metadata, optional zstd chunks, and metadata.yaml (version 5) when finished.
+//! Writes rosbag2 bags: MCAP files (split by size when asked) with schemas from the message definitions
+//! and channel QoS metadata, and metadata.yaml (version 5) when finished.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _};
 use plantstereo_msgs::{MsgDef, RosMessage};
 
+use crate::mcap_file::{ChannelInfo, McapFile};
 use crate::metadata::{BagInfo, FileInformation, Nanoseconds, SinceEpoch, TopicMetadata, TopicWithCount};
 
 /// Chunk compression of the MCAP files.
@@ -25,6 +24,8 @@ pub struct WriterOptions {
     pub compression: Compression,
     /// Uncompressed bytes per chunk.
     pub chunk_size: u64,
+    /// Start a new MCAP file once this many payload bytes are in the current one (`ros2 bag record -b`).
+    pub max_file_size: Option<u64>,
 }
 
 impl Default for WriterOptions {
@@ -32,26 +33,19 @@ impl Default for WriterOptions {
         WriterOptions {
             compression: Compression::None,
             chunk_size: 768 * 1024,
+            max_file_size: None,
         }
     }
-}
-
-struct Topic {
-    channel_id: u16,
-    metadata: TopicMetadata,
-    count: u64,
-    sequence: u32,
 }
 
 /// A bag being written. Call [`BagWriter::finish`] to close the MCAP file and write metadata.yaml.
 pub struct BagWriter {
     dir: PathBuf,
-    file_name: String,
-    mcap: mcap::Writer<BufWriter<File>>,
-    topics: BTreeMap<String, Topic>,
-    schemas: BTreeMap<&'static str, u16>,
-    first_ns: Option<u64>,
-    last_ns: u64,
+    stem: String,
+    options: WriterOptions,
+    current: McapFile,
+    done_files: Vec<FileInformation>,
+    topics: BTreeMap<String, (ChannelInfo, u64)>,
 }
 
 impl BagWriter {
@@ -62,29 +56,23 @@ impl BagWriter {
         }
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create bag folder {}", dir.display()))?;
-        let stem = dir.file_name().and_then(|n| n.to_str()).unwrap_or("bag");
-        let file_name = format!("{stem}_0.mcap");
-        let file =
-            File::create(dir.join(&file_name)).with_context(|| format!("cannot create {file_name}"))?;
-        let compression = match options.compression {
-            Compression::None => None,
-            Compression::Zstd => Some(mcap::Compression::Zstd),
-        };
-        let mcap = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library(concat!("plantstereo_bag ", env!("CARGO_PKG_VERSION")))
-            .compression(compression)
-            .chunk_size(Some(options.chunk_size))
-            .create(BufWriter::new(file))
-            .context("cannot start the MCAP file")?;
+        let stem = dir
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("bag")
+            .to_owned();
+        let current = McapFile::create(
+            &dir.join(format!("{stem}_0.mcap")),
+            options.compression,
+            options.chunk_size,
+        )?;
         Ok(BagWriter {
             dir: dir.to_owned(),
-            file_name,
-            mcap,
+            stem,
+            options: options.clone(),
+            current,
+            done_files: Vec::new(),
             topics: BTreeMap::new(),
-            schemas: BTreeMap::new(),
-            first_ns: None,
-            last_ns: 0,
         })
     }
 
@@ -95,43 +83,28 @@ impl BagWriter {
         def: &'static MsgDef,
         offered_qos_profiles: &str,
     ) -> anyhow::Result<()> {
-        if let Some(existing) = self.topics.get(topic) {
-            if existing.metadata.type_name != def.type_name {
+        self.add_channel(ChannelInfo {
+            topic: topic.to_owned(),
+            type_name: def.type_name.to_owned(),
+            schema_text: def.schema_text(),
+            offered_qos_profiles: offered_qos_profiles.to_owned(),
+        })
+    }
+
+    /// Declares a channel of any type (schema text may be empty for types this crate does not know).
+    pub fn add_channel(&mut self, channel: ChannelInfo) -> anyhow::Result<()> {
+        if let Some((existing, _)) = self.topics.get(&channel.topic) {
+            if existing.type_name != channel.type_name {
                 bail!(
-                    "topic {topic} is already in the bag as {}, not {}",
-                    existing.metadata.type_name,
-                    def.type_name
+                    "topic {} is already in the bag as {}, not {}",
+                    channel.topic,
+                    existing.type_name,
+                    channel.type_name
                 );
             }
             return Ok(());
         }
-        let schema_id = match self.schemas.get(def.type_name) {
-            Some(id) => *id,
-            None => {
-                let id = self
-                    .mcap
-                    .add_schema(def.type_name, "ros2msg", def.schema_text().as_bytes())?;
-                self.schemas.insert(def.type_name, id);
-                id
-            }
-        };
-        let mut metadata = BTreeMap::new();
-        metadata.insert("offered_qos_profiles".to_owned(), offered_qos_profiles.to_owned());
-        let channel_id = self.mcap.add_channel(schema_id, topic, "cdr", &metadata)?;
-        self.topics.insert(
-            topic.to_owned(),
-            Topic {
-                channel_id,
-                metadata: TopicMetadata {
-                    name: topic.to_owned(),
-                    type_name: def.type_name.to_owned(),
-                    serialization_format: "cdr".into(),
-                    offered_qos_profiles: offered_qos_profiles.to_owned(),
-                },
-                count: 0,
-                sequence: 0,
-            },
-        );
+        self.topics.insert(channel.topic.clone(), (channel, 0));
         Ok(())
     }
 
@@ -143,23 +116,19 @@ impl BagWriter {
         publish_time_ns: u64,
         cdr: &[u8],
     ) -> anyhow::Result<()> {
-        let entry = self
+        let (channel, count) = self
             .topics
             .get_mut(topic)
             .with_context(|| format!("topic {topic} was not added to the bag"))?;
-        self.mcap.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id: entry.channel_id,
-                sequence: entry.sequence,
-                log_time: log_time_ns,
-                publish_time: publish_time_ns,
-            },
-            cdr,
-        )?;
-        entry.sequence = entry.sequence.wrapping_add(1);
-        entry.count += 1;
-        self.first_ns = Some(self.first_ns.map_or(log_time_ns, |f| f.min(log_time_ns)));
-        self.last_ns = self.last_ns.max(log_time_ns);
+        self.current.write(channel, log_time_ns, publish_time_ns, cdr)?;
+        *count += 1;
+        if self
+            .options
+            .max_file_size
+            .is_some_and(|max| self.current.bytes >= max)
+        {
+            self.split()?;
+        }
         Ok(())
     }
 
@@ -172,52 +141,79 @@ impl BagWriter {
         self.write_raw(topic, log_time_ns, log_time_ns, &cdr)
     }
 
+    fn split(&mut self) -> anyhow::Result<()> {
+        let path = self
+            .dir
+            .join(format!("{}_{}.mcap", self.stem, self.done_files.len() + 1));
+        let next = McapFile::create(&path, self.options.compression, self.options.chunk_size)?;
+        let done = std::mem::replace(&mut self.current, next);
+        self.done_files.push(done.finish()?);
+        Ok(())
+    }
+
     /// Closes the MCAP file (summary, indexes) and writes metadata.yaml; returns what it wrote.
     pub fn finish(mut self) -> anyhow::Result<BagInfo> {
-        let first = self.first_ns.unwrap_or(0);
-        let duration = Nanoseconds {
-            nanoseconds: self.last_ns.saturating_sub(first),
-        };
-        let count: u64 = self.topics.values().map(|t| t.count).sum();
-        let info = BagInfo {
-            version: crate::metadata::WRITTEN_VERSION,
-            storage_identifier: "mcap".into(),
-            duration,
-            starting_time: SinceEpoch {
-                nanoseconds_since_epoch: first,
-            },
-            message_count: count,
-            topics_with_message_count: self
-                .topics
-                .values()
-                .map(|t| TopicWithCount {
-                    topic_metadata: t.metadata.clone(),
-                    message_count: t.count,
-                })
-                .collect(),
-            compression_format: String::new(),
-            compression_mode: String::new(),
-            relative_file_paths: vec![self.file_name.clone()],
-            files: vec![FileInformation {
-                path: self.file_name.clone(),
-                starting_time: SinceEpoch {
-                    nanoseconds_since_epoch: first,
-                },
-                duration,
-                message_count: count,
-            }],
-            custom_data: BTreeMap::new(),
-        };
+        let mut files = self.done_files.clone();
+        files.push(self.current.information());
+        let topics = self
+            .topics
+            .values()
+            .map(|(c, n)| TopicWithCount {
+                topic_metadata: topic_metadata(c),
+                message_count: *n,
+            })
+            .collect();
+        let info = bag_info(files, topics);
         let yaml = info.to_yaml();
-        let mut metadata = BTreeMap::new();
-        metadata.insert("serialized_metadata".to_owned(), yaml.clone());
-        self.mcap.write_metadata(&mcap::records::Metadata {
-            name: "rosbag2".into(),
-            metadata,
-        })?;
-        self.mcap.finish().context("cannot finish the MCAP file")?;
+        self.current.write_metadata(
+            "rosbag2",
+            BTreeMap::from([("serialized_metadata".to_owned(), yaml.clone())]),
+        )?;
+        self.current.finish()?;
         std::fs::write(self.dir.join("metadata.yaml"), yaml)
             .with_context(|| format!("cannot write {}/metadata.yaml", self.dir.display()))?;
         Ok(info)
+    }
+}
+
+pub(crate) fn topic_metadata(channel: &ChannelInfo) -> TopicMetadata {
+    TopicMetadata {
+        name: channel.topic.clone(),
+        type_name: channel.type_name.clone(),
+        serialization_format: "cdr".into(),
+        offered_qos_profiles: channel.offered_qos_profiles.clone(),
+    }
+}
+
+/// The metadata of a bag made of `files` (non-empty ones count for the time span) with these topics.
+pub(crate) fn bag_info(files: Vec<FileInformation>, topics: Vec<TopicWithCount>) -> BagInfo {
+    let spans: Vec<(u64, u64)> = files
+        .iter()
+        .filter(|f| f.message_count > 0)
+        .map(|f| {
+            (
+                f.starting_time.nanoseconds_since_epoch,
+                f.starting_time.nanoseconds_since_epoch + f.duration.nanoseconds,
+            )
+        })
+        .collect();
+    let first = spans.iter().map(|s| s.0).min().unwrap_or(0);
+    let last = spans.iter().map(|s| s.1).max().unwrap_or(0);
+    BagInfo {
+        version: crate::metadata::WRITTEN_VERSION,
+        storage_identifier: "mcap".into(),
+        duration: Nanoseconds {
+            nanoseconds: last - first,
+        },
+        starting_time: SinceEpoch {
+            nanoseconds_since_epoch: first,
+        },
+        message_count: files.iter().map(|f| f.message_count).sum(),
+        topics_with_message_count: topics,
+        compression_format: String::new(),
+        compression_mode: String::new(),
+        relative_file_paths: files.iter().map(|f| f.path.clone()).collect(),
+        files,
+        custom_data: BTreeMap::new(),
     }
 }

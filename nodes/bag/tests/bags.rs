@@ -137,14 +137,16 @@ fn sample_image(seq: u32) -> Image {
 }
 
 fn write_sample_bag(dir: &Path, compression: Compression, frames: u32) {
-    let mut writer = BagWriter::create(
-        dir,
-        &WriterOptions {
-            compression,
-            chunk_size: 4096,
-        },
-    )
-    .unwrap();
+    let options = WriterOptions {
+        compression,
+        chunk_size: 4096,
+        ..Default::default()
+    };
+    write_bag_with(dir, &options, frames);
+}
+
+fn write_bag_with(dir: &Path, options: &WriterOptions, frames: u32) {
+    let mut writer = BagWriter::create(dir, options).unwrap();
     for seq in 0..frames {
         let t = 1_700_000_000_000_000_000 + seq as u64 * 66_666_666;
         writer
@@ -253,5 +255,65 @@ fn bad_bags_are_named() {
         panic!("overwrote a bag")
     };
     assert!(err.to_string().contains("already exists"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn size_based_splitting_keeps_every_message_in_order() {
+    let dir = scratch("split");
+    let options = WriterOptions {
+        chunk_size: 1024,
+        max_file_size: Some(2000),
+        ..Default::default()
+    };
+    write_bag_with(&dir, &options, 120);
+    let bag = BagReader::open(&dir).unwrap();
+    let info = bag.info.clone().unwrap();
+    assert!(
+        info.relative_file_paths.len() > 3,
+        "{:?}",
+        info.relative_file_paths
+    );
+    assert_eq!(info.files.iter().map(|f| f.message_count).sum::<u64>(), 144);
+    assert_eq!(
+        info.relative_file_paths[1],
+        "split_1.mcap".replace("split", dir.file_name().unwrap().to_str().unwrap())
+    );
+    let images = bag
+        .decoded::<Image>("/zed/zed_node/left/image_rect_color")
+        .unwrap();
+    assert_eq!(images.len(), 120);
+    for (i, (_, img)) in images.iter().enumerate() {
+        assert_eq!(img, &sample_image(i as u32));
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn reindex_rebuilds_metadata_and_repairs_a_cut_file() {
+    let dir = scratch("reindex");
+    write_sample_bag(&dir, Compression::Zstd, 200);
+    let original = BagReader::open(&dir).unwrap().info.unwrap();
+    std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
+    let report = plantstereo_bag::reindex::reindex(&dir).unwrap();
+    assert!(report.repaired.is_empty());
+    assert_eq!(report.info.message_count, original.message_count);
+    assert_eq!(
+        report.info.topics_with_message_count,
+        original.topics_with_message_count
+    );
+    assert_eq!(report.info.duration, original.duration);
+
+    let file = dir.join(&original.relative_file_paths[0]);
+    let bytes = std::fs::read(&file).unwrap();
+    std::fs::write(&file, &bytes[..bytes.len() / 2]).unwrap();
+    let survivors = BagReader::open(&dir).unwrap().messages().unwrap().len() as u64;
+    let report = plantstereo_bag::reindex::reindex(&dir).unwrap();
+    assert_eq!(report.repaired.len(), 1);
+    assert_eq!(report.info.message_count, survivors);
+    let again = BagReader::open(&dir).unwrap();
+    let scans = again.visit(|_, _| Ok(true)).unwrap();
+    assert!(!scans[0].truncated, "the repaired file has its footer again");
+    assert_eq!(scans[0].messages, survivors);
     std::fs::remove_dir_all(dir).unwrap();
 }
