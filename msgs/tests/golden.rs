@@ -59,6 +59,7 @@ golden_tests! {
     golden_transform: Transform,
     golden_transform_stamped: TransformStamped,
     golden_tf_message: TFMessage,
+    golden_clock: plantstereo_msgs::rosgraph_msgs::Clock,
 }
 
 #[test]

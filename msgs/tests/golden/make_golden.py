@@ -88,6 +88,7 @@ SAMPLES = {
     "geometry_msgs/msg/Quaternion": TRANSFORM["rotation"],
     "geometry_msgs/msg/Transform": TRANSFORM,
     "geometry_msgs/msg/TransformStamped": TRANSFORM_STAMPED,
+    "rosgraph_msgs/msg/Clock": {"clock": {"sec": 1700000000, "nanosec": 66666667}},
     "tf2_msgs/msg/TFMessage": {"transforms": [TRANSFORM_STAMPED, {**TRANSFORM_STAMPED, "child_frame_id": "b"}]},
 }
 

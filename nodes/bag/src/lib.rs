@@ -4,7 +4,10 @@
 pub mod info;
 mod mcap_file;
 pub mod metadata;
+pub mod play;
+pub mod qos;
 pub mod reader;
+pub mod record;
 pub mod reindex;
 pub mod writer;
 

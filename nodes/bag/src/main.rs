@@ -1,12 +1,13 @@
-//! `bag`: rosbag2 MCAP tools, modelled on `ros2 bag` (for now `info`).
+//! `bag`: rosbag2 MCAP tools modelled on `ros2 bag`: info, play, record, reindex.
 
 use std::path::PathBuf;
 
-use clap::{Parser, Subcommand};
-use plantstereo_bag::BagReader;
+use clap::{Parser, Subcommand, ValueEnum};
+use plantstereo_bag::{play, record, BagReader, Compression, WriterOptions};
+use plantstereo_runtime::{qos, RosNode};
 
 #[derive(Parser)]
-#[command(name = "bag", about = "rosbag2 MCAP bags: info")]
+#[command(name = "bag", about = "rosbag2 MCAP bags: info, play, record, reindex")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -16,14 +17,187 @@ struct Cli {
 enum Command {
     /// Duration, start, message counts and types per topic, size.
     Info { dir: PathBuf },
+    /// Publish a bag's messages over DDS with their original timing.
+    Play {
+        dir: PathBuf,
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+        #[arg(long = "loop")]
+        looped: bool,
+        /// Only these topics.
+        #[arg(long, num_args = 1..)]
+        topics: Vec<String>,
+        /// Rename a topic: FROM:=TO (repeatable).
+        #[arg(long, num_args = 1..)]
+        remap: Vec<String>,
+        /// Seconds to skip from the start.
+        #[arg(long, default_value_t = 0.0)]
+        start_offset: f64,
+        /// Publish /clock with the bag's time.
+        #[arg(long)]
+        clock: bool,
+        /// /clock rate in Hz.
+        #[arg(long, default_value_t = 40.0)]
+        clock_rate: f64,
+        /// Publish with this QoS instead of the recorded one.
+        #[arg(long, value_enum)]
+        qos: Option<QosChoice>,
+        /// Seconds between advertising the topics and the first message.
+        #[arg(long, default_value_t = 0.5)]
+        delay: f64,
+    },
+    /// Record topics into a new bag until SIGINT/SIGTERM.
+    Record {
+        #[arg(short = 'o', long)]
+        output: PathBuf,
+        topics: Vec<String>,
+        /// Record every topic discovery shows.
+        #[arg(short, long)]
+        all: bool,
+        #[arg(long, value_enum, default_value_t = CompressionChoice::None)]
+        compression: CompressionChoice,
+        /// Split into files of about this many bytes.
+        #[arg(short = 'b', long)]
+        max_bag_size: Option<u64>,
+        /// Subscription QoS.
+        #[arg(long, value_enum, default_value_t = QosChoice::Sensor)]
+        qos: QosChoice,
+        /// Messages that may wait for the disk before new ones are dropped.
+        #[arg(long, default_value_t = 64)]
+        queue: usize,
+    },
+    /// Rebuild metadata.yaml from the MCAP files (and repair files a killed recorder cut short).
+    Reindex { dir: PathBuf },
 }
 
-fn main() -> anyhow::Result<()> {
-    let (cli, _ros) = plantstereo_runtime::init::<Cli>("bag");
+#[derive(Clone, Copy, ValueEnum)]
+enum QosChoice {
+    Sensor,
+    Reliable,
+    Latched,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum CompressionChoice {
+    None,
+    Zstd,
+}
+
+impl QosChoice {
+    fn profile(self) -> ros2_client::QosProfile {
+        match self {
+            QosChoice::Sensor => {
+                qos::sensor_data().history(ros2_client::qos::History::KeepLast { depth: 100 })
+            }
+            QosChoice::Reliable => qos::reliable(100),
+            QosChoice::Latched => qos::latched(),
+        }
+    }
+}
+
+#[tokio::main]
+async fn main() -> anyhow::Result<()> {
+    let (cli, ros) = plantstereo_runtime::init::<Cli>("bag");
     match cli.command {
         Command::Info { dir } => {
             print!("{}", plantstereo_bag::info::describe(&BagReader::open(&dir)?)?);
-            Ok(())
+        }
+        Command::Reindex { dir } => {
+            let report = plantstereo_bag::reindex::reindex(&dir)?;
+            println!(
+                "reindexed {}: {} messages in {} files{}",
+                dir.display(),
+                report.info.message_count,
+                report.info.relative_file_paths.len(),
+                if report.repaired.is_empty() {
+                    String::new()
+                } else {
+                    format!(", repaired {}", report.repaired.join(", "))
+                }
+            );
+        }
+        Command::Play {
+            dir,
+            rate,
+            looped,
+            topics,
+            remap,
+            start_offset,
+            clock,
+            clock_rate,
+            qos,
+            delay,
+        } => {
+            let remaps = remap
+                .iter()
+                .map(|r| {
+                    r.split_once(":=")
+                        .map(|(a, b)| (a.to_owned(), b.to_owned()))
+                        .ok_or_else(|| anyhow::anyhow!("--remap '{r}' is malformed: expected FROM:=TO"))
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let node = RosNode::new(&format!("bag_player_{}", std::process::id()), &ros)?;
+            let options = play::PlayOptions {
+                dir,
+                rate,
+                looped,
+                topics,
+                remaps,
+                start_offset,
+                clock_hz: clock.then_some(clock_rate),
+                qos_override: qos.map(QosChoice::profile),
+                delay: std::time::Duration::from_secs_f64(delay.max(0.0)),
+            };
+            tokio::select! {
+                result = play::play(&node, &options) => {
+                    let n = result?;
+                    tracing::info!(published = n, "playback finished");
+                }
+                _ = plantstereo_runtime::shutdown::signal() => {}
+            }
+        }
+        Command::Record {
+            output,
+            topics,
+            all,
+            compression,
+            max_bag_size,
+            qos,
+            queue,
+        } => {
+            anyhow::ensure!(
+                all || !topics.is_empty(),
+                "name the topics to record, or pass --all"
+            );
+            let node = RosNode::new(&format!("bag_recorder_{}", std::process::id()), &ros)?;
+            let topics = topics
+                .iter()
+                .map(|t| node.resolve(t))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let options = record::RecordOptions {
+                dir: output.clone(),
+                topics,
+                all,
+                writer: WriterOptions {
+                    compression: match compression {
+                        CompressionChoice::None => Compression::None,
+                        CompressionChoice::Zstd => Compression::Zstd,
+                    },
+                    max_file_size: max_bag_size,
+                    ..Default::default()
+                },
+                qos: qos.profile(),
+                queue,
+            };
+            let (info, dropped) =
+                record::record(&node, &options, plantstereo_runtime::shutdown::signal()).await?;
+            println!(
+                "recorded {} messages into {} ({} dropped)",
+                info.message_count,
+                output.display(),
+                dropped
+            );
         }
     }
+    Ok(())
 }

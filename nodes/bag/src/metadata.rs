@@ -126,15 +126,6 @@ impl BagInfo {
     }
 }
 
-/// rosbag2's QoS text for a profile: `reliable`, `transient_local`, history depth.
-pub fn qos_profile_yaml(reliable: bool, transient_local: bool, depth: u32) -> String {
-    format!(
-        "- history: 1\n  depth: {depth}\n  reliability: {}\n  durability: {}\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions: false",
-        if reliable { 1 } else { 2 },
-        if transient_local { 1 } else { 2 },
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -135,7 +135,11 @@ impl BagWriter {
     /// Serializes and appends a message, declaring its topic (reliable QoS, depth 10) on first use.
     pub fn write<M: RosMessage>(&mut self, topic: &str, log_time_ns: u64, msg: &M) -> anyhow::Result<()> {
         if !self.topics.contains_key(topic) {
-            self.add_topic(topic, M::DEF, &crate::metadata::qos_profile_yaml(true, false, 10))?;
+            self.add_topic(
+                topic,
+                M::DEF,
+                &crate::qos::offered_from_profile(&plantstereo_runtime::qos::reliable(10)),
+            )?;
         }
         let cdr = plantstereo_msgs::encode(msg)?;
         self.write_raw(topic, log_time_ns, log_time_ns, &cdr)

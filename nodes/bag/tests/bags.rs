@@ -317,3 +317,28 @@ fn reindex_rebuilds_metadata_and_repairs_a_cut_file() {
     assert_eq!(scans[0].messages, survivors);
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn unsupported_encapsulation_is_an_error_naming_file_and_topic() {
+    let dir = scratch("bigendian");
+    let mut writer = BagWriter::create(&dir, &WriterOptions::default()).unwrap();
+    writer
+        .add_topic("/be", <Header as plantstereo_msgs::RosMessage>::DEF, "")
+        .unwrap();
+    writer
+        .write_raw(
+            "/be",
+            1,
+            1,
+            &[0x00, 0x00, 0x00, 0x00, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 1, 0],
+        )
+        .unwrap();
+    writer.finish().unwrap();
+    let err = BagReader::open(&dir).unwrap().messages().unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("_0.mcap") && text.contains("/be") && text.contains("big-endian"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

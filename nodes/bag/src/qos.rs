@@ -1,0 +1,92 @@
+//! QoS as rosbag2 stores it (`offered_qos_profiles`, YAML text with numeric enums up to metadata v8 and
+//! names in v9) to and from ros2-client profiles, so play offers what was recorded.
+
+use plantstereo_runtime::qos;
+use ros2_client::qos::{Durability, History, Reliability};
+use ros2_client::QosProfile;
+use serde_yaml::Value;
+
+/// The QoS to publish a recorded topic with: the first offered profile of the recording (reliability,
+/// durability, history depth); topics recorded without QoS get the reliable default.
+pub fn profile_from_offered(text: &str) -> QosProfile {
+    let first = serde_yaml::from_str::<Value>(text)
+        .ok()
+        .and_then(|v| v.as_sequence().and_then(|s| s.first().cloned()));
+    let Some(p) = first else {
+        return qos::reliable(10);
+    };
+    let field = |key: &str| p.get(key).cloned().unwrap_or(Value::Null);
+    let is = |v: &Value, number: u64, name: &str| v.as_u64() == Some(number) || v.as_str() == Some(name);
+    let depth = field("depth").as_u64().filter(|d| *d > 0).unwrap_or(10) as usize;
+    let mut profile = if is(&field("reliability"), 2, "best_effort") {
+        qos::sensor_data()
+    } else {
+        qos::reliable(depth)
+    };
+    profile = profile.history(if is(&field("history"), 2, "keep_all") {
+        History::KeepAll
+    } else {
+        History::KeepLast { depth }
+    });
+    if is(&field("durability"), 1, "transient_local") {
+        profile = profile.durability(Durability::TransientLocal);
+    }
+    profile
+}
+
+/// rosbag2's YAML text for a profile (metadata v5 numbers: reliability 1 reliable / 2 best effort,
+/// durability 1 transient local / 2 volatile, history 1 keep last / 2 keep all).
+pub fn offered_from_profile(profile: &QosProfile) -> String {
+    let (history, depth) = match profile.history {
+        History::KeepLast { depth } => (1, depth),
+        History::KeepAll => (2, 0),
+    };
+    let reliability = if matches!(profile.reliability, Reliability::BestEffort) {
+        2
+    } else {
+        1
+    };
+    let durability = if profile.durability == Durability::TransientLocal {
+        1
+    } else {
+        2
+    };
+    format!(
+        "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions: false"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_rosbag2_texts() {
+        for p in [qos::sensor_data(), qos::reliable(10), qos::latched()] {
+            let back = profile_from_offered(&offered_from_profile(&p));
+            assert_eq!(
+                (back.reliability == Reliability::BestEffort),
+                (p.reliability == Reliability::BestEffort)
+            );
+            assert_eq!(back.durability, p.durability);
+            assert_eq!(back.history, p.history);
+        }
+        // From the talker fixture: /topic is reliable, volatile, keep-all (history 3 = system default → keep last).
+        let talker = "- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n";
+        let p = profile_from_offered(talker);
+        assert!(matches!(p.reliability, Reliability::Reliable { .. }));
+        assert_eq!(p.durability, Durability::Volatile);
+        assert_eq!(p.history, History::KeepLast { depth: 10 });
+        let v9 =
+            "- history: keep_last\n  depth: 1\n  reliability: best_effort\n  durability: transient_local\n";
+        let p = profile_from_offered(v9);
+        assert_eq!(
+            (p.reliability, p.durability),
+            (Reliability::BestEffort, Durability::TransientLocal)
+        );
+        assert!(matches!(
+            profile_from_offered("").reliability,
+            Reliability::Reliable { .. }
+        ));
+    }
+}

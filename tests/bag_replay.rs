@@ -1,0 +1,194 @@
+//! Bags over DDS: play a 15 Hz recording of 1046×606 rgb8 images and record it again (same count,
+//! identical payloads, original timing), and a recorder killed with SIGKILL whose bag `bag reindex` repairs.
+
+use std::collections::hash_map::DefaultHasher;
+use std::hash::{Hash, Hasher};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use plantstereo_bag::{BagReader, BagWriter, WriterOptions};
+use plantstereo_e2e::{bin, loopback, python, workspace, Guard};
+use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::sensor_msgs::Image;
+use plantstereo_msgs::std_msgs::Header;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plantstereo-replay-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A synthetic recording: `frames` rgb8 images at `hz`, each frame's pixels distinct.
+fn write_recording(dir: &Path, frames: u32, hz: f64, width: u32, height: u32) {
+    let mut bag = BagWriter::create(dir, &WriterOptions::default()).unwrap();
+    let start = 1_700_000_000_000_000_000u64;
+    for i in 0..frames {
+        let t = start + (i as f64 * 1e9 / hz) as u64;
+        let image = Image {
+            header: Header::new(Time::from_nanos(t as i64), "zed_left_camera_optical_frame"),
+            height,
+            width,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: width * 3,
+            data: (0..width * height * 3)
+                .map(|p| (p.wrapping_mul(31) ^ i.wrapping_mul(97)) as u8)
+                .collect(),
+        };
+        bag.write("/zed/zed_node/left/image_rect_color", t, &image)
+            .unwrap();
+    }
+    bag.finish().unwrap();
+}
+
+/// (log time, payload hash) of every message.
+fn fingerprint(dir: &Path) -> Vec<(u64, u64)> {
+    let mut out = Vec::new();
+    BagReader::open(dir)
+        .unwrap()
+        .visit(|_, m| {
+            let mut h = DefaultHasher::new();
+            m.data.hash(&mut h);
+            out.push((m.log_time_ns, h.finish()));
+            Ok(true)
+        })
+        .unwrap();
+    out
+}
+
+fn start_recorder(domain: u16, out: &Path, extra: &[&str]) -> std::process::Child {
+    loopback(bin("bag"), domain)
+        .args(["record", "-o"])
+        .arg(out)
+        .arg("/zed/zed_node/left/image_rect_color")
+        .args(extra)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn play_then_record_reproduces_the_recording() {
+    let original = scratch("original");
+    write_recording(&original, 150, 15.0, 1046, 606);
+    let copy = scratch("copy");
+    let recorder = start_recorder(71, &copy, &["--qos", "reliable"]);
+    let played = loopback(bin("bag"), 71)
+        .args(["play", "--delay", "1.5"])
+        .arg(&original)
+        .status()
+        .unwrap();
+    assert!(played.success());
+    std::thread::sleep(Duration::from_millis(800));
+    Command::new("kill")
+        .args(["-INT", &recorder.id().to_string()])
+        .status()
+        .unwrap();
+    let out = recorder.wait_with_output().unwrap();
+    assert!(out.status.success(), "recorder failed");
+
+    let a = fingerprint(&original);
+    let b = fingerprint(&copy);
+    assert_eq!(b.len(), a.len(), "message count after play → record");
+    assert!(a.iter().zip(&b).all(|(x, y)| x.1 == y.1), "payload bytes differ");
+    let gaps = |v: &[(u64, u64)]| {
+        v.windows(2)
+            .map(|w| w[1].0 as i64 - w[0].0 as i64)
+            .collect::<Vec<i64>>()
+    };
+    let mut errors: Vec<i64> = gaps(&a)
+        .iter()
+        .zip(gaps(&b))
+        .map(|(x, y)| (x - y).abs())
+        .collect();
+    errors.sort_unstable();
+    let median = errors[errors.len() / 2];
+    eprintln!(
+        "play → record: median gap error {:.3} ms, max {:.3} ms",
+        median as f64 * 1e-6,
+        *errors.last().unwrap() as f64 * 1e-6
+    );
+    assert!(median <= 5_000_000, "median gap error {median} ns");
+    for dir in [original, copy] {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
+
+#[test]
+fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
+    let source = scratch("source");
+    write_recording(&source, 240, 40.0, 64, 64); // 12 kB frames: several 768 kB chunks in 6 s
+    let cut = scratch("cut");
+    let mut recorder = Guard(start_recorder(
+        72,
+        &cut,
+        &["--qos", "reliable", "--compression", "zstd"],
+    ));
+    let _player = Guard(
+        loopback(bin("bag"), 72)
+            .args(["play", "--delay", "1.5"])
+            .arg(&source)
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(6500));
+    recorder.0.kill().unwrap(); // SIGKILL: no metadata.yaml, no MCAP footer
+    recorder.0.wait().unwrap();
+    assert!(!cut.join("metadata.yaml").exists());
+
+    let survivors = BagReader::open(&cut).unwrap().messages().unwrap();
+    assert!(
+        survivors.len() >= 60,
+        "at least one complete chunk survives: {}",
+        survivors.len()
+    );
+    let out = Command::new(bin("bag"))
+        .arg("reindex")
+        .arg(&cut)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("repaired"));
+    let repaired = BagReader::open(&cut).unwrap();
+    assert_eq!(
+        repaired.info.as_ref().unwrap().message_count,
+        survivors.len() as u64
+    );
+
+    // Every surviving frame is one of the source's, in order, without gaps.
+    let source_frames: Vec<Image> = BagReader::open(&source)
+        .unwrap()
+        .decoded::<Image>("/zed/zed_node/left/image_rect_color")
+        .unwrap()
+        .into_iter()
+        .map(|(_, img)| img)
+        .collect();
+    let got = repaired
+        .decoded::<Image>("/zed/zed_node/left/image_rect_color")
+        .unwrap();
+    let first = source_frames
+        .iter()
+        .position(|f| f == &got[0].1)
+        .expect("first frame comes from the source");
+    for (k, (_, img)) in got.iter().enumerate() {
+        assert!(
+            img == &source_frames[first + k],
+            "frame {k} differs or is out of order"
+        );
+    }
+    // Independent readers open the repaired bag.
+    let check = Command::new(python())
+        .arg(workspace().join("tests/python/check_bag.py"))
+        .arg(&cut)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    for dir in [source, cut] {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
