@@ -8,7 +8,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use plantstereo_bag::{BagReader, BagWriter, WriterOptions};
-use plantstereo_e2e::{bin, loopback, python, workspace, Guard};
+use plantstereo_e2e::{bin, json_lines, loopback, play_bag, python, workspace, Guard};
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::Image;
 use plantstereo_msgs::std_msgs::Header;
@@ -74,11 +74,7 @@ fn play_then_record_reproduces_the_recording() {
     write_recording(&original, 150, 15.0, 1046, 606);
     let copy = scratch("copy");
     let recorder = start_recorder(71, &copy, &["--qos", "reliable"]);
-    let played = loopback(bin("bag"), 71)
-        .args(["play", "--delay", "1.5"])
-        .arg(&original)
-        .status()
-        .unwrap();
+    let played = play_bag(71, &original, &["--delay", "1.5"]).wait().unwrap();
     assert!(played.success());
     std::thread::sleep(Duration::from_millis(800));
     Command::new("kill")
@@ -125,13 +121,7 @@ fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
         &cut,
         &["--qos", "reliable", "--compression", "zstd"],
     ));
-    let _player = Guard(
-        loopback(bin("bag"), 72)
-            .args(["play", "--delay", "1.5"])
-            .arg(&source)
-            .spawn()
-            .unwrap(),
-    );
+    let _player = Guard(play_bag(72, &source, &["--delay", "1.5"]));
     std::thread::sleep(Duration::from_millis(6500));
     recorder.0.kill().unwrap(); // SIGKILL: no metadata.yaml, no MCAP footer
     recorder.0.wait().unwrap();
@@ -191,4 +181,112 @@ fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
     for dir in [source, cut] {
         std::fs::remove_dir_all(dir).unwrap();
     }
+}
+
+#[test]
+fn play_filters_renames_skips_and_publishes_clock() {
+    let dir = scratch("options");
+    let mut bag = BagWriter::create(&dir, &WriterOptions::default()).unwrap();
+    let start = 1_700_000_000_000_000_000u64;
+    for i in 0..20u64 {
+        let t = start + i * 100_000_000; // 10 Hz for 2 s
+        let header = Header::new(Time::from_nanos(t as i64), format!("frame_{i}"));
+        bag.write("/a", t, &header).unwrap();
+        bag.write("/b", t, &header).unwrap();
+    }
+    bag.finish().unwrap();
+    let echo = |topic: &str, ty: &str, count: &str| {
+        loopback(bin("topic"), 73)
+            .args([
+                "echo",
+                topic,
+                ty,
+                "--count",
+                count,
+                "--timeout",
+                "20",
+                "--qos",
+                "reliable",
+            ])
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let renamed = echo("/renamed", "std_msgs/msg/Header", "10");
+    let clock = echo("/clock", "rosgraph_msgs/msg/Clock", "5");
+    let other = Guard(echo("/b", "std_msgs/msg/Header", "1"));
+    std::thread::sleep(Duration::from_millis(300));
+    let args = [
+        "--topics",
+        "/a",
+        "--remap",
+        "/a:=/renamed",
+        "--start-offset",
+        "1.0",
+        "--clock",
+        "--delay",
+        "1.5",
+    ];
+    assert!(play_bag(73, &dir, &args).wait().unwrap().success());
+    let renamed = json_lines(&renamed.wait_with_output().unwrap().stdout);
+    let frames: Vec<&str> = renamed.iter().map(|m| m["frame_id"].as_str().unwrap()).collect();
+    let expected: Vec<String> = (10..20).map(|i| format!("frame_{i}")).collect();
+    assert_eq!(frames, expected, "only /a, renamed, from 1.0 s on");
+    let ticks = json_lines(&clock.wait_with_output().unwrap().stdout);
+    assert_eq!(ticks.len(), 5);
+    for tick in &ticks {
+        let ns = tick["clock"]["sec"].as_i64().unwrap() * 1_000_000_000
+            + tick["clock"]["nanosec"].as_i64().unwrap();
+        assert!(
+            (start as i64 + 1_000_000_000..=start as i64 + 2_000_000_000).contains(&ns),
+            "clock {ns} outside the played span"
+        );
+    }
+    let mut other = other;
+    assert!(
+        other.0.try_wait().unwrap().is_none(),
+        "/b was filtered out, so its echo is still waiting"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn real_rosbag2_recording_plays_and_records_byte_identically() {
+    let fixture = workspace().join("../shared/fixtures/rosbag2/talker");
+    let out = scratch("talker");
+    let recorder = loopback(bin("bag"), 74)
+        .args(["record", "-o"])
+        .arg(&out)
+        .args(["/topic", "--qos", "reliable"])
+        .spawn()
+        .unwrap();
+    assert!(play_bag(
+        74,
+        &fixture,
+        &["--topics", "/topic", "--rate", "4", "--delay", "1.5"]
+    )
+    .wait()
+    .unwrap()
+    .success());
+    std::thread::sleep(Duration::from_millis(500));
+    Command::new("kill")
+        .args(["-INT", &recorder.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(recorder.wait_with_output().unwrap().status.success());
+    let original: Vec<Vec<u8>> = BagReader::open(&fixture)
+        .unwrap()
+        .messages()
+        .unwrap()
+        .into_iter()
+        .filter(|m| m.topic == "/topic")
+        .map(|m| m.data)
+        .collect();
+    let recorded = BagReader::open(&out).unwrap().messages().unwrap();
+    assert_eq!(recorded.len(), original.len());
+    for (m, raw) in recorded.iter().zip(&original) {
+        assert_eq!(m.type_name, "std_msgs/msg/String");
+        assert_eq!(&m.data, raw, "std_msgs/String bytes changed on the way");
+    }
+    std::fs::remove_dir_all(out).unwrap();
 }

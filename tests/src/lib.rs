@@ -75,3 +75,14 @@ pub fn json_lines(stdout: &[u8]) -> Vec<serde_json::Value> {
         .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad JSON line {l}: {e}")))
         .collect()
 }
+
+/// Starts `bag play DIR ARGS…` in `domain` (loopback only): the helper for end-to-end tests that replay a
+/// bag through the nodes over DDS.
+pub fn play_bag(domain: u16, dir: &std::path::Path, args: &[&str]) -> Child {
+    loopback(bin("bag"), domain)
+        .arg("play")
+        .arg(dir)
+        .args(args)
+        .spawn()
+        .expect("start bag play")
+}

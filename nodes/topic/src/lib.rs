@@ -70,6 +70,10 @@ macro_rules! with_message_type {
                 type $M = tf2_msgs::TFMessage;
                 $body
             }
+            Some("rosgraph_msgs/msg/Clock") => {
+                type $M = plantstereo_msgs::rosgraph_msgs::Clock;
+                $body
+            }
             _ => Err(anyhow::anyhow!(
                 "unknown message type '{}': expected one of {}",
                 $name,
