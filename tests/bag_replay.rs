@@ -68,45 +68,62 @@ fn start_recorder(domain: u16, out: &Path, extra: &[&str]) -> std::process::Chil
         .unwrap()
 }
 
-#[test]
-fn play_then_record_reproduces_the_recording() {
-    let original = scratch("original");
-    write_recording(&original, 150, 15.0, 1046, 606);
-    let copy = scratch("copy");
-    let recorder = start_recorder(71, &copy, &["--qos", "reliable"]);
-    let played = play_bag(71, &original, &["--delay", "1.5"]).wait().unwrap();
+/// Plays `source` over DDS in `domain` while `bag record` writes `target`.
+fn play_and_record(domain: u16, source: &Path, target: &Path) {
+    let recorder = start_recorder(domain, target, &["--qos", "reliable"]);
+    let played = play_bag(domain, source, &["--delay", "1.5"]).wait().unwrap();
     assert!(played.success());
     std::thread::sleep(Duration::from_millis(800));
     Command::new("kill")
         .args(["-INT", &recorder.id().to_string()])
         .status()
         .unwrap();
-    let out = recorder.wait_with_output().unwrap();
-    assert!(out.status.success(), "recorder failed");
+    assert!(
+        recorder.wait_with_output().unwrap().status.success(),
+        "recorder failed"
+    );
+}
 
-    let a = fingerprint(&original);
-    let b = fingerprint(&copy);
-    assert_eq!(b.len(), a.len(), "message count after play → record");
-    assert!(a.iter().zip(&b).all(|(x, y)| x.1 == y.1), "payload bytes differ");
+/// Median and max |gap(a) − gap(b)| over consecutive messages, in ns.
+fn gap_errors(a: &[(u64, u64)], b: &[(u64, u64)]) -> (i64, i64) {
     let gaps = |v: &[(u64, u64)]| {
         v.windows(2)
             .map(|w| w[1].0 as i64 - w[0].0 as i64)
             .collect::<Vec<i64>>()
     };
-    let mut errors: Vec<i64> = gaps(&a)
-        .iter()
-        .zip(gaps(&b))
-        .map(|(x, y)| (x - y).abs())
-        .collect();
+    let mut errors: Vec<i64> = gaps(a).iter().zip(gaps(b)).map(|(x, y)| (x - y).abs()).collect();
     errors.sort_unstable();
-    let median = errors[errors.len() / 2];
+    (errors[errors.len() / 2], *errors.last().unwrap())
+}
+
+#[test]
+fn record_play_record_keeps_count_bytes_and_timing() {
+    // A 15 Hz camera stream of 1046×606 rgb8 for 10 s, recorded live, played back and recorded again.
+    let source = scratch("source15");
+    write_recording(&source, 150, 15.0, 1046, 606);
+    let first = scratch("first");
+    play_and_record(71, &source, &first);
+    let second = scratch("second");
+    play_and_record(71, &first, &second);
+
+    let (s, a, b) = (fingerprint(&source), fingerprint(&first), fingerprint(&second));
+    assert_eq!((a.len(), b.len()), (s.len(), s.len()), "message counts");
+    assert!(
+        s.iter().zip(&a).all(|(x, y)| x.1 == y.1),
+        "payload bytes differ after the first recording"
+    );
+    assert!(
+        a.iter().zip(&b).all(|(x, y)| x.1 == y.1),
+        "payload bytes differ after play → record"
+    );
+    let (median, max) = gap_errors(&a, &b);
     eprintln!(
         "play → record: median gap error {:.3} ms, max {:.3} ms",
         median as f64 * 1e-6,
-        *errors.last().unwrap() as f64 * 1e-6
+        max as f64 * 1e-6
     );
     assert!(median <= 5_000_000, "median gap error {median} ns");
-    for dir in [original, copy] {
+    for dir in [source, first, second] {
         std::fs::remove_dir_all(dir).unwrap();
     }
 }

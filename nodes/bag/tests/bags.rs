@@ -57,6 +57,49 @@ struct BasicTypes {
     uint64_value: u64,
 }
 
+/// `test_msgs/msg/Constants`: no fields, so CDR carries rosidl's one placeholder byte.
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct Constants {
+    structure_needs_at_least_one_member: u8,
+}
+
+/// `test_msgs/msg/Arrays`: fixed arrays of every primitive, strings and nested messages (alignment stress).
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct Arrays {
+    bool_values: [bool; 3],
+    byte_values: [u8; 3],
+    char_values: [u8; 3],
+    float32_values: [f32; 3],
+    float64_values: [f64; 3],
+    int8_values: [i8; 3],
+    uint8_values: [u8; 3],
+    int16_values: [i16; 3],
+    uint16_values: [u16; 3],
+    int32_values: [i32; 3],
+    uint32_values: [u32; 3],
+    int64_values: [i64; 3],
+    uint64_values: [u64; 3],
+    string_values: [String; 3],
+    basic_types_values: [BasicTypes; 3],
+    constants_values: [Constants; 3],
+    defaults_values: [BasicTypes; 3],
+    bool_values_default: [bool; 3],
+    byte_values_default: [u8; 3],
+    char_values_default: [u8; 3],
+    float32_values_default: [f32; 3],
+    float64_values_default: [f64; 3],
+    int8_values_default: [i8; 3],
+    uint8_values_default: [u8; 3],
+    int16_values_default: [i16; 3],
+    uint16_values_default: [u16; 3],
+    int32_values_default: [i32; 3],
+    uint32_values_default: [u32; 3],
+    int64_values_default: [i64; 3],
+    uint64_values_default: [u64; 3],
+    string_values_default: [String; 3],
+    alignment_check: i32,
+}
+
 /// Decodes `raw` as `T` and re-encodes it: the bytes must be those rosbag2 recorded, except alignment
 /// padding, which Fast-CDR leaves uninitialised (we write zeros there): at most 3 bytes may differ, each
 /// one we wrote as 0, and re-decoding our bytes gives the same value.
@@ -104,7 +147,7 @@ fn talker_bag_messages_decode_and_reencode_identically() {
 }
 
 #[test]
-fn cdr_test_bag_basic_types_reencode_identically() {
+fn cdr_test_bag_basic_types_and_arrays_reencode_identically() {
     let bag = BagReader::open(&fixture("cdr_test")).unwrap();
     let messages = bag.messages().unwrap();
     assert_eq!(messages.len(), 7);
@@ -116,6 +159,17 @@ fn cdr_test_bag_basic_types_reencode_identically() {
     for m in basic {
         reencodes::<BasicTypes>(&m.data, "test_msgs/msg/BasicTypes");
     }
+    let arrays: Vec<_> = messages
+        .iter()
+        .filter(|m| m.type_name == "test_msgs/msg/Arrays")
+        .collect();
+    assert_eq!(arrays.len(), 4);
+    for m in &arrays {
+        reencodes::<Arrays>(&m.data, "test_msgs/msg/Arrays");
+    }
+    let first: Arrays = decode_any(&arrays[0].data, "test_msgs/msg/Arrays").unwrap();
+    assert_eq!(first.string_values_default, ["", "max value", "min value"]);
+    assert_eq!(first.uint64_values_default, [0, 1, u64::MAX]);
 }
 
 fn sample_image(seq: u32) -> Image {
@@ -338,6 +392,30 @@ fn unsupported_encapsulation_is_an_error_naming_file_and_topic() {
     let text = format!("{err:#}");
     assert!(
         text.contains("_0.mcap") && text.contains("/be") && text.contains("big-endian"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn corrupt_chunk_is_an_error_naming_the_file() {
+    let dir = scratch("corrupt");
+    write_sample_bag(&dir, Compression::Zstd, 200);
+    let file = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .unwrap();
+    let mut bytes = std::fs::read(&file).unwrap();
+    let middle = bytes.len() / 3;
+    for b in &mut bytes[middle..middle + 64] {
+        *b ^= 0x5a;
+    }
+    std::fs::write(&file, &bytes).unwrap();
+    let err = BagReader::open(&dir).unwrap().messages().unwrap_err();
+    let text = format!("{err:#}");
+    assert!(
+        text.contains("_0.mcap") && text.contains("damaged after"),
         "{text}"
     );
     std::fs::remove_dir_all(dir).unwrap();
