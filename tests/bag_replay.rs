@@ -70,7 +70,7 @@ fn start_recorder(domain: u16, out: &Path, extra: &[&str]) -> std::process::Chil
 
 /// Plays `source` over DDS in `domain` while `bag record` writes `target`.
 fn play_and_record(domain: u16, source: &Path, target: &Path) {
-    let recorder = start_recorder(domain, target, &["--qos", "reliable"]);
+    let recorder = start_recorder(domain, target, &[]); // QoS adapts to the player's (reliable)
     let played = play_bag(domain, source, &["--delay", "1.5"]).wait().unwrap();
     assert!(played.success());
     std::thread::sleep(Duration::from_millis(800));
@@ -305,5 +305,52 @@ fn real_rosbag2_recording_plays_and_records_byte_identically() {
         assert_eq!(m.type_name, "std_msgs/msg/String");
         assert_eq!(&m.data, raw, "std_msgs/String bytes changed on the way");
     }
+    std::fs::remove_dir_all(out).unwrap();
+}
+
+#[test]
+fn recorder_adapts_to_latched_publishers_and_keeps_their_qos() {
+    // /tf_static is latched: published once before the recorder starts, it must still be recorded.
+    let publisher = Guard(
+        loopback(bin("topic"), 75)
+            .args(["pub", "/tf_static", "tf2_msgs/msg/TFMessage"])
+            .arg("{transforms: [{header: {frame_id: zed_left}, child_frame_id: mechmind}]}")
+            .args(["--qos", "latched", "--rate", "0.1", "--times", "2"])
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let out = scratch("latched");
+    let recorder = loopback(bin("bag"), 75)
+        .args(["record", "-o"])
+        .arg(&out)
+        .arg("/tf_static")
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    Command::new("kill")
+        .args(["-INT", &recorder.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(recorder.wait_with_output().unwrap().status.success());
+    drop(publisher);
+    let bag = BagReader::open(&out).unwrap();
+    let tf = bag
+        .decoded::<plantstereo_msgs::tf2_msgs::TFMessage>("/tf_static")
+        .unwrap();
+    assert_eq!(tf.len(), 1, "the latched sample from before the recorder started");
+    assert_eq!(tf[0].1.transforms[0].child_frame_id, "mechmind");
+    let topic = &bag.info.unwrap().topics_with_message_count[0].topic_metadata;
+    let offered: Vec<serde_yaml::Value> = serde_yaml::from_str(&topic.offered_qos_profiles).unwrap();
+    assert_eq!(
+        offered[0]["durability"],
+        serde_yaml::Value::from(1),
+        "transient local recorded"
+    );
+    assert_eq!(
+        offered[0]["reliability"],
+        serde_yaml::Value::from(1),
+        "reliable recorded"
+    );
     std::fs::remove_dir_all(out).unwrap();
 }

@@ -6,6 +6,7 @@ use crate::ros_message;
 
 /// `builtin_interfaces/msg/Time`: seconds and nanoseconds since the epoch (or of sim time).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Time {
     pub sec: i32,
     pub nanosec: u32,
@@ -43,6 +44,7 @@ impl Time {
 
 /// `builtin_interfaces/msg/Duration`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Duration {
     pub sec: i32,
     pub nanosec: u32,

@@ -7,6 +7,7 @@ use crate::std_msgs::Header;
 
 /// `geometry_msgs/msg/Vector3`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Vector3 {
     pub x: f64,
     pub y: f64,
@@ -21,6 +22,7 @@ ros_message!(
 
 /// `geometry_msgs/msg/Quaternion` (x, y, z, w; identity is w = 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Quaternion {
     pub x: f64,
     pub y: f64,
@@ -47,6 +49,7 @@ impl Default for Quaternion {
 
 /// `geometry_msgs/msg/Transform`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Transform {
     pub translation: Vector3,
     pub rotation: Quaternion,
@@ -93,6 +96,7 @@ impl Transform {
 
 /// `geometry_msgs/msg/TransformStamped`: the pose of `child_frame_id` in `header.frame_id`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TransformStamped {
     pub header: Header,
     pub child_frame_id: String,

@@ -7,6 +7,7 @@ use crate::ros_message;
 
 /// `rosgraph_msgs/msg/Clock`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Clock {
     pub clock: Time,
 }

@@ -9,6 +9,7 @@ use crate::std_msgs::Header;
 
 /// `sensor_msgs/msg/RegionOfInterest`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RegionOfInterest {
     pub x_offset: u32,
     pub y_offset: u32,
@@ -25,6 +26,7 @@ ros_message!(
 
 /// `sensor_msgs/msg/Image`: `height` rows of `step` bytes each.
 #[derive(Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Image {
     pub header: Header,
     pub height: u32,
@@ -58,6 +60,7 @@ impl std::fmt::Debug for Image {
 
 /// `sensor_msgs/msg/CameraInfo`: calibration of one (rectified) camera.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CameraInfo {
     pub header: Header,
     pub height: u32,
@@ -102,6 +105,7 @@ impl Default for CameraInfo {
 
 /// `sensor_msgs/msg/PointField`: one field of a PointCloud2 point.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PointField {
     pub name: String,
     pub offset: u32,
@@ -137,6 +141,7 @@ impl PointField {
 
 /// `sensor_msgs/msg/PointCloud2`: `height` × `width` points of `point_step` bytes.
 #[derive(Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PointCloud2 {
     pub header: Header,
     pub height: u32,

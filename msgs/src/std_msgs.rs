@@ -7,6 +7,7 @@ use crate::ros_message;
 
 /// `std_msgs/msg/Header`.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Header {
     pub stamp: Time,
     pub frame_id: String,

@@ -9,6 +9,7 @@ use crate::std_msgs::Header;
 /// `stereo_msgs/msg/DisparityImage`. `image` is 32FC1; depth Z = f·T/d; invalid pixels hold a value
 /// below `min_disparity` (NaN, inf, or −1 are common), per the message's own convention.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DisparityImage {
     pub header: Header,
     pub image: Image,

@@ -7,6 +7,7 @@ use crate::ros_message;
 
 /// `tf2_msgs/msg/TFMessage`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TFMessage {
     pub transforms: Vec<TransformStamped>,
 }

@@ -108,7 +108,7 @@ fn main() -> anyhow::Result<()> {
             topics: vec![TOPIC.into()],
             all: false,
             writer: WriterOptions::default(),
-            qos: qos::reliable(100),
+            qos: Some(qos::reliable(100)),
             queue: 64,
         };
         let rec = async {

@@ -59,9 +59,9 @@ enum Command {
         /// Split into files of about this many bytes.
         #[arg(short = 'b', long)]
         max_bag_size: Option<u64>,
-        /// Subscription QoS.
-        #[arg(long, value_enum, default_value_t = QosChoice::Sensor)]
-        qos: QosChoice,
+        /// Subscription QoS (default: adapt to the publishers, as `ros2 bag record` does).
+        #[arg(long, value_enum)]
+        qos: Option<QosChoice>,
         /// Messages that may wait for the disk before new ones are dropped.
         #[arg(long, default_value_t = 64)]
         queue: usize,
@@ -186,7 +186,7 @@ async fn main() -> anyhow::Result<()> {
                     max_file_size: max_bag_size,
                     ..Default::default()
                 },
-                qos: qos.profile(),
+                qos: qos.map(QosChoice::profile),
                 queue,
             };
             let (info, dropped) =

@@ -1,6 +1,7 @@
 //! QoS as rosbag2 stores it (`offered_qos_profiles`, YAML text with numeric enums up to metadata v8 and
 //! names in v9) to and from ros2-client profiles, so play offers what was recorded.
 
+use plantstereo_runtime::dds::OfferedQos;
 use plantstereo_runtime::qos;
 use ros2_client::qos::{Durability, History, Reliability};
 use ros2_client::QosProfile;
@@ -56,9 +57,73 @@ pub fn offered_from_profile(profile: &QosProfile) -> String {
     )
 }
 
+/// rosbag2's text for the publishers discovery shows: one entry each, history "system default" depth 0
+/// (DDS discovery does not carry history), with their reliability and durability.
+pub fn offered_from_writers(writers: &[OfferedQos]) -> String {
+    writers
+        .iter()
+        .map(|w| {
+            format!(
+                "- history: 3\n  depth: 0\n  reliability: {}\n  durability: {}\n  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n  avoid_ros_namespace_conventions: false",
+                if w.reliable { 1 } else { 2 },
+                if w.transient_local { 1 } else { 2 }
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The subscription `ros2 bag record` would choose: reliable only if every writer is, transient local
+/// only if every writer is (so latched samples such as `/tf_static` are recorded), keep last `depth`.
+pub fn adapted_to_writers(writers: &[OfferedQos], depth: usize) -> QosProfile {
+    let all = |f: fn(&OfferedQos) -> bool| !writers.is_empty() && writers.iter().all(f);
+    let mut profile = if all(|w| w.reliable) {
+        qos::reliable(depth)
+    } else {
+        qos::sensor_data()
+    };
+    profile = profile.history(History::KeepLast { depth });
+    if all(|w| w.transient_local) {
+        profile = profile.durability(Durability::TransientLocal);
+    }
+    profile
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn subscription_adapts_to_the_publishers() {
+        let reliable_latched = OfferedQos {
+            reliable: true,
+            transient_local: true,
+        };
+        let best_effort = OfferedQos {
+            reliable: false,
+            transient_local: false,
+        };
+        let p = adapted_to_writers(&[reliable_latched], 100);
+        assert!(matches!(p.reliability, Reliability::Reliable { .. }));
+        assert_eq!(p.durability, Durability::TransientLocal);
+        let p = adapted_to_writers(&[reliable_latched, best_effort], 100);
+        assert_eq!(
+            (p.reliability, p.durability),
+            (Reliability::BestEffort, Durability::Volatile)
+        );
+        assert_eq!(p.history, History::KeepLast { depth: 100 });
+        let text = offered_from_writers(&[reliable_latched, best_effort]);
+        let back: Vec<serde_yaml::Value> = serde_yaml::from_str(&text).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[0]["durability"], serde_yaml::Value::from(1));
+        assert_eq!(back[1]["reliability"], serde_yaml::Value::from(2));
+        let replayed = profile_from_offered(&text);
+        assert_eq!(
+            replayed.durability,
+            Durability::TransientLocal,
+            "play offers what the first publisher did"
+        );
+    }
 
     #[test]
     fn round_trip_and_rosbag2_texts() {

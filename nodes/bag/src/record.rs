@@ -24,8 +24,8 @@ pub struct RecordOptions {
     pub topics: Vec<String>,
     pub all: bool,
     pub writer: WriterOptions,
-    /// Subscription QoS (best effort by default: it matches every publisher).
-    pub qos: QosProfile,
+    /// Subscription QoS; `None` adapts to the publishers as `ros2 bag record` does.
+    pub qos: Option<QosProfile>,
     /// Messages that may wait for the writer before new ones are dropped.
     pub queue: usize,
 }
@@ -74,7 +74,15 @@ pub async fn record(
                 if !wanted || subscribed.contains_key(&topic) || !type_name.contains("/msg/") {
                     continue;
                 }
-                let (_, reader) = node.raw_reader(&topic, &type_name, options.qos.clone())?;
+                let writers = node.offered_qos(&topic)?;
+                if writers.is_empty() {
+                    continue; // a reader only so far: wait until a publisher shows its QoS
+                }
+                let qos = options
+                    .qos
+                    .clone()
+                    .unwrap_or_else(|| crate::qos::adapted_to_writers(&writers, 100));
+                let (_, reader) = node.raw_reader(&topic, &type_name, qos)?;
                 let schema_text = plantstereo_msgs::definition(&type_name)
                     .map(|d| d.schema_text())
                     .unwrap_or_else(|| {
@@ -85,8 +93,7 @@ pub async fn record(
                         );
                         String::new()
                     });
-                // The publishers' offered QoS is not visible here; record the common reliable default.
-                let offered = crate::qos::offered_from_profile(&plantstereo_runtime::qos::reliable(10));
+                let offered = crate::qos::offered_from_writers(&writers);
                 declare_tx.send(ChannelInfo {
                     topic: topic.clone(),
                     type_name: type_name.clone(),

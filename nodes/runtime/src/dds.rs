@@ -210,10 +210,44 @@ impl RosNode {
             .collect()
     }
 
+    /// The QoS the discovered writers of `topic` (a ROS name, resolved and remapped) offer.
+    pub fn offered_qos(&self, topic: &str) -> anyhow::Result<Vec<OfferedQos>> {
+        let dds_name = format!("rt{}", self.resolver.resolve(topic)?);
+        Ok(self
+            .context
+            .domain_participant()
+            .discovered_writers()
+            .into_iter()
+            .filter(|w| w.publication_topic_data.topic_name == dds_name)
+            .map(|w| {
+                let data = &w.publication_topic_data;
+                OfferedQos {
+                    reliable: matches!(
+                        data.reliability,
+                        Some(rustdds::policy::Reliability::Reliable { .. })
+                    ),
+                    transient_local: matches!(
+                        data.durability,
+                        Some(rustdds::policy::Durability::TransientLocal)
+                            | Some(rustdds::policy::Durability::Transient)
+                            | Some(rustdds::policy::Durability::Persistent)
+                    ),
+                }
+            })
+            .collect())
+    }
+
     /// The underlying ros2-client node (graph queries, waiting for matches).
     pub fn inner(&self) -> &ros2_client::Node {
         &self.node
     }
+}
+
+/// What one discovered writer offers (DDS discovery carries reliability and durability, not history).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OfferedQos {
+    pub reliable: bool,
+    pub transient_local: bool,
 }
 
 /// `rt/zed/left/image` → `/zed/left/image`; other DDS names are kept as they are.

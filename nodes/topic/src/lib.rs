@@ -3,7 +3,6 @@
 
 use anyhow::Context as _;
 use plantstereo_msgs::RosMessage;
-use serde_json::Value;
 
 /// Calls `$body` with `$M` bound to the message type named `$name` (`pkg/msg/Type` or `pkg/Type`).
 #[macro_export]
@@ -87,32 +86,21 @@ macro_rules! with_message_type {
     }};
 }
 
-/// Parses a message from YAML (or JSON) text; fields left out keep their default values, as with
-/// `ros2 topic pub`. Unknown or mistyped fields are errors naming the field.
-pub fn message_from_text<M: RosMessage + Default>(text: &str) -> anyhow::Result<M> {
-    let given: Value = if text.trim().is_empty() {
-        Value::Object(Default::default())
-    } else {
-        serde_yaml::from_str(text).with_context(|| format!("message text is not YAML: {text}"))?
-    };
-    let mut value = serde_json::to_value(M::default())?;
-    merge(&mut value, given, M::DEF.type_name)?;
-    serde_json::from_value(value).with_context(|| format!("message text does not fit {}", M::DEF.type_name))
-}
-
-fn merge(base: &mut Value, given: Value, path: &str) -> anyhow::Result<()> {
-    match (base, given) {
-        (Value::Object(base), Value::Object(given)) => {
-            for (key, value) in given {
-                let slot = base
-                    .get_mut(&key)
-                    .with_context(|| format!("{path} has no field '{key}'"))?;
-                merge(slot, value, &format!("{path}.{key}"))?;
-            }
-        }
-        (slot, value) => *slot = value,
-    }
-    Ok(())
+/// Parses a message from YAML (or JSON) text; fields left out keep their default values (the msgs types
+/// are `serde(default)`), as with `ros2 topic pub`. Unknown or mistyped fields are errors naming the field.
+pub fn message_from_text<M: RosMessage>(text: &str) -> anyhow::Result<M> {
+    let text = if text.trim().is_empty() { "{}" } else { text };
+    // Through a JSON value: serde_yaml cannot feed `uint8[]` (serde_bytes) fields directly.
+    let value: serde_json::Value =
+        serde_yaml::from_str(text).with_context(|| format!("message text is not YAML: {text}"))?;
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        anyhow::anyhow!(
+            "message text does not fit {}: {}: {}",
+            M::DEF.type_name,
+            e.path(),
+            e.inner()
+        )
+    })
 }
 
 /// One message as a single JSON line (what `topic echo` prints).
@@ -142,7 +130,7 @@ mod tests {
     fn unknown_fields_and_types_are_named() {
         let err = message_from_text::<Image>("{header: {frame: x}}").unwrap_err();
         assert!(
-            format!("{err:#}").contains("sensor_msgs/msg/Image.header has no field 'frame'"),
+            format!("{err:#}").contains("sensor_msgs/msg/Image: header.frame: unknown field `frame`"),
             "{err:#}"
         );
         let err = message_from_text::<Image>("{width: wide}").unwrap_err();

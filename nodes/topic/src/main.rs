@@ -127,7 +127,7 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
     }
 }
 
-async fn publish<M: RosMessage + Default>(
+async fn publish<M: RosMessage>(
     node: &mut RosNode,
     topic: &str,
     value: &str,
