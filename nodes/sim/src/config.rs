@@ -1,0 +1,401 @@
+//! The scene file: rig, scene and output settings, with the paper's own rig as defaults (ZED at HD2K
+//! rectified and cropped, Mech-Mind Pro S with its calibrated transform). YAML, every field optional.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Why a scene file cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("scene file {path}: {field}: {message}")]
+    Field {
+        path: String,
+        field: String,
+        message: String,
+    },
+}
+
+/// The plant presets, after the PlantStereo subsets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlantKind {
+    /// A rosette of broad leaves.
+    Spinach,
+    /// A taller stem with compound leaves of several leaflets.
+    Tomato,
+    /// Elliptic leaves alternating on a stem.
+    Pepper,
+    /// A few large lobed leaves on long petioles.
+    Pumpkin,
+}
+
+impl PlantKind {
+    pub const ALL: [PlantKind; 4] = [
+        PlantKind::Spinach,
+        PlantKind::Tomato,
+        PlantKind::Pepper,
+        PlantKind::Pumpkin,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            PlantKind::Spinach => "spinach",
+            PlantKind::Tomato => "tomato",
+            PlantKind::Pepper => "pepper",
+            PlantKind::Pumpkin => "pumpkin",
+        }
+    }
+}
+
+/// How the Mech-Mind camera marks pixels without depth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InvalidDepth {
+    Zero,
+    Nan,
+}
+
+/// The ZED stereo pair, rectified: one focal length, the HD2K principal point, a crop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ZedConfig {
+    /// Size of the published (cropped) images.
+    pub width: u32,
+    pub height: u32,
+    /// Rectified focal length (px) — the f of d = f·B/Z.
+    pub f: f64,
+    /// Principal point of the full HD2K (2208×1242) rectified image.
+    pub cx_full: f64,
+    pub cy_full: f64,
+    /// Baseline (m).
+    pub baseline: f64,
+    /// Top-left corner of the crop in the full image; unset centres the crop on what the Mech-Mind sees.
+    pub crop: Option<[u32; 2]>,
+    /// Samples per pixel along each axis for anti-aliasing (2 → 4 samples).
+    pub supersampling: u32,
+}
+
+impl Default for ZedConfig {
+    fn default() -> Self {
+        ZedConfig {
+            width: 1046,
+            height: 606,
+            f: 1384.4,
+            cx_full: 1093.5342,
+            cy_full: 606.4279,
+            baseline: 0.1216,
+            crop: None,
+            supersampling: 2,
+        }
+    }
+}
+
+/// The Mech-Mind Pro S structured-light camera and its pose relative to ZED-left.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MechConfig {
+    pub width: u32,
+    pub height: u32,
+    /// Intrinsics, row-major.
+    pub k: [f64; 9],
+    /// Rotation Mech → ZED-left, row-major (P_zed = R·P_mech + t).
+    pub r: [f64; 9],
+    /// Translation Mech → ZED-left in millimetres.
+    pub t_mm: [f64; 3],
+    /// Projector position in the Mech camera frame (mm); pixels it does not light have no depth.
+    pub projector_offset_mm: [f64; 3],
+    /// Depth noise σ (mm) at 0.6 m, growing with Z².
+    pub noise_mm_at_0_6m: f64,
+    /// Working range (m); depth outside is invalid.
+    pub min_range_m: f64,
+    pub max_range_m: f64,
+    pub invalid: InvalidDepth,
+}
+
+impl Default for MechConfig {
+    fn default() -> Self {
+        MechConfig {
+            width: 1920,
+            height: 1200,
+            k: [2734.9911, 0.0, 964.9017, 0.0, 2734.7569, 622.0475, 0.0, 0.0, 1.0],
+            r: [
+                0.99022184,
+                0.01741097,
+                -0.13840878,
+                -0.02072163,
+                0.99953165,
+                -0.0225139,
+                0.13795202,
+                0.02516189,
+                0.990118958,
+            ],
+            t_mm: [36.82, -54.59, -23.53],
+            projector_offset_mm: [-120.0, 0.0, 0.0],
+            noise_mm_at_0_6m: 0.05,
+            min_range_m: 0.5,
+            max_range_m: 1.0,
+            invalid: InvalidDepth::Zero,
+        }
+    }
+}
+
+/// Soil, pot and plant placement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SceneLayout {
+    pub plant: PlantKind,
+    /// Distance from ZED-left to the ground at the plant's base, along the view centre (m).
+    pub ground_distance_m: f64,
+    /// Angle between the ground normal and the viewing direction (degrees).
+    pub ground_tilt_deg: f64,
+    /// Height of the plant above the ground (m).
+    pub plant_height_m: f64,
+    pub pebbles: bool,
+    pub pot: bool,
+}
+
+impl Default for SceneLayout {
+    fn default() -> Self {
+        SceneLayout {
+            plant: PlantKind::Spinach,
+            ground_distance_m: 0.84,
+            ground_tilt_deg: 25.0,
+            plant_height_m: 0.17,
+            pebbles: true,
+            pot: false,
+        }
+    }
+}
+
+/// Light and sensor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImagingConfig {
+    /// Share of light that is ambient (0–1); the rest comes from `light_direction`.
+    pub ambient: f64,
+    /// Direction towards the light, in ZED-left coordinates (normalised).
+    pub light_direction: [f64; 3],
+    /// Sensor noise σ in grey levels (0–255).
+    pub noise_sigma: f64,
+    /// Gain of the right camera relative to the left.
+    pub right_gain: f64,
+}
+
+impl Default for ImagingConfig {
+    fn default() -> Self {
+        ImagingConfig {
+            ambient: 0.35,
+            light_direction: [0.3, -0.8, -0.5],
+            noise_sigma: 1.5,
+            right_gain: 0.985,
+        }
+    }
+}
+
+/// A sequence of frames: the plant turns on its base between frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FramesConfig {
+    pub count: u32,
+    pub rotation_deg_per_frame: f64,
+    pub rate_hz: f64,
+    /// Mech-Mind stamps lag the ZED's by this much (the cameras are not hardware-synchronised).
+    pub mech_delay_ms: f64,
+}
+
+impl Default for FramesConfig {
+    fn default() -> Self {
+        FramesConfig {
+            count: 10,
+            rotation_deg_per_frame: 3.0,
+            rate_hz: 15.0,
+            mech_delay_ms: 4.0,
+        }
+    }
+}
+
+/// A whole scene file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SceneConfig {
+    pub seed: u64,
+    pub zed: ZedConfig,
+    pub mech: MechConfig,
+    pub scene: SceneLayout,
+    pub imaging: ImagingConfig,
+    pub frames: FramesConfig,
+}
+
+impl SceneConfig {
+    /// Parses and validates a scene file; errors name the file and the field.
+    pub fn from_yaml(text: &str, path: &str) -> Result<Self, ConfigError> {
+        let field_error = |field: String, message: String| ConfigError::Field {
+            path: path.to_owned(),
+            field,
+            message,
+        };
+        let de = serde_yaml::Deserializer::from_str(text);
+        let config: SceneConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." || path == "?" {
+                "(top level)".into()
+            } else {
+                path
+            };
+            field_error(field, e.inner().to_string())
+        })?;
+        config
+            .validate()
+            .map_err(|(field, message)| field_error(field.to_owned(), message))?;
+        Ok(config)
+    }
+
+    /// Checks values serde cannot: sizes, positivity, that R is a rotation, ranges.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let positive = |field: &'static str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err((field, format!("must be > 0, got {v}")))
+            }
+        };
+        if self.zed.width == 0 || self.zed.height == 0 {
+            return Err((
+                "zed.width",
+                format!(
+                    "image size {}×{} must be non-zero",
+                    self.zed.width, self.zed.height
+                ),
+            ));
+        }
+        if !(1..=4).contains(&self.zed.supersampling) {
+            return Err((
+                "zed.supersampling",
+                format!("must be 1 to 4, got {}", self.zed.supersampling),
+            ));
+        }
+        if self.mech.width == 0 || self.mech.height == 0 {
+            return Err((
+                "mech.width",
+                format!(
+                    "image size {}×{} must be non-zero",
+                    self.mech.width, self.mech.height
+                ),
+            ));
+        }
+        positive("zed.f", self.zed.f)?;
+        positive("zed.baseline", self.zed.baseline)?;
+        positive("mech.k", self.mech.k[0])?;
+        positive("mech.k", self.mech.k[4])?;
+        let r = Matrix3::from_row_slice(&self.mech.r);
+        let deviation = (r.transpose() * r - Matrix3::identity()).abs().max();
+        if deviation > 1e-3 || r.determinant() < 0.0 {
+            return Err((
+                "mech.r",
+                format!(
+                    "is not a rotation matrix (|RᵀR − I| = {deviation:.2e}, det = {:.4})",
+                    r.determinant()
+                ),
+            ));
+        }
+        positive("scene.ground_distance_m", self.scene.ground_distance_m)?;
+        positive("scene.plant_height_m", self.scene.plant_height_m)?;
+        if self.scene.plant_height_m >= self.scene.ground_distance_m - 0.1 {
+            return Err((
+                "scene.plant_height_m",
+                format!(
+                    "{} m reaches the camera (ground at {} m)",
+                    self.scene.plant_height_m, self.scene.ground_distance_m
+                ),
+            ));
+        }
+        if !(0.0..80.0).contains(&self.scene.ground_tilt_deg) {
+            return Err((
+                "scene.ground_tilt_deg",
+                format!("must be in [0, 80), got {}", self.scene.ground_tilt_deg),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.imaging.ambient) {
+            return Err((
+                "imaging.ambient",
+                format!("must be in [0, 1], got {}", self.imaging.ambient),
+            ));
+        }
+        positive("imaging.right_gain", self.imaging.right_gain)?;
+        if Vector3::from(self.imaging.light_direction).norm() == 0.0 {
+            return Err(("imaging.light_direction", "must not be zero".into()));
+        }
+        positive("frames.rate_hz", self.frames.rate_hz)?;
+        if self.mech.min_range_m >= self.mech.max_range_m {
+            return Err((
+                "mech.min_range_m",
+                format!(
+                    "{} must be below max_range_m {}",
+                    self.mech.min_range_m, self.mech.max_range_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The pose of the Mech-Mind camera in ZED-left coordinates (P_zed = iso · P_mech), R orthonormalised.
+    pub fn mech_to_zed(&self) -> Isometry3<f64> {
+        let r = Rotation3::from_matrix(&Matrix3::from_row_slice(&self.mech.r));
+        let t = Vector3::from(self.mech.t_mm) * 1e-3;
+        Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_rotation_matrix(&r))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_rig() {
+        let c = SceneConfig::from_yaml("", "empty.yaml").unwrap();
+        assert_eq!(
+            (c.zed.width, c.zed.height, c.mech.width, c.mech.height),
+            (1046, 606, 1920, 1200)
+        );
+        let iso = c.mech_to_zed();
+        assert!((iso.translation.vector - Vector3::new(0.03682, -0.05459, -0.02353)).norm() < 1e-9);
+        let r = iso.rotation.to_rotation_matrix();
+        assert!((r.matrix()[(0, 2)] - -0.13840878).abs() < 1e-3);
+    }
+
+    #[test]
+    fn partial_files_override_defaults() {
+        let c = SceneConfig::from_yaml(
+            "seed: 9\nscene: {plant: pumpkin, pot: true}\nframes: {count: 3}\n",
+            "s.yaml",
+        )
+        .unwrap();
+        assert_eq!(
+            (c.seed, c.scene.plant, c.scene.pot, c.frames.count),
+            (9, PlantKind::Pumpkin, true, 3)
+        );
+        assert_eq!(c.zed, ZedConfig::default());
+    }
+
+    #[test]
+    fn bad_files_name_the_field() {
+        let cases = [
+            ("scene: {plant: cactus}", "scene.plant"),
+            ("zed: {widht: 3}", "zed"),
+            ("zed: {width: -3}", "zed.width"),
+            ("mech: {r: [1, 0, 0, 0, 1, 0, 0, 0, 2]}", "mech.r"),
+            ("mech: {r: [1, 0, 0]}", "mech.r"),
+            ("scene: {plant_height_m: 0.9}", "scene.plant_height_m"),
+            ("frames: {rate_hz: 0}", "frames.rate_hz"),
+            ("seed: [1, 2]", "seed"),
+            ("{]", "(top level)"),
+        ];
+        for (text, field) in cases {
+            let err = SceneConfig::from_yaml(text, "bad.yaml").unwrap_err().to_string();
+            assert!(
+                err.starts_with(&format!("scene file bad.yaml: {field}")),
+                "{text} → {err}"
+            );
+        }
+    }
+}

@@ -1,0 +1,338 @@
+//! A scene: the camera rig (ZED left/right, Mech-Mind and its projector), the soil plane with an optional
+//! pot, one plant, and the textures they are painted with; frames turn the plant about its base.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+use crate::config::SceneConfig;
+use crate::mesh::{Material, Mesh};
+use crate::noise::{fbm, value_noise, Texture};
+use crate::raster::Camera;
+use crate::rng::{hash64, Rng};
+
+/// Full HD2K image size the ZED crop is taken from.
+pub const ZED_FULL: (u32, u32) = (2208, 1242);
+
+/// The cameras, all in ZED-left (world) coordinates.
+#[derive(Debug, Clone)]
+pub struct Rig {
+    pub left: Camera,
+    pub right: Camera,
+    pub mech: Camera,
+    /// The Mech-Mind's structured-light projector: what it does not light has no depth.
+    pub projector: Camera,
+    pub focal: f64,
+    pub baseline: f64,
+    /// Top-left corner of the ZED crop in the full image.
+    pub crop: [u32; 2],
+    /// P_zed = mech_to_zed · P_mech.
+    pub mech_to_zed: Isometry3<f64>,
+}
+
+impl Rig {
+    pub fn new(config: &SceneConfig) -> Self {
+        let z = &config.zed;
+        let mech_to_zed = config.mech_to_zed();
+        let k = Matrix3::from_row_slice(&config.mech.k);
+        let crop = z.crop.unwrap_or_else(|| {
+            // Centre the crop on where the Mech-Mind's optical axis meets the scene.
+            let centre = mech_to_zed * Point3::new(0.0, 0.0, config.scene.ground_distance_m);
+            let u = z.f * centre.x / centre.z + z.cx_full - z.width as f64 / 2.0;
+            let v = z.f * centre.y / centre.z + z.cy_full - z.height as f64 / 2.0;
+            let clamp = |x: f64, max: u32| x.round().clamp(0.0, max.saturating_sub(1) as f64) as u32;
+            [
+                clamp(u, ZED_FULL.0 - z.width + 1),
+                clamp(v, ZED_FULL.1 - z.height + 1),
+            ]
+        });
+        let (cx, cy) = (z.cx_full - crop[0] as f64, z.cy_full - crop[1] as f64);
+        let zed = |offset: f64| Camera {
+            fx: z.f,
+            fy: z.f,
+            cx,
+            cy,
+            width: z.width as usize,
+            height: z.height as usize,
+            world_to_cam: Isometry3::translation(-offset, 0.0, 0.0),
+        };
+        let mech = Camera {
+            fx: k[(0, 0)],
+            fy: k[(1, 1)],
+            cx: k[(0, 2)],
+            cy: k[(1, 2)],
+            width: config.mech.width as usize,
+            height: config.mech.height as usize,
+            world_to_cam: mech_to_zed.inverse(),
+        };
+        // The projector sits beside the Mech-Mind camera and aims at the same working distance.
+        let from = Vector3::from(config.mech.projector_offset_mm) * 1e-3;
+        let target = Vector3::new(0.0, 0.0, config.scene.ground_distance_m);
+        let forward = (target - from).normalize();
+        let right = Vector3::y().cross(&forward).normalize();
+        let down = forward.cross(&right);
+        let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[right, down, forward]));
+        let projector_in_mech = Isometry3::from_parts(
+            Translation3::from(from),
+            UnitQuaternion::from_rotation_matrix(&rotation),
+        );
+        let projector = Camera {
+            fx: 1100.0,
+            fy: 1100.0,
+            cx: 640.0,
+            cy: 400.0,
+            width: 1280,
+            height: 800,
+            world_to_cam: (mech_to_zed * projector_in_mech).inverse(),
+        };
+        Rig {
+            left: zed(0.0),
+            right: zed(z.baseline),
+            mech,
+            projector,
+            focal: z.f,
+            baseline: z.baseline,
+            crop,
+            mech_to_zed,
+        }
+    }
+}
+
+/// The soil plane: a point on it (the plant's base) and an orthonormal frame with `up` towards the cameras.
+#[derive(Debug, Clone, Copy)]
+pub struct Ground {
+    pub base: Vector3<f64>,
+    pub up: Vector3<f64>,
+    pub e1: Vector3<f64>,
+    pub e2: Vector3<f64>,
+}
+
+impl Ground {
+    /// World coordinates of plant/ground-frame coordinates (x, y on the ground, z up).
+    pub fn to_world(&self, local: &Vector3<f64>) -> Vector3<f64> {
+        self.base + self.e1 * local.x + self.e2 * local.y + self.up * local.z
+    }
+
+    /// Signed height of a world point above the plane.
+    pub fn height_of(&self, world: &Vector3<f64>) -> f64 {
+        (world - self.base).dot(&self.up)
+    }
+}
+
+/// Everything needed to render any frame of the scene.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub config: SceneConfig,
+    pub rig: Rig,
+    pub ground: Ground,
+    /// Soil and pot, in world coordinates.
+    statics: Mesh,
+    /// The plant in its own frame (base at the origin, z up).
+    plant: Mesh,
+    /// Soil colour: 1024² texels of 1.2 mm.
+    pub soil: Texture,
+    /// Fine detail shared by every surface: 1024² texels of 0.35 mm (period 36 cm, beyond any disparity).
+    pub detail: Texture,
+    /// The plant's true height above the ground (m).
+    pub plant_height: f64,
+}
+
+pub const SOIL_TEXEL_M: f64 = 0.0012;
+pub const DETAIL_TEXEL_M: f64 = 0.00035;
+
+impl Scene {
+    pub fn build(config: &SceneConfig) -> Self {
+        let rig = Rig::new(config);
+        let rng = Rng::new(config.seed);
+        let layout = &config.scene;
+        // The ground meets the view centre at `ground_distance_m`, tilted so the top of the image is farther.
+        let c = &rig.left;
+        let centre_ray = Vector3::new(
+            (c.width as f64 / 2.0 - c.cx) / c.fx,
+            (c.height as f64 / 2.0 - c.cy) / c.fy,
+            1.0,
+        )
+        .normalize();
+        let base = centre_ray * layout.ground_distance_m;
+        let tilt = layout.ground_tilt_deg.to_radians();
+        let facing = -centre_ray;
+        let up = Rotation3::from_axis_angle(&Vector3::x_axis(), -tilt) * facing;
+        let e1 = (Vector3::x() - up * up.x).normalize();
+        let e2 = up.cross(&e1);
+        let ground = Ground { base, up, e1, e2 };
+
+        let mut statics = Mesh::default();
+        let half = 0.75;
+        statics.add_sheet(Material::Soil, 24, 24, |u, v| {
+            let (x, y) = ((u * 2.0 - 1.0) * half, (v * 2.0 - 1.0) * half);
+            (ground.to_world(&Vector3::new(x, y, 0.0)), [x as f32, y as f32])
+        });
+        let mut plant_base_height = 0.0;
+        if layout.pot {
+            let (radius, height) = (0.09, 0.07);
+            statics.add_sheet(Material::Pot, 48, 4, |u, v| {
+                let a = u * std::f64::consts::TAU;
+                let r = radius * (0.82 + 0.18 * v);
+                (
+                    ground.to_world(&Vector3::new(r * a.cos(), r * a.sin(), height * v)),
+                    [u as f32, v as f32],
+                )
+            });
+            statics.add_sheet(Material::Soil, 48, 6, |u, v| {
+                let a = u * std::f64::consts::TAU;
+                let r = radius * 0.97 * v;
+                let local = Vector3::new(r * a.cos(), r * a.sin(), height - 0.012);
+                (ground.to_world(&local), [local.x as f32, local.y as f32])
+            });
+            plant_base_height = height - 0.012;
+        }
+        // Solid textures follow the surfaces: soil in ground coordinates, so overwrite build positions.
+        for (tex, uv) in statics.tex_pos.iter_mut().zip(&statics.uvs) {
+            *tex = [uv[0], uv[1], 0.0];
+        }
+        let mut plant_rng = rng.fork(1);
+        let mut plant = crate::plants::build(
+            layout.plant,
+            layout.plant_height_m - plant_base_height,
+            &mut plant_rng,
+        );
+        for p in &mut plant.positions {
+            p.z += plant_base_height;
+        }
+        for t in &mut plant.tex_pos {
+            t[2] += plant_base_height as f32;
+        }
+        let plant_height = plant.positions.iter().map(|p| p.z).fold(f64::MIN, f64::max);
+
+        let soil_seed = rng.fork(2).next_u64();
+        let pebbles = layout.pebbles;
+        let soil = Texture::from_fn(1024, |x, y| {
+            soil_colour(
+                soil_seed,
+                x as f64 * SOIL_TEXEL_M,
+                y as f64 * SOIL_TEXEL_M,
+                pebbles,
+            )
+        });
+        let detail_seed = rng.fork(3).next_u64();
+        let detail = Texture::from_fn(1024, |x, y| {
+            // Energy down to the pixel scale (≈ 0.6 mm at the leaves): stereo needs it, as on real leaves.
+            let (u, v) = (x as f64 / 3.0, y as f64 / 3.0);
+            let fine = value_noise(detail_seed, u, v) * 0.45
+                + value_noise(detail_seed ^ 1, u * 2.1, v * 2.1) * 0.35
+                + fbm(detail_seed ^ 2, u / 3.0, v / 3.0, 2) * 0.2;
+            let n = fine as f32;
+            [n, n, n]
+        });
+        Scene {
+            config: config.clone(),
+            rig,
+            ground,
+            statics,
+            plant,
+            soil,
+            detail,
+            plant_height,
+        }
+    }
+
+    /// The scene's mesh at frame `index`: the plant turned by `rotation_deg_per_frame · index` about its base.
+    pub fn frame_mesh(&self, index: u32) -> Mesh {
+        let angle = (self.config.frames.rotation_deg_per_frame * index as f64).to_radians();
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), angle);
+        let mut plant = self.plant.clone();
+        for (p, n) in plant.positions.iter_mut().zip(plant.normals.iter_mut()) {
+            *p = self.ground.to_world(&(turn * *p));
+            let local_n = turn * *n;
+            *n = self.ground.e1 * local_n.x + self.ground.e2 * local_n.y + self.ground.up * local_n.z;
+        }
+        let mut mesh = self.statics.clone();
+        mesh.append(&plant);
+        mesh
+    }
+}
+
+/// Soil: brown with large and small variations, grain, and scattered pebbles; (x, y) in metres.
+fn soil_colour(seed: u64, x: f64, y: f64, pebbles: bool) -> [f32; 3] {
+    let large = fbm(seed, x / 0.05, y / 0.05, 3);
+    let medium = fbm(seed ^ 1, x / 0.008, y / 0.008, 3);
+    let grain = value_noise(seed ^ 2, x / 0.0015, y / 0.0015);
+    let shade = 0.55 + 0.35 * large + 0.25 * (medium - 0.5) + 0.3 * (grain - 0.5);
+    let mut colour = [0.42 * shade, 0.30 * shade, 0.20 * shade];
+    if pebbles {
+        let cell = 0.012;
+        let (cx, cy) = ((x / cell).floor(), (y / cell).floor());
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let (i, j) = (cx as i64 + dx, cy as i64 + dy);
+                let h = hash64(
+                    seed ^ 0xABCD
+                        ^ (i as u64).wrapping_mul(0x9E37_79B9)
+                        ^ (j as u64).wrapping_mul(0x85EB_CA6B_0000_0001),
+                );
+                if h % 100 >= 22 {
+                    continue;
+                }
+                let px = (i as f64 + ((h >> 8) & 0xFFFF) as f64 / 65536.0) * cell;
+                let py = (j as f64 + ((h >> 24) & 0xFFFF) as f64 / 65536.0) * cell;
+                let r = 0.0015 + 0.0035 * ((h >> 40) & 0xFF) as f64 / 255.0;
+                let d = ((x - px).powi(2) + (y - py).powi(2)).sqrt() / r;
+                if d < 1.0 {
+                    let tone = 0.28 + 0.3 * ((h >> 48) & 0xFF) as f64 / 255.0;
+                    let dome = (1.0 - d * d).sqrt() * 0.35 + 0.65;
+                    let grit = 0.85 + 0.3 * grain;
+                    let v = tone * dome * grit;
+                    colour = [v * 1.05, v, v * 0.85];
+                }
+            }
+        }
+    }
+    colour.map(|c| c as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rig_matches_the_papers_geometry() {
+        let scene = Scene::build(&SceneConfig::default());
+        let rig = &scene.rig;
+        // Plants at 0.65–0.85 m give disparities of ~200–260 px.
+        let d = |z: f64| rig.focal * rig.baseline / z;
+        assert!((d(0.65) - 259.0).abs() < 1.0 && (d(0.85) - 198.0).abs() < 1.0);
+        assert_eq!(rig.right.centre(), Vector3::new(0.1216, 0.0, 0.0));
+        // The crop lies inside the HD2K image and the Mech-Mind sees the crop centre.
+        assert!(rig.crop[0] + 1046 <= ZED_FULL.0 && rig.crop[1] + 606 <= ZED_FULL.1);
+        let (u, v, _) = rig.mech.project(&scene.ground.base).unwrap();
+        assert!(
+            (0.0..1920.0).contains(&u) && (0.0..1200.0).contains(&v),
+            "({u}, {v})"
+        );
+        assert!((scene.plant_height - 0.17).abs() < 1e-9);
+        assert!(scene.ground.up.z < 0.0, "ground faces the cameras");
+    }
+
+    #[test]
+    fn frames_turn_the_plant_but_not_the_soil() {
+        let scene = Scene::build(&SceneConfig::default());
+        let (a, b) = (scene.frame_mesh(0), scene.frame_mesh(5));
+        assert_eq!(a.positions.len(), b.positions.len());
+        let soil = a.materials.iter().position(|m| *m == Material::Soil).unwrap();
+        let leaf = a.triangles[a
+            .materials
+            .iter()
+            .position(|m| matches!(m, Material::Leaf(_)))
+            .unwrap()][0] as usize;
+        assert_eq!(
+            a.positions[a.triangles[soil][0] as usize],
+            b.positions[b.triangles[soil][0] as usize]
+        );
+        assert!((a.positions[leaf] - b.positions[leaf]).norm() > 1e-3);
+        let h = |m: &Mesh| {
+            m.positions[leaf..]
+                .iter()
+                .map(|p| scene.ground.height_of(p))
+                .fold(f64::MIN, f64::max)
+        };
+        assert!((h(&a) - h(&b)).abs() < 1e-9, "turning keeps the height");
+    }
+}
