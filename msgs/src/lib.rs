@@ -69,6 +69,11 @@ pub trait RosMessage:
 {
     /// Name and `.msg` text of this type.
     const DEF: &'static MsgDef;
+
+    /// [`Self::DEF`] reached through a value (handy in macros).
+    fn def_of(_: &Self) -> &'static MsgDef {
+        Self::DEF
+    }
 }
 
 /// Implements [`RosMessage`] for a struct: `ros_message!(Type, "pkg/msg/Type", TEXT, [DepTypes])`.

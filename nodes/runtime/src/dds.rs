@@ -243,6 +243,18 @@ impl RosNode {
     }
 }
 
+/// Publishing with errors that name the message type (ros2-client's carry the whole message back).
+pub trait Publish<M> {
+    fn send(&self, msg: M) -> anyhow::Result<()>;
+}
+
+impl<M: RosMessage> Publish<M> for Publisher<M> {
+    fn send(&self, msg: M) -> anyhow::Result<()> {
+        self.publish(msg)
+            .map_err(|e| anyhow::anyhow!("cannot publish a {}: {e}", M::DEF.type_name))
+    }
+}
+
 /// What one discovered writer offers (DDS discovery carries reliability and durability, not history).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct OfferedQos {

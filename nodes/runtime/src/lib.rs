@@ -12,7 +12,7 @@ pub mod shutdown;
 pub mod sync;
 
 pub use args::{parse_command_line, CommandLine, RosArgs};
-pub use dds::{DdsEnvironment, RosNode};
+pub use dds::{DdsEnvironment, Publish, RosNode};
 pub use params::Parameters;
 pub use sync::ApproximateTimeSync;
 

@@ -158,7 +158,7 @@ impl Default for SceneLayout {
     fn default() -> Self {
         SceneLayout {
             plant: PlantKind::Spinach,
-            ground_distance_m: 0.84,
+            ground_distance_m: 0.82,
             ground_tilt_deg: 25.0,
             plant_height_m: 0.17,
             pebbles: true,

@@ -6,6 +6,7 @@ pub mod mesh;
 pub mod noise;
 pub mod output;
 pub mod plants;
+pub mod produce;
 pub mod raster;
 pub mod render;
 pub mod rng;

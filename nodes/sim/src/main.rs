@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
-use plantstereo_sim::{output, render, Scene, SceneConfig};
+use plantstereo_bag::Compression;
+use plantstereo_sim::{output, produce, render, PlantKind, Scene, SceneConfig};
 
 #[derive(Parser)]
 #[command(name = "sim", about = "Synthetic plant scenes with exact ground truth")]
@@ -27,6 +28,43 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         frames: u32,
     },
+    /// Write a rosbag2 bag of the scene's frames (real driver topics and /sim ground truth).
+    Bag {
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Frames (default: the scene file's frames.count).
+        #[arg(long)]
+        frames: Option<u32>,
+        #[arg(long)]
+        zstd: bool,
+    },
+    /// Write a dataset in the PlantStereo layout (ROOT/<plant>/<split>/{left_view,right_view,disp,disp_high_acc}).
+    Dataset {
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Frames per plant (default: the scene file's frames.count).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Plants (subsets) to generate.
+        #[arg(long, value_delimiter = ',', default_value = "spinach,tomato,pepper,pumpkin")]
+        plants: Vec<String>,
+        /// Shares of training, validation and testing frames.
+        #[arg(long, value_delimiter = ',', default_value = "0.6,0.2,0.2")]
+        split: Vec<f64>,
+    },
+    /// Publish live on the real driver topics (ZED, Mech-Mind, /tf_static) and /sim ground truth, looping
+    /// over pre-rendered frames.
+    Live {
+        /// Frames to pre-render and cycle through (default: the scene file's frames.count).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Publishing rate (Hz; default: the scene file's frames.rate_hz).
+        #[arg(long)]
+        rate: Option<f64>,
+        /// Stop after publishing this many frame sets.
+        #[arg(long)]
+        count: Option<u64>,
+    },
 }
 
 fn load(path: &Option<PathBuf>) -> anyhow::Result<SceneConfig> {
@@ -41,8 +79,8 @@ fn load(path: &Option<PathBuf>) -> anyhow::Result<SceneConfig> {
 }
 
 fn main() -> anyhow::Result<()> {
-    let (cli, _ros) = plantstereo_runtime::init::<Cli>("sim");
-    let config = load(&cli.scene)?;
+    let (cli, ros) = plantstereo_runtime::init::<Cli>("sim");
+    let mut config = load(&cli.scene)?;
     match cli.command {
         Command::Render { out, frames } => {
             let started = Instant::now();
@@ -55,6 +93,113 @@ fn main() -> anyhow::Result<()> {
                 output::save_frame(&out.join(format!("{i:06}")), &set, &scene)?;
             }
         }
+        Command::Bag { out, frames, zstd } => {
+            config.frames.count = frames.unwrap_or(config.frames.count);
+            let compression = if zstd {
+                Compression::Zstd
+            } else {
+                Compression::None
+            };
+            let n = produce::write_bag(&config, &out, compression)?;
+            println!(
+                "wrote {n} messages ({} frames) to {}",
+                config.frames.count,
+                out.display()
+            );
+        }
+        Command::Dataset {
+            out,
+            frames,
+            plants,
+            split,
+        } => {
+            config.frames.count = frames.unwrap_or(config.frames.count);
+            let plants = plants
+                .iter()
+                .map(|p| {
+                    PlantKind::ALL.into_iter().find(|k| k.name() == p).ok_or_else(|| {
+                        anyhow::anyhow!("unknown plant '{p}': expected spinach, tomato, pepper or pumpkin")
+                    })
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let [train, validation, test] = split[..] else {
+                anyhow::bail!("--split needs three shares (training,validation,testing), got {split:?}");
+            };
+            anyhow::ensure!(
+                train >= 0.0 && validation >= 0.0 && test >= 0.0 && train + validation + test > 0.0,
+                "--split shares must be ≥ 0 and not all 0"
+            );
+            let n = produce::write_dataset(&config, &out, &plants, [train, validation, test])?;
+            println!("wrote {n} pairs to {}", out.display());
+        }
+        Command::Live { frames, rate, count } => {
+            config.frames.count = frames.unwrap_or(config.frames.count).max(1);
+            let rate = rate.unwrap_or(config.frames.rate_hz);
+            anyhow::ensure!(rate > 0.0, "--rate must be > 0");
+            tokio::runtime::Runtime::new()?.block_on(live(config, rate, count, ros))?;
+        }
     }
+    Ok(())
+}
+
+/// The live camera simulator: pre-renders the frames, then publishes them in a loop with fresh stamps.
+async fn live(
+    config: SceneConfig,
+    rate: f64,
+    count: Option<u64>,
+    ros: plantstereo_runtime::RosArgs,
+) -> anyhow::Result<()> {
+    use output::topics;
+    use plantstereo_msgs::builtin_interfaces::Time;
+    use plantstereo_runtime::{qos, Publish};
+
+    let mut node = plantstereo_runtime::RosNode::new("sim", &ros)?;
+    let scene = Scene::build(&config);
+    let indices: Vec<u32> = (0..config.frames.count).collect();
+    let bar = indicatif::ProgressBar::new(indices.len() as u64);
+    let frames = tokio::task::block_in_place(|| produce::render_frames(&scene, &indices, &bar));
+    bar.finish_and_clear();
+    let stream = qos::reliable(2);
+    let left = node.publisher(topics::LEFT_IMAGE, stream.clone())?;
+    let right = node.publisher(topics::RIGHT_IMAGE, stream.clone())?;
+    let left_info = node.publisher(topics::LEFT_INFO, stream.clone())?;
+    let right_info = node.publisher(topics::RIGHT_INFO, stream.clone())?;
+    let depth = node.publisher(topics::MECH_DEPTH, stream.clone())?;
+    let depth_info = node.publisher(topics::MECH_INFO, stream.clone())?;
+    let gt_disparity = node.publisher(topics::GT_DISPARITY, stream.clone())?;
+    let gt_depth = node.publisher(topics::GT_DEPTH, stream.clone())?;
+    let gt_labels = node.publisher(topics::GT_LABELS, stream.clone())?;
+    let tf = node.publisher(topics::TF_STATIC, qos::latched())?;
+    tf.send(output::tf_static(&scene, Time::now()))?;
+    tracing::info!(frames = frames.len(), rate, "publishing");
+    let mut ticker = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
+    let mut sent = 0u64;
+    let publish_loop = async {
+        while count.is_none_or(|n| sent < n) {
+            ticker.tick().await;
+            let set = &frames[(sent % frames.len() as u64) as usize];
+            let m = output::FrameMessages::new(&scene, set, Time::now());
+            let result = (|| {
+                left_info.send(m.left_info)?;
+                right_info.send(m.right_info)?;
+                left.send(m.left)?;
+                right.send(m.right)?;
+                depth_info.send(m.mech_info)?;
+                depth.send(m.mech_depth)?;
+                gt_disparity.send(m.gt_disparity)?;
+                gt_depth.send(m.gt_depth)?;
+                gt_labels.send(m.gt_labels)
+            })();
+            if let Err(e) = result {
+                tracing::warn!("a subscriber is not keeping up: {e}");
+            }
+            sent += 1;
+        }
+    };
+    tokio::select! {
+        _ = publish_loop => {}
+        _ = plantstereo_runtime::shutdown::signal() => {}
+    }
+    tracing::info!(sent, "stopped");
     Ok(())
 }

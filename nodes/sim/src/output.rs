@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::Context as _;
-use image::{GrayImage, ImageBuffer, Luma, RgbImage};
+use image::{GrayImage, ImageBuffer, Luma};
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::camera_model::PinholeCamera;
 use plantstereo_msgs::geometry_msgs::{Transform, TransformStamped};
@@ -193,7 +193,50 @@ pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Resul
     Ok(())
 }
 
-/// Checks that an RGB image and the truth share a size (used by writers that pair them).
-pub fn same_size(image: &RgbImage, frames: &FrameSet) -> bool {
-    image.width() as usize == frames.truth.width && image.height() as usize == frames.truth.height
+/// Shares of frames per split, in the order training, validation, testing.
+pub const SPLITS: [&str; 3] = ["training", "validation", "testing"];
+
+/// The split of frame `index` out of `count`, with `ratios` for training/validation/testing: contiguous
+/// blocks, so neighbouring (similar) frames stay in the same split.
+pub fn split_of(index: u32, count: u32, ratios: [f64; 3]) -> &'static str {
+    let total: f64 = ratios.iter().sum();
+    let train_end = (count as f64 * ratios[0] / total).round() as u32;
+    let validation_end = (count as f64 * (ratios[0] + ratios[1]) / total).round() as u32;
+    if index < train_end {
+        SPLITS[0]
+    } else if index < validation_end {
+        SPLITS[1]
+    } else {
+        SPLITS[2]
+    }
+}
+
+/// Writes frame set `frames` as entry `number` of `ROOT/<subset>/<split>/` in the PlantStereo layout:
+/// `left_view/`, `right_view/` (png), `disp_high_acc/` (float32 tiff, 0 = invalid), `disp/` (integer png),
+/// plus the simulator's `labels/` (png: 1 ground, 2 plant, 3 pot).
+pub fn write_dataset_entry(dir: &Path, number: u32, frames: &FrameSet) -> anyhow::Result<()> {
+    let name = format!("{number:06}");
+    for sub in ["left_view", "right_view", "disp", "disp_high_acc", "labels"] {
+        std::fs::create_dir_all(dir.join(sub))
+            .with_context(|| format!("cannot create {}", dir.join(sub).display()))?;
+    }
+    let t = &frames.truth;
+    let (w, h) = (t.width as u32, t.height as u32);
+    frames
+        .left
+        .save(dir.join("left_view").join(format!("{name}.png")))?;
+    frames
+        .right
+        .save(dir.join("right_view").join(format!("{name}.png")))?;
+    write_tiff_f32(
+        &dir.join("disp_high_acc").join(format!("{name}.tiff")),
+        w,
+        h,
+        &t.disparity,
+    )?;
+    write_integer_disparity(&dir.join("disp").join(format!("{name}.png")), w, h, &t.disparity)?;
+    GrayImage::from_raw(w, h, t.labels.clone())
+        .expect("size")
+        .save(dir.join("labels").join(format!("{name}.png")))?;
+    Ok(())
 }

@@ -1,0 +1,196 @@
+//! What the simulator writes: PlantStereo-layout datasets, rosbag2 bags and their messages, checked
+//! against the frames rendered in memory.
+
+use std::path::{Path, PathBuf};
+
+use plantstereo_bag::{BagReader, Compression};
+use plantstereo_msgs::camera_model::StereoCamera;
+use plantstereo_msgs::image_view::ImageView;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_msgs::tf2_msgs::TFMessage;
+use plantstereo_sim::output::topics;
+use plantstereo_sim::{produce, render, PlantKind, Scene, SceneConfig};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plantstereo-sim-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn read_tiff(path: &Path) -> Vec<f32> {
+    let mut decoder = tiff::decoder::Decoder::new(std::fs::File::open(path).unwrap()).unwrap();
+    match decoder.read_image().unwrap() {
+        tiff::decoder::DecodingResult::F32(v) => v,
+        other => panic!(
+            "{} is not float32: {:?}",
+            path.display(),
+            std::mem::discriminant(&other)
+        ),
+    }
+}
+
+#[test]
+fn dataset_has_the_plantstereo_layout_and_exact_values() {
+    let root = scratch("dataset");
+    let mut config = SceneConfig::default();
+    config.frames.count = 5;
+    let n = produce::write_dataset(
+        &config,
+        &root,
+        &[PlantKind::Spinach, PlantKind::Pepper],
+        [0.6, 0.2, 0.2],
+    )
+    .unwrap();
+    assert_eq!(n, 10);
+    for plant in ["spinach", "pepper"] {
+        for (split, count) in [("training", 3), ("validation", 1), ("testing", 1)] {
+            for (folder, ext) in [
+                ("left_view", "png"),
+                ("right_view", "png"),
+                ("disp", "png"),
+                ("disp_high_acc", "tiff"),
+            ] {
+                let files = std::fs::read_dir(root.join(plant).join(split).join(folder))
+                    .unwrap()
+                    .count();
+                assert_eq!(files, count, "{plant}/{split}/{folder}");
+                assert!(root
+                    .join(plant)
+                    .join(split)
+                    .join(folder)
+                    .join(format!("000000.{ext}"))
+                    .exists());
+            }
+        }
+    }
+    // The first pepper validation entry is frame 3 of the pepper scene (seed offset 1000).
+    let mut pepper = config.clone();
+    pepper.scene.plant = PlantKind::Pepper;
+    pepper.seed = config.seed + 1000;
+    let frames = render(&Scene::build(&pepper), 3);
+    let dir = root.join("pepper/validation");
+    assert_eq!(
+        read_tiff(&dir.join("disp_high_acc/000000.tiff")),
+        frames.truth.disparity
+    );
+    assert_eq!(
+        image::open(dir.join("left_view/000000.png")).unwrap().to_rgb8(),
+        frames.left
+    );
+    let disp = image::open(dir.join("disp/000000.png")).unwrap().into_luma16();
+    let max = frames.truth.disparity.iter().copied().fold(0.0, f32::max);
+    let k = frames.truth.disparity.iter().position(|d| *d == max).unwrap();
+    assert_eq!(
+        disp.as_raw()[k],
+        max.round() as u16,
+        "integer disparity of the nearest point ({max})"
+    );
+    let bits16 = image::open(dir.join("disp/000000.png"))
+        .unwrap()
+        .as_luma16()
+        .is_some();
+    assert_eq!(
+        bits16,
+        max.round() > 255.0,
+        "8-bit unless a disparity exceeds 255"
+    );
+    let truth = std::fs::read_to_string(dir.join("truth.csv")).unwrap();
+    assert!(
+        truth.starts_with("entry,frame,plant_height_m\n000000,3,0.170000"),
+        "{truth}"
+    );
+    assert!(std::fs::read_to_string(root.join("pepper/scene.yaml"))
+        .unwrap()
+        .contains("plant: pepper"));
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn bag_carries_driver_topics_and_truth() {
+    let dir = scratch("bag");
+    let mut config = SceneConfig::default();
+    config.frames.count = 3;
+    produce::write_bag(&config, &dir, Compression::Zstd).unwrap();
+    let bag = BagReader::open(&dir).unwrap();
+    let info = bag.info.clone().unwrap();
+    assert_eq!(info.message_count, 1 + 3 * 9);
+    let scene = Scene::build(&config);
+    let frame1 = render(&scene, 1);
+
+    let left: Vec<(u64, Image)> = bag.decoded(topics::LEFT_IMAGE).unwrap();
+    assert_eq!(left.len(), 3);
+    assert_eq!(left[1].0 - left[0].0, 66_666_666, "15 Hz stamps");
+    assert_eq!(
+        ImageView::new(&left[1].1).unwrap().to_rgb8().unwrap(),
+        frame1.left
+    );
+    let disparity: Vec<(u64, DisparityImage)> = bag.decoded(topics::GT_DISPARITY).unwrap();
+    let d = ImageView::new(&disparity[1].1.image).unwrap().to_f32().unwrap();
+    assert_eq!(d.as_raw(), &frame1.truth.disparity);
+    assert!((disparity[1].1.f - 1384.4).abs() < 1e-3 && (disparity[1].1.t - 0.1216).abs() < 1e-6);
+    assert!(disparity[1].1.min_disparity > 150.0 && disparity[1].1.max_disparity < 270.0);
+
+    let infos = |topic| bag.decoded::<CameraInfo>(topic).unwrap();
+    let rig =
+        StereoCamera::from_camera_infos(&infos(topics::LEFT_INFO)[0].1, &infos(topics::RIGHT_INFO)[0].1)
+            .unwrap();
+    assert!((rig.baseline() - 0.1216).abs() < 1e-9 && (rig.focal() - 1384.4).abs() < 1e-9);
+    let depth: Vec<(u64, Image)> = bag.decoded(topics::MECH_DEPTH).unwrap();
+    assert_eq!(depth[0].1.encoding, "32FC1");
+    assert_eq!((depth[0].1.width, depth[0].1.height), (1920, 1200));
+    assert_eq!(
+        depth[0].0 - left[0].0,
+        4_000_000,
+        "Mech-Mind stamps lag by mech_delay_ms"
+    );
+    let mm = ImageView::new(&depth[1].1).unwrap().to_f32().unwrap();
+    assert_eq!(mm.as_raw(), &frame1.mech_depth_mm);
+    let valid: Vec<f32> = mm.as_raw().iter().copied().filter(|v| *v > 0.0).collect();
+    assert!(
+        valid.len() > 1_000_000,
+        "most of the Mech-Mind image has depth: {}",
+        valid.len()
+    );
+    assert!(
+        valid.iter().all(|v| (500.0..=1000.0).contains(v)),
+        "millimetres within the working range"
+    );
+    let tf: Vec<(u64, TFMessage)> = bag.decoded(topics::TF_STATIC).unwrap();
+    let iso = tf[0].1.transforms[0].transform.to_isometry();
+    assert!(
+        (iso.to_homogeneous() - scene.rig.mech_to_zed.to_homogeneous())
+            .abs()
+            .max()
+            < 1e-12
+    );
+    let offered = &info
+        .topics_with_message_count
+        .iter()
+        .find(|t| t.topic_metadata.name == topics::TF_STATIC)
+        .unwrap();
+    assert!(
+        offered
+            .topic_metadata
+            .offered_qos_profiles
+            .contains("durability: 1"),
+        "/tf_static is latched"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn projector_shadows_and_occlusions_are_marked() {
+    let scene = Scene::build(&SceneConfig::default());
+    let frames = render(&scene, 0);
+    let t = &frames.truth;
+    let count = |v: &[bool]| v.iter().filter(|b| **b).count() as f64 / v.len() as f64;
+    let (right, mech) = (count(&t.visible_right), count(&t.visible_mech));
+    // Most of ZED-left is seen by the right camera and lit by the projector; leaves hide some soil.
+    assert!((0.75..0.995).contains(&right), "visible in right: {right}");
+    assert!((0.6..0.995).contains(&mech), "visible in Mech-Mind: {mech}");
+    let invalid_mm = frames.mech_depth_mm.iter().filter(|v| **v == 0.0).count();
+    assert!(invalid_mm > 10_000, "projector shadows leave holes: {invalid_mm}");
+    let plant = t.labels.iter().filter(|l| **l == 2).count() as f64 / t.labels.len() as f64;
+    assert!((0.12..0.9).contains(&plant), "plant share of the image: {plant}");
+}
