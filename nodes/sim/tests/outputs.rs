@@ -194,3 +194,45 @@ fn projector_shadows_and_occlusions_are_marked() {
     let plant = t.labels.iter().filter(|l| **l == 2).count() as f64 / t.labels.len() as f64;
     assert!((0.12..0.9).contains(&plant), "plant share of the image: {plant}");
 }
+
+#[test]
+fn bags_are_byte_identical_for_the_same_seed() {
+    let mut config = SceneConfig::default();
+    config.frames.count = 2;
+    // The bag's own name is inside it (metadata), so both are called `bag`, in different folders.
+    let (a, b) = (scratch("same-a"), scratch("same-b"));
+    produce::write_bag(&config, &a.join("bag"), Compression::None).unwrap();
+    produce::write_bag(&config, &b.join("bag"), Compression::None).unwrap();
+    let read = |dir: &Path| std::fs::read(dir.join("bag/bag_0.mcap")).unwrap();
+    assert!(read(&a) == read(&b), "same seed, different bag bytes");
+    assert_eq!(
+        std::fs::read(a.join("bag/metadata.yaml")).unwrap(),
+        std::fs::read(b.join("bag/metadata.yaml")).unwrap()
+    );
+    for dir in [a, b] {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
+
+#[test]
+fn pot_and_nan_invalid_depth_options() {
+    let mut config = SceneConfig::default();
+    config.scene.pot = true;
+    config.scene.plant = PlantKind::Tomato;
+    config.mech.invalid = plantstereo_sim::config::InvalidDepth::Nan;
+    let frames = render(&Scene::build(&config), 0);
+    assert!(frames.truth.labels.iter().any(|l| *l == 3), "the pot is visible");
+    assert!(
+        frames.mech_depth_mm.iter().any(|v| v.is_nan()),
+        "invalid depth is NaN"
+    );
+    assert!(!frames.mech_depth_mm.iter().any(|v| *v == 0.0), "and never 0");
+    assert!((frames.truth.plant_height - 0.17).abs() < 1e-9);
+}
+
+#[test]
+fn the_documented_scene_file_is_the_default() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper_rig.yaml");
+    let config = SceneConfig::from_yaml(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+    assert_eq!(config, SceneConfig::default());
+}

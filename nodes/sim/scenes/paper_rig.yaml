@@ -1,0 +1,40 @@
+# A scene file for `sim --scene FILE ...`: every field is optional; these are the defaults, the
+# PlantStereo rig (ZED at HD2K, rectified and cropped; Mech-Mind Pro S with its calibrated transform).
+seed: 0
+zed:
+  width: 1046              # published (cropped) image size
+  height: 606
+  f: 1384.4                # rectified focal length, px (the f of d = f·B/Z)
+  cx_full: 1093.5342       # principal point of the full 2208×1242 image
+  cy_full: 606.4279
+  baseline: 0.1216         # m; the right camera_info carries Tx = −f·B
+  crop: null               # [x, y] of the crop's top-left corner; null centres it on the Mech-Mind's view
+  supersampling: 2         # 2×2 samples per pixel (anti-aliasing)
+mech:
+  width: 1920
+  height: 1200
+  k: [2734.9911, 0, 964.9017, 0, 2734.7569, 622.0475, 0, 0, 1]
+  r: [0.99022184, 0.01741097, -0.13840878, -0.02072163, 0.99953165, -0.0225139, 0.13795202, 0.02516189, 0.990118958]
+  t_mm: [36.82, -54.59, -23.53]        # P_zed = R·P_mech + t
+  projector_offset_mm: [-120, 0, 0]    # unlit pixels (projector shadows) have no depth
+  noise_mm_at_0_6m: 0.05
+  min_range_m: 0.5
+  max_range_m: 1.0
+  invalid: zero                        # or nan
+scene:
+  plant: spinach           # spinach | tomato | pepper | pumpkin
+  ground_distance_m: 0.82  # ZED-left to the soil at the plant's base
+  ground_tilt_deg: 25
+  plant_height_m: 0.17
+  pebbles: true
+  pot: false
+imaging:
+  ambient: 0.35
+  light_direction: [0.3, -0.8, -0.5]
+  noise_sigma: 1.5         # grey levels
+  right_gain: 0.985
+frames:
+  count: 10
+  rotation_deg_per_frame: 3   # the plant turns on its base between frames
+  rate_hz: 15
+  mech_delay_ms: 4            # Mech-Mind stamps lag the ZED's
