@@ -221,12 +221,12 @@ fn pot_and_nan_invalid_depth_options() {
     config.scene.plant = PlantKind::Tomato;
     config.mech.invalid = plantstereo_sim::config::InvalidDepth::Nan;
     let frames = render(&Scene::build(&config), 0);
-    assert!(frames.truth.labels.iter().any(|l| *l == 3), "the pot is visible");
+    assert!(frames.truth.labels.contains(&3), "the pot is visible");
     assert!(
         frames.mech_depth_mm.iter().any(|v| v.is_nan()),
         "invalid depth is NaN"
     );
-    assert!(!frames.mech_depth_mm.iter().any(|v| *v == 0.0), "and never 0");
+    assert!(!frames.mech_depth_mm.contains(&0.0), "and never 0");
     assert!((frames.truth.plant_height - 0.17).abs() < 1e-9);
 }
 
