@@ -8,7 +8,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use plantstereo_bag::{BagReader, BagWriter, WriterOptions};
-use plantstereo_e2e::{bin, json_lines, loopback, play_bag, python, workspace, Guard};
+use plantstereo_e2e::{bin, heavy_dds_test, json_lines, loopback, play_bag, python, workspace, Guard};
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::Image;
 use plantstereo_msgs::std_msgs::Header;
@@ -99,6 +99,7 @@ fn gap_errors(a: &[(u64, u64)], b: &[(u64, u64)]) -> (i64, i64) {
 #[test]
 fn record_play_record_keeps_count_bytes_and_timing() {
     // A 15 Hz camera stream of 1046×606 rgb8 for 10 s, recorded live, played back and recorded again.
+    let _serial = heavy_dds_test();
     let source = scratch("source15");
     write_recording(&source, 150, 15.0, 1046, 606);
     let first = scratch("first");
@@ -130,6 +131,7 @@ fn record_play_record_keeps_count_bytes_and_timing() {
 
 #[test]
 fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
+    let _serial = heavy_dds_test();
     let source = scratch("source");
     write_recording(&source, 240, 40.0, 64, 64); // 12 kB frames: several 768 kB chunks in 6 s
     let cut = scratch("cut");

@@ -86,3 +86,10 @@ pub fn play_bag(domain: u16, dir: &std::path::Path, args: &[&str]) -> Child {
         .spawn()
         .expect("start bag play")
 }
+
+/// Serialises the heavy DDS tests of one test binary (megabyte images at camera rates): on a 2-core
+/// machine two of them at once starve each other's transport and lose samples that neither would alone.
+pub fn heavy_dds_test() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
