@@ -151,6 +151,17 @@ pub async fn play(node: &RosNode, options: &PlayOptions) -> anyhow::Result<u64> 
             break;
         }
     }
+    // Reliable subscribers may still be repairing the last samples (megabyte images take many
+    // fragments): stay until they acknowledge, or give up after a few seconds.
+    for (topic, writer) in &writers {
+        match tokio::time::timeout(Duration::from_secs(5), writer.async_wait_for_acknowledgments()).await {
+            Ok(Ok(true)) | Ok(Err(_)) => {}
+            Ok(Ok(false)) | Err(_) => tracing::warn!(
+                topic,
+                "a subscriber did not acknowledge the last messages within 5 s"
+            ),
+        }
+    }
     Ok(published)
 }
 

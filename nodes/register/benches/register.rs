@@ -10,12 +10,30 @@ fn main() {
     let scene = Scene::build(&SceneConfig::default());
     let frames = render(&scene, 0);
     let rig = &scene.rig;
-    let pin = |c: &plantstereo_sim::raster::Camera| Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height };
-    let reg = Registration::new(pin(&rig.mech), pin(&rig.left), rig.mech_to_zed, rig.focal, rig.baseline, 0.03);
+    let pin = |c: &plantstereo_sim::raster::Camera| Pinhole {
+        fx: c.fx,
+        fy: c.fy,
+        cx: c.cx,
+        cy: c.cy,
+        width: c.width,
+        height: c.height,
+    };
+    let reg = Registration::new(
+        pin(&rig.mech),
+        pin(&rig.left),
+        rig.mech_to_zed,
+        rig.focal,
+        rig.baseline,
+        0.03,
+    );
     let depth = DepthMetres {
         width: rig.mech.width,
         height: rig.mech.height,
-        data: frames.mech_depth_mm.iter().map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN }).collect(),
+        data: frames
+            .mech_depth_mm
+            .iter()
+            .map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN })
+            .collect(),
     };
     let time = |mode: Mode| {
         let mut ms: Vec<f64> = (0..15)

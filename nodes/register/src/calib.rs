@@ -37,16 +37,29 @@ pub fn average(transforms: &[Isometry3<f64>]) -> Option<(Isometry3<f64>, Spread)
     let first = transforms.first()?;
     let mut mean = first.rotation;
     for _ in 0..50 {
-        let step: Vector3<f64> =
-            transforms.iter().map(|t| (mean.inverse() * t.rotation).scaled_axis()).sum::<Vector3<f64>>() / transforms.len() as f64;
+        let step: Vector3<f64> = transforms
+            .iter()
+            .map(|t| (mean.inverse() * t.rotation).scaled_axis())
+            .sum::<Vector3<f64>>()
+            / transforms.len() as f64;
         mean *= UnitQuaternion::from_scaled_axis(step);
         if step.norm() < 1e-15 {
             break;
         }
     }
-    let t_mean = transforms.iter().map(|t| t.translation.vector).sum::<Vector3<f64>>() / transforms.len() as f64;
-    let angles: Vec<f64> = transforms.iter().map(|t| mean.angle_to(&t.rotation).to_degrees()).collect();
-    let dists: Vec<f64> = transforms.iter().map(|t| (t.translation.vector - t_mean).norm() * 1e3).collect();
+    let t_mean = transforms
+        .iter()
+        .map(|t| t.translation.vector)
+        .sum::<Vector3<f64>>()
+        / transforms.len() as f64;
+    let angles: Vec<f64> = transforms
+        .iter()
+        .map(|t| mean.angle_to(&t.rotation).to_degrees())
+        .collect();
+    let dists: Vec<f64> = transforms
+        .iter()
+        .map(|t| (t.translation.vector - t_mean).norm() * 1e3)
+        .collect();
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     let spread = Spread {
         count: transforms.len(),
@@ -100,15 +113,23 @@ pub struct CalibrationError {
 
 impl CalibrationFile {
     pub fn parse(text: &str, path: &str) -> Result<Self, CalibrationError> {
-        let err = |field: String, message: String| CalibrationError { path: path.to_owned(), field, message };
-        let file: CalibrationFile = serde_path_to_error::deserialize(serde_yaml::Deserializer::from_str(text))
-            .map_err(|e| err(e.path().to_string(), e.inner().to_string()))?;
+        let err = |field: String, message: String| CalibrationError {
+            path: path.to_owned(),
+            field,
+            message,
+        };
+        let file: CalibrationFile =
+            serde_path_to_error::deserialize(serde_yaml::Deserializer::from_str(text))
+                .map_err(|e| err(e.path().to_string(), e.inner().to_string()))?;
         let r = Matrix3::from_row_slice(&file.mech_to_zed_left.rotation);
         let deviation = (r.transpose() * r - Matrix3::identity()).abs().max();
         if deviation > 1e-3 || r.determinant() < 0.0 {
             return Err(err(
                 "mech_to_zed_left.rotation".into(),
-                format!("is not a rotation (|RᵀR − I| = {deviation:.1e}, det = {:.4})", r.determinant()),
+                format!(
+                    "is not a rotation (|RᵀR − I| = {deviation:.1e}, det = {:.4})",
+                    r.determinant()
+                ),
             ));
         }
         Ok(file)
@@ -121,13 +142,23 @@ impl CalibrationFile {
             *v = r.matrix()[(k / 3, k % 3)];
         }
         let t = iso.translation.vector;
-        CalibrationFile { mech_to_zed_left: Extrinsic { rotation, translation_m: [t.x, t.y, t.z] }, depth_camera: None, spread }
+        CalibrationFile {
+            mech_to_zed_left: Extrinsic {
+                rotation,
+                translation_m: [t.x, t.y, t.z],
+            },
+            depth_camera: None,
+            spread,
+        }
     }
 
     /// The extrinsic as an isometry (rotation re-orthonormalised).
     pub fn transform(&self) -> Isometry3<f64> {
         let r = Rotation3::from_matrix(&Matrix3::from_row_slice(&self.mech_to_zed_left.rotation));
-        Isometry3::from_parts(Translation3::from(Vector3::from(self.mech_to_zed_left.translation_m)), UnitQuaternion::from_rotation_matrix(&r))
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(self.mech_to_zed_left.translation_m)),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
     }
 
     /// The file's text, with a header saying what it is.
@@ -159,7 +190,11 @@ pub fn reprojection_errors(
         .iter()
         .map(|c| {
             let [u, v] = c.depth_px;
-            let p_mech = Point3::new((u - k_depth[(0, 2)]) / k_depth[(0, 0)] * c.depth_m, (v - k_depth[(1, 2)]) / k_depth[(1, 1)] * c.depth_m, c.depth_m);
+            let p_mech = Point3::new(
+                (u - k_depth[(0, 2)]) / k_depth[(0, 0)] * c.depth_m,
+                (v - k_depth[(1, 2)]) / k_depth[(1, 1)] * c.depth_m,
+                c.depth_m,
+            );
             let p = mech_to_zed * p_mech;
             let x = k_zed[(0, 0)] * p.x / p.z + k_zed[(0, 2)];
             let y = k_zed[(1, 1)] * p.y / p.z + k_zed[(1, 2)];
@@ -173,17 +208,35 @@ mod tests {
     use super::*;
 
     fn pose(axis: Vector3<f64>, angle_deg: f64, t: [f64; 3]) -> BoardPose {
-        BoardPose { rotation: Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle_deg.to_radians()), translation: Vector3::from(t) }
+        BoardPose {
+            rotation: Rotation3::from_axis_angle(
+                &nalgebra::Unit::new_normalize(axis),
+                angle_deg.to_radians(),
+            ),
+            translation: Vector3::from(t),
+        }
     }
 
     #[test]
     fn equation_one_recovers_the_relative_pose() {
-        let truth = Isometry3::new(Vector3::new(0.03682, -0.05459, -0.02353), Vector3::new(0.02, -0.139, 0.019));
-        for board in [pose(Vector3::new(1.0, 0.2, 0.0), 30.0, [0.1, -0.05, 0.7]), pose(Vector3::new(0.0, 1.0, 0.3), -20.0, [-0.1, 0.0, 0.9])] {
+        let truth = Isometry3::new(
+            Vector3::new(0.03682, -0.05459, -0.02353),
+            Vector3::new(0.02, -0.139, 0.019),
+        );
+        for board in [
+            pose(Vector3::new(1.0, 0.2, 0.0), 30.0, [0.1, -0.05, 0.7]),
+            pose(Vector3::new(0.0, 1.0, 0.3), -20.0, [-0.1, 0.0, 0.9]),
+        ] {
             // The Mech-Mind's pose w.r.t. the board follows from the ZED's and the truth.
-            let board_to_zed = Isometry3::from_parts(Translation3::from(board.translation), UnitQuaternion::from_rotation_matrix(&board.rotation));
+            let board_to_zed = Isometry3::from_parts(
+                Translation3::from(board.translation),
+                UnitQuaternion::from_rotation_matrix(&board.rotation),
+            );
             let board_to_mech = truth.inverse() * board_to_zed;
-            let mech = BoardPose { rotation: board_to_mech.rotation.to_rotation_matrix(), translation: board_to_mech.translation.vector };
+            let mech = BoardPose {
+                rotation: board_to_mech.rotation.to_rotation_matrix(),
+                translation: board_to_mech.translation.vector,
+            };
             let got = mech_to_zed(&board, &mech);
             assert!((got.to_homogeneous() - truth.to_homogeneous()).abs().max() < 1e-12);
         }
@@ -194,24 +247,39 @@ mod tests {
         let truth = Isometry3::new(Vector3::new(0.037, -0.055, -0.024), Vector3::new(0.0, 1.2, 0.0));
         let mut seed = 1u64;
         let mut noise = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         let samples: Vec<Isometry3<f64>> = (0..12)
             .map(|_| {
                 let dr = UnitQuaternion::from_scaled_axis(Vector3::new(noise(), noise(), noise()) * 0.02);
                 let dt = Vector3::new(noise(), noise(), noise()) * 0.002;
-                Isometry3::from_parts(Translation3::from(truth.translation.vector + dt), dr * truth.rotation)
+                Isometry3::from_parts(
+                    Translation3::from(truth.translation.vector + dt),
+                    dr * truth.rotation,
+                )
             })
             .collect();
         let (mean, spread) = average(&samples).unwrap();
         assert!(mean.rotation.angle_to(&truth.rotation).to_degrees() < 0.3);
         assert!((mean.translation.vector - truth.translation.vector).norm() < 0.001);
         assert_eq!(spread.count, 12);
-        assert!(spread.rotation_rms_deg > 0.1 && spread.rotation_rms_deg < 1.0, "{spread:?}");
-        assert!(spread.translation_rms_mm > 0.2 && spread.translation_rms_mm < 2.0, "{spread:?}");
+        assert!(
+            spread.rotation_rms_deg > 0.1 && spread.rotation_rms_deg < 1.0,
+            "{spread:?}"
+        );
+        assert!(
+            spread.translation_rms_mm > 0.2 && spread.translation_rms_mm < 2.0,
+            "{spread:?}"
+        );
         // The element-wise mean of rotation matrices is not a rotation; ours is.
-        let elementwise: Matrix3<f64> = samples.iter().map(|s| *s.rotation.to_rotation_matrix().matrix()).sum::<Matrix3<f64>>() / 12.0;
+        let elementwise: Matrix3<f64> = samples
+            .iter()
+            .map(|s| *s.rotation.to_rotation_matrix().matrix())
+            .sum::<Matrix3<f64>>()
+            / 12.0;
         assert!((elementwise.determinant() - 1.0).abs() > 1e-6);
         let r = mean.rotation.to_rotation_matrix();
         assert!((r.matrix().determinant() - 1.0).abs() < 1e-12);
@@ -222,29 +290,58 @@ mod tests {
 
     #[test]
     fn calibration_file_round_trip_and_errors() {
-        let iso = Isometry3::new(Vector3::new(0.03682, -0.05459, -0.02353), Vector3::new(0.02, -0.139, 0.019));
+        let iso = Isometry3::new(
+            Vector3::new(0.03682, -0.05459, -0.02353),
+            Vector3::new(0.02, -0.139, 0.019),
+        );
         let text = CalibrationFile::from_transform(&iso, None).to_yaml();
         let back = CalibrationFile::parse(&text, "calib.yaml").unwrap().transform();
         assert!((back.to_homogeneous() - iso.to_homogeneous()).abs().max() < 1e-12);
-        let err = CalibrationFile::parse("mech_to_zed_left: {rotation: [1,0,0,0,1,0,0,0,3], translation_m: [0,0,0]}", "c.yaml").unwrap_err();
-        assert!(err.to_string().contains("c.yaml: mech_to_zed_left.rotation: is not a rotation"), "{err}");
-        let err = CalibrationFile::parse("mech_to_zed_left: {rotation: [1,0,0], translation_m: [0,0,0]}", "c.yaml").unwrap_err();
+        let err = CalibrationFile::parse(
+            "mech_to_zed_left: {rotation: [1,0,0,0,1,0,0,0,3], translation_m: [0,0,0]}",
+            "c.yaml",
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("c.yaml: mech_to_zed_left.rotation: is not a rotation"),
+            "{err}"
+        );
+        let err = CalibrationFile::parse(
+            "mech_to_zed_left: {rotation: [1,0,0], translation_m: [0,0,0]}",
+            "c.yaml",
+        )
+        .unwrap_err();
         assert!(err.to_string().contains("mech_to_zed_left.rotation"), "{err}");
-        assert!(CalibrationFile::parse("{}", "c.yaml").unwrap_err().to_string().contains("mech_to_zed_left"));
+        assert!(CalibrationFile::parse("{}", "c.yaml")
+            .unwrap_err()
+            .to_string()
+            .contains("mech_to_zed_left"));
     }
 
     #[test]
     fn reprojection_error_of_exact_and_shifted_points() {
         let k_depth = Matrix3::new(2734.99, 0.0, 964.9, 0.0, 2734.76, 622.05, 0.0, 0.0, 1.0);
         let k_zed = Matrix3::new(1384.4, 0.0, 600.0, 0.0, 1384.4, 300.0, 0.0, 0.0, 1.0);
-        let iso = Isometry3::new(Vector3::new(0.03682, -0.05459, -0.02353), Vector3::new(0.02, -0.139, 0.019));
+        let iso = Isometry3::new(
+            Vector3::new(0.03682, -0.05459, -0.02353),
+            Vector3::new(0.02, -0.139, 0.019),
+        );
         let exact = |u: f64, v: f64, z: f64| {
             let p = iso * Point3::new((u - 964.9) / 2734.99 * z, (v - 622.05) / 2734.76 * z, z);
             [1384.4 * p.x / p.z + 600.0, 1384.4 * p.y / p.z + 300.0]
         };
         let mut points = vec![
-            Correspondence { depth_px: [900.0, 600.0], depth_m: 0.75, zed_px: exact(900.0, 600.0, 0.75) },
-            Correspondence { depth_px: [1200.0, 300.0], depth_m: 0.7, zed_px: exact(1200.0, 300.0, 0.7) },
+            Correspondence {
+                depth_px: [900.0, 600.0],
+                depth_m: 0.75,
+                zed_px: exact(900.0, 600.0, 0.75),
+            },
+            Correspondence {
+                depth_px: [1200.0, 300.0],
+                depth_m: 0.7,
+                zed_px: exact(1200.0, 300.0, 0.7),
+            },
         ];
         points[1].zed_px[0] += 0.6;
         points[1].zed_px[1] -= 0.8;

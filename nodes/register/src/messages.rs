@@ -11,7 +11,14 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 use crate::register::{Pinhole, Registered, Registration};
 
 fn pinhole(camera: &PinholeCamera) -> Pinhole {
-    Pinhole { fx: camera.fx(), fy: camera.fy(), cx: camera.cx(), cy: camera.cy(), width: camera.width as usize, height: camera.height as usize }
+    Pinhole {
+        fx: camera.fx(),
+        fy: camera.fy(),
+        cx: camera.cx(),
+        cy: camera.cy(),
+        width: camera.width as usize,
+        height: camera.height as usize,
+    }
 }
 
 /// A registration for these camera_infos: the depth camera's K (its P when rectified), the ZED-left
@@ -25,7 +32,14 @@ pub fn registration_from_infos(
 ) -> Result<Registration, CameraError> {
     let depth_camera = PinholeCamera::from_camera_info(depth)?;
     let stereo = StereoCamera::from_camera_infos(left, right)?;
-    Ok(Registration::new(pinhole(&depth_camera), pinhole(&stereo.left), mech_to_zed, stereo.focal(), stereo.baseline(), max_jump))
+    Ok(Registration::new(
+        pinhole(&depth_camera),
+        pinhole(&stereo.left),
+        mech_to_zed,
+        stereo.focal(),
+        stereo.baseline(),
+        max_jump,
+    ))
 }
 
 /// The outputs of one registered frame.
@@ -50,7 +64,11 @@ pub fn to_messages(
     let fb = reg.focal * reg.baseline;
     let min_disparity = (fb / depth_range.1) as f32;
     let max_disparity = (fb / depth_range.0) as f32;
-    let values: Vec<f32> = out.disparity.iter().map(|d| if d.is_finite() { *d } else { invalid }).collect();
+    let values: Vec<f32> = out
+        .disparity
+        .iter()
+        .map(|d| if d.is_finite() { *d } else { invalid })
+        .collect();
     let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
     for (k, d) in out.disparity.iter().enumerate() {
         if d.is_finite() {
@@ -61,7 +79,13 @@ pub fn to_messages(
     let valid_window = if x0 == u32::MAX {
         RegionOfInterest::default()
     } else {
-        RegionOfInterest { x_offset: x0, y_offset: y0, width: x1 - x0 + 1, height: y1 - y0 + 1, do_rectify: false }
+        RegionOfInterest {
+            x_offset: x0,
+            y_offset: y0,
+            width: x1 - x0 + 1,
+            height: y1 - y0 + 1,
+            do_rectify: false,
+        }
     };
     let image = FloatImage::from_raw(w, h, values).expect("size");
     let depth = FloatImage::from_raw(w, h, out.depth.clone()).expect("size");

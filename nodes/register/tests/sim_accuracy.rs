@@ -6,7 +6,14 @@ use plantstereo_sim::raster::Camera;
 use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
 
 fn pinhole(c: &Camera) -> Pinhole {
-    Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height }
+    Pinhole {
+        fx: c.fx,
+        fy: c.fy,
+        cx: c.cx,
+        cy: c.cy,
+        width: c.width,
+        height: c.height,
+    }
 }
 
 /// (EPE px, density) of `mode` on frame 0 of a scene with `plant`.
@@ -16,11 +23,22 @@ fn score(plant: PlantKind, mode: Mode) -> (f64, f64) {
     let scene = Scene::build(&config);
     let frames = render(&scene, 0);
     let rig = &scene.rig;
-    let reg = Registration::new(pinhole(&rig.mech), pinhole(&rig.left), rig.mech_to_zed, rig.focal, rig.baseline, 0.03);
+    let reg = Registration::new(
+        pinhole(&rig.mech),
+        pinhole(&rig.left),
+        rig.mech_to_zed,
+        rig.focal,
+        rig.baseline,
+        0.03,
+    );
     let depth = DepthMetres {
         width: rig.mech.width,
         height: rig.mech.height,
-        data: frames.mech_depth_mm.iter().map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN }).collect(),
+        data: frames
+            .mech_depth_mm
+            .iter()
+            .map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN })
+            .collect(),
     };
     let out = reg.register(&depth, mode).unwrap();
     let t = &frames.truth;
@@ -54,6 +72,9 @@ fn mesh_registration_is_dense_and_subpixel_exact() {
         assert!(density >= 0.95, "{plant:?}: mesh density {density}");
         // The Mech-Mind samples ~3.7× denser than ZED-left pixels, so nearest leaves few holes here, but it
         // rounds positions to whole pixels: the mesh's sub-pixel interpolation is more accurate.
-        assert!(epe < nearest_epe, "{plant:?}: mesh {epe} vs nearest {nearest_epe}");
+        assert!(
+            epe < nearest_epe,
+            "{plant:?}: mesh {epe} vs nearest {nearest_epe}"
+        );
     }
 }

@@ -15,6 +15,9 @@ use crate::names::NameResolver;
 use crate::params::Parameters;
 use crate::raw::{RawCdr, RawCdrAdapter, RawReader, RawWriter};
 
+/// Socket receive buffer requested for DDS: room for a few full-size Mech-Mind depth images.
+pub const RECEIVE_BUFFER_BYTES: usize = 32 * 1024 * 1024;
+
 /// DDS settings read from the ROS 2 environment variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct DdsEnvironment {
@@ -55,7 +58,10 @@ impl DdsEnvironment {
 
     /// A ros2-client context for these settings.
     pub fn context(&self) -> anyhow::Result<Context> {
-        let mut builder = DomainParticipantBuilder::new(self.domain_id);
+        // Depth images are ~9 MB: a receive buffer smaller than one sample loses fragments faster than
+        // DDS repairs them. The kernel caps this at net.core.rmem_max (see README).
+        let mut builder =
+            DomainParticipantBuilder::new(self.domain_id).socket_receive_buffer_size(RECEIVE_BUFFER_BYTES);
         if self.localhost_only {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
@@ -183,6 +189,36 @@ impl RosNode {
             .map_err(|e| anyhow::anyhow!("cannot subscribe to '{resolved}': {e:?}"))?;
         tracing::debug!(topic = %resolved, r#type = M::DEF.type_name, "subscribed");
         Ok(sub)
+    }
+
+    /// Waits until `name` has a publisher, then subscribes with the QoS that matches all its publishers
+    /// best: reliable when every one is reliable (large messages such as depth images then arrive whole
+    /// rather than lost to a dropped fragment), best effort otherwise; keep last `depth`.
+    pub async fn subscribe_matching<M: RosMessage>(
+        &mut self,
+        name: &str,
+        depth: usize,
+    ) -> anyhow::Result<Subscription<M>> {
+        let mut waited = 0u32;
+        let writers = loop {
+            let writers = self.offered_qos(name)?;
+            if !writers.is_empty() {
+                break writers;
+            }
+            if waited.is_multiple_of(50) {
+                tracing::info!(topic = %self.resolve(name)?, "waiting for a publisher");
+            }
+            waited += 1;
+            tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        };
+        let reliable = writers.iter().all(|w| w.reliable);
+        let qos = if reliable {
+            crate::qos::reliable(depth)
+        } else {
+            crate::qos::sensor_data().history(ros2_client::qos::History::KeepLast { depth })
+        };
+        tracing::info!(topic = %self.resolve(name)?, reliable, "subscribing");
+        self.subscribe(name, qos)
     }
 
     /// Advertises `name` (resolved and remapped) with `qos`.

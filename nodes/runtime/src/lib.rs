@@ -10,11 +10,13 @@ pub mod qos;
 pub mod raw;
 pub mod shutdown;
 pub mod sync;
+pub mod throttle;
 
 pub use args::{parse_command_line, CommandLine, RosArgs};
 pub use dds::{DdsEnvironment, Publish, RosNode};
 pub use params::Parameters;
 pub use sync::ApproximateTimeSync;
+pub use throttle::Throttle;
 
 /// Parses the process command line: the node's own flags with clap (`C`), ROS arguments with rcl's rules,
 /// and sets up logging for `node`. Exits with a usage message on bad arguments, as clap does.

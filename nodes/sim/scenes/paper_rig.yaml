@@ -38,3 +38,4 @@ frames:
   rotation_deg_per_frame: 3   # the plant turns on its base between frames
   rate_hz: 15
   mech_delay_ms: 4            # Mech-Mind stamps lag the ZED's
+  mech_every: 5               # the Mech-Mind captures every 5th ZED frame (3 Hz)

@@ -201,6 +201,8 @@ pub struct FramesConfig {
     pub rate_hz: f64,
     /// Mech-Mind stamps lag the ZED's by this much (the cameras are not hardware-synchronised).
     pub mech_delay_ms: f64,
+    /// The Mech-Mind captures every n-th ZED frame (structured light takes a few frames' time: 5 → 3 Hz).
+    pub mech_every: u32,
 }
 
 impl Default for FramesConfig {
@@ -210,6 +212,7 @@ impl Default for FramesConfig {
             rotation_deg_per_frame: 3.0,
             rate_hz: 15.0,
             mech_delay_ms: 4.0,
+            mech_every: 5,
         }
     }
 }
@@ -326,6 +329,9 @@ impl SceneConfig {
             return Err(("imaging.light_direction", "must not be zero".into()));
         }
         positive("frames.rate_hz", self.frames.rate_hz)?;
+        if self.frames.mech_every == 0 {
+            return Err(("frames.mech_every", "must be ≥ 1".into()));
+        }
         if self.mech.min_range_m >= self.mech.max_range_m {
             return Err((
                 "mech.min_range_m",

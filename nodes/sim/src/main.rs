@@ -184,8 +184,10 @@ async fn live(
                 right_info.send(m.right_info)?;
                 left.send(m.left)?;
                 right.send(m.right)?;
-                depth_info.send(m.mech_info)?;
-                depth.send(m.mech_depth)?;
+                if set.index % scene.config.frames.mech_every == 0 {
+                    depth_info.send(m.mech_info)?;
+                    depth.send(m.mech_depth)?;
+                }
                 gt_disparity.send(m.gt_disparity)?;
                 gt_depth.send(m.gt_depth)?;
                 gt_labels.send(m.gt_labels)

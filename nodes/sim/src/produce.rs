@@ -93,8 +93,10 @@ pub fn write_bag(config: &SceneConfig, dir: &Path, compression: Compression) -> 
             put!(topics::RIGHT_INFO, t, m.right_info);
             put!(topics::LEFT_IMAGE, t, m.left);
             put!(topics::RIGHT_IMAGE, t, m.right);
-            put!(topics::MECH_INFO, mech_ns, m.mech_info);
-            put!(topics::MECH_DEPTH, mech_ns, m.mech_depth);
+            if frames.index % config.frames.mech_every == 0 {
+                put!(topics::MECH_INFO, mech_ns, m.mech_info);
+                put!(topics::MECH_DEPTH, mech_ns, m.mech_depth);
+            }
             put!(topics::GT_DISPARITY, t, m.gt_disparity);
             put!(topics::GT_DEPTH, t, m.gt_depth);
             put!(topics::GT_LABELS, t, m.gt_labels);

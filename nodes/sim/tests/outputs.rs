@@ -111,6 +111,7 @@ fn bag_carries_driver_topics_and_truth() {
     let dir = scratch("bag");
     let mut config = SceneConfig::default();
     config.frames.count = 3;
+    config.frames.mech_every = 1;
     produce::write_bag(&config, &dir, Compression::Zstd).unwrap();
     let bag = BagReader::open(&dir).unwrap();
     let info = bag.info.clone().unwrap();
