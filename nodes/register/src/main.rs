@@ -41,10 +41,10 @@ enum Command {
         #[arg(long)]
         calibration: PathBuf,
         /// Depth camera K, row-major.
-        #[arg(long, value_delimiter = ',', num_args = 9)]
+        #[arg(long, value_delimiter = ',', required = true)]
         k_depth: Vec<f64>,
         /// ZED-left K (rectified), row-major.
-        #[arg(long, value_delimiter = ',', num_args = 9)]
+        #[arg(long, value_delimiter = ',', required = true)]
         k_zed: Vec<f64>,
     },
 }
@@ -152,6 +152,10 @@ fn main() -> anyhow::Result<()> {
             k_depth,
             k_zed,
         }) => {
+            anyhow::ensure!(
+                k_depth.len() == 9 && k_zed.len() == 9,
+                "--k-depth and --k-zed need 9 comma-separated values (row-major 3×3)"
+            );
             let calib = load_calibration(&calibration)?;
             let text = std::fs::read_to_string(&points)
                 .with_context(|| format!("cannot read {}", points.display()))?;
