@@ -217,10 +217,13 @@ async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         params.min_depth,
         params.max_depth
     );
-    let fixed_transform = match params.calibration_file.as_str() {
+    let calibration = match params.calibration_file.as_str() {
         "" => None,
-        path => Some(load_calibration(std::path::Path::new(path))?.transform()),
+        path => Some(load_calibration(std::path::Path::new(path))?),
     };
+    let fixed_transform = calibration.as_ref().map(CalibrationFile::transform);
+    // Intrinsics in the calibration file take precedence over the depth camera_info's.
+    let fixed_intrinsics = calibration.and_then(|c| c.depth_camera);
     // camera_info may be latched or not: one best-effort volatile reader matches every publisher, one
     // transient-local reader also gets a latched sample published before we started.
     let info_subs = [
@@ -283,6 +286,10 @@ async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 let Some(mech_to_zed) = fixed_transform.or_else(|| tf_transform.as_ref().and_then(|tf| transform_from_tf(tf, &left.header.frame_id, &depth_info.header.frame_id))) else {
                     throttle.warn("missing tf", format!("no Mech-Mind → ZED-left transform: set calibration_file or publish /tf_static {} → {}", left.header.frame_id, depth_info.header.frame_id));
                     continue;
+                };
+                let depth_info = match &fixed_intrinsics {
+                    Some(i) => &CameraInfo { width: i.width, height: i.height, k: i.k, p: [0.0; 12], ..depth_info.clone() },
+                    None => depth_info,
                 };
                 let reg = match registration_from_infos(depth_info, left, right, mech_to_zed, params.max_jump) {
                     Ok(reg) => reg,

@@ -241,32 +241,50 @@ impl Registration {
     fn mesh_rows(&self, above: &[Mapped], below: &[Mapped], zbuf: &mut [f32]) {
         let (w, h) = (self.zed.width as i64, self.zed.height as i64);
         let max_ratio = 1.0 + self.max_jump as f32;
+        let lo = |p: f32, q: f32| if p < q { p } else { q };
+        let hi = |p: f32, q: f32| if p > q { p } else { q };
         for u in 0..above.len() - 1 {
-            let quad = [above[u], above[u + 1], below[u], below[u + 1]];
-            // Most quads are smaller than a ZED pixel and hold no pixel centre: reject them first.
-            let (mut min_x, mut max_x, mut min_y, mut max_y) =
-                (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
-            let mut valid = 0;
-            for p in &quad {
-                if p.inv_z > 0.0 {
-                    valid += 1;
-                    min_x = min_x.min(p.x);
-                    max_x = max_x.max(p.x);
-                    min_y = min_y.min(p.y);
-                    max_y = max_y.max(p.y);
+            let (a, b, c, d) = (above[u], above[u + 1], below[u], below[u + 1]);
+            if a.inv_z > 0.0 && b.inv_z > 0.0 && c.inv_z > 0.0 && d.inv_z > 0.0 {
+                // The common case: a whole quad, usually smaller than a ZED pixel. Find the pixel centres
+                // inside its bounds (mostly none, sometimes one) before any triangle set-up.
+                let x0 = ceil_i(lo(lo(a.x, b.x), lo(c.x, d.x))).max(0);
+                let x1 = floor_i(hi(hi(a.x, b.x), hi(c.x, d.x))).min(w - 1);
+                if x0 > x1 {
+                    continue;
+                }
+                let y0 = ceil_i(lo(lo(a.y, b.y), lo(c.y, d.y))).max(0);
+                let y1 = floor_i(hi(hi(a.y, b.y), hi(c.y, d.y))).min(h - 1);
+                if y0 > y1 {
+                    continue;
+                }
+                let near = hi(hi(a.inv_z, b.inv_z), hi(c.inv_z, d.inv_z));
+                let far = lo(lo(a.inv_z, b.inv_z), lo(c.inv_z, d.inv_z));
+                if near <= far * max_ratio {
+                    for y in y0..=y1 {
+                        for x in x0..=x1 {
+                            let (px, py) = (x as f32, y as f32);
+                            let hit = inside([a, b, d], px, py).or_else(|| inside([a, d, c], px, py));
+                            if let Some(inv_z) = hit {
+                                let k = (y * w + x) as usize;
+                                if inv_z > zbuf[k] {
+                                    zbuf[k] = inv_z;
+                                }
+                            }
+                        }
+                    }
+                    continue;
                 }
             }
-            if valid < 3 || ceil_i(min_x) > floor_i(max_x) || ceil_i(min_y) > floor_i(max_y) {
-                continue;
-            }
-            let [a, b, c, d] = quad;
+            // Quads with an invalid corner or across a depth jump: triangle by triangle.
             let triangles: [Option<[Mapped; 3]>; 2] =
                 match (a.inv_z > 0.0, b.inv_z > 0.0, c.inv_z > 0.0, d.inv_z > 0.0) {
                     (true, true, true, true) => [Some([a, b, d]), Some([a, d, c])],
-                    (false, _, _, _) => [Some([b, d, c]), None],
-                    (_, false, _, _) => [Some([a, d, c]), None],
-                    (_, _, false, _) => [Some([a, b, d]), None],
-                    _ => [Some([a, b, c]), None],
+                    (false, true, true, true) => [Some([b, d, c]), None],
+                    (true, false, true, true) => [Some([a, d, c]), None],
+                    (true, true, false, true) => [Some([a, b, d]), None],
+                    (true, true, true, false) => [Some([a, b, c]), None],
+                    _ => [None, None],
                 };
             for tri in triangles.into_iter().flatten() {
                 let near = tri[0].inv_z.max(tri[1].inv_z).max(tri[2].inv_z);
@@ -278,6 +296,23 @@ impl Registration {
             }
         }
     }
+}
+
+/// The perspective-correct 1/Z at (px, py) if that point lies in the triangle (1/Z is linear in screen
+/// space for a planar triangle). A little slack keeps points on shared edges from falling between two.
+#[inline(always)]
+fn inside(tri: [Mapped; 3], px: f32, py: f32) -> Option<f32> {
+    const EDGE: f32 = -1e-5;
+    let [a, b, c] = tri;
+    let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    if area.abs() < 1e-12 {
+        return None;
+    }
+    let inv_area = 1.0 / area;
+    let la = ((c.x - b.x) * (py - b.y) - (c.y - b.y) * (px - b.x)) * inv_area;
+    let lb = ((a.x - c.x) * (py - c.y) - (a.y - c.y) * (px - c.x)) * inv_area;
+    let lc = 1.0 - la - lb;
+    (la >= EDGE && lb >= EDGE && lc >= EDGE).then(|| la * a.inv_z + lb * b.inv_z + lc * c.inv_z)
 }
 
 /// ⌊x⌋ without a libm call (`f32::floor` is one on baseline x86-64); exact for |x| < 2³¹.
@@ -307,35 +342,20 @@ fn splat_row(row: &[Mapped], w: usize, h: usize, zbuf: &mut [f32]) {
     }
 }
 
-/// Fills the pixel centres inside a triangle with its perspective-correct 1/Z (linear in screen space
-/// for a planar triangle) where that is nearer than what the z-buffer holds.
+/// Fills the pixel centres inside a triangle with its 1/Z where that is nearer than the z-buffer's.
 fn draw_triangle(tri: [Mapped; 3], w: i64, h: i64, zbuf: &mut [f32]) {
     let [a, b, c] = tri;
-    let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-    if area.abs() < 1e-12 {
-        return;
-    }
     let x0 = ceil_i(a.x.min(b.x).min(c.x)).max(0);
     let x1 = floor_i(a.x.max(b.x).max(c.x)).min(w - 1);
     let y0 = ceil_i(a.y.min(b.y).min(c.y)).max(0);
     let y1 = floor_i(a.y.max(b.y).max(c.y)).min(h - 1);
-    let inv_area = 1.0 / area;
-    // A little slack keeps pixel centres on shared edges from falling between two triangles.
-    const EDGE: f32 = -1e-5;
     for y in y0..=y1 {
-        let py = y as f32;
         for x in x0..=x1 {
-            let px = x as f32;
-            let la = ((c.x - b.x) * (py - b.y) - (c.y - b.y) * (px - b.x)) * inv_area;
-            let lb = ((a.x - c.x) * (py - c.y) - (a.y - c.y) * (px - c.x)) * inv_area;
-            let lc = 1.0 - la - lb;
-            if la < EDGE || lb < EDGE || lc < EDGE {
-                continue;
-            }
-            let inv_z = la * a.inv_z + lb * b.inv_z + lc * c.inv_z;
-            let k = (y * w + x) as usize;
-            if inv_z > zbuf[k] {
-                zbuf[k] = inv_z;
+            if let Some(inv_z) = inside(tri, x as f32, y as f32) {
+                let k = (y * w + x) as usize;
+                if inv_z > zbuf[k] {
+                    zbuf[k] = inv_z;
+                }
             }
         }
     }
