@@ -317,6 +317,9 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("mech_to_zed_left"));
+        let with_k = format!("{text}depth_camera: {{width: 1920, height: 1200, k: [2734.99, 0, 964.9, 0, 2734.76, 622.05, 0, 0, 1]}}\n");
+        let file = CalibrationFile::parse(&with_k, "calib.yaml").unwrap();
+        assert_eq!(file.depth_camera.unwrap().k[2], 964.9);
     }
 
     #[test]

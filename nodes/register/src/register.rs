@@ -312,7 +312,7 @@ fn inside(tri: [Mapped; 3], px: f32, py: f32) -> Option<f32> {
     let la = ((c.x - b.x) * (py - b.y) - (c.y - b.y) * (px - b.x)) * inv_area;
     let lb = ((a.x - c.x) * (py - c.y) - (a.y - c.y) * (px - c.x)) * inv_area;
     let lc = 1.0 - la - lb;
-    (la >= EDGE && lb >= EDGE && lc >= EDGE).then(|| la * a.inv_z + lb * b.inv_z + lc * c.inv_z)
+    (la >= EDGE && lb >= EDGE && lc >= EDGE).then_some(la * a.inv_z + lb * b.inv_z + lc * c.inv_z)
 }
 
 /// ⌊x⌋ without a libm call (`f32::floor` is one on baseline x86-64); exact for |x| < 2³¹.
