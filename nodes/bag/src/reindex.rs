@@ -7,8 +7,8 @@ use std::path::Path;
 use anyhow::Context as _;
 
 use crate::mcap_file::{ChannelInfo, McapFile};
-use crate::metadata::{BagInfo, FileInformation, Nanoseconds, SinceEpoch, TopicWithCount};
-use crate::writer::{bag_info, topic_metadata};
+use crate::metadata::{BagInfo, FileInformation, Nanoseconds, SinceEpoch};
+use crate::writer::bag_info;
 use crate::{BagReader, Compression};
 
 /// What reindexing did.
@@ -79,14 +79,7 @@ pub fn reindex(dir: &Path) -> anyhow::Result<ReindexReport> {
         };
         files.push(information);
     }
-    let topics = topics
-        .values()
-        .map(|(c, n)| TopicWithCount {
-            topic_metadata: topic_metadata(c),
-            message_count: *n,
-        })
-        .collect();
-    let info = bag_info(files, topics);
+    let info = bag_info(files, &topics);
     std::fs::write(dir.join("metadata.yaml"), info.to_yaml())
         .with_context(|| format!("cannot write {}/metadata.yaml", dir.display()))?;
     Ok(ReindexReport { info, repaired })

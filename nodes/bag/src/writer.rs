@@ -159,15 +159,7 @@ impl BagWriter {
     pub fn finish(mut self) -> anyhow::Result<BagInfo> {
         let mut files = self.done_files.clone();
         files.push(self.current.information());
-        let topics = self
-            .topics
-            .values()
-            .map(|(c, n)| TopicWithCount {
-                topic_metadata: topic_metadata(c),
-                message_count: *n,
-            })
-            .collect();
-        let info = bag_info(files, topics);
+        let info = bag_info(files, &self.topics);
         let yaml = info.to_yaml();
         self.current.write_metadata(
             "rosbag2",
@@ -180,7 +172,7 @@ impl BagWriter {
     }
 }
 
-pub(crate) fn topic_metadata(channel: &ChannelInfo) -> TopicMetadata {
+fn topic_metadata(channel: &ChannelInfo) -> TopicMetadata {
     TopicMetadata {
         name: channel.topic.clone(),
         type_name: channel.type_name.clone(),
@@ -189,8 +181,19 @@ pub(crate) fn topic_metadata(channel: &ChannelInfo) -> TopicMetadata {
     }
 }
 
-/// The metadata of a bag made of `files` (non-empty ones count for the time span) with these topics.
-pub(crate) fn bag_info(files: Vec<FileInformation>, topics: Vec<TopicWithCount>) -> BagInfo {
+/// The metadata of a bag made of `files` (non-empty ones count for the time span) with these topics
+/// (name → channel and message count).
+pub(crate) fn bag_info(
+    files: Vec<FileInformation>,
+    topics: &BTreeMap<String, (ChannelInfo, u64)>,
+) -> BagInfo {
+    let topics = topics
+        .values()
+        .map(|(c, n)| TopicWithCount {
+            topic_metadata: topic_metadata(c),
+            message_count: *n,
+        })
+        .collect();
     let spans: Vec<(u64, u64)> = files
         .iter()
         .filter(|f| f.message_count > 0)

@@ -3,38 +3,16 @@
 
 use std::time::Instant;
 
-use plantstereo_register::{DepthMetres, Mode, Pinhole, Registration};
+#[path = "../tests/support/mod.rs"]
+mod support;
+
+use plantstereo_register::Mode;
 use plantstereo_sim::{render, Scene, SceneConfig};
 
 fn main() {
     let scene = Scene::build(&SceneConfig::default());
     let frames = render(&scene, 0);
-    let rig = &scene.rig;
-    let pin = |c: &plantstereo_sim::raster::Camera| Pinhole {
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-        width: c.width,
-        height: c.height,
-    };
-    let reg = Registration::new(
-        pin(&rig.mech),
-        pin(&rig.left),
-        rig.mech_to_zed,
-        rig.focal,
-        rig.baseline,
-        0.03,
-    );
-    let depth = DepthMetres {
-        width: rig.mech.width,
-        height: rig.mech.height,
-        data: frames
-            .mech_depth_mm
-            .iter()
-            .map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN })
-            .collect(),
-    };
+    let (reg, depth) = support::registration_and_depth(&scene, &frames);
     let time = |mode: Mode| {
         let mut ms: Vec<f64> = (0..15)
             .map(|_| {

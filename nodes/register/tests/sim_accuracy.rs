@@ -1,20 +1,10 @@
 //! Registration against the simulator's exact truth: valid-only EPE and density over the ZED-left pixels
 //! the Mech-Mind also sees, for every plant preset, in `mesh` and `nearest` modes.
 
-use plantstereo_register::{DepthMetres, Mode, Pinhole, Registration};
-use plantstereo_sim::raster::Camera;
-use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
+mod support;
 
-fn pinhole(c: &Camera) -> Pinhole {
-    Pinhole {
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-        width: c.width,
-        height: c.height,
-    }
-}
+use plantstereo_register::Mode;
+use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
 
 /// (EPE px, density) of `mode` on frame 0 of a scene with `plant`.
 fn score(plant: PlantKind, mode: Mode) -> (f64, f64) {
@@ -22,24 +12,7 @@ fn score(plant: PlantKind, mode: Mode) -> (f64, f64) {
     config.scene.plant = plant;
     let scene = Scene::build(&config);
     let frames = render(&scene, 0);
-    let rig = &scene.rig;
-    let reg = Registration::new(
-        pinhole(&rig.mech),
-        pinhole(&rig.left),
-        rig.mech_to_zed,
-        rig.focal,
-        rig.baseline,
-        0.03,
-    );
-    let depth = DepthMetres {
-        width: rig.mech.width,
-        height: rig.mech.height,
-        data: frames
-            .mech_depth_mm
-            .iter()
-            .map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN })
-            .collect(),
-    };
+    let (reg, depth) = support::registration_and_depth(&scene, &frames);
     let out = reg.register(&depth, mode).unwrap();
     let t = &frames.truth;
     let (mut err, mut hit, mut seen) = (0.0f64, 0usize, 0usize);
