@@ -1,0 +1,294 @@
+//! Semi-global matching (Hirschmüller 2008) with OpenCV StereoSGBM's parameters: path costs with
+//! penalties P1/P2 summed over 5 directions (one pass, OpenCV's default mode) or 8 (two passes),
+//! winner-take-all with a uniqueness ratio, parabola sub-pixel refinement, a left-right consistency
+//! check (disp12MaxDiff) and a speckle filter.
+
+use image::RgbImage;
+
+use crate::cost::{cost_volume, prefilter, raw};
+use crate::{DisparityMap, StereoError, Window};
+
+/// Which aggregation paths are summed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Paths {
+    /// Left, up-left, up, up-right and right: one pass over the image (OpenCV `MODE_SGBM`).
+    Five,
+    /// All eight directions: two passes (OpenCV `MODE_HH`).
+    Eight,
+}
+
+/// SGM parameters; defaults are the PlantStereo paper's (block 3, P1 216, P2 864, disp12MaxDiff 1) and
+/// OpenCV's sample values for the rest (uniqueness 10, speckle 100 / 32).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SgmParams {
+    pub block_size: usize,
+    pub p1: u16,
+    pub p2: u16,
+    /// Percent by which the best cost must beat every other (non-neighbouring) one.
+    pub uniqueness_ratio: u32,
+    /// Largest allowed left-right disagreement in pixels; negative disables the check.
+    pub disp12_max_diff: i32,
+    /// Regions of similar disparity smaller than this many pixels are removed; 0 disables.
+    pub speckle_window_size: usize,
+    /// Disparity difference (in 1/16 px, as OpenCV) within a speckle region.
+    pub speckle_range: i32,
+    /// Clip of the Sobel prefilter (OpenCV uses 15 when given 0).
+    pub pre_filter_cap: i32,
+    pub paths: Paths,
+}
+
+impl Default for SgmParams {
+    fn default() -> Self {
+        SgmParams {
+            block_size: 3,
+            p1: 216,
+            p2: 864,
+            uniqueness_ratio: 10,
+            disp12_max_diff: 1,
+            speckle_window_size: 100,
+            speckle_range: 32,
+            pre_filter_cap: 15,
+            paths: Paths::Five,
+        }
+    }
+}
+
+/// One SGM path update: L(p, d) = C(p, d) + min(L'(d), L'(d±1) + P1, min L' + P2) − min L'.
+#[inline]
+fn step(cost: &[u16], prev: &[u16], out: &mut [u16], p1: u32, p2: u32) {
+    let nd = cost.len();
+    let min_prev = *prev.iter().min().unwrap_or(&0) as u32;
+    let jump = min_prev + p2;
+    for k in 0..nd {
+        let mut best = prev[k] as u32;
+        if k > 0 {
+            best = best.min(prev[k - 1] as u32 + p1);
+        }
+        if k + 1 < nd {
+            best = best.min(prev[k + 1] as u32 + p1);
+        }
+        out[k] = (cost[k] as u32 + best.min(jump) - min_prev) as u16;
+    }
+}
+
+/// Adds a path's costs at one pixel into the total. Path costs stay below C_max + P2 (≈ 3.4 k with the
+/// paper's parameters), so eight of them fit in u16; saturation guards extreme parameters.
+#[inline]
+fn accumulate(total: &mut [u16], path: &[u16]) {
+    for (t, l) in total.iter_mut().zip(path) {
+        *t = t.saturating_add(*l);
+    }
+}
+
+/// Sums the path costs into `total` (layout as the cost volume).
+fn aggregate(cost: &[u16], w: usize, h: usize, nd: usize, p: &SgmParams, total: &mut [u16]) {
+    let (p1, p2) = (p.p1 as u32, p.p2 as u32);
+    // Each pass walks rows in order and pixels in order; `along` is the in-row direction and the
+    // other three paths come from the previous row at x−1, x, x+1 (in walking order).
+    let passes: &[bool] = match p.paths {
+        Paths::Five => &[false],
+        Paths::Eight => &[false, true],
+    };
+    let mut prev_row = vec![vec![0u16; w * nd]; 3];
+    let mut cur_row = vec![vec![0u16; w * nd]; 3];
+    let mut along = vec![0u16; nd];
+    let mut this = vec![0u16; nd];
+    for &reverse in passes {
+        let order = |i: usize, n: usize| if reverse { n - 1 - i } else { i };
+        for row in 0..h {
+            let y = order(row, h);
+            for col in 0..w {
+                let x = order(col, w);
+                let at = (y * w + x) * nd;
+                let c = &cost[at..at + nd];
+                let t = &mut total[at..at + nd];
+                if col == 0 {
+                    along.copy_from_slice(c);
+                } else {
+                    this.copy_from_slice(&along);
+                    step(c, &this, &mut along, p1, p2);
+                }
+                accumulate(t, &along);
+                // Previous-row predecessors at walking offsets −1, 0, +1.
+                for (i, offset) in [-1i64, 0, 1].into_iter().enumerate() {
+                    let pc = col as i64 + offset;
+                    let out = &mut cur_row[i][x * nd..(x + 1) * nd];
+                    if row == 0 || pc < 0 || pc >= w as i64 {
+                        out.copy_from_slice(c);
+                    } else {
+                        let px = order(pc as usize, w);
+                        this.copy_from_slice(&prev_row[i][px * nd..(px + 1) * nd]);
+                        step(c, &this, out, p1, p2);
+                    }
+                    accumulate(t, out);
+                }
+            }
+            if p.paths == Paths::Five {
+                // OpenCV's fifth path: against the walking direction within the row.
+                for col in (0..w).rev() {
+                    let at = (y * w + col) * nd;
+                    let c = &cost[at..at + nd];
+                    if col + 1 == w {
+                        along.copy_from_slice(c);
+                    } else {
+                        this.copy_from_slice(&along);
+                        step(c, &this, &mut along, p1, p2);
+                    }
+                    accumulate(&mut total[at..at + nd], &along);
+                }
+            }
+            std::mem::swap(&mut prev_row, &mut cur_row);
+        }
+    }
+}
+
+/// Disparity of the left image by SGM.
+pub fn compute(
+    left: &RgbImage,
+    right: &RgbImage,
+    window: Window,
+    params: &SgmParams,
+) -> Result<DisparityMap, StereoError> {
+    if left.dimensions() != right.dimensions() {
+        return Err(StereoError::SizeMismatch {
+            lw: left.width(),
+            lh: left.height(),
+            rw: right.width(),
+            rh: right.height(),
+        });
+    }
+    if window.num_disparities < 2 {
+        return Err(StereoError::Window(window.num_disparities));
+    }
+    if params.block_size.is_multiple_of(2) {
+        return Err(StereoError::BlockSize(params.block_size));
+    }
+    let (w, h, nd) = (
+        left.width() as usize,
+        left.height() as usize,
+        window.num_disparities,
+    );
+    let cap = params.pre_filter_cap.max(1);
+    let (pl, pr) = (prefilter(left, cap), prefilter(right, cap));
+    let cost = cost_volume(
+        &pl,
+        &pr,
+        &raw(left),
+        &raw(right),
+        w,
+        h,
+        window,
+        params.block_size,
+        cap,
+    );
+    let mut total = vec![0u16; w * h * nd];
+    aggregate(&cost, w, h, nd, params, &mut total);
+    drop(cost);
+
+    let min_d = window.min_disparity as f32;
+    let mut data = vec![f32::NAN; w * h];
+    // Right-image disparity from the same volume, for the left-right check: best k at (x_r + d, d).
+    let mut right_best = vec![-1i64; w * h];
+    for y in 0..h {
+        for xr in 0..w {
+            let mut best = (u16::MAX, -1i64);
+            for k in 0..nd {
+                let x = xr as i64 + window.min_disparity as i64 + k as i64;
+                if x >= 0 && (x as usize) < w {
+                    let s = total[(y * w + x as usize) * nd + k];
+                    if s < best.0 {
+                        best = (s, k as i64);
+                    }
+                }
+            }
+            right_best[y * w + xr] = best.1;
+        }
+        for x in 0..w {
+            let s = &total[(y * w + x) * nd..(y * w + x + 1) * nd];
+            let (k, &best) = s.iter().enumerate().min_by_key(|(_, v)| **v).expect("nd ≥ 2");
+            // As OpenCV: only columns where every disparity of the window has a right pixel are matched
+            // (nearer ones would pick among the few disparities left, usually wrongly).
+            if (x as i64) < window.min_disparity as i64 + nd as i64 - 1 {
+                continue;
+            }
+            let unique = s.iter().enumerate().all(|(j, &v)| {
+                (j as i64 - k as i64).abs() <= 1
+                    || (v as u64) * (100 - params.uniqueness_ratio as u64) >= best as u64 * 100
+            });
+            if !unique {
+                continue;
+            }
+            let mut d = min_d + k as f32;
+            if k > 0 && k + 1 < nd {
+                let (a, b, c) = (s[k - 1] as f32, best as f32, s[k + 1] as f32);
+                let denom = a + c - 2.0 * b;
+                if denom > 0.0 {
+                    d += (a - c) / (2.0 * denom);
+                }
+            }
+            if params.disp12_max_diff >= 0 {
+                let xr = (x as f32 - d).round() as i64;
+                if xr < 0 || xr >= w as i64 {
+                    continue;
+                }
+                let kr = right_best[y * w + xr as usize];
+                if kr < 0 || (kr - k as i64).abs() > params.disp12_max_diff as i64 {
+                    continue;
+                }
+            }
+            data[y * w + x] = d;
+        }
+    }
+    let mut map = DisparityMap {
+        width: w,
+        height: h,
+        data,
+    };
+    if params.speckle_window_size > 0 {
+        filter_speckles(
+            &mut map,
+            params.speckle_window_size,
+            params.speckle_range as f32 / 16.0,
+        );
+    }
+    Ok(map)
+}
+
+/// Removes connected regions (4-neighbours differing by ≤ `range`) smaller than `max_size` pixels.
+pub fn filter_speckles(map: &mut DisparityMap, max_size: usize, range: f32) {
+    let (w, h) = (map.width, map.height);
+    let mut label = vec![0u32; w * h];
+    let mut next = 0u32;
+    let mut stack = Vec::new();
+    let mut region = Vec::new();
+    for start in 0..w * h {
+        if label[start] != 0 || !map.data[start].is_finite() {
+            continue;
+        }
+        next += 1;
+        label[start] = next;
+        stack.push(start);
+        region.clear();
+        while let Some(p) = stack.pop() {
+            region.push(p);
+            let (x, y) = (p % w, p / w);
+            let neighbours = [
+                (x > 0).then(|| p - 1),
+                (x + 1 < w).then(|| p + 1),
+                (y > 0).then(|| p - w),
+                (y + 1 < h).then(|| p + w),
+            ];
+            for q in neighbours.into_iter().flatten() {
+                if label[q] == 0 && map.data[q].is_finite() && (map.data[q] - map.data[p]).abs() <= range {
+                    label[q] = next;
+                    stack.push(q);
+                }
+            }
+        }
+        if region.len() < max_size {
+            for &p in &region {
+                map.data[p] = f32::NAN;
+            }
+        }
+    }
+}

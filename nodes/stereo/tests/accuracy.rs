@@ -1,0 +1,112 @@
+//! SGM accuracy: sub-pixel on a slanted textured plane, occlusions invalidated by the left-right check,
+//! and on simulated plant scenes.
+
+use image::RgbImage;
+use plantstereo_sim::noise::fbm;
+use plantstereo_stereo::sgm::{compute, SgmParams};
+use plantstereo_stereo::Window;
+
+/// A rectified pair of a textured plane with disparity d(x, y) = a + b·x + c·y, 3×3 supersampled.
+fn slanted_pair(w: u32, h: u32, a: f64, b: f64, c: f64) -> (RgbImage, RgbImage, Vec<f32>) {
+    let texture = |u: f64, v: f64| {
+        let n = fbm(7, u / 2.5, v / 2.5, 4);
+        (40.0 + 180.0 * n).clamp(0.0, 255.0)
+    };
+    let render = |f: &dyn Fn(f64, f64) -> f64| {
+        RgbImage::from_fn(w, h, |x, y| {
+            let mut sum = 0.0;
+            for sy in 0..3 {
+                for sx in 0..3 {
+                    sum += f(
+                        x as f64 + (sx as f64 - 1.0) / 3.0,
+                        y as f64 + (sy as f64 - 1.0) / 3.0,
+                    );
+                }
+            }
+            let v = (sum / 9.0).round() as u8;
+            image::Rgb([v, v, v])
+        })
+    };
+    let left = render(&|x, y| texture(x, y));
+    // A right pixel xr shows the left point x with x − d(x) = xr.
+    let right = render(&|xr, y| texture((xr + a + c * y) / (1.0 - b), y));
+    let truth = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (a + b * x as f64 + c * y as f64) as f32))
+        .collect();
+    (left, right, truth)
+}
+
+#[test]
+fn slanted_plane_is_matched_to_a_fifth_of_a_pixel() {
+    let (w, h) = (420u32, 240u32);
+    let (left, right, truth) = slanted_pair(w, h, 215.0, 0.02, 0.005);
+    let window = Window {
+        min_disparity: 192,
+        num_disparities: 64,
+    };
+    let map = compute(&left, &right, window, &SgmParams::default()).unwrap();
+    let (mut err, mut n) = (0.0f64, 0usize);
+    for (d, t) in map.data.iter().zip(&truth) {
+        if d.is_finite() {
+            err += (d - t).abs() as f64;
+            n += 1;
+        }
+    }
+    let epe = err / n as f64;
+
+    // Columns left of min + num − 1 are not searched (OpenCV's convention); of the rest most must be found.
+    let first = (window.min_disparity + window.num_disparities as i32 - 1) as usize;
+    let matchable = truth
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % w as usize >= first)
+        .count();
+    eprintln!(
+        "slanted plane: EPE {epe:.3} px over {n} pixels ({:.1} % of the matchable)",
+        100.0 * n as f64 / matchable as f64
+    );
+    assert!(epe <= 0.2, "EPE {epe}");
+    assert!(n as f64 > 0.9 * matchable as f64, "{n} of {matchable}");
+}
+
+#[test]
+fn simulated_plants_are_matched_and_occlusions_rejected() {
+    use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
+    let mut config = SceneConfig::default();
+    config.scene.plant = PlantKind::Spinach;
+    let frames = render(&Scene::build(&config), 0);
+    let t = &frames.truth;
+    let window = Window {
+        min_disparity: 176,
+        num_disparities: 96,
+    };
+    let map = compute(&frames.left, &frames.right, window, &SgmParams::default()).unwrap();
+    let (mut err, mut bad3, mut n, mut occluded, mut occluded_invalid) =
+        (0.0f64, 0usize, 0usize, 0usize, 0usize);
+    for k in 0..t.disparity.len() {
+        let (d, g) = (map.data[k], t.disparity[k]);
+        if !t.visible_right[k] && (k % t.width) as i32 >= window.min_disparity + window.num_disparities as i32
+        {
+            occluded += 1;
+            occluded_invalid += d.is_nan() as usize;
+        }
+        if d.is_finite() && g > 0.0 {
+            err += (d - g).abs() as f64;
+            bad3 += ((d - g).abs() > 3.0) as usize;
+            n += 1;
+        }
+    }
+    let (epe, bad3, density) = (err / n as f64, 100.0 * bad3 as f64 / n as f64, map.density());
+    let rejected = occluded_invalid as f64 / occluded as f64;
+    eprintln!(
+        "spinach: EPE {epe:.2} px, bad-3 {bad3:.2} %, density {:.1} %, occluded pixels rejected {:.1} %",
+        density * 100.0,
+        rejected * 100.0
+    );
+    assert!(epe < 1.0 && bad3 < 3.0, "EPE {epe}, bad-3 {bad3}");
+    assert!(density > 0.6, "density {density}");
+    assert!(
+        rejected > 0.6,
+        "the left-right check must reject occluded pixels: {rejected}"
+    );
+}
