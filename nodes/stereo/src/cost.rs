@@ -76,13 +76,14 @@ pub fn cost_volume(
             let (a, b) = (spans(lrow, x), spans(lraw, x));
             let l = [a[0], a[1], a[2], b[0], b[1], b[2]];
             let cell = &mut pixel[(y * w + x) * nd..(y * w + x + 1) * nd];
-            for (k, c) in cell.iter_mut().enumerate() {
-                let xr = x as i64 - (window.min_disparity as i64 + k as i64);
-                if xr < 0 || xr >= w as i64 {
-                    *c = outside;
-                    continue;
-                }
-                let r = &rspans[xr as usize];
+            // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
+            let base = x as i64 - window.min_disparity as i64;
+            let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
+            let k_hi = (base + 1).clamp(0, nd as i64) as usize;
+            cell[..k_lo].fill(outside);
+            cell[k_hi.max(k_lo)..].fill(outside);
+            for (k, c) in cell.iter_mut().enumerate().take(k_hi).skip(k_lo) {
+                let r = &rspans[(base - k as i64) as usize];
                 let mut sum = 0i32;
                 for (ch, (&(lv, lmin, lmax), &(rv, rmin, rmax))) in l.iter().zip(r.iter()).enumerate() {
                     let d1 = 0.max(lv - rmax).max(rmin - lv);

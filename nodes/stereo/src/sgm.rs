@@ -54,20 +54,19 @@ impl Default for SgmParams {
 }
 
 /// One SGM path update: L(p, d) = C(p, d) + min(L'(d), L'(d±1) + P1, min L' + P2) − min L'.
+/// Branch-free over the interior so it vectorises on 16-bit lanes.
 #[inline]
-fn step(cost: &[u16], prev: &[u16], out: &mut [u16], p1: u32, p2: u32) {
+fn step(cost: &[u16], prev: &[u16], out: &mut [u16], p1: u16, p2: u16) {
     let nd = cost.len();
-    let min_prev = *prev.iter().min().unwrap_or(&0) as u32;
-    let jump = min_prev + p2;
-    for k in 0..nd {
-        let mut best = prev[k] as u32;
-        if k > 0 {
-            best = best.min(prev[k - 1] as u32 + p1);
-        }
-        if k + 1 < nd {
-            best = best.min(prev[k + 1] as u32 + p1);
-        }
-        out[k] = (cost[k] as u32 + best.min(jump) - min_prev) as u16;
+    let min_prev = prev.iter().copied().fold(u16::MAX, u16::min);
+    let jump = min_prev.saturating_add(p2);
+    // best ≥ min_prev, so cost + best − min_prev never underflows.
+    out[0] = cost[0] + prev[0].min(prev[1].saturating_add(p1)).min(jump) - min_prev;
+    out[nd - 1] = cost[nd - 1] + prev[nd - 1].min(prev[nd - 2].saturating_add(p1)).min(jump) - min_prev;
+    let interior = out[1..nd - 1].iter_mut().zip(&cost[1..nd - 1]).zip(prev.windows(3));
+    for ((o, &c), w) in interior {
+        let best = w[1].min(w[0].saturating_add(p1)).min(w[2].saturating_add(p1)).min(jump);
+        *o = c + best - min_prev;
     }
 }
 
@@ -82,7 +81,7 @@ fn accumulate(total: &mut [u16], path: &[u16]) {
 
 /// Sums the path costs into `total` (layout as the cost volume).
 fn aggregate(cost: &[u16], w: usize, h: usize, nd: usize, p: &SgmParams, total: &mut [u16]) {
-    let (p1, p2) = (p.p1 as u32, p.p2 as u32);
+    let (p1, p2) = (p.p1, p.p2);
     // Each pass walks rows in order and pixels in order; `along` is the in-row direction and the
     // other three paths come from the previous row at x−1, x, x+1 (in walking order).
     let passes: &[bool] = match p.paths {

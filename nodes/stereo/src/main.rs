@@ -1,0 +1,75 @@
+//! `stereo`: disparity from a rectified pair. Offline for now: `stereo --left L.png --right R.png --out
+//! D.tiff` writes float32 disparity (0 = invalid, the PlantStereo convention) and prints the time spent.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::Parser;
+use plantstereo_stereo::sgm::{compute, Paths, SgmParams};
+use plantstereo_stereo::Window;
+
+#[derive(Parser)]
+#[command(name = "stereo", about = "Semi-global matching of a rectified pair (PlantStereo parameters by default)")]
+struct Cli {
+    #[arg(long)]
+    left: PathBuf,
+    #[arg(long)]
+    right: PathBuf,
+    /// Float32 TIFF, 0 where no disparity was found.
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    min_disparity: i32,
+    #[arg(long, default_value_t = 256)]
+    num_disparities: usize,
+    #[arg(long, default_value_t = 3)]
+    block_size: usize,
+    #[arg(long, default_value_t = 216)]
+    p1: u16,
+    #[arg(long, default_value_t = 864)]
+    p2: u16,
+    #[arg(long, default_value_t = 10)]
+    uniqueness_ratio: u32,
+    /// Left-right check tolerance (px); negative disables it.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
+    disp12_max_diff: i32,
+    #[arg(long, default_value_t = 100)]
+    speckle_window_size: usize,
+    #[arg(long, default_value_t = 32)]
+    speckle_range: i32,
+    #[arg(long, default_value_t = 15)]
+    pre_filter_cap: i32,
+    /// Aggregate over 8 paths (two passes) instead of 5 (one pass).
+    #[arg(long)]
+    eight_paths: bool,
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    let open = |p: &PathBuf| -> anyhow::Result<image::RgbImage> {
+        Ok(image::open(p).with_context(|| format!("cannot read image {}", p.display()))?.to_rgb8())
+    };
+    let (left, right) = (open(&cli.left)?, open(&cli.right)?);
+    let params = SgmParams {
+        block_size: cli.block_size,
+        p1: cli.p1,
+        p2: cli.p2,
+        uniqueness_ratio: cli.uniqueness_ratio,
+        disp12_max_diff: cli.disp12_max_diff,
+        speckle_window_size: cli.speckle_window_size,
+        speckle_range: cli.speckle_range,
+        pre_filter_cap: cli.pre_filter_cap,
+        paths: if cli.eight_paths { Paths::Eight } else { Paths::Five },
+    };
+    let window = Window { min_disparity: cli.min_disparity, num_disparities: cli.num_disparities };
+    let started = Instant::now();
+    let map = compute(&left, &right, window, &params)?;
+    let seconds = started.elapsed().as_secs_f64();
+    let data: Vec<f32> = map.data.iter().map(|d| if d.is_finite() { *d } else { 0.0 }).collect();
+    let file = std::fs::File::create(&cli.out).with_context(|| format!("cannot create {}", cli.out.display()))?;
+    tiff::encoder::TiffEncoder::new(std::io::BufWriter::new(file))?
+        .write_image::<tiff::encoder::colortype::Gray32Float>(map.width as u32, map.height as u32, &data)?;
+    println!("{{\"seconds\": {seconds:.4}, \"density\": {:.4}, \"width\": {}, \"height\": {}}}", map.density(), map.width, map.height);
+    Ok(())
+}
