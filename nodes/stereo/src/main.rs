@@ -10,7 +10,10 @@ use plantstereo_stereo::sgm::{compute, Paths, SgmParams};
 use plantstereo_stereo::Window;
 
 #[derive(Parser)]
-#[command(name = "stereo", about = "Semi-global matching of a rectified pair (PlantStereo parameters by default)")]
+#[command(
+    name = "stereo",
+    about = "Semi-global matching of a rectified pair (PlantStereo parameters by default)"
+)]
 struct Cli {
     #[arg(long)]
     left: PathBuf,
@@ -48,7 +51,9 @@ struct Cli {
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     let open = |p: &PathBuf| -> anyhow::Result<image::RgbImage> {
-        Ok(image::open(p).with_context(|| format!("cannot read image {}", p.display()))?.to_rgb8())
+        Ok(image::open(p)
+            .with_context(|| format!("cannot read image {}", p.display()))?
+            .to_rgb8())
     };
     let (left, right) = (open(&cli.left)?, open(&cli.right)?);
     let params = SgmParams {
@@ -60,16 +65,33 @@ fn main() -> anyhow::Result<()> {
         speckle_window_size: cli.speckle_window_size,
         speckle_range: cli.speckle_range,
         pre_filter_cap: cli.pre_filter_cap,
-        paths: if cli.eight_paths { Paths::Eight } else { Paths::Five },
+        paths: if cli.eight_paths {
+            Paths::Eight
+        } else {
+            Paths::Five
+        },
     };
-    let window = Window { min_disparity: cli.min_disparity, num_disparities: cli.num_disparities };
+    let window = Window {
+        min_disparity: cli.min_disparity,
+        num_disparities: cli.num_disparities,
+    };
     let started = Instant::now();
     let map = compute(&left, &right, window, &params)?;
     let seconds = started.elapsed().as_secs_f64();
-    let data: Vec<f32> = map.data.iter().map(|d| if d.is_finite() { *d } else { 0.0 }).collect();
-    let file = std::fs::File::create(&cli.out).with_context(|| format!("cannot create {}", cli.out.display()))?;
+    let data: Vec<f32> = map
+        .data
+        .iter()
+        .map(|d| if d.is_finite() { *d } else { 0.0 })
+        .collect();
+    let file =
+        std::fs::File::create(&cli.out).with_context(|| format!("cannot create {}", cli.out.display()))?;
     tiff::encoder::TiffEncoder::new(std::io::BufWriter::new(file))?
         .write_image::<tiff::encoder::colortype::Gray32Float>(map.width as u32, map.height as u32, &data)?;
-    println!("{{\"seconds\": {seconds:.4}, \"density\": {:.4}, \"width\": {}, \"height\": {}}}", map.density(), map.width, map.height);
+    println!(
+        "{{\"seconds\": {seconds:.4}, \"density\": {:.4}, \"width\": {}, \"height\": {}}}",
+        map.density(),
+        map.width,
+        map.height
+    );
     Ok(())
 }

@@ -63,9 +63,15 @@ fn step(cost: &[u16], prev: &[u16], out: &mut [u16], p1: u16, p2: u16) {
     // best ≥ min_prev, so cost + best − min_prev never underflows.
     out[0] = cost[0] + prev[0].min(prev[1].saturating_add(p1)).min(jump) - min_prev;
     out[nd - 1] = cost[nd - 1] + prev[nd - 1].min(prev[nd - 2].saturating_add(p1)).min(jump) - min_prev;
-    let interior = out[1..nd - 1].iter_mut().zip(&cost[1..nd - 1]).zip(prev.windows(3));
+    let interior = out[1..nd - 1]
+        .iter_mut()
+        .zip(&cost[1..nd - 1])
+        .zip(prev.windows(3));
     for ((o, &c), w) in interior {
-        let best = w[1].min(w[0].saturating_add(p1)).min(w[2].saturating_add(p1)).min(jump);
+        let best = w[1]
+            .min(w[0].saturating_add(p1))
+            .min(w[2].saturating_add(p1))
+            .min(jump);
         *o = c + best - min_prev;
     }
 }
