@@ -36,8 +36,110 @@ pub fn raw(image: &RgbImage) -> Vec<[u8; 3]> {
     image.pixels().map(|p| p.0).collect()
 }
 
+/// Birchfield–Tomasi inputs of one image row, per channel (0–2 prefiltered, 3–5 raw): the value and the
+/// minimum and maximum over its half-sample neighbourhood, structure-of-arrays for vector loops.
+struct RowSpans {
+    value: [Vec<i16>; 6],
+    low: [Vec<i16>; 6],
+    high: [Vec<i16>; 6],
+}
+
+impl RowSpans {
+    /// `reversed` stores the row right-to-left, so that walking disparities up walks memory forwards.
+    fn new(filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool) -> Self {
+        let w = filtered.len();
+        let mut spans = RowSpans {
+            value: Default::default(),
+            low: Default::default(),
+            high: Default::default(),
+        };
+        for ch in 0..6 {
+            let src = |x: usize| if ch < 3 { filtered[x][ch] } else { raw[x][ch - 3] } as i16;
+            let (mut v, mut lo, mut hi) = (
+                Vec::with_capacity(w),
+                Vec::with_capacity(w),
+                Vec::with_capacity(w),
+            );
+            for i in 0..w {
+                let x = if reversed { w - 1 - i } else { i };
+                let c = src(x);
+                let a = (c + src(x.saturating_sub(1))) / 2;
+                let b = (c + src((x + 1).min(w - 1))) / 2;
+                v.push(c);
+                lo.push(c.min(a).min(b));
+                hi.push(c.max(a).max(b));
+            }
+            (spans.value[ch], spans.low[ch], spans.high[ch]) = (v, lo, hi);
+        }
+        spans
+    }
+}
+
+/// The per-pixel costs of row `y`, summed horizontally over the block: `w·D` values.
+#[allow(clippy::too_many_arguments)]
+fn block_row(
+    left: &[[u8; 3]],
+    right: &[[u8; 3]],
+    left_raw: &[[u8; 3]],
+    right_raw: &[[u8; 3]],
+    w: usize,
+    y: usize,
+    window: Window,
+    block: usize,
+    outside: u16,
+) -> Vec<u16> {
+    let nd = window.num_disparities;
+    let row = y * w..(y + 1) * w;
+    let l = RowSpans::new(&left[row.clone()], &left_raw[row.clone()], false);
+    let r = RowSpans::new(&right[row.clone()], &right_raw[row], true);
+    let mut pixel = vec![0u16; w * nd];
+    for x in 0..w {
+        // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
+        let base = x as i64 - window.min_disparity as i64;
+        let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
+        let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
+        let cell = &mut pixel[x * nd..(x + 1) * nd];
+        cell[..k_lo].fill(outside);
+        cell[k_hi..].fill(outside);
+        if k_lo == k_hi {
+            continue;
+        }
+        // In the reversed right row, right pixel base − k sits at index (w − 1 − base) + k.
+        let start = (w as i64 - 1 - base) as usize + k_lo;
+        let len = k_hi - k_lo;
+        for ch in 0..6 {
+            let (lv, llo, lhi) = (l.value[ch][x], l.low[ch][x], l.high[ch][x]);
+            let shift = if ch < 3 { 0 } else { 2 };
+            let rv = &r.value[ch][start..start + len];
+            let rlo = &r.low[ch][start..start + len];
+            let rhi = &r.high[ch][start..start + len];
+            for (((c, &v), &lo), &hi) in cell[k_lo..k_hi].iter_mut().zip(rv).zip(rlo).zip(rhi) {
+                let d1 = 0.max(lv - hi).max(lo - lv);
+                let d2 = 0.max(v - lhi).max(llo - v);
+                *c += (d1.min(d2) >> shift) as u16;
+            }
+        }
+    }
+    if block <= 1 {
+        return pixel;
+    }
+    let half = (block / 2) as i64;
+    let mut summed = vec![0u16; w * nd];
+    for x in 0..w {
+        let out = &mut summed[x * nd..(x + 1) * nd];
+        for dx in -half..=half {
+            let xs = (x as i64 + dx).clamp(0, w as i64 - 1) as usize;
+            for (o, s) in out.iter_mut().zip(&pixel[xs * nd..(xs + 1) * nd]) {
+                *o += *s;
+            }
+        }
+    }
+    summed
+}
+
 /// The block-summed cost volume, layout `[(y·w + x)·D + k]` for disparity `min + k`, from the
-/// prefiltered (`left`, `right`) and raw (`left_raw`, `right_raw`) images.
+/// prefiltered (`left`, `right`) and raw (`left_raw`, `right_raw`) images. Rows are made one at a time
+/// and summed vertically from a window of `block` rows, so only the output volume is large.
 #[allow(clippy::too_many_arguments)]
 pub fn cost_volume(
     left: &[[u8; 3]],
@@ -52,80 +154,24 @@ pub fn cost_volume(
 ) -> Vec<u16> {
     let nd = window.num_disparities;
     let outside = outside_cost(cap);
-    // Birchfield–Tomasi per pixel: half-sample minima and maxima of each row, per channel.
-    let span = |row: &[[u8; 3]], x: usize, c: usize| {
-        let v = row[x][c] as i32;
-        let a = (v + row[x.saturating_sub(1)][c] as i32) / 2;
-        let b = (v + row[(x + 1).min(w - 1)][c] as i32) / 2;
-        (v, v.min(a).min(b), v.max(a).max(b))
-    };
-    let mut pixel = vec![0u16; w * h * nd];
+    let half = (block.max(1) / 2) as i64;
+    let make = |y: usize| block_row(left, right, left_raw, right_raw, w, y, window, block, outside);
+    let mut rows: std::collections::BTreeMap<usize, Vec<u16>> = std::collections::BTreeMap::new();
+    let mut volume = vec![0u16; w * h * nd];
     for y in 0..h {
-        let spans = |row: &[[u8; 3]], x: usize| [span(row, x, 0), span(row, x, 1), span(row, x, 2)];
-        let row = y * w..(y + 1) * w;
-        let (lrow, rrow) = (&left[row.clone()], &right[row.clone()]);
-        let (lraw, rraw) = (&left_raw[row.clone()], &right_raw[row]);
-        // Channels 0–2: prefiltered; 3–5: raw, weighted ¼ as OpenCV does.
-        let rspans: Vec<[(i32, i32, i32); 6]> = (0..w)
-            .map(|x| {
-                let (a, b) = (spans(rrow, x), spans(rraw, x));
-                [a[0], a[1], a[2], b[0], b[1], b[2]]
-            })
-            .collect();
-        for x in 0..w {
-            let (a, b) = (spans(lrow, x), spans(lraw, x));
-            let l = [a[0], a[1], a[2], b[0], b[1], b[2]];
-            let cell = &mut pixel[(y * w + x) * nd..(y * w + x + 1) * nd];
-            // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
-            let base = x as i64 - window.min_disparity as i64;
-            let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
-            let k_hi = (base + 1).clamp(0, nd as i64) as usize;
-            cell[..k_lo].fill(outside);
-            cell[k_hi.max(k_lo)..].fill(outside);
-            for (k, c) in cell.iter_mut().enumerate().take(k_hi).skip(k_lo) {
-                let r = &rspans[(base - k as i64) as usize];
-                let mut sum = 0i32;
-                for (ch, (&(lv, lmin, lmax), &(rv, rmin, rmax))) in l.iter().zip(r.iter()).enumerate() {
-                    let d1 = 0.max(lv - rmax).max(rmin - lv);
-                    let d2 = 0.max(rv - lmax).max(lmin - rv);
-                    sum += d1.min(d2) >> if ch < 3 { 0 } else { 2 };
-                }
-                *c = sum as u16;
-            }
-        }
-    }
-    if block <= 1 {
-        return pixel;
-    }
-    // Box sum over the block: horizontally, then vertically (borders replicate).
-    let r = (block / 2) as i64;
-    let mut horizontal = vec![0u16; w * h * nd];
-    for y in 0..h {
-        for x in 0..w {
-            let out = &mut horizontal[(y * w + x) * nd..(y * w + x + 1) * nd];
-            for dx in -r..=r {
-                let xs = (x as i64 + dx).clamp(0, w as i64 - 1) as usize;
-                let src = &pixel[(y * w + xs) * nd..(y * w + xs + 1) * nd];
-                for (o, s) in out.iter_mut().zip(src) {
-                    *o += *s;
-                }
-            }
-        }
-    }
-    let mut summed = vec![0u16; w * h * nd];
-    for y in 0..h {
-        for dy in -r..=r {
+        let out = &mut volume[y * w * nd..(y + 1) * w * nd];
+        for dy in -half..=half {
             let ys = (y as i64 + dy).clamp(0, h as i64 - 1) as usize;
-            let (dst, src) = (
-                &mut summed[y * w * nd..(y + 1) * w * nd],
-                &horizontal[ys * w * nd..(ys + 1) * w * nd],
-            );
-            for (o, s) in dst.iter_mut().zip(src) {
+            let src = rows.entry(ys).or_insert_with(|| make(ys));
+            for (o, s) in out.iter_mut().zip(src.iter()) {
                 *o += *s;
             }
         }
+        // Rows above the window are not needed again.
+        let keep_from = (y as i64 + 1 - half).max(0) as usize;
+        rows.retain(|&k, _| k >= keep_from);
     }
-    summed
+    volume
 }
 
 #[cfg(test)]

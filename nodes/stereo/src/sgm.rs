@@ -96,8 +96,7 @@ fn aggregate(cost: &[u16], w: usize, h: usize, nd: usize, p: &SgmParams, total: 
     };
     let mut prev_row = vec![vec![0u16; w * nd]; 3];
     let mut cur_row = vec![vec![0u16; w * nd]; 3];
-    let mut along = vec![0u16; nd];
-    let mut this = vec![0u16; nd];
+    let (mut along, mut along_next) = (vec![0u16; nd], vec![0u16; nd]);
     for &reverse in passes {
         let order = |i: usize, n: usize| if reverse { n - 1 - i } else { i };
         for row in 0..h {
@@ -106,14 +105,12 @@ fn aggregate(cost: &[u16], w: usize, h: usize, nd: usize, p: &SgmParams, total: 
                 let x = order(col, w);
                 let at = (y * w + x) * nd;
                 let c = &cost[at..at + nd];
-                let t = &mut total[at..at + nd];
                 if col == 0 {
                     along.copy_from_slice(c);
                 } else {
-                    this.copy_from_slice(&along);
-                    step(c, &this, &mut along, p1, p2);
+                    step(c, &along, &mut along_next, p1, p2);
+                    std::mem::swap(&mut along, &mut along_next);
                 }
-                accumulate(t, &along);
                 // Previous-row predecessors at walking offsets −1, 0, +1.
                 for (i, offset) in [-1i64, 0, 1].into_iter().enumerate() {
                     let pc = col as i64 + offset;
@@ -122,10 +119,18 @@ fn aggregate(cost: &[u16], w: usize, h: usize, nd: usize, p: &SgmParams, total: 
                         out.copy_from_slice(c);
                     } else {
                         let px = order(pc as usize, w);
-                        this.copy_from_slice(&prev_row[i][px * nd..(px + 1) * nd]);
-                        step(c, &this, out, p1, p2);
+                        step(c, &prev_row[i][px * nd..(px + 1) * nd], out, p1, p2);
                     }
-                    accumulate(t, out);
+                }
+                // One pass over the total for the four paths (each ≤ C_max + P2, so their sum fits u16).
+                let t = &mut total[at..at + nd];
+                let (o0, o1, o2) = (
+                    &cur_row[0][x * nd..(x + 1) * nd],
+                    &cur_row[1][x * nd..(x + 1) * nd],
+                    &cur_row[2][x * nd..(x + 1) * nd],
+                );
+                for ((((t, a), b), c), d) in t.iter_mut().zip(&along).zip(o0).zip(o1).zip(o2) {
+                    *t = t.saturating_add(a + b + c + d);
                 }
             }
             if p.paths == Paths::Five {
@@ -136,8 +141,8 @@ fn aggregate(cost: &[u16], w: usize, h: usize, nd: usize, p: &SgmParams, total: 
                     if col + 1 == w {
                         along.copy_from_slice(c);
                     } else {
-                        this.copy_from_slice(&along);
-                        step(c, &this, &mut along, p1, p2);
+                        step(c, &along, &mut along_next, p1, p2);
+                        std::mem::swap(&mut along, &mut along_next);
                     }
                     accumulate(&mut total[at..at + nd], &along);
                 }
