@@ -197,36 +197,38 @@ pub fn compute(
 
     let min_d = window.min_disparity as f32;
     let mut data = vec![f32::NAN; w * h];
-    // Right-image disparity from the same volume, for the left-right check: best k at (x_r + d, d).
-    let mut right_best = vec![-1i64; w * h];
+    // As OpenCV: only columns where every disparity of the window has a right pixel are matched
+    // (nearer ones would pick among the few disparities left, usually wrongly).
+    let first = (window.min_disparity as i64 + nd as i64 - 1).max(0) as usize;
+    let mut winner = vec![usize::MAX; w];
+    let (mut right_cost, mut right_k) = (vec![u16::MAX; w], vec![-1i64; w]);
     for y in 0..h {
-        for xr in 0..w {
-            let mut best = (u16::MAX, -1i64);
-            for k in 0..nd {
-                let x = xr as i64 + window.min_disparity as i64 + k as i64;
-                if x >= 0 && (x as usize) < w {
-                    let s = total[(y * w + x as usize) * nd + k];
-                    if s < best.0 {
-                        best = (s, k as i64);
-                    }
+        winner.fill(usize::MAX);
+        right_cost.fill(u16::MAX);
+        right_k.fill(-1);
+        for x in first.min(w)..w {
+            let s = &total[(y * w + x) * nd..(y * w + x + 1) * nd];
+            let (mut k, mut best) = (0usize, u16::MAX);
+            for (j, &v) in s.iter().enumerate() {
+                if v < best {
+                    (k, best) = (j, v);
                 }
             }
-            right_best[y * w + xr] = best.1;
-        }
-        for x in 0..w {
-            let s = &total[(y * w + x) * nd..(y * w + x + 1) * nd];
-            let (k, &best) = s.iter().enumerate().min_by_key(|(_, v)| **v).expect("nd ≥ 2");
-            // As OpenCV: only columns where every disparity of the window has a right pixel are matched
-            // (nearer ones would pick among the few disparities left, usually wrongly).
-            if (x as i64) < window.min_disparity as i64 + nd as i64 - 1 {
-                continue;
-            }
-            let unique = s.iter().enumerate().all(|(j, &v)| {
-                (j as i64 - k as i64).abs() <= 1
-                    || (v as u64) * (100 - params.uniqueness_ratio as u64) >= best as u64 * 100
-            });
+            let threshold = best as u32 * 100;
+            let factor = 100 - params.uniqueness_ratio.min(100);
+            let unique = s
+                .iter()
+                .enumerate()
+                .all(|(j, &v)| j.abs_diff(k) <= 1 || v as u32 * factor >= threshold);
             if !unique {
                 continue;
+            }
+            winner[x] = k;
+            // The right image's disparity: the left winner of least cost landing on each right pixel.
+            let xr = x as i64 - (window.min_disparity as i64 + k as i64);
+            if (0..w as i64).contains(&xr) && best < right_cost[xr as usize] {
+                right_cost[xr as usize] = best;
+                right_k[xr as usize] = k as i64;
             }
             let mut d = min_d + k as f32;
             if k > 0 && k + 1 < nd {
@@ -236,17 +238,27 @@ pub fn compute(
                     d += (a - c) / (2.0 * denom);
                 }
             }
-            if params.disp12_max_diff >= 0 {
-                let xr = (x as f32 - d).round() as i64;
-                if xr < 0 || xr >= w as i64 {
+            data[y * w + x] = d;
+        }
+        if params.disp12_max_diff >= 0 {
+            // Left-right check with the disparity rounded down and up (OpenCV's rule): the pixel is
+            // dropped only if the right image disagrees with both.
+            let max_diff = params.disp12_max_diff as i64;
+            for x in first.min(w)..w {
+                let d = data[y * w + x];
+                if !d.is_finite() {
                     continue;
                 }
-                let kr = right_best[y * w + xr as usize];
-                if kr < 0 || (kr - k as i64).abs() > params.disp12_max_diff as i64 {
-                    continue;
+                let disagrees = |di: i64| {
+                    let xr = x as i64 - di;
+                    (0..w as i64).contains(&xr)
+                        && right_k[xr as usize] >= 0
+                        && (window.min_disparity as i64 + right_k[xr as usize] - di).abs() > max_diff
+                };
+                if disagrees(d.floor() as i64) && disagrees(d.ceil() as i64) {
+                    data[y * w + x] = f32::NAN;
                 }
             }
-            data[y * w + x] = d;
         }
     }
     let mut map = DisparityMap {
