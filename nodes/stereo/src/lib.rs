@@ -1,6 +1,7 @@
-//! Stereo matching for rectified pairs: semi-global matching (SGM) with an OpenCV-SGBM-style cost
-//! (x-Sobel prefilter with a cap, Birchfield–Tomasi, summed over a block) — plain functions over images.
+//! Stereo matching for rectified pairs: block matching (BM) and semi-global matching (SGM) with
+//! OpenCV's costs and parameters — plain functions over images.
 
+pub mod bm;
 pub mod cost;
 pub mod sgm;
 

@@ -1,4 +1,4 @@
-//! `stereo`: disparity from a rectified pair. Offline for now: `stereo --left L.png --right R.png --out
+//! `stereo`: disparity from a rectified pair (SGM or BM). Offline for now: `stereo --left L.png --right R.png --out
 //! D.tiff` writes float32 disparity (0 = invalid, the PlantStereo convention) and prints the time spent.
 
 use std::path::PathBuf;
@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Parser;
+use plantstereo_stereo::bm::BmParams;
 use plantstereo_stereo::sgm::{compute, Paths, SgmParams};
 use plantstereo_stereo::Window;
 
@@ -26,14 +27,16 @@ struct Cli {
     min_disparity: i32,
     #[arg(long, default_value_t = 256)]
     num_disparities: usize,
-    #[arg(long, default_value_t = 3)]
-    block_size: usize,
+    /// Block size (default: 3 for SGM, 15 for BM).
+    #[arg(long)]
+    block_size: Option<usize>,
     #[arg(long, default_value_t = 216)]
     p1: u16,
     #[arg(long, default_value_t = 864)]
     p2: u16,
-    #[arg(long, default_value_t = 10)]
-    uniqueness_ratio: u32,
+    /// Uniqueness ratio in percent (default: 10 for SGM, 15 for BM).
+    #[arg(long)]
+    uniqueness_ratio: Option<u32>,
     /// Left-right check tolerance (px); negative disables it.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     disp12_max_diff: i32,
@@ -46,6 +49,12 @@ struct Cli {
     /// Aggregate over 8 paths (two passes) instead of 5 (one pass).
     #[arg(long)]
     eight_paths: bool,
+    /// Matcher: sgm, or bm (then --block-size defaults to 15, uniqueness to 15).
+    #[arg(long, default_value = "sgm", value_parser = ["sgm", "bm"])]
+    method: String,
+    /// BM: minimum texture over the block.
+    #[arg(long, default_value_t = 10)]
+    texture_threshold: u32,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -56,11 +65,12 @@ fn main() -> anyhow::Result<()> {
             .to_rgb8())
     };
     let (left, right) = (open(&cli.left)?, open(&cli.right)?);
+    let bm = cli.method == "bm";
     let params = SgmParams {
-        block_size: cli.block_size,
+        block_size: cli.block_size.unwrap_or(3),
         p1: cli.p1,
         p2: cli.p2,
-        uniqueness_ratio: cli.uniqueness_ratio,
+        uniqueness_ratio: cli.uniqueness_ratio.unwrap_or(10),
         disp12_max_diff: cli.disp12_max_diff,
         speckle_window_size: cli.speckle_window_size,
         speckle_range: cli.speckle_range,
@@ -76,7 +86,21 @@ fn main() -> anyhow::Result<()> {
         num_disparities: cli.num_disparities,
     };
     let started = Instant::now();
-    let map = compute(&left, &right, window, &params)?;
+    let map = if bm {
+        let bm_params = BmParams {
+            block_size: cli.block_size.unwrap_or(15),
+            pre_filter_cap: if cli.pre_filter_cap == 15 {
+                31
+            } else {
+                cli.pre_filter_cap
+            },
+            texture_threshold: cli.texture_threshold,
+            uniqueness_ratio: cli.uniqueness_ratio.unwrap_or(15),
+        };
+        plantstereo_stereo::bm::compute(&left, &right, window, &bm_params)?
+    } else {
+        compute(&left, &right, window, &params)?
+    };
     let seconds = started.elapsed().as_secs_f64();
     let data: Vec<f32> = map
         .data

@@ -110,3 +110,36 @@ fn simulated_plants_are_matched_and_occlusions_rejected() {
         "the left-right check must reject occluded pixels: {rejected}"
     );
 }
+
+#[test]
+fn block_matching_on_the_slanted_plane() {
+    let (w, h) = (420u32, 240u32);
+    let (left, right, truth) = slanted_pair(w, h, 215.0, 0.02, 0.005);
+    let window = Window {
+        min_disparity: 192,
+        num_disparities: 64,
+    };
+    let map = plantstereo_stereo::bm::compute(
+        &left,
+        &right,
+        window,
+        &plantstereo_stereo::bm::BmParams::default(),
+    )
+    .unwrap();
+    let errors: Vec<f64> = map
+        .data
+        .iter()
+        .zip(&truth)
+        .filter(|(d, _)| d.is_finite())
+        .map(|(d, t)| (d - t).abs() as f64)
+        .collect();
+    let epe = errors.iter().sum::<f64>() / errors.len() as f64;
+    // The block must fit and every disparity be searchable: columns from min + num − 1 + 7, rows 7..h − 7.
+    let searchable = (w as usize - (192 + 63 + 7) - 7) * (h as usize - 14);
+    eprintln!(
+        "BM slanted plane: EPE {epe:.3} px over {} of {searchable} searchable pixels",
+        errors.len()
+    );
+    assert!(epe <= 0.1, "EPE {epe}");
+    assert!(errors.len() as f64 > 0.95 * searchable as f64);
+}
