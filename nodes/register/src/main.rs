@@ -233,10 +233,9 @@ async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     ]
     .iter()
     .map(|(topic, slot)| {
-        Ok([
-            (node.subscribe::<CameraInfo>(topic, qos::sensor_data())?, *slot),
-            (node.subscribe::<CameraInfo>(topic, qos::latched())?, *slot),
-        ])
+        Ok(node
+            .subscribe_streamed_or_latched::<CameraInfo>(topic)?
+            .map(|s| (s, *slot)))
     })
     .collect::<anyhow::Result<Vec<_>>>()?
     .into_iter()

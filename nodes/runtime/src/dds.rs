@@ -221,6 +221,18 @@ impl RosNode {
         self.subscribe(name, qos)
     }
 
+    /// Two readers of a topic that may be latched or streamed (camera_info): best-effort volatile matches
+    /// every publisher, reliable transient-local also gets a latched sample published before we started.
+    pub fn subscribe_streamed_or_latched<M: RosMessage>(
+        &mut self,
+        name: &str,
+    ) -> anyhow::Result<[Subscription<M>; 2]> {
+        Ok([
+            self.subscribe(name, crate::qos::sensor_data())?,
+            self.subscribe(name, crate::qos::latched())?,
+        ])
+    }
+
     /// Advertises `name` (resolved and remapped) with `qos`.
     pub fn publisher<M: RosMessage>(&mut self, name: &str, qos: QosProfile) -> anyhow::Result<Publisher<M>> {
         let (resolved, topic) = self.topic::<M>(name, &qos)?;

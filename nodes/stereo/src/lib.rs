@@ -3,7 +3,9 @@
 
 pub mod bm;
 pub mod cost;
+pub mod messages;
 pub mod sgm;
+pub mod window;
 
 /// A disparity map, row-major; NaN where no disparity was found.
 #[derive(Debug, Clone, PartialEq)]

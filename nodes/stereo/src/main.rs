@@ -1,5 +1,5 @@
-//! `stereo`: disparity from a rectified pair (SGM or BM). Offline for now: `stereo --left L.png --right R.png --out
-//! D.tiff` writes float32 disparity (0 = invalid, the PlantStereo convention) and prints the time spent.
+//! `stereo`: the stereo node (ZED pair → stereo_msgs/DisparityImage by SGM or BM) and, with `--left`,
+//! the same matchers on files (float32 tiff, 0 = invalid, the PlantStereo convention) with the time spent.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -8,7 +8,9 @@ use anyhow::Context as _;
 use clap::Parser;
 use plantstereo_stereo::bm::BmParams;
 use plantstereo_stereo::sgm::{compute, Paths, SgmParams};
-use plantstereo_stereo::Window;
+use plantstereo_stereo::{DisparityMap, Window};
+
+mod node;
 
 #[derive(Parser)]
 #[command(
@@ -16,13 +18,14 @@ use plantstereo_stereo::Window;
     about = "Semi-global matching of a rectified pair (PlantStereo parameters by default)"
 )]
 struct Cli {
+    /// Match files instead of running the node: left image.
+    #[arg(long, requires_all = ["right", "out"])]
+    left: Option<PathBuf>,
     #[arg(long)]
-    left: PathBuf,
-    #[arg(long)]
-    right: PathBuf,
+    right: Option<PathBuf>,
     /// Float32 TIFF, 0 where no disparity was found.
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     #[arg(long, default_value_t = 0)]
     min_disparity: i32,
     #[arg(long, default_value_t = 256)]
@@ -57,37 +60,48 @@ struct Cli {
     texture_threshold: u32,
 }
 
+/// The matcher and its parameters, whichever method.
+#[derive(Debug, Clone, Copy)]
+enum Matcher {
+    Sgm(SgmParams),
+    Bm(BmParams),
+}
+
+impl Matcher {
+    fn run(
+        &self,
+        left: &image::RgbImage,
+        right: &image::RgbImage,
+        window: Window,
+    ) -> Result<DisparityMap, plantstereo_stereo::StereoError> {
+        match self {
+            Matcher::Sgm(p) => compute(left, right, window, p),
+            Matcher::Bm(p) => plantstereo_stereo::bm::compute(left, right, window, p),
+        }
+    }
+}
+
 fn main() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    let (cli, ros) = plantstereo_runtime::init::<Cli>("stereo");
+    match cli.left.clone() {
+        Some(left) => offline(&cli, &left),
+        None => tokio::runtime::Runtime::new()?.block_on(node::run(ros)),
+    }
+}
+
+fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
     let open = |p: &PathBuf| -> anyhow::Result<image::RgbImage> {
         Ok(image::open(p)
             .with_context(|| format!("cannot read image {}", p.display()))?
             .to_rgb8())
     };
-    let (left, right) = (open(&cli.left)?, open(&cli.right)?);
-    let bm = cli.method == "bm";
-    let params = SgmParams {
-        block_size: cli.block_size.unwrap_or(3),
-        p1: cli.p1,
-        p2: cli.p2,
-        uniqueness_ratio: cli.uniqueness_ratio.unwrap_or(10),
-        disp12_max_diff: cli.disp12_max_diff,
-        speckle_window_size: cli.speckle_window_size,
-        speckle_range: cli.speckle_range,
-        pre_filter_cap: cli.pre_filter_cap,
-        paths: if cli.eight_paths {
-            Paths::Eight
-        } else {
-            Paths::Five
-        },
-    };
-    let window = Window {
-        min_disparity: cli.min_disparity,
-        num_disparities: cli.num_disparities,
-    };
-    let started = Instant::now();
-    let map = if bm {
-        let bm_params = BmParams {
+    let (right_path, out) = (
+        cli.right.as_ref().expect("clap requires it"),
+        cli.out.as_ref().expect("clap requires it"),
+    );
+    let (left, right) = (open(left_path)?, open(right_path)?);
+    let matcher = if cli.method == "bm" {
+        Matcher::Bm(BmParams {
             block_size: cli.block_size.unwrap_or(15),
             pre_filter_cap: if cli.pre_filter_cap == 15 {
                 31
@@ -96,19 +110,37 @@ fn main() -> anyhow::Result<()> {
             },
             texture_threshold: cli.texture_threshold,
             uniqueness_ratio: cli.uniqueness_ratio.unwrap_or(15),
-        };
-        plantstereo_stereo::bm::compute(&left, &right, window, &bm_params)?
+        })
     } else {
-        compute(&left, &right, window, &params)?
+        Matcher::Sgm(SgmParams {
+            block_size: cli.block_size.unwrap_or(3),
+            p1: cli.p1,
+            p2: cli.p2,
+            uniqueness_ratio: cli.uniqueness_ratio.unwrap_or(10),
+            disp12_max_diff: cli.disp12_max_diff,
+            speckle_window_size: cli.speckle_window_size,
+            speckle_range: cli.speckle_range,
+            pre_filter_cap: cli.pre_filter_cap,
+            paths: if cli.eight_paths {
+                Paths::Eight
+            } else {
+                Paths::Five
+            },
+        })
     };
+    let window = Window {
+        min_disparity: cli.min_disparity,
+        num_disparities: cli.num_disparities,
+    };
+    let started = Instant::now();
+    let map = matcher.run(&left, &right, window)?;
     let seconds = started.elapsed().as_secs_f64();
     let data: Vec<f32> = map
         .data
         .iter()
         .map(|d| if d.is_finite() { *d } else { 0.0 })
         .collect();
-    let file =
-        std::fs::File::create(&cli.out).with_context(|| format!("cannot create {}", cli.out.display()))?;
+    let file = std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
     tiff::encoder::TiffEncoder::new(std::io::BufWriter::new(file))?
         .write_image::<tiff::encoder::colortype::Gray32Float>(map.width as u32, map.height as u32, &data)?;
     println!(

@@ -1,0 +1,108 @@
+//! Between messages and matchers: rectified pairs from sensor_msgs/Image (rgb8, bgr8, bgra8, mono8 …)
+//! checked against each other and their camera_infos, and the published DisparityImage.
+
+use plantstereo_msgs::camera_model::{CameraError, StereoCamera};
+use plantstereo_msgs::image_view::{from_f32, FloatImage, ImageError, ImageView};
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, RegionOfInterest};
+use plantstereo_msgs::std_msgs::Header;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+
+use crate::{DisparityMap, Window};
+
+/// Why a pair of messages cannot be matched.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PairError {
+    #[error("left image: {0}")]
+    Left(ImageError),
+    #[error("right image: {0}")]
+    Right(ImageError),
+    #[error("left image is {lw}×{lh} but right is {rw}×{rh}")]
+    SizeMismatch {
+        lw: usize,
+        lh: usize,
+        rw: usize,
+        rh: usize,
+    },
+    #[error("images are {iw}×{ih} but the camera_infos say {cw}×{ch}")]
+    InfoMismatch { iw: usize, ih: usize, cw: u32, ch: u32 },
+    #[error("camera_info: {0}")]
+    Camera(#[from] CameraError),
+}
+
+/// Validated RGB pair and the rig.
+pub fn pair_from_messages(
+    left: &Image,
+    right: &Image,
+    left_info: &CameraInfo,
+    right_info: &CameraInfo,
+) -> Result<(image::RgbImage, image::RgbImage, StereoCamera), PairError> {
+    let lv = ImageView::new(left).map_err(PairError::Left)?;
+    let rv = ImageView::new(right).map_err(PairError::Right)?;
+    if (lv.width, lv.height) != (rv.width, rv.height) {
+        return Err(PairError::SizeMismatch {
+            lw: lv.width,
+            lh: lv.height,
+            rw: rv.width,
+            rh: rv.height,
+        });
+    }
+    let rig = StereoCamera::from_camera_infos(left_info, right_info)?;
+    if (lv.width as u32, lv.height as u32) != (rig.left.width, rig.left.height) {
+        return Err(PairError::InfoMismatch {
+            iw: lv.width,
+            ih: lv.height,
+            cw: rig.left.width,
+            ch: rig.left.height,
+        });
+    }
+    Ok((
+        lv.to_rgb8().map_err(PairError::Left)?,
+        rv.to_rgb8().map_err(PairError::Right)?,
+        rig,
+    ))
+}
+
+/// The DisparityImage: 32FC1 with `invalid` (below min_disparity) where nothing was found, f and T from
+/// the rig, the searched range, 1/16 px resolution, and the valid window.
+pub fn to_message(
+    map: &DisparityMap,
+    header: Header,
+    rig: &StereoCamera,
+    window: Window,
+    invalid: f32,
+) -> DisparityImage {
+    let values: Vec<f32> = map
+        .data
+        .iter()
+        .map(|d| if d.is_finite() { *d } else { invalid })
+        .collect();
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (k, d) in map.data.iter().enumerate() {
+        if d.is_finite() {
+            let (x, y) = (k % map.width, k / map.width);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+        }
+    }
+    let valid_window = if x0 == usize::MAX {
+        RegionOfInterest::default()
+    } else {
+        RegionOfInterest {
+            x_offset: x0 as u32,
+            y_offset: y0 as u32,
+            width: (x1 - x0 + 1) as u32,
+            height: (y1 - y0 + 1) as u32,
+            do_rectify: false,
+        }
+    };
+    let image = FloatImage::from_raw(map.width as u32, map.height as u32, values).expect("size");
+    DisparityImage {
+        header: header.clone(),
+        image: from_f32(header, &image),
+        f: rig.focal() as f32,
+        t: rig.baseline() as f32,
+        valid_window,
+        min_disparity: window.min_disparity as f32,
+        max_disparity: (window.min_disparity + window.num_disparities as i32 - 1) as f32,
+        delta_d: 1.0 / 16.0,
+    }
+}
