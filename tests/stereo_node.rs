@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use plantstereo_bag::BagReader;
-use plantstereo_e2e::{bin, heavy_dds_test, loopback, play_bag, Guard};
+use plantstereo_e2e::{bin, heavy_dds_test, loopback, play_bag, scratch_dir, simulated_bag, Guard};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
@@ -17,19 +17,8 @@ use plantstereo_stereo::Window;
 #[test]
 fn stereo_disparity_over_dds_matches_the_library() {
     let _serial = heavy_dds_test();
-    let dir = std::env::temp_dir().join(format!("plantstereo-stereo-node-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("scene.yaml"), "frames: {count: 4, rate_hz: 2}\n").unwrap();
-    let sim_bag = dir.join("sim");
-    assert!(Command::new(bin("sim"))
-        .arg("--scene")
-        .arg(dir.join("scene.yaml"))
-        .args(["bag", "-o"])
-        .arg(&sim_bag)
-        .status()
-        .unwrap()
-        .success());
+    let dir = scratch_dir("stereo-node");
+    let sim_bag = simulated_bag(&dir, "frames: {count: 4, rate_hz: 2}\n");
 
     let mut node = Guard(
         loopback(bin("stereo"), 83)

@@ -93,3 +93,25 @@ pub fn heavy_dds_test() -> std::sync::MutexGuard<'static, ()> {
     static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
     LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
+
+/// A fresh scratch folder for a test, removed first if an earlier run left it.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("plantstereo-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch folder");
+    dir
+}
+
+/// Writes a simulator bag `dir/sim` of the scene described by `scene_yaml` (a scene file's text).
+pub fn simulated_bag(dir: &std::path::Path, scene_yaml: &str) -> PathBuf {
+    std::fs::write(dir.join("scene.yaml"), scene_yaml).expect("write scene file");
+    let bag = dir.join("sim");
+    let status = Command::new(bin("sim"))
+        .arg("--scene")
+        .arg(dir.join("scene.yaml"))
+        .args(["bag", "-o"])
+        .arg(&bag)
+        .status();
+    assert!(status.expect("run sim").success(), "sim bag failed");
+    bag
+}

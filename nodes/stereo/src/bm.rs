@@ -58,25 +58,7 @@ pub fn compute(
     window: Window,
     params: &BmParams,
 ) -> Result<DisparityMap, StereoError> {
-    if left.dimensions() != right.dimensions() {
-        return Err(StereoError::SizeMismatch {
-            lw: left.width(),
-            lh: left.height(),
-            rw: right.width(),
-            rh: right.height(),
-        });
-    }
-    if window.num_disparities < 2 {
-        return Err(StereoError::Window(window.num_disparities));
-    }
-    if params.block_size.is_multiple_of(2) {
-        return Err(StereoError::BlockSize(params.block_size));
-    }
-    let (w, h, nd) = (
-        left.width() as usize,
-        left.height() as usize,
-        window.num_disparities,
-    );
+    let (w, h, nd) = crate::check_inputs(left, right, window, params.block_size)?;
     let cap = params.pre_filter_cap;
     let l = prefilter(&grey(left), w, h, cap);
     let r = prefilter(&grey(right), w, h, cap);

@@ -39,3 +39,76 @@ pub enum StereoError {
     #[error("block_size must be odd and ≥ 1, got {0}")]
     BlockSize(usize),
 }
+
+/// Checks a pair and matcher settings; returns width, height and the number of disparities.
+pub(crate) fn check_inputs(
+    left: &image::RgbImage,
+    right: &image::RgbImage,
+    window: Window,
+    block_size: usize,
+) -> Result<(usize, usize, usize), StereoError> {
+    if left.dimensions() != right.dimensions() {
+        return Err(StereoError::SizeMismatch {
+            lw: left.width(),
+            lh: left.height(),
+            rw: right.width(),
+            rh: right.height(),
+        });
+    }
+    if window.num_disparities < 2 {
+        return Err(StereoError::Window(window.num_disparities));
+    }
+    if block_size.is_multiple_of(2) {
+        return Err(StereoError::BlockSize(block_size));
+    }
+    Ok((
+        left.width() as usize,
+        left.height() as usize,
+        window.num_disparities,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_inputs_are_named() {
+        let (a, b) = (image::RgbImage::new(8, 4), image::RgbImage::new(8, 5));
+        let window = Window {
+            min_disparity: 0,
+            num_disparities: 4,
+        };
+        let err = check_inputs(&a, &b, window, 3).unwrap_err();
+        assert!(err.to_string().contains("8×4 but right is 8×5"), "{err}");
+        assert_eq!(
+            check_inputs(
+                &a,
+                &a,
+                Window {
+                    num_disparities: 1,
+                    ..window
+                },
+                3
+            )
+            .unwrap_err(),
+            StereoError::Window(1)
+        );
+        assert_eq!(
+            check_inputs(&a, &a, window, 4).unwrap_err(),
+            StereoError::BlockSize(4)
+        );
+        assert_eq!(check_inputs(&a, &a, window, 3).unwrap(), (8, 4, 4));
+        assert!(sgm::compute(&a, &b, window, &sgm::SgmParams::default()).is_err());
+        assert!(bm::compute(
+            &a,
+            &a,
+            window,
+            &bm::BmParams {
+                block_size: 2,
+                ..Default::default()
+            }
+        )
+        .is_err());
+    }
+}
