@@ -34,7 +34,8 @@ fn registered_disparity_over_dds_matches_the_library() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    assert!(play_bag(82, &sim_bag, &["--delay", "1.5"])
+    // The node subscribes to depth once it sees the publisher (to match its QoS): give it time to.
+    assert!(play_bag(82, &sim_bag, &["--delay", "4"])
         .wait()
         .unwrap()
         .success());

@@ -247,9 +247,9 @@ async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let info_pub = node.publisher("/plantstereo/registered/camera_info", qos::reliable(5))?;
 
     // Depth images are ~9 MB: subscribe reliably when the driver publishes reliably (a best-effort
-    // reader loses the whole image to one lost fragment).
+    // reader loses the whole image to one lost fragment); keep a few, so a busy moment drops none.
     let depth_sub = node
-        .subscribe_matching::<Image>("/mechmind/depth_image", 2)
+        .subscribe_matching::<Image>("/mechmind/depth_image", 4)
         .await?;
     let mut infos: [Option<CameraInfo>; 3] = [None, None, None];
     let mut tf_transform: Option<TFMessage> = None;
