@@ -18,7 +18,8 @@ use plantstereo_register::{depth_in_metres, DepthUnit, Mode};
 fn registered_disparity_over_dds_matches_the_library() {
     let _serial = heavy_dds_test();
     let dir = scratch_dir("register");
-    let sim_bag = simulated_bag(&dir, "frames: {count: 6, mech_every: 2}\n");
+    // The Mech-Mind at 3 Hz (every 5th ZED frame), as the real camera: three depth images.
+    let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
 
     let mut node = Guard(
         loopback(bin("register"), 82)
@@ -47,7 +48,7 @@ fn registered_disparity_over_dds_matches_the_library() {
         .status()
         .unwrap();
     assert!(bad.success());
-    std::thread::sleep(Duration::from_millis(1000));
+    std::thread::sleep(Duration::from_millis(3000)); // let the last registered frame reach the recorder
     Command::new("kill")
         .args(["-INT", &recorder.id().to_string()])
         .status()
@@ -88,8 +89,9 @@ fn registered_disparity_over_dds_matches_the_library() {
     assert_eq!(
         got.len(),
         depths.len(),
-        "one disparity per depth image ({} depth images)",
-        depths.len()
+        "one disparity per depth image: got stamps {:?} for {:?}",
+        got.iter().map(|(_, m)| m.header.stamp).collect::<Vec<_>>(),
+        depths.iter().map(|(_, d)| d.header.stamp).collect::<Vec<_>>()
     );
     for ((_, depth), (_, msg)) in depths.iter().zip(&got) {
         assert_eq!(msg.header.stamp, depth.header.stamp);

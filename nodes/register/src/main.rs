@@ -263,6 +263,7 @@ async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut tf_stream = Box::pin(tf_sub.async_stream());
     let shutdown = plantstereo_runtime::shutdown::signal();
     tokio::pin!(shutdown);
+
     let mut published = 0u64;
     loop {
         tokio::select! {
