@@ -1,14 +1,102 @@
-//! SGM against OpenCV's StereoSGBM on the same simulated pair, window and parameters, one thread, in one
-//! run (OpenCV through ../shared/bench/opencv_baseline.py in the workspace's .venv). Prints time ratios
-//! and accuracy side by side. Run: `cargo bench -p plantstereo_stereo`.
+//! SGM and BM against OpenCV's StereoSGBM / StereoBM on the same simulated 1046×606 pair, window and
+//! parameters, with 1 and 2 threads, in one run (OpenCV through ../shared/bench/opencv_baseline.py in
+//! the workspace's .venv). Prints time ratios, our peak heap, and accuracy side by side.
+//! Run: `cargo bench -p plantstereo_stereo`.
 
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
 use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use plantstereo_sim::{render, Scene, SceneConfig};
-use plantstereo_stereo::sgm::{compute, SgmParams};
-use plantstereo_stereo::Window;
+use plantstereo_stereo::bm::BmParams;
+use plantstereo_stereo::sgm::{Paths, SgmParams};
+use plantstereo_stereo::window::{value_range, window_for};
+use plantstereo_stereo::{DisparityMap, Window};
+
+/// The system allocator, counting the bytes in use and their peak.
+struct Counting;
+
+static IN_USE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc(layout) };
+        if !p.is_null() {
+            let now = IN_USE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+            PEAK.fetch_max(now, Ordering::Relaxed);
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, p: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(p, layout) };
+        IN_USE.fetch_sub(layout.size(), Ordering::Relaxed);
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+#[derive(Clone, Copy)]
+enum Matcher {
+    Sgm(Paths),
+    Bm,
+}
+
+impl Matcher {
+    fn name(self) -> &'static str {
+        match self {
+            Matcher::Sgm(Paths::Five) => "SGM 5 paths",
+            Matcher::Sgm(Paths::Eight) => "SGM 8 paths",
+            Matcher::Sgm(_) => "SGM",
+            Matcher::Bm => "BM block 15",
+        }
+    }
+
+    fn opencv_args(self) -> &'static [&'static str] {
+        match self {
+            Matcher::Sgm(Paths::Eight) => &["--method", "sgbm", "--mode", "hh"],
+            Matcher::Sgm(_) => &["--method", "sgbm", "--mode", "sgbm"],
+            Matcher::Bm => &["--method", "bm"],
+        }
+    }
+
+    fn run(self, frames: &plantstereo_sim::FrameSet, window: Window) -> DisparityMap {
+        match self {
+            Matcher::Sgm(paths) => {
+                let params = SgmParams {
+                    paths,
+                    ..Default::default()
+                };
+                plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &params)
+            }
+            Matcher::Bm => {
+                plantstereo_stereo::bm::compute(&frames.left, &frames.right, window, &BmParams::default())
+            }
+        }
+        .expect("valid inputs")
+    }
+}
+
+/// bad-3 (%), EPE and density (%) over pixels with 0 < d* < 256, valid estimates only.
+fn score(map: &DisparityMap, truth: &[f32]) -> (f64, f64, f64) {
+    let (mut err, mut bad, mut n) = (0.0, 0usize, 0usize);
+    for (d, g) in map.data.iter().zip(truth) {
+        if d.is_finite() && *g > 0.0 && *g < 256.0 {
+            err += (d - g).abs() as f64;
+            bad += ((d - g).abs() > 3.0) as usize;
+            n += 1;
+        }
+    }
+    (
+        100.0 * bad as f64 / n as f64,
+        err / n as f64,
+        100.0 * map.density(),
+    )
+}
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -18,84 +106,100 @@ fn main() {
     let frames = render(&scene, 0);
     frames.left.save(dir.join("left.png")).unwrap();
     frames.right.save(dir.join("right.png")).unwrap();
-    plantstereo_sim::output::write_tiff_f32(&dir.join("gt.tiff"), 1046, 606, &frames.truth.disparity)
-        .unwrap();
-    let t = &frames.truth;
-    println!("1046×606 simulated spinach pair, one thread, median of 3");
+    let truth = &frames.truth.disparity;
+    plantstereo_sim::output::write_tiff_f32(&dir.join("gt.tiff"), 1046, 606, truth).unwrap();
+    // The auto window, widened to a multiple of 16 as OpenCV needs.
+    let mut auto = window_for(value_range(truth).expect("the scene has disparities"), 8.0, 16);
+    auto.num_disparities = auto.num_disparities.div_ceil(16) * 16;
+    let full = Window {
+        min_disparity: 0,
+        num_disparities: 256,
+    };
     println!(
-        "{:<16} {:>10} {:>10} {:>7} | {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8}",
-        "window", "ours s", "opencv s", "ratio", "bad-3", "EPE", "density", "cv bad-3", "cv EPE", "cv dens"
+        "1046×606 simulated spinach pair; times are medians of 3; accuracy valid-only over 0 < d* < 256"
     );
-    for window in [
-        Window {
-            min_disparity: 176,
-            num_disparities: 96,
-        },
-        Window {
-            min_disparity: 160,
-            num_disparities: 128,
-        },
-    ] {
-        let mut times = Vec::new();
-        let mut map = None;
-        for _ in 0..3 {
-            let started = Instant::now();
-            map = Some(compute(&frames.left, &frames.right, window, &SgmParams::default()).unwrap());
-            times.push(started.elapsed().as_secs_f64());
-        }
-        times.sort_by(f64::total_cmp);
-        let map = map.unwrap();
-        let (mut err, mut bad, mut n) = (0.0, 0usize, 0usize);
-        for (d, g) in map.data.iter().zip(&t.disparity) {
-            if d.is_finite() && *g > 0.0 && *g < 256.0 {
-                err += (d - g).abs() as f64;
-                bad += ((d - g).abs() > 3.0) as usize;
-                n += 1;
+    println!(
+        "{:<12} {:<8} {:>3} {:>8} {:>8} {:>6} {:>8} | {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6}",
+        "matcher",
+        "window",
+        "thr",
+        "ours s",
+        "cv s",
+        "ratio",
+        "peak MB",
+        "bad-3",
+        "EPE",
+        "dens",
+        "cv b3",
+        "cv EPE",
+        "cv den"
+    );
+    let matchers = [Matcher::Sgm(Paths::Five), Matcher::Sgm(Paths::Eight), Matcher::Bm];
+    for matcher in matchers {
+        for window in [full, auto] {
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let mut times = Vec::new();
+                let mut peak = 0;
+                let mut map = None;
+                for _ in 0..3 {
+                    let before = IN_USE.load(Ordering::Relaxed);
+                    PEAK.store(before, Ordering::Relaxed);
+                    let started = Instant::now();
+                    map = Some(pool.install(|| matcher.run(&frames, window)));
+                    times.push(started.elapsed().as_secs_f64());
+                    peak = PEAK.load(Ordering::Relaxed) - before;
+                }
+                times.sort_by(f64::total_cmp);
+                let (bad3, epe, density) = score(map.as_ref().unwrap(), truth);
+                let out = Command::new(root.join(".venv/bin/python"))
+                    .arg(root.join("../shared/bench/opencv_baseline.py"))
+                    .args([dir.join("left.png"), dir.join("right.png"), dir.join("gt.tiff")])
+                    .args(matcher.opencv_args())
+                    .args(["--threads", &threads.to_string(), "--repeat", "3"])
+                    .args(["--min-disp", &window.min_disparity.to_string()])
+                    .args(["--num-disp", &window.num_disparities.to_string()])
+                    .output()
+                    .expect("run ../shared/bench/opencv_baseline.py (scripts/setup-python installs OpenCV)");
+                let text = String::from_utf8_lossy(&out.stdout);
+                let json: serde_json::Value = text
+                    .lines()
+                    .rev()
+                    .find_map(|l| serde_json::from_str(l).ok())
+                    .unwrap_or_else(|| {
+                        panic!(
+                            "no JSON from the OpenCV harness: {}",
+                            String::from_utf8_lossy(&out.stderr)
+                        )
+                    });
+                let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+                let cv_time = number(&json["time_s_median"]);
+                let valid = &json["metrics"]["valid_only"];
+                println!(
+                    "{:<12} {:<8} {:>3} {:>8.3} {:>8.3} {:>6.2} {:>8.1} | {:>5.2}% {:>6.3} {:>5.1}% | {:>5.2}% {:>6.3} {:>5.1}%",
+                    matcher.name(),
+                    format!(
+                        "{}..{}",
+                        window.min_disparity,
+                        window.min_disparity + window.num_disparities as i32
+                    ),
+                    threads,
+                    times[1],
+                    cv_time,
+                    times[1] / cv_time,
+                    peak as f64 / 1e6,
+                    bad3,
+                    epe,
+                    density,
+                    number(&valid["bad3"]),
+                    number(&valid["epe"]),
+                    number(&json["metrics"]["density"]),
+                );
             }
         }
-        let out = Command::new(root.join(".venv/bin/python"))
-            .arg(root.join("../shared/bench/opencv_baseline.py"))
-            .args([dir.join("left.png"), dir.join("right.png"), dir.join("gt.tiff")])
-            .args(["--method", "sgbm", "--threads", "1", "--repeat", "3"])
-            .args([
-                "--min-disp",
-                &window.min_disparity.to_string(),
-                "--num-disp",
-                &window.num_disparities.to_string(),
-            ])
-            .output()
-            .expect("run ../shared/bench/opencv_baseline.py (scripts/setup-python installs OpenCV)");
-        let text = String::from_utf8_lossy(&out.stdout);
-        let json: serde_json::Value = text
-            .lines()
-            .rev()
-            .find_map(|l| serde_json::from_str(l).ok())
-            .unwrap_or_else(|| {
-                panic!(
-                    "no JSON from the OpenCV harness: {}",
-                    String::from_utf8_lossy(&out.stderr)
-                )
-            });
-        let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-        let cv_time = number(&json["time_s_median"]);
-        let valid = &json["metrics"]["valid_only"];
-        println!(
-            "{:<16} {:>10.3} {:>10.3} {:>7.2} | {:>7.2}% {:>8.3} {:>7.1}% | {:>7.2}% {:>8.3} {:>7.1}%",
-            format!(
-                "{}..{}",
-                window.min_disparity,
-                window.min_disparity + window.num_disparities as i32
-            ),
-            times[1],
-            cv_time,
-            times[1] / cv_time,
-            100.0 * bad as f64 / n as f64,
-            err / n as f64,
-            100.0 * map.density(),
-            number(&valid["bad3"]),
-            number(&valid["epe"]),
-            number(&json["metrics"]["density"]),
-        );
     }
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -4,6 +4,7 @@
 
 use image::RgbImage;
 
+use crate::simd::{min_of, U16s, LANES};
 use crate::{DisparityMap, StereoError, Window};
 
 /// BM parameters; defaults are OpenCV's with the paper's block of 15.
@@ -74,114 +75,180 @@ pub fn compute(
             data,
         });
     }
-    // Per column and disparity: |L − R| summed over the block's rows, slid down the image. The last
-    // `block` rows of differences are kept, so leaving rows are subtracted without recomputing them.
-    let diff_row = |y: usize, out: &mut [u16]| {
-        let reversed: Vec<i16> = (0..w).rev().map(|x| r[y * w + x] as i16).collect();
-        for x in 0..w {
-            let cell = &mut out[x * nd..(x + 1) * nd];
-            let base = x as i64 - window.min_disparity as i64;
-            let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
-            let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
-            cell[..k_lo].fill(0);
-            cell[k_hi..].fill(0);
-            if k_lo == k_hi {
-                continue;
-            }
-            let lv = l[y * w + x] as i16;
-            let start = (w as i64 - 1 - base) as usize + k_lo;
-            for (c, &rv) in cell[k_lo..k_hi]
-                .iter_mut()
-                .zip(&reversed[start..start + (k_hi - k_lo)])
-            {
-                *c = (lv - rv).unsigned_abs();
-            }
-        }
+    let max_sum = params.block_size * params.block_size * 2 * cap.max(0) as usize;
+    if max_sum > u16::MAX as usize {
+        return Err(StereoError::BlockTooLarge {
+            block_size: params.block_size,
+            pre_filter_cap: cap,
+        });
+    }
+    // Horizontal strips of centre rows, one or more per thread, each sliding its own block down.
+    let strips = rayon::current_num_threads();
+    let rows = half..h - half;
+    let per_strip = rows.len().div_ceil(strips);
+    let mut parts = Vec::new();
+    let mut rest = &mut data[rows.start * w..rows.end * w];
+    let mut y0 = rows.start;
+    while !rest.is_empty() {
+        let take = (per_strip * w).min(rest.len());
+        let (part, tail) = rest.split_at_mut(take);
+        parts.push((y0, part));
+        y0 += take / w;
+        rest = tail;
+    }
+    let strip = Strip {
+        l: &l,
+        r: &r,
+        w,
+        window,
+        params,
+        x_range: (x0, x1),
     };
-    let mut column = vec![0u32; w * nd];
-    let mut ring: Vec<Vec<u16>> = (0..params.block_size).map(|_| vec![0u16; w * nd]).collect();
-    let mut texture_column = vec![0u32; w];
-    let texture = |y: usize, x: usize| (l[y * w + x] as i32 - cap).unsigned_abs();
-    for (y, slot) in ring.iter_mut().enumerate() {
-        diff_row(y, slot);
-        for (c, v) in column.iter_mut().zip(slot.iter()) {
-            *c += *v as u32;
-        }
-        for (x, t) in texture_column.iter_mut().enumerate() {
-            *t += texture(y, x);
-        }
-    }
-    let mut sad = vec![0u32; nd];
-    for yc in half..h - half {
-        if yc > half {
-            // Slide the block one row down: add the new bottom row, remove the old top row.
-            let (add, sub) = (yc + half, yc - half - 1);
-            let slot = &mut ring[sub % params.block_size];
-            for (c, v) in column.iter_mut().zip(slot.iter()) {
-                *c -= *v as u32;
-            }
-            diff_row(add, slot);
-            for (c, v) in column.iter_mut().zip(slot.iter()) {
-                *c += *v as u32;
-            }
-            for (x, t) in texture_column.iter_mut().enumerate() {
-                *t = *t + texture(add, x) - texture(sub, x);
-            }
-        }
-        // Horizontal sums over the block, sliding along the row.
-        sad.fill(0);
-        let mut tex = 0u32;
-        for x in x0 - half..=x0 + half {
-            for (s, c) in sad.iter_mut().zip(&column[x * nd..(x + 1) * nd]) {
-                *s += *c;
-            }
-            tex += texture_column[x];
-        }
-        for xc in x0..x1 {
-            if xc > x0 {
-                let (add, sub) = (xc + half, xc - half - 1);
-                for ((s, a), b) in sad
-                    .iter_mut()
-                    .zip(&column[add * nd..(add + 1) * nd])
-                    .zip(&column[sub * nd..(sub + 1) * nd])
-                {
-                    *s = *s + *a - *b;
-                }
-                tex = tex + texture_column[add] - texture_column[sub];
-            }
-            if tex < params.texture_threshold {
-                continue;
-            }
-            let (mut k, mut best) = (0usize, u32::MAX);
-            for (j, &v) in sad.iter().enumerate() {
-                if v < best {
-                    (k, best) = (j, v);
-                }
-            }
-            let threshold = best + best * params.uniqueness_ratio / 100;
-            if params.uniqueness_ratio > 0
-                && sad
-                    .iter()
-                    .enumerate()
-                    .any(|(j, &v)| j.abs_diff(k) > 1 && v <= threshold)
-            {
-                continue;
-            }
-            let mut d = window.min_disparity as f32 + k as f32;
-            if k > 0 && k + 1 < nd {
-                // OpenCV's interpolation: (s₋ − s₊) / (s₋ + s₊ − 2s + |s₋ − s₊|).
-                let (n, s, p) = (sad[k - 1] as f32, best as f32, sad[k + 1] as f32);
-                let denom = n + p - 2.0 * s + (n - p).abs();
-                if denom > 0.0 {
-                    d += (n - p) / denom;
-                }
-            }
-            data[yc * w + xc] = d;
-        }
-    }
+    use rayon::prelude::*;
+    parts
+        .into_par_iter()
+        .for_each(|(y0, out)| match_rows(&strip, y0, out));
     Ok(DisparityMap {
         width: w,
         height: h,
         data,
     })
+}
+
+/// Moves the block sums one column on (`sad` + `add` − `sub`) and returns their minimum, in one pass.
+#[inline(always)]
+fn slide(sad: &mut [u16], add: &[u16], sub: &[u16]) -> u16 {
+    let nd = sad.len();
+    let (add, sub) = (&add[..nd], &sub[..nd]);
+    let vectors = nd / LANES * LANES;
+    let mut least = U16s::splat(u16::MAX);
+    for k in (0..vectors).step_by(LANES) {
+        let s = U16s::load(&sad[k..])
+            .wrapping_add(U16s::load(&add[k..]))
+            .wrapping_sub(U16s::load(&sub[k..]));
+        s.store(&mut sad[k..]);
+        least = least.min(s);
+    }
+    let mut least = least.reduce_min();
+    for k in vectors..nd {
+        sad[k] = sad[k].wrapping_add(add[k]).wrapping_sub(sub[k]);
+        least = least.min(sad[k]);
+    }
+    least
+}
+
+/// What every strip of rows shares: the prefiltered images, the window and the matchable columns.
+struct Strip<'a> {
+    l: &'a [u8],
+    r: &'a [u8],
+    w: usize,
+    window: Window,
+    params: &'a BmParams,
+    x_range: (usize, usize),
+}
+
+crate::simd::multiversion! {
+    /// Matches centre rows `y0 .. y0 + out.len() / w` into `out`. Per column and disparity: |L − R|
+    /// summed over the block's rows, slid down the strip. The last `block` rows of differences are
+    /// kept, so leaving rows are subtracted without recomputing them. Sums fit u16 (checked).
+    fn match_rows(strip: &Strip, y0: usize, out: &mut [f32]) {
+        let Strip { l, r, w, window, params, x_range: (x0, x1) } = *strip;
+        let nd = window.num_disparities;
+        let half = params.block_size / 2;
+        let cap = params.pre_filter_cap;
+        let y1 = y0 + out.len() / w;
+        let diff_row = |y: usize, out: &mut [u16]| {
+            let reversed: Vec<u16> = (0..w).rev().map(|x| r[y * w + x] as u16).collect();
+            for x in 0..w {
+                let cell = &mut out[x * nd..(x + 1) * nd];
+                let base = x as i64 - window.min_disparity as i64;
+                let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
+                let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
+                cell[..k_lo].fill(0);
+                cell[k_hi..].fill(0);
+                if k_lo == k_hi {
+                    continue;
+                }
+                let lv = l[y * w + x] as u16;
+                let start = (w as i64 - 1 - base) as usize + k_lo;
+                for (c, &rv) in cell[k_lo..k_hi]
+                    .iter_mut()
+                    .zip(&reversed[start..start + (k_hi - k_lo)])
+                {
+                    *c = lv.abs_diff(rv);
+                }
+            }
+        };
+        let mut column = vec![0u16; w * nd];
+        let mut ring: Vec<Vec<u16>> = (0..params.block_size).map(|_| vec![0u16; w * nd]).collect();
+        let mut texture_column = vec![0u32; w];
+        let texture = |y: usize, x: usize| (l[y * w + x] as i32 - cap).unsigned_abs();
+        for (i, slot) in ring.iter_mut().enumerate() {
+            let y = y0 - half + i;
+            diff_row(y, slot);
+            for (c, v) in column.iter_mut().zip(slot.iter()) {
+                *c += *v;
+            }
+            for (x, t) in texture_column.iter_mut().enumerate() {
+                *t += texture(y, x);
+            }
+        }
+        let mut sad = vec![0u16; nd];
+        for yc in y0..y1 {
+            if yc > y0 {
+                // Slide the block one row down: add the new bottom row, remove the old top row.
+                let (add, sub) = (yc + half, yc - half - 1);
+                let slot = &mut ring[(sub + half - y0) % params.block_size];
+                for (c, v) in column.iter_mut().zip(slot.iter()) {
+                    *c -= *v;
+                }
+                diff_row(add, slot);
+                for (c, v) in column.iter_mut().zip(slot.iter()) {
+                    *c += *v;
+                }
+                for (x, t) in texture_column.iter_mut().enumerate() {
+                    *t = *t + texture(add, x) - texture(sub, x);
+                }
+            }
+            let row = &mut out[(yc - y0) * w..(yc - y0 + 1) * w];
+            // Horizontal sums over the block, sliding along the row.
+            sad.fill(0);
+            let mut tex = 0u32;
+            for x in x0 - half..=x0 + half {
+                for (s, c) in sad.iter_mut().zip(&column[x * nd..(x + 1) * nd]) {
+                    *s += *c;
+                }
+                tex += texture_column[x];
+            }
+            let mut best = min_of(&sad);
+            for (xc, slot) in row.iter_mut().enumerate().take(x1).skip(x0) {
+                if xc > x0 {
+                    let (add, sub) = (xc + half, xc - half - 1);
+                    best = slide(&mut sad, &column[add * nd..(add + 1) * nd], &column[sub * nd..(sub + 1) * nd]);
+                    tex = tex + texture_column[add] - texture_column[sub];
+                }
+                if tex < params.texture_threshold {
+                    continue;
+                }
+                let k = sad.iter().position(|&v| v == best).unwrap_or(0);
+                let threshold = best as u32 + best as u32 * params.uniqueness_ratio / 100;
+                if params.uniqueness_ratio > 0 {
+                    let others = min_of(&sad[..k.saturating_sub(1)]).min(min_of(sad.get(k + 2..).unwrap_or(&[])));
+                    if others as u32 <= threshold {
+                        continue;
+                    }
+                }
+                let mut d = window.min_disparity as f32 + k as f32;
+                if k > 0 && k + 1 < nd {
+                    // OpenCV's interpolation: (s₋ − s₊) / (s₋ + s₊ − 2s + |s₋ − s₊|).
+                    let (n, s, p) = (sad[k - 1] as f32, best as f32, sad[k + 1] as f32);
+                    let denom = n + p - 2.0 * s + (n - p).abs();
+                    if denom > 0.0 {
+                        d += (n - p) / denom;
+                    }
+                }
+                *slot = d;
+            }
+        }
+    }
 }

@@ -39,9 +39,9 @@ pub fn raw(image: &RgbImage) -> Vec<[u8; 3]> {
 /// Birchfield–Tomasi inputs of one image row, per channel (0–2 prefiltered, 3–5 raw): the value and the
 /// minimum and maximum over its half-sample neighbourhood, structure-of-arrays for vector loops.
 struct RowSpans {
-    value: [Vec<i16>; 6],
-    low: [Vec<i16>; 6],
-    high: [Vec<i16>; 6],
+    value: [Vec<u16>; 6],
+    low: [Vec<u16>; 6],
+    high: [Vec<u16>; 6],
 }
 
 impl RowSpans {
@@ -54,7 +54,7 @@ impl RowSpans {
             high: Default::default(),
         };
         for ch in 0..6 {
-            let src = |x: usize| if ch < 3 { filtered[x][ch] } else { raw[x][ch - 3] } as i16;
+            let src = |x: usize| if ch < 3 { filtered[x][ch] } else { raw[x][ch - 3] } as u16;
             let (mut v, mut lo, mut hi) = (
                 Vec::with_capacity(w),
                 Vec::with_capacity(w),
@@ -75,24 +75,15 @@ impl RowSpans {
     }
 }
 
-/// The per-pixel costs of row `y`, summed horizontally over the block: `w·D` values.
-#[allow(clippy::too_many_arguments)]
-fn block_row(
-    left: &[[u8; 3]],
-    right: &[[u8; 3]],
-    left_raw: &[[u8; 3]],
-    right_raw: &[[u8; 3]],
-    w: usize,
-    y: usize,
-    window: Window,
-    block: usize,
-    outside: u16,
-) -> Vec<u16> {
+/// The per-pixel costs of row `y` into `pixel` (`w·D` values).
+#[inline(always)]
+fn pixel_row(inputs: &CostInputs, y: usize, pixel: &mut [u16]) {
+    let CostInputs { w, window, .. } = *inputs;
     let nd = window.num_disparities;
+    let outside = outside_cost(inputs.cap);
     let row = y * w..(y + 1) * w;
-    let l = RowSpans::new(&left[row.clone()], &left_raw[row.clone()], false);
-    let r = RowSpans::new(&right[row.clone()], &right_raw[row], true);
-    let mut pixel = vec![0u16; w * nd];
+    let l = RowSpans::new(&inputs.left[row.clone()], &inputs.left_raw[row.clone()], false);
+    let r = RowSpans::new(&inputs.right[row.clone()], &inputs.right_raw[row], true);
     for x in 0..w {
         // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
         let base = x as i64 - window.min_disparity as i64;
@@ -113,65 +104,148 @@ fn block_row(
             let rv = &r.value[ch][start..start + len];
             let rlo = &r.low[ch][start..start + len];
             let rhi = &r.high[ch][start..start + len];
-            for (((c, &v), &lo), &hi) in cell[k_lo..k_hi].iter_mut().zip(rv).zip(rlo).zip(rhi) {
-                let d1 = 0.max(lv - hi).max(lo - lv);
-                let d2 = 0.max(v - lhi).max(llo - v);
-                *c += (d1.min(d2) >> shift) as u16;
+            let costs = cell[k_lo..k_hi].iter_mut().zip(rv).zip(rlo).zip(rhi);
+            // max(0, a − b) is a saturating difference on unsigned values.
+            let bt = |v: u16, lo: u16, hi: u16| {
+                let d1 = lv.saturating_sub(hi).max(lo.saturating_sub(lv));
+                let d2 = v.saturating_sub(lhi).max(llo.saturating_sub(v));
+                d1.min(d2) >> shift
+            };
+            // The first channel starts the sum, so the cell needs no clearing.
+            if ch == 0 {
+                for (((c, &v), &lo), &hi) in costs {
+                    *c = bt(v, lo, hi);
+                }
+            } else {
+                for (((c, &v), &lo), &hi) in costs {
+                    *c += bt(v, lo, hi);
+                }
             }
         }
     }
-    if block <= 1 {
-        return pixel;
-    }
-    let half = (block / 2) as i64;
-    let mut summed = vec![0u16; w * nd];
-    for x in 0..w {
-        let out = &mut summed[x * nd..(x + 1) * nd];
-        for dx in -half..=half {
-            let xs = (x as i64 + dx).clamp(0, w as i64 - 1) as usize;
-            for (o, s) in out.iter_mut().zip(&pixel[xs * nd..(xs + 1) * nd]) {
-                *o += *s;
-            }
-        }
-    }
-    summed
 }
 
-/// The block-summed cost volume, layout `[(y·w + x)·D + k]` for disparity `min + k`, from the
-/// prefiltered (`left`, `right`) and raw (`left_raw`, `right_raw`) images. Rows are made one at a time
-/// and summed vertically from a window of `block` rows, so only the output volume is large.
-#[allow(clippy::too_many_arguments)]
-pub fn cost_volume(
-    left: &[[u8; 3]],
-    right: &[[u8; 3]],
-    left_raw: &[[u8; 3]],
-    right_raw: &[[u8; 3]],
-    w: usize,
-    h: usize,
-    window: Window,
-    block: usize,
-    cap: i32,
-) -> Vec<u16> {
+/// The per-pixel costs of row `y`, summed horizontally over the block, into `out` (`w·D` values).
+#[inline(always)]
+fn block_row(inputs: &CostInputs, y: usize, pixel: &mut [u16], out: &mut [u16]) {
+    let CostInputs { w, window, block, .. } = *inputs;
     let nd = window.num_disparities;
-    let outside = outside_cost(cap);
-    let half = (block.max(1) / 2) as i64;
-    let make = |y: usize| block_row(left, right, left_raw, right_raw, w, y, window, block, outside);
-    let mut rows: std::collections::BTreeMap<usize, Vec<u16>> = std::collections::BTreeMap::new();
-    let mut volume = vec![0u16; w * h * nd];
-    for y in 0..h {
-        let out = &mut volume[y * w * nd..(y + 1) * w * nd];
-        for dy in -half..=half {
-            let ys = (y as i64 + dy).clamp(0, h as i64 - 1) as usize;
-            let src = rows.entry(ys).or_insert_with(|| make(ys));
-            for (o, s) in out.iter_mut().zip(src.iter()) {
-                *o += *s;
-            }
-        }
-        // Rows above the window are not needed again.
-        let keep_from = (y as i64 + 1 - half).max(0) as usize;
-        rows.retain(|&k, _| k >= keep_from);
+    if block <= 1 {
+        pixel_row(inputs, y, out);
+        return;
     }
-    volume
+    pixel_row(inputs, y, pixel);
+    let half = (block / 2) as i64;
+    for x in 0..w {
+        let sources: Vec<&[u16]> = (-half..=half)
+            .map(|dx| {
+                let xs = (x as i64 + dx).clamp(0, w as i64 - 1) as usize;
+                &pixel[xs * nd..(xs + 1) * nd]
+            })
+            .collect();
+        sum_into(&sources, &mut out[x * nd..(x + 1) * nd]);
+    }
+}
+
+/// `out` = the element-wise sum of `sources` (at least two), in as few passes as it takes.
+#[inline(always)]
+fn sum_into(sources: &[&[u16]], out: &mut [u16]) {
+    for ((o, a), b) in out.iter_mut().zip(sources[0]).zip(sources[1]) {
+        *o = a + b;
+    }
+    for src in &sources[2..] {
+        for (o, s) in out.iter_mut().zip(src.iter()) {
+            *o += *s;
+        }
+    }
+}
+
+/// What the cost of a pair depends on: the prefiltered (`left`, `right`) and raw images of size `w`×`h`,
+/// the disparity window, the block size and the prefilter cap.
+pub struct CostInputs<'a> {
+    pub left: &'a [[u8; 3]],
+    pub right: &'a [[u8; 3]],
+    pub left_raw: &'a [[u8; 3]],
+    pub right_raw: &'a [[u8; 3]],
+    pub w: usize,
+    pub h: usize,
+    pub window: Window,
+    pub block: usize,
+    pub cap: i32,
+}
+
+crate::simd::multiversion! {
+    fn block_row_fast(inputs: &CostInputs, y: usize, pixel: &mut [u16], out: &mut [u16]) {
+        block_row(inputs, y, pixel, out)
+    }
+}
+
+crate::simd::multiversion! {
+    fn vertical_sum(sources: &[&[u16]], out: &mut [u16]) {
+        if sources.len() == 1 {
+            out.copy_from_slice(sources[0]);
+        } else {
+            sum_into(sources, out);
+        }
+    }
+}
+
+/// Block-summed cost rows, asked for in walking order (down or up the image): each horizontally summed
+/// row is made once and kept while the block still needs it, so memory is a block of rows.
+pub struct CostStream<'a> {
+    inputs: &'a CostInputs<'a>,
+    /// Horizontally summed rows and the row each holds (`usize::MAX`: none yet).
+    ring: Vec<(usize, Vec<u16>)>,
+    pixel: Vec<u16>,
+}
+
+impl<'a> CostStream<'a> {
+    pub fn new(inputs: &'a CostInputs<'a>) -> Self {
+        let stride = inputs.w * inputs.window.num_disparities;
+        CostStream {
+            inputs,
+            ring: (0..inputs.block.max(1))
+                .map(|_| (usize::MAX, vec![0u16; stride]))
+                .collect(),
+            pixel: vec![0u16; stride],
+        }
+    }
+
+    pub fn width(&self) -> usize {
+        self.inputs.w
+    }
+
+    /// The block-summed costs of row `y` into `out` (`w·D`, layout `[x·D + k]` for disparity `min + k`),
+    /// replicating the border rows.
+    pub fn row(&mut self, y: usize, out: &mut [u16]) {
+        let (h, half) = (self.inputs.h, self.inputs.block.max(1) / 2);
+        let needed: Vec<usize> = (0..=2 * half)
+            .map(|j| (y + j).saturating_sub(half).min(h - 1))
+            .collect();
+        for &ys in &needed {
+            if self.ring.iter().any(|(row, _)| *row == ys) {
+                continue;
+            }
+            let slot = self
+                .ring
+                .iter_mut()
+                .find(|(row, _)| !needed.contains(row))
+                .expect("the ring holds a block of rows");
+            block_row_fast(self.inputs, ys, &mut self.pixel, &mut slot.1);
+            slot.0 = ys;
+        }
+        let sources: Vec<&[u16]> = needed
+            .iter()
+            .map(|ys| {
+                self.ring
+                    .iter()
+                    .find(|(row, _)| row == ys)
+                    .map(|(_, v)| v.as_slice())
+                    .expect("made above")
+            })
+            .collect();
+        vertical_sum(&sources, out);
+    }
 }
 
 #[cfg(test)]
@@ -195,7 +269,23 @@ mod tests {
             min_disparity: 0,
             num_disparities: 8,
         };
-        let volume = cost_volume(&pl, &pr, &raw(&left), &raw(&right), w, h, window, 3, 127);
+        let (rl, rr) = (raw(&left), raw(&right));
+        let inputs = CostInputs {
+            left: &pl,
+            right: &pr,
+            left_raw: &rl,
+            right_raw: &rr,
+            w,
+            h,
+            window,
+            block: 3,
+            cap: 127,
+        };
+        let mut volume = vec![0u16; w * h * 8];
+        let mut stream = CostStream::new(&inputs);
+        for (y, row) in volume.chunks_exact_mut(w * 8).enumerate() {
+            stream.row(y, row);
+        }
         let at = |x: usize, k: usize| volume[(w + x) * 8 + k];
         for x in 8..24 {
             assert_eq!(at(x, 3), 0, "x={x}");

@@ -5,6 +5,7 @@ pub mod bm;
 pub mod cost;
 pub mod messages;
 pub mod sgm;
+mod simd;
 pub mod window;
 
 /// A disparity map, row-major; NaN where no disparity was found.
@@ -38,6 +39,10 @@ pub enum StereoError {
     Window(usize),
     #[error("block_size must be odd and ≥ 1, got {0}")]
     BlockSize(usize),
+    #[error("BM block_size {block_size} with pre_filter_cap {pre_filter_cap}: block sums would overflow 16 bits (block² · 2 · cap must stay below 65536)")]
+    BlockTooLarge { block_size: usize, pre_filter_cap: i32 },
+    #[error("SGM aggregates over 3, 4, 5 or 8 paths, not {0}")]
+    Paths(u8),
 }
 
 /// Checks a pair and matcher settings; returns width, height and the number of disparities.

@@ -49,15 +49,23 @@ struct Cli {
     speckle_range: i32,
     #[arg(long, default_value_t = 15)]
     pre_filter_cap: i32,
-    /// Aggregate over 8 paths (two passes) instead of 5 (one pass).
-    #[arg(long)]
-    eight_paths: bool,
+    /// SGM aggregation paths: 3 or 5 (one pass; 5 is OpenCV's default), 4 or 8 (two passes).
+    #[arg(long, default_value_t = 5, value_parser = parse_paths)]
+    paths: u8,
+    /// Worker threads; 0 uses every core.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
     /// Matcher: sgm, or bm (then --block-size defaults to 15, uniqueness to 15).
     #[arg(long, default_value = "sgm", value_parser = ["sgm", "bm"])]
     method: String,
     /// BM: minimum texture over the block.
     #[arg(long, default_value_t = 10)]
     texture_threshold: u32,
+}
+
+fn parse_paths(text: &str) -> Result<u8, String> {
+    let count: u8 = text.parse().map_err(|_| format!("'{text}' is not a number"))?;
+    Paths::try_from(count).map(|_| count).map_err(|e| e.to_string())
 }
 
 /// The matcher and its parameters, whichever method.
@@ -79,6 +87,16 @@ impl Matcher {
             Matcher::Bm(p) => plantstereo_stereo::bm::compute(left, right, window, p),
         }
     }
+}
+
+/// The worker pool matching runs on: `threads` workers, or one per core for 0.
+fn thread_pool(threads: usize) -> anyhow::Result<std::sync::Arc<rayon::ThreadPool>> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("stereo-worker-{i}"))
+        .build()
+        .context("cannot start the matching threads")?;
+    Ok(std::sync::Arc::new(pool))
 }
 
 fn main() -> anyhow::Result<()> {
@@ -121,19 +139,16 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
             speckle_window_size: cli.speckle_window_size,
             speckle_range: cli.speckle_range,
             pre_filter_cap: cli.pre_filter_cap,
-            paths: if cli.eight_paths {
-                Paths::Eight
-            } else {
-                Paths::Five
-            },
+            paths: Paths::try_from(cli.paths)?,
         })
     };
     let window = Window {
         min_disparity: cli.min_disparity,
         num_disparities: cli.num_disparities,
     };
+    let pool = thread_pool(cli.threads)?;
     let started = Instant::now();
-    let map = matcher.run(&left, &right, window)?;
+    let map = pool.install(|| matcher.run(&left, &right, window))?;
     let seconds = started.elapsed().as_secs_f64();
     let data: Vec<f32> = map
         .data

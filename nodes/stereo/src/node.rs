@@ -39,7 +39,10 @@ struct Params {
     speckle_window_size: usize,
     speckle_range: i32,
     texture_threshold: u32,
-    eight_paths: bool,
+    /// SGM aggregation paths: 3, 4, 5 (OpenCV's default) or 8.
+    paths: u8,
+    /// Worker threads for matching; 0 uses every core.
+    threads: usize,
     /// Left/right stamps closer than this (s) form a pair.
     slop: f64,
     /// Value of pixels without disparity (below min_disparity, as the message defines).
@@ -62,7 +65,8 @@ impl Default for Params {
             speckle_window_size: 100,
             speckle_range: 32,
             texture_threshold: 10,
-            eight_paths: false,
+            paths: 5,
+            threads: 0,
             slop: 0.005,
             invalid_value: -1.0,
         }
@@ -95,7 +99,7 @@ impl Params {
                 speckle_window_size: self.speckle_window_size,
                 speckle_range: self.speckle_range,
                 pre_filter_cap: 15,
-                paths: if self.eight_paths { Paths::Eight } else { Paths::Five },
+                paths: Paths::try_from(self.paths).map_err(|e| anyhow::anyhow!("parameter paths: {e}"))?,
             })),
             "bm" => Ok(Matcher::Bm(BmParams {
                 block_size: block(15),
@@ -119,6 +123,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut node = RosNode::new("stereo", &ros)?;
     let params: Params = node.params.deserialize()?;
     let matcher = params.matcher()?;
+    let pool = crate::thread_pool(params.threads)?;
     anyhow::ensure!(
         params.window == "fixed" || params.window == "auto",
         "parameter window: '{}' is not a window mode: expected fixed or auto",
@@ -225,12 +230,15 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     fixed
                 };
                 let invalid = params.invalid_value as f32;
+                let pool = pool.clone();
                 job = Some(tokio::task::spawn_blocking(move || {
                     let stamp = pair[0].header.stamp;
                     let result = pair_from_messages(&pair[0], &pair[1], &li, &ri)
                         .map_err(|e| e.to_string())
                         .and_then(|(l, r, rig)| {
-                            let map = matcher.run(&l, &r, window).map_err(|e| e.to_string())?;
+                            let map = pool
+                                .install(|| matcher.run(&l, &r, window))
+                                .map_err(|e| e.to_string())?;
                             Ok((
                                 to_message(&map, pair[0].header.clone(), &rig, window, invalid),
                                 map,

@@ -1,20 +1,40 @@
 //! Semi-global matching (Hirschmüller 2008) with OpenCV StereoSGBM's parameters: path costs with
-//! penalties P1/P2 summed over 5 directions (one pass, OpenCV's default mode) or 8 (two passes),
+//! penalties P1/P2 summed over 3 or 5 directions (one pass; 5 is OpenCV's default mode) or 4 or 8
+//! (two passes), streamed row by row with the costs of the next rows made on another thread,
 //! winner-take-all with a uniqueness ratio, parabola sub-pixel refinement, a left-right consistency
 //! check (disp12MaxDiff) and a speckle filter.
 
 use image::RgbImage;
 
-use crate::cost::{cost_volume, prefilter, raw};
+use crate::cost::{prefilter, raw, CostInputs, CostStream};
+use crate::simd::{min_of, U16s, LANES};
 use crate::{DisparityMap, StereoError, Window};
 
 /// Which aggregation paths are summed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Paths {
+    /// Left, right and up: one pass, the cheapest.
+    Three,
+    /// Left, right, up and down: two passes.
+    Four,
     /// Left, up-left, up, up-right and right: one pass over the image (OpenCV `MODE_SGBM`).
     Five,
     /// All eight directions: two passes (OpenCV `MODE_HH`).
     Eight,
+}
+
+impl TryFrom<u8> for Paths {
+    type Error = StereoError;
+
+    fn try_from(count: u8) -> Result<Self, StereoError> {
+        match count {
+            3 => Ok(Paths::Three),
+            4 => Ok(Paths::Four),
+            5 => Ok(Paths::Five),
+            8 => Ok(Paths::Eight),
+            other => Err(StereoError::Paths(other)),
+        }
+    }
 }
 
 /// SGM parameters; defaults are the PlantStereo paper's (block 3, P1 216, P2 864, disp12MaxDiff 1) and
@@ -53,159 +73,373 @@ impl Default for SgmParams {
     }
 }
 
-/// One SGM path update: L(p, d) = C(p, d) + min(L'(d), L'(d±1) + P1, min L' + P2) − min L'.
-/// Branch-free over the interior so it vectorises on 16-bit lanes.
-#[inline]
-fn step(cost: &[u16], prev: &[u16], out: &mut [u16], p1: u16, p2: u16) {
-    let nd = cost.len();
-    let min_prev = prev.iter().copied().fold(u16::MAX, u16::min);
-    let jump = min_prev.saturating_add(p2);
-    // best ≥ min_prev, so cost + best − min_prev never underflows.
-    out[0] = cost[0] + prev[0].min(prev[1].saturating_add(p1)).min(jump) - min_prev;
-    out[nd - 1] = cost[nd - 1] + prev[nd - 1].min(prev[nd - 2].saturating_add(p1)).min(jump) - min_prev;
-    let interior = out[1..nd - 1]
-        .iter_mut()
-        .zip(&cost[1..nd - 1])
-        .zip(prev.windows(3));
-    for ((o, &c), w) in interior {
-        let best = w[1]
-            .min(w[0].saturating_add(p1))
-            .min(w[2].saturating_add(p1))
-            .min(jump);
-        *o = c + best - min_prev;
-    }
+/// Path costs are kept with one padding value at each end of a pixel's disparities (`u16::MAX`, never
+/// a minimum), so every disparity is updated by the same branch-free expression.
+const PAD: u16 = u16::MAX;
+
+/// One path's costs over a row: `w` padded cells of `D + 2` values, and each pixel's minimum.
+struct PathRow {
+    values: Vec<u16>,
+    least: Vec<u16>,
 }
 
-/// Adds a path's costs at one pixel into the total. Path costs stay below C_max + P2 (≈ 3.4 k with the
-/// paper's parameters), so eight of them fit in u16; saturation guards extreme parameters.
-#[inline]
-fn accumulate(total: &mut [u16], path: &[u16]) {
-    for (t, l) in total.iter_mut().zip(path) {
-        *t = t.saturating_add(*l);
-    }
-}
-
-/// Sums the path costs into `total` (layout as the cost volume).
-fn aggregate(cost: &[u16], w: usize, h: usize, nd: usize, p: &SgmParams, total: &mut [u16]) {
-    let (p1, p2) = (p.p1, p.p2);
-    // Each pass walks rows in order and pixels in order; `along` is the in-row direction and the
-    // other three paths come from the previous row at x−1, x, x+1 (in walking order).
-    let passes: &[bool] = match p.paths {
-        Paths::Five => &[false],
-        Paths::Eight => &[false, true],
-    };
-    let mut prev_row = vec![vec![0u16; w * nd]; 3];
-    let mut cur_row = vec![vec![0u16; w * nd]; 3];
-    let (mut along, mut along_next) = (vec![0u16; nd], vec![0u16; nd]);
-    for &reverse in passes {
-        let order = |i: usize, n: usize| if reverse { n - 1 - i } else { i };
-        for row in 0..h {
-            let y = order(row, h);
-            for col in 0..w {
-                let x = order(col, w);
-                let at = (y * w + x) * nd;
-                let c = &cost[at..at + nd];
-                if col == 0 {
-                    along.copy_from_slice(c);
-                } else {
-                    step(c, &along, &mut along_next, p1, p2);
-                    std::mem::swap(&mut along, &mut along_next);
-                }
-                // Previous-row predecessors at walking offsets −1, 0, +1.
-                for (i, offset) in [-1i64, 0, 1].into_iter().enumerate() {
-                    let pc = col as i64 + offset;
-                    let out = &mut cur_row[i][x * nd..(x + 1) * nd];
-                    if row == 0 || pc < 0 || pc >= w as i64 {
-                        out.copy_from_slice(c);
-                    } else {
-                        let px = order(pc as usize, w);
-                        step(c, &prev_row[i][px * nd..(px + 1) * nd], out, p1, p2);
-                    }
-                }
-                // One pass over the total for the four paths (each ≤ C_max + P2, so their sum fits u16).
-                let t = &mut total[at..at + nd];
-                let (o0, o1, o2) = (
-                    &cur_row[0][x * nd..(x + 1) * nd],
-                    &cur_row[1][x * nd..(x + 1) * nd],
-                    &cur_row[2][x * nd..(x + 1) * nd],
-                );
-                for ((((t, a), b), c), d) in t.iter_mut().zip(&along).zip(o0).zip(o1).zip(o2) {
-                    *t = t.saturating_add(a + b + c + d);
-                }
-            }
-            if p.paths == Paths::Five {
-                // OpenCV's fifth path: against the walking direction within the row.
-                for col in (0..w).rev() {
-                    let at = (y * w + col) * nd;
-                    let c = &cost[at..at + nd];
-                    if col + 1 == w {
-                        along.copy_from_slice(c);
-                    } else {
-                        step(c, &along, &mut along_next, p1, p2);
-                        std::mem::swap(&mut along, &mut along_next);
-                    }
-                    accumulate(&mut total[at..at + nd], &along);
-                }
-            }
-            std::mem::swap(&mut prev_row, &mut cur_row);
+impl PathRow {
+    fn new(w: usize, nd: usize) -> Self {
+        let mut values = vec![0u16; w * (nd + 2)];
+        for cell in values.chunks_exact_mut(nd + 2) {
+            (cell[0], cell[nd + 1]) = (PAD, PAD);
+        }
+        PathRow {
+            values,
+            least: vec![0u16; w],
         }
     }
 }
 
-/// Disparity of the left image by SGM.
-pub fn compute(
-    left: &RgbImage,
-    right: &RgbImage,
-    window: Window,
-    params: &SgmParams,
-) -> Result<DisparityMap, StereoError> {
-    let (w, h, nd) = crate::check_inputs(left, right, window, params.block_size)?;
-    let cap = params.pre_filter_cap.max(1);
-    let (pl, pr) = (prefilter(left, cap), prefilter(right, cap));
-    let cost = cost_volume(
-        &pl,
-        &pr,
-        &raw(left),
-        &raw(right),
-        w,
-        h,
-        window,
-        params.block_size,
-        cap,
-    );
-    let mut total = vec![0u16; w * h * nd];
-    aggregate(&cost, w, h, nd, params, &mut total);
-    drop(cost);
+/// The padded cell of a path that has not started (minimum 0): the first update gives the cost itself.
+fn start_cell(nd: usize) -> Vec<u16> {
+    let mut cell = vec![0u16; nd + 2];
+    (cell[0], cell[nd + 1]) = (PAD, PAD);
+    cell
+}
 
-    let min_d = window.min_disparity as f32;
-    let mut data = vec![f32::NAN; w * h];
-    // As OpenCV: only columns where every disparity of the window has a right pixel are matched
-    // (nearer ones would pick among the few disparities left, usually wrongly).
-    let first = (window.min_disparity as i64 + nd as i64 - 1).max(0) as usize;
-    let mut winner = vec![usize::MAX; w];
-    let (mut right_cost, mut right_k) = (vec![u16::MAX; w], vec![-1i64; w]);
-    for y in 0..h {
-        winner.fill(usize::MAX);
-        right_cost.fill(u16::MAX);
-        right_k.fill(-1);
-        for x in first.min(w)..w {
-            let s = &total[(y * w + x) * nd..(y * w + x + 1) * nd];
-            let (mut k, mut best) = (0usize, u16::MAX);
-            for (j, &v) in s.iter().enumerate() {
-                if v < best {
-                    (k, best) = (j, v);
-                }
+/// One pixel of `N` paths: for each path j, L_j(d) = C(d) + min(L'_j(d), L'_j(d±1) + P1, min L'_j + P2)
+/// − min L'_j from its predecessor's padded cell `prev[j]` and minimum `prev_least[j]`, written into the
+/// padded cell `out[j]`; `total(d)` becomes `base(d)` plus the N new costs. Returns the new minima. One loop over the disparities for all paths, on 16-bit lanes.
+#[inline(always)]
+fn update<const N: usize>(
+    cost: &[u16],
+    prev: [&[u16]; N],
+    prev_least: [u16; N],
+    out: [&mut [u16]; N],
+    base: &[u16],
+    total: &mut [u16],
+    (p1, p2): (u16, u16),
+) -> [u16; N] {
+    let nd = cost.len();
+    let lo: [&[u16]; N] = std::array::from_fn(|j| &prev[j][..nd]);
+    let mid: [&[u16]; N] = std::array::from_fn(|j| &prev[j][1..nd + 1]);
+    let hi: [&[u16]; N] = std::array::from_fn(|j| &prev[j][2..nd + 2]);
+    let jump: [u16; N] = std::array::from_fn(|j| prev_least[j].saturating_add(p2));
+    let out: [&mut [u16]; N] = out.map(|o| &mut o[1..nd + 1]);
+    let (base, total) = (&base[..nd], &mut total[..nd]);
+    // Whole vectors first, then the disparities left over one at a time, by the same formula.
+    let vectors = nd / LANES * LANES;
+    let mut least_lanes = [U16s::splat(u16::MAX); N];
+    for k in (0..vectors).step_by(LANES) {
+        let c = U16s::load(&cost[k..]);
+        let mut sum = U16s::load(&base[k..]);
+        for j in 0..N {
+            let p1 = U16s::splat(p1);
+            let best = U16s::load(&mid[j][k..])
+                .min(U16s::load(&lo[j][k..]).saturating_add(p1))
+                .min(U16s::load(&hi[j][k..]).saturating_add(p1))
+                .min(U16s::splat(jump[j]));
+            // best ≥ min L', so the difference never underflows.
+            let v = c.saturating_add(best.wrapping_sub(U16s::splat(prev_least[j])));
+            v.store(&mut out[j][k..]);
+            least_lanes[j] = least_lanes[j].min(v);
+            sum = sum.saturating_add(v);
+        }
+        sum.store(&mut total[k..]);
+    }
+    let mut least = least_lanes.map(U16s::reduce_min);
+    for k in vectors..nd {
+        let c = cost[k];
+        let mut sum = base[k];
+        for j in 0..N {
+            let best = mid[j][k]
+                .min(lo[j][k].saturating_add(p1))
+                .min(hi[j][k].saturating_add(p1))
+                .min(jump[j]);
+            let v = c.saturating_add(best - prev_least[j]);
+            out[j][k] = v;
+            least[j] = least[j].min(v);
+            sum = sum.saturating_add(v);
+        }
+        total[k] = sum;
+    }
+    least
+}
+
+crate::simd::multiversion! {
+    /// The two in-row paths of one row of costs: left to right into `scratch`, then right to left
+    /// added into `out`.
+    fn horizontal_paths(cost: &[u16], nd: usize, penalties: (u16, u16), scratch: &mut [u16], out: &mut [u16]) {
+        let w = cost.len() / nd;
+        let zeros = vec![0u16; nd];
+        let start = start_cell(nd);
+        let (mut prev, mut cur) = (start_cell(nd), start_cell(nd));
+        let mut least = 0u16;
+        for x in 0..w {
+            let from = if x == 0 { &start } else { &prev };
+            let (c, t) = (&cost[x * nd..(x + 1) * nd], &mut scratch[x * nd..(x + 1) * nd]);
+            least = update::<1>(c, [from], [least], [&mut cur], &zeros, t, penalties)[0];
+            std::mem::swap(&mut prev, &mut cur);
+        }
+        for x in (0..w).rev() {
+            let from = if x + 1 == w { &start } else { &prev };
+            let c = &cost[x * nd..(x + 1) * nd];
+            let (b, t) = (&scratch[x * nd..(x + 1) * nd], &mut out[x * nd..(x + 1) * nd]);
+            least = update::<1>(c, [from], [if x + 1 == w { 0 } else { least }], [&mut cur], b, t, penalties)[0];
+            std::mem::swap(&mut prev, &mut cur);
+        }
+    }
+}
+
+/// The paths that come from the previous row, for one row: `offsets[j]` is where path j's predecessor
+/// sits (x − 1, x or x + 1 on the previous row); `first` starts every path at its cost. `total` becomes
+/// `base` plus the N paths.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn vertical_row<const N: usize>(
+    cost: &[u16],
+    nd: usize,
+    offsets: &[i64],
+    prev: &[PathRow; N],
+    cur: &mut [PathRow; N],
+    first: bool,
+    base: &[u16],
+    total: &mut [u16],
+    penalties: (u16, u16),
+) {
+    let w = cost.len() / nd;
+    let cell = nd + 2;
+    let start = start_cell(nd);
+    for x in 0..w {
+        let from: [Option<usize>; N] = std::array::from_fn(|j| {
+            let f = x as i64 + offsets[j];
+            (!first && (0..w as i64).contains(&f)).then_some(f as usize)
+        });
+        let prev_cells: [&[u16]; N] = std::array::from_fn(|j| match from[j] {
+            Some(f) => &prev[j].values[f * cell..(f + 1) * cell],
+            None => &start,
+        });
+        let prev_least: [u16; N] = std::array::from_fn(|j| from[j].map_or(0, |f| prev[j].least[f]));
+        let out = cur.each_mut().map(|r| &mut r.values[x * cell..(x + 1) * cell]);
+        let least = update::<N>(
+            &cost[x * nd..(x + 1) * nd],
+            prev_cells,
+            prev_least,
+            out,
+            &base[x * nd..(x + 1) * nd],
+            &mut total[x * nd..(x + 1) * nd],
+            penalties,
+        );
+        for (r, l) in cur.iter_mut().zip(least) {
+            r.least[x] = l;
+        }
+    }
+}
+
+/// Sweeps the rows in `order`, advancing the paths from the previous row (`pass.offsets`) over a row of
+/// costs and adding them to `base` into `total`.
+struct VerticalPaths {
+    prev: Vec<PathRow>,
+    cur: Vec<PathRow>,
+    offsets: &'static [i64],
+}
+
+crate::simd::multiversion! {
+    #[allow(clippy::too_many_arguments)]
+    fn vertical_row_1(cost: &[u16], nd: usize, offsets: &[i64], prev: &[PathRow; 1], cur: &mut [PathRow; 1], first: bool, base: &[u16], total: &mut [u16], penalties: (u16, u16)) {
+        vertical_row::<1>(cost, nd, offsets, prev, cur, first, base, total, penalties)
+    }
+}
+
+crate::simd::multiversion! {
+    #[allow(clippy::too_many_arguments)]
+    fn vertical_row_3(cost: &[u16], nd: usize, offsets: &[i64], prev: &[PathRow; 3], cur: &mut [PathRow; 3], first: bool, base: &[u16], total: &mut [u16], penalties: (u16, u16)) {
+        vertical_row::<3>(cost, nd, offsets, prev, cur, first, base, total, penalties)
+    }
+}
+
+impl VerticalPaths {
+    fn new(w: usize, nd: usize, offsets: &'static [i64]) -> Self {
+        let rows = || offsets.iter().map(|_| PathRow::new(w, nd)).collect();
+        VerticalPaths {
+            prev: rows(),
+            cur: rows(),
+            offsets,
+        }
+    }
+
+    /// Advances every path by one row; `first` starts them.
+    fn advance(
+        &mut self,
+        cost: &[u16],
+        nd: usize,
+        first: bool,
+        base: &[u16],
+        total: &mut [u16],
+        penalties: (u16, u16),
+    ) {
+        let offsets = self.offsets;
+        match (
+            self.prev.as_slice().try_into(),
+            self.cur.as_mut_slice().try_into(),
+        ) {
+            (Ok(prev), Ok(cur)) => {
+                vertical_row_1(cost, nd, offsets, prev, cur, first, base, total, penalties)
             }
-            let threshold = best as u32 * 100;
-            let factor = 100 - params.uniqueness_ratio.min(100);
-            let unique = s
-                .iter()
-                .enumerate()
-                .all(|(j, &v)| j.abs_diff(k) <= 1 || v as u32 * factor >= threshold);
-            if !unique {
+            _ => {
+                let prev: &[PathRow; 3] = self.prev.as_slice().try_into().expect("1 or 3 paths");
+                let cur: &mut [PathRow; 3] = self.cur.as_mut_slice().try_into().expect("1 or 3 paths");
+                vertical_row_3(cost, nd, offsets, prev, cur, first, base, total, penalties)
+            }
+        }
+        std::mem::swap(&mut self.prev, &mut self.cur);
+    }
+}
+
+/// One sweep over the image: downwards or upwards, with the in-row paths or not, and the x offsets of
+/// the paths from the previous row.
+struct Pass {
+    downwards: bool,
+    horizontal: bool,
+    offsets: &'static [i64],
+}
+
+impl Paths {
+    fn passes(self) -> &'static [Pass] {
+        const DIAGONALS: &[i64] = &[-1, 0, 1];
+        const VERTICAL: &[i64] = &[0];
+        const fn pass(downwards: bool, offsets: &'static [i64]) -> Pass {
+            Pass {
+                downwards,
+                horizontal: downwards,
+                offsets,
+            }
+        }
+        const THREE: &[Pass] = &[pass(true, VERTICAL)];
+        const FOUR: &[Pass] = &[pass(true, VERTICAL), pass(false, VERTICAL)];
+        const FIVE: &[Pass] = &[pass(true, DIAGONALS)];
+        const EIGHT: &[Pass] = &[pass(true, DIAGONALS), pass(false, DIAGONALS)];
+        match self {
+            Paths::Three => THREE,
+            Paths::Four => FOUR,
+            Paths::Five => FIVE,
+            Paths::Eight => EIGHT,
+        }
+    }
+}
+
+/// Rows per pipeline step: the costs of the next rows are made while these are aggregated.
+const BATCH_ROWS: usize = 2;
+
+/// Rows on their way through a pass, with their costs.
+struct Batch {
+    rows: Vec<usize>,
+    cost: Vec<u16>,
+}
+
+impl Batch {
+    fn new(stride: usize) -> Self {
+        Batch {
+            rows: Vec::new(),
+            cost: vec![0u16; BATCH_ROWS * stride],
+        }
+    }
+
+    fn prepare(&mut self, stream: &mut CostStream, rows: &[usize]) {
+        let stride = self.cost.len() / BATCH_ROWS;
+        self.rows = rows.to_vec();
+        for (&y, out) in rows.iter().zip(self.cost.chunks_exact_mut(stride)) {
+            stream.row(y, out);
+        }
+    }
+}
+
+/// Aggregates all paths, calling `finish(y, total_row)` for each row once its total is complete. The
+/// costs of the next rows are made on another worker while a row is aggregated (the two halves of the
+/// work are about equal, so two threads take about half the time of one). Two-pass modes keep
+/// the first pass's sums (`w·h·D` u16), the only full-size buffer.
+fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &[u16]) + Send) {
+    let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
+    let stride = w * nd;
+    let penalties = (p.p1, p.p2);
+    let passes = p.paths.passes();
+    let mut first_sums = if passes.len() > 1 {
+        vec![0u16; h * stride]
+    } else {
+        Vec::new()
+    };
+    // One row each: the path totals, the in-row paths, and the left-to-right path on its own.
+    let (mut total, mut horizontal, mut scratch) =
+        (vec![0u16; stride], vec![0u16; stride], vec![0u16; stride]);
+    let (mut ready, mut spare) = (Batch::new(stride), Batch::new(stride));
+    for (pass_index, pass) in passes.iter().enumerate() {
+        let last = pass_index + 1 == passes.len();
+        let mut paths = VerticalPaths::new(w, nd, pass.offsets);
+        let mut stream = CostStream::new(inputs);
+        let order: Vec<usize> = if pass.downwards {
+            (0..h).collect()
+        } else {
+            (0..h).rev().collect()
+        };
+        let batches: Vec<&[usize]> = order.chunks(BATCH_ROWS).collect();
+        ready.prepare(&mut stream, batches[0]);
+        for b in 0..batches.len() {
+            rayon::join(
+                || {
+                    if let Some(rows) = batches.get(b + 1) {
+                        spare.prepare(&mut stream, rows);
+                    }
+                },
+                || {
+                    for (i, &y) in ready.rows.iter().enumerate() {
+                        let cost = &ready.cost[i * stride..(i + 1) * stride];
+                        let first = y == order[0];
+                        let row = y * stride..(y + 1) * stride;
+                        if pass.horizontal {
+                            horizontal_paths(cost, nd, penalties, &mut scratch, &mut horizontal);
+                        }
+                        if last {
+                            let base = if pass.horizontal {
+                                &horizontal
+                            } else {
+                                &first_sums[row]
+                            };
+                            paths.advance(cost, nd, first, base, &mut total, penalties);
+                            finish(y, &total);
+                        } else {
+                            paths.advance(cost, nd, first, &horizontal, &mut first_sums[row], penalties);
+                        }
+                    }
+                },
+            );
+            std::mem::swap(&mut ready, &mut spare);
+        }
+    }
+}
+
+/// The winner of one pixel's aggregated costs: its index and cost, or `None` when another disparity
+/// (not a neighbour) comes within the uniqueness ratio.
+#[inline(always)]
+fn winner(s: &[u16], uniqueness_ratio: u32) -> Option<(usize, u16)> {
+    let best = min_of(s);
+    let k = s.iter().position(|&v| v == best).unwrap_or(0);
+    let others = min_of(&s[..k.saturating_sub(1)]).min(min_of(s.get(k + 2..).unwrap_or(&[])));
+    let factor = 100 - uniqueness_ratio.min(100);
+    (others as u32 * factor >= best as u32 * 100).then_some((k, best))
+}
+
+crate::simd::multiversion! {
+    /// Winner-take-all with sub-pixel refinement and the left-right check over one row of totals.
+    fn select_row(total: &[u16], window: Window, p: &SgmParams, out: &mut [f32]) {
+        let nd = window.num_disparities;
+        let w = out.len();
+        let min_d = window.min_disparity as f32;
+        // As OpenCV: only columns where every disparity of the window has a right pixel are matched
+        // (nearer ones would pick among the few disparities left, usually wrongly).
+        let first = ((window.min_disparity as i64 + nd as i64 - 1).max(0) as usize).min(w);
+        out.fill(f32::NAN);
+        let (mut right_cost, mut right_k) = (vec![u16::MAX; w], vec![-1i64; w]);
+        for x in first..w {
+            let s = &total[x * nd..(x + 1) * nd];
+            let Some((k, best)) = winner(s, p.uniqueness_ratio) else {
                 continue;
-            }
-            winner[x] = k;
+            };
             // The right image's disparity: the left winner of least cost landing on each right pixel.
             let xr = x as i64 - (window.min_disparity as i64 + k as i64);
             if (0..w as i64).contains(&xr) && best < right_cost[xr as usize] {
@@ -220,14 +454,14 @@ pub fn compute(
                     d += (a - c) / (2.0 * denom);
                 }
             }
-            data[y * w + x] = d;
+            out[x] = d;
         }
-        if params.disp12_max_diff >= 0 {
+        if p.disp12_max_diff >= 0 {
             // Left-right check with the disparity rounded down and up (OpenCV's rule): the pixel is
             // dropped only if the right image disagrees with both.
-            let max_diff = params.disp12_max_diff as i64;
-            for x in first.min(w)..w {
-                let d = data[y * w + x];
+            let max_diff = p.disp12_max_diff as i64;
+            for (x, slot) in out.iter_mut().enumerate().skip(first) {
+                let d = *slot;
                 if !d.is_finite() {
                     continue;
                 }
@@ -238,11 +472,41 @@ pub fn compute(
                         && (window.min_disparity as i64 + right_k[xr as usize] - di).abs() > max_diff
                 };
                 if disagrees(d.floor() as i64) && disagrees(d.ceil() as i64) {
-                    data[y * w + x] = f32::NAN;
+                    *slot = f32::NAN;
                 }
             }
         }
     }
+}
+
+/// Disparity of the left image by SGM, on the current rayon pool (run it inside `ThreadPool::install`
+/// to choose the number of threads). Memory: a few batches of cost rows, plus one `w·h·D` u16 buffer
+/// for the two-pass modes.
+pub fn compute(
+    left: &RgbImage,
+    right: &RgbImage,
+    window: Window,
+    params: &SgmParams,
+) -> Result<DisparityMap, StereoError> {
+    let (w, h, _) = crate::check_inputs(left, right, window, params.block_size)?;
+    let cap = params.pre_filter_cap.max(1);
+    let (pl, pr) = (prefilter(left, cap), prefilter(right, cap));
+    let (rl, rr) = (raw(left), raw(right));
+    let inputs = CostInputs {
+        left: &pl,
+        right: &pr,
+        left_raw: &rl,
+        right_raw: &rr,
+        w,
+        h,
+        window,
+        block: params.block_size,
+        cap,
+    };
+    let mut data = vec![f32::NAN; w * h];
+    aggregate(&inputs, params, |y, total| {
+        select_row(total, window, params, &mut data[y * w..(y + 1) * w])
+    });
     let mut map = DisparityMap {
         width: w,
         height: h,

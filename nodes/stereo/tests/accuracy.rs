@@ -3,7 +3,7 @@
 
 use image::RgbImage;
 use plantstereo_sim::noise::fbm;
-use plantstereo_stereo::sgm::{compute, SgmParams};
+use plantstereo_stereo::sgm::{compute, Paths, SgmParams};
 use plantstereo_stereo::Window;
 
 /// A rectified pair of a textured plane with disparity d(x, y) = a + b·x + c·y, 3×3 supersampled.
@@ -37,23 +37,13 @@ fn slanted_pair(w: u32, h: u32, a: f64, b: f64, c: f64) -> (RgbImage, RgbImage, 
 }
 
 #[test]
-fn slanted_plane_is_matched_to_a_fifth_of_a_pixel() {
+fn slanted_plane_is_matched_to_a_fifth_of_a_pixel_in_every_path_mode() {
     let (w, h) = (420u32, 240u32);
     let (left, right, truth) = slanted_pair(w, h, 215.0, 0.02, 0.005);
     let window = Window {
         min_disparity: 192,
         num_disparities: 64,
     };
-    let map = compute(&left, &right, window, &SgmParams::default()).unwrap();
-    let (mut err, mut n) = (0.0f64, 0usize);
-    for (d, t) in map.data.iter().zip(&truth) {
-        if d.is_finite() {
-            err += (d - t).abs() as f64;
-            n += 1;
-        }
-    }
-    let epe = err / n as f64;
-
     // Columns left of min + num − 1 are not searched (OpenCV's convention); of the rest most must be found.
     let first = (window.min_disparity + window.num_disparities as i32 - 1) as usize;
     let matchable = truth
@@ -61,12 +51,40 @@ fn slanted_plane_is_matched_to_a_fifth_of_a_pixel() {
         .enumerate()
         .filter(|(k, _)| k % w as usize >= first)
         .count();
-    eprintln!(
-        "slanted plane: EPE {epe:.3} px over {n} pixels ({:.1} % of the matchable)",
-        100.0 * n as f64 / matchable as f64
-    );
-    assert!(epe <= 0.2, "EPE {epe}");
-    assert!(n as f64 > 0.9 * matchable as f64, "{n} of {matchable}");
+    for paths in [Paths::Three, Paths::Four, Paths::Five, Paths::Eight] {
+        let params = SgmParams {
+            paths,
+            ..Default::default()
+        };
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| compute(&left, &right, window, &params)).unwrap()
+        };
+        let map = on(1);
+        // The pipeline over two threads computes exactly what one thread does.
+        assert_eq!(
+            map.data.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+            on(2).data.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+            "{paths:?}: 1 and 2 threads differ"
+        );
+        let (mut err, mut n) = (0.0f64, 0usize);
+        for (d, t) in map.data.iter().zip(&truth) {
+            if d.is_finite() {
+                err += (d - t).abs() as f64;
+                n += 1;
+            }
+        }
+        let epe = err / n as f64;
+        eprintln!(
+            "slanted plane, {paths:?} paths: EPE {epe:.3} px over {n} pixels ({:.1} % of the matchable)",
+            100.0 * n as f64 / matchable as f64
+        );
+        assert!(epe <= 0.2, "{paths:?}: EPE {epe}");
+        assert!(n as f64 > 0.9 * matchable as f64, "{paths:?}: {n} of {matchable}");
+    }
 }
 
 #[test]
@@ -119,13 +137,28 @@ fn block_matching_on_the_slanted_plane() {
         min_disparity: 192,
         num_disparities: 64,
     };
-    let map = plantstereo_stereo::bm::compute(
-        &left,
-        &right,
-        window,
-        &plantstereo_stereo::bm::BmParams::default(),
-    )
-    .unwrap();
+    let params = plantstereo_stereo::bm::BmParams::default();
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| plantstereo_stereo::bm::compute(&left, &right, window, &params))
+            .unwrap()
+    };
+    let map = on(1);
+    // Strips of rows on three threads give exactly the one-thread result.
+    assert_eq!(
+        map.data.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+        on(3).data.iter().map(|d| d.to_bits()).collect::<Vec<_>>()
+    );
+    let too_large = plantstereo_stereo::bm::BmParams {
+        block_size: 41,
+        pre_filter_cap: 63,
+        ..params
+    };
+    let err = plantstereo_stereo::bm::compute(&left, &right, window, &too_large).unwrap_err();
+    assert!(err.to_string().contains("overflow 16 bits"), "{err}");
     let errors: Vec<f64> = map
         .data
         .iter()
