@@ -1,0 +1,231 @@
+//! Plant / ground / other labels: the ground is the largest plane (RANSAC on a sample, refined by least
+//! squares over its inliers), plants are green (excess green 2G − R − B on chromaticity) or stand tall.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::Cloud;
+
+/// A point's class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Label {
+    Other = 0,
+    Ground = 1,
+    Plant = 2,
+}
+
+/// The plane n·p + offset = 0 with |n| = 1, oriented so that the camera (the origin) is above it:
+/// `height(p)` is positive on the camera's side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    pub normal: Vector3<f64>,
+    pub offset: f64,
+}
+
+impl Plane {
+    pub fn height(&self, p: &[f32; 3]) -> f64 {
+        self.normal.dot(&Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)) + self.offset
+    }
+
+    /// Through three points; None when they are (nearly) collinear.
+    fn through(a: Vector3<f64>, b: Vector3<f64>, c: Vector3<f64>) -> Option<Plane> {
+        let n = (b - a).cross(&(c - a));
+        let len = n.norm();
+        (len > 1e-12).then(|| Plane::oriented(n / len, a))
+    }
+
+    /// The plane with normal `n` through `point`, flipped so that the origin has positive height.
+    fn oriented(n: Vector3<f64>, point: Vector3<f64>) -> Plane {
+        let offset = -n.dot(&point);
+        if offset < 0.0 {
+            Plane {
+                normal: -n,
+                offset: -offset,
+            }
+        } else {
+            Plane { normal: n, offset }
+        }
+    }
+
+    /// Least-squares plane of `points`: through their centroid, normal along the least-variance axis.
+    fn fit(points: &[Vector3<f64>]) -> Option<Plane> {
+        if points.len() < 3 {
+            return None;
+        }
+        let centroid = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
+        let covariance = points.iter().fold(Matrix3::zeros(), |m, p| {
+            let q = p - centroid;
+            m + q * q.transpose()
+        });
+        let eigen = covariance.symmetric_eigen();
+        let smallest = eigen.eigenvalues.imin();
+        Some(Plane::oriented(eigen.eigenvectors.column(smallest).into_owned(), centroid))
+    }
+}
+
+/// Segmentation settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentParams {
+    /// Points within this distance (m) of the ground plane are its inliers.
+    pub ground_tolerance: f64,
+    /// RANSAC hypotheses, each scored on `sample` points.
+    pub iterations: usize,
+    pub sample: usize,
+    /// Excess green ((2G − R − B) / (R + G + B)) above which a point is vegetation.
+    pub excess_green: f64,
+    /// Vegetation must stand at least this high (m) above the ground to be plant.
+    pub plant_min_height: f64,
+    /// Anything this high (m) above the ground is plant whatever its colour (stems, pale leaves).
+    pub tall_height: f64,
+    /// Seed of the RANSAC sampling (results are deterministic).
+    pub seed: u64,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        SegmentParams {
+            ground_tolerance: 0.01,
+            iterations: 200,
+            sample: 3000,
+            excess_green: 0.1,
+            plant_min_height: 0.004,
+            tall_height: 0.03,
+            seed: 1,
+        }
+    }
+}
+
+/// Excess green on chromaticity: (2g − r − b) / (r + g + b), 0 for black.
+pub fn excess_green(rgb: [u8; 3]) -> f64 {
+    let [r, g, b] = rgb.map(|v| v as f64);
+    let sum = r + g + b;
+    if sum <= 0.0 {
+        0.0
+    } else {
+        (2.0 * g - r - b) / sum
+    }
+}
+
+/// SplitMix64: small, fast and deterministic, for sampling.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) % n as u64) as usize
+    }
+}
+
+/// The ground plane of a cloud (None with fewer than 3 points or no plane) and every point's label.
+pub fn segment(cloud: &Cloud, params: &SegmentParams) -> (Option<Plane>, Vec<Label>) {
+    let n = cloud.len();
+    let point = |i: usize| {
+        let p = cloud.xyz[i];
+        Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+    };
+    let mut rng = SplitMix(params.seed);
+    let sample: Vec<usize> = if n == 0 {
+        Vec::new()
+    } else {
+        (0..params.sample.min(n)).map(|_| rng.below(n)).collect()
+    };
+    let mut best: Option<(usize, Plane)> = None;
+    for _ in 0..if n >= 3 { params.iterations } else { 0 } {
+        let Some(plane) = Plane::through(point(rng.below(n)), point(rng.below(n)), point(rng.below(n)))
+        else {
+            continue;
+        };
+        let inliers = sample
+            .iter()
+            .filter(|&&i| plane.height(&cloud.xyz[i]).abs() <= params.ground_tolerance)
+            .count();
+        if best.is_none_or(|(count, _)| inliers > count) {
+            best = Some((inliers, plane));
+        }
+    }
+    // Refine twice: least squares over the inliers of the current plane.
+    let plane = best.map(|(_, plane)| plane).and_then(|mut plane| {
+        for _ in 0..2 {
+            let inliers: Vec<Vector3<f64>> = (0..n)
+                .filter(|&i| plane.height(&cloud.xyz[i]).abs() <= params.ground_tolerance)
+                .map(point)
+                .collect();
+            plane = Plane::fit(&inliers)?;
+        }
+        Some(plane)
+    });
+    let labels = (0..n)
+        .map(|i| {
+            let Some(plane) = plane else {
+                return Label::Other;
+            };
+            let h = plane.height(&cloud.xyz[i]);
+            let green = excess_green(cloud.rgb[i]) > params.excess_green;
+            if h > params.tall_height || (green && h > params.plant_min_height) {
+                Label::Plant
+            } else if h.abs() <= params.ground_tolerance {
+                Label::Ground
+            } else {
+                Label::Other
+            }
+        })
+        .collect();
+    (plane, labels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tilted brown ground grid 0.6–0.7 m away with a green box standing 5 cm on it.
+    fn scene() -> Cloud {
+        let mut cloud = Cloud::default();
+        let ground = |x: f64, y: f64| 0.6 + 0.2 * y + 0.05 * x;
+        for i in 0..100 {
+            for j in 0..100 {
+                let (x, y) = (-0.2 + 0.004 * i as f64, -0.2 + 0.004 * j as f64);
+                let on_box = x.abs() < 0.05 && y.abs() < 0.05;
+                // The box top is 5 cm nearer the camera, along the ground's normal.
+                let n = Vector3::new(0.05, 0.2, -1.0).normalize();
+                let p = Vector3::new(x, y, ground(x, y)) + if on_box { n * 0.05 } else { Vector3::zeros() };
+                cloud.xyz.push([p.x as f32, p.y as f32, p.z as f32]);
+                cloud.rgb.push(if on_box { [40, 160, 50] } else { [120, 90, 60] });
+                cloud.pixel.push(cloud.pixel.len() as u32);
+            }
+        }
+        cloud
+    }
+
+    #[test]
+    fn finds_the_ground_and_the_green_plant() {
+        let cloud = scene();
+        let (plane, labels) = segment(&cloud, &SegmentParams::default());
+        let plane = plane.unwrap();
+        let expected = Vector3::new(0.05, 0.2, -1.0).normalize();
+        assert!((plane.normal - expected).norm() < 1e-4, "{:?}", plane.normal);
+        let plants = labels.iter().filter(|l| **l == Label::Plant).count();
+        let on_box = cloud.rgb.iter().filter(|c| c[1] == 160).count();
+        assert_eq!(plants, on_box);
+        assert_eq!(labels.iter().filter(|l| **l == Label::Ground).count(), cloud.len() - on_box);
+        for (i, l) in labels.iter().enumerate() {
+            if *l == Label::Plant {
+                assert!((plane.height(&cloud.xyz[i]) - 0.05).abs() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn too_few_points_give_no_plane() {
+        let mut cloud = scene();
+        cloud.xyz.truncate(2);
+        cloud.rgb.truncate(2);
+        let (plane, labels) = segment(&cloud, &SegmentParams::default());
+        assert!(plane.is_none());
+        assert_eq!(labels, vec![Label::Other; 2]);
+        assert_eq!(excess_green([0, 0, 0]), 0.0);
+        assert!((excess_green([0, 255, 0]) - 2.0).abs() < 1e-12);
+    }
+}

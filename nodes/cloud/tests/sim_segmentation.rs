@@ -1,0 +1,102 @@
+//! Plant/ground labels and plant height against the simulator's truth, for every plant preset, from the
+//! registered Mech-Mind disparity (the ground truth the paper builds) and from our SGM disparity.
+
+use plantstereo_cloud::{plant_traits, points_from_disparity, segment, CloudParams, Label, SegmentParams};
+use plantstereo_cloud::{StereoGeometry, TraitParams};
+use plantstereo_register::{DepthMetres, Mode, Pinhole, Registration};
+use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
+use plantstereo_stereo::window::{value_range, window_for};
+
+/// Registered disparity of frame 0 through the registration library (the scene's true extrinsics).
+fn registered(scene: &Scene, frames: &plantstereo_sim::FrameSet) -> Vec<f32> {
+    let rig = &scene.rig;
+    let pinhole = |c: &plantstereo_sim::raster::Camera| Pinhole {
+        fx: c.fx,
+        fy: c.fy,
+        cx: c.cx,
+        cy: c.cy,
+        width: c.width,
+        height: c.height,
+    };
+    let reg = Registration::new(
+        pinhole(&rig.mech),
+        pinhole(&rig.left),
+        rig.mech_to_zed,
+        rig.focal,
+        rig.baseline,
+        0.03,
+    );
+    let depth = DepthMetres {
+        width: rig.mech.width,
+        height: rig.mech.height,
+        data: frames
+            .mech_depth_mm
+            .iter()
+            .map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN })
+            .collect(),
+    };
+    reg.register(&depth, Mode::Mesh).unwrap().disparity
+}
+
+/// (plant IoU, ground IoU, height error m, plant height m) of the labels made from `disparity`.
+fn score(scene: &Scene, frames: &plantstereo_sim::FrameSet, disparity: &[f32]) -> (f64, f64, f64, f64) {
+    let rig = &scene.rig;
+    let geometry = StereoGeometry {
+        fx: rig.left.fx,
+        fy: rig.left.fy,
+        cx: rig.left.cx,
+        cy: rig.left.cy,
+        baseline: rig.baseline,
+    };
+    let (w, h) = (rig.left.width, rig.left.height);
+    let cloud = points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap();
+    let (plane, labels) = segment(&cloud, &SegmentParams::default());
+    let truth = |i: usize| match frames.truth.labels[cloud.pixel[i] as usize] {
+        1 => Label::Ground,
+        2 => Label::Plant,
+        _ => Label::Other,
+    };
+    let iou = |class: Label| {
+        let (mut both, mut either) = (0usize, 0usize);
+        for (i, l) in labels.iter().enumerate() {
+            let (a, b) = (*l == class, truth(i) == class);
+            both += (a && b) as usize;
+            either += (a || b) as usize;
+        }
+        both as f64 / either.max(1) as f64
+    };
+    let traits = plant_traits(&cloud, &labels, plane.as_ref(), &TraitParams::default());
+    (
+        iou(Label::Plant),
+        iou(Label::Ground),
+        traits.plant_height - scene.plant_height,
+        traits.plant_height,
+    )
+}
+
+#[test]
+fn labels_and_height_match_the_simulator() {
+    for plant in PlantKind::ALL {
+        let mut config = SceneConfig::default();
+        config.scene.plant = plant;
+        let scene = Scene::build(&config);
+        let frames = render(&scene, 0);
+        let disparity = registered(&scene, &frames);
+        let (plant_iou, ground_iou, height_error, height) = score(&scene, &frames, &disparity);
+
+        let window = window_for(value_range(&frames.truth.disparity).unwrap(), 8.0, 16);
+        let sgm = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &Default::default())
+            .unwrap();
+        let (sgm_plant, sgm_ground, sgm_error, _) = score(&scene, &frames, &sgm.data);
+        eprintln!(
+            "{:<8} registered: plant IoU {plant_iou:.3}, ground IoU {ground_iou:.3}, height {:.1} mm (error {:+.1} mm) | SGM: plant IoU {sgm_plant:.3}, ground IoU {sgm_ground:.3}, height error {:+.1} mm",
+            plant.name(),
+            height * 1e3,
+            height_error * 1e3,
+            sgm_error * 1e3
+        );
+        assert!(plant_iou >= 0.9, "{plant:?}: plant IoU {plant_iou}");
+        assert!(ground_iou >= 0.9, "{plant:?}: ground IoU {ground_iou}");
+        assert!(height_error.abs() <= 0.005, "{plant:?}: height error {height_error}");
+    }
+}
