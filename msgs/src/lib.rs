@@ -6,6 +6,7 @@ pub mod camera_model;
 pub mod cdr;
 pub mod geometry_msgs;
 pub mod image_view;
+pub mod plantstereo;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;
 pub mod std_msgs;
@@ -108,6 +109,7 @@ pub fn all_definitions() -> Vec<&'static MsgDef> {
         geometry_msgs::TransformStamped::DEF,
         tf2_msgs::TFMessage::DEF,
         rosgraph_msgs::Clock::DEF,
+        plantstereo::PlantTraits::DEF,
     ]
 }
 

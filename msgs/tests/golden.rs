@@ -60,6 +60,7 @@ golden_tests! {
     golden_transform_stamped: TransformStamped,
     golden_tf_message: TFMessage,
     golden_clock: plantstereo_msgs::rosgraph_msgs::Clock,
+    golden_plant_traits: plantstereo_msgs::plantstereo::PlantTraits,
 }
 
 #[test]

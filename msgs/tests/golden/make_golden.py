@@ -9,11 +9,25 @@ import json
 import pathlib
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 OUT = pathlib.Path(__file__).resolve().parent
 HUMBLE = get_typestore(Stores.ROS2_HUMBLE)
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
+
+# Our own message, registered from its .msg text (the same text msgs/src/plantstereo_msgs.rs carries).
+PLANT_TRAITS = """std_msgs/Header header
+float64 plant_height
+float64 canopy_area
+float64 footprint_area
+uint32 plant_points
+uint32 ground_points
+geometry_msgs/Vector3 ground_normal
+float64 ground_offset
+bool ground_found
+"""
+for store in (HUMBLE, JAZZY):
+    store.register(get_types_from_msg(PLANT_TRAITS, "plantstereo_msgs/msg/PlantTraits"))
 
 
 def build(ts, name, values):
@@ -89,6 +103,12 @@ SAMPLES = {
     "geometry_msgs/msg/Transform": TRANSFORM,
     "geometry_msgs/msg/TransformStamped": TRANSFORM_STAMPED,
     "rosgraph_msgs/msg/Clock": {"clock": {"sec": 1700000000, "nanosec": 66666667}},
+    "plantstereo_msgs/msg/PlantTraits": {
+        "header": header(1700000000, 250000000, "zed_left_camera_optical_frame"),
+        "plant_height": 0.1677, "canopy_area": 0.0123, "footprint_area": 0.0201,
+        "plant_points": 51234, "ground_points": 320000,
+        "ground_normal": {"x": 0.01, "y": -0.5, "z": -0.866}, "ground_offset": 0.47, "ground_found": True,
+    },
     "tf2_msgs/msg/TFMessage": {"transforms": [TRANSFORM_STAMPED, {**TRANSFORM_STAMPED, "child_frame_id": "b"}]},
 }
 

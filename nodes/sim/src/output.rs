@@ -167,7 +167,8 @@ pub fn write_integer_disparity(
     Ok(())
 }
 
-/// Saves a frame set as image files: left.png, right.png, disparity.tiff, labels.png, mech_depth_mm.tiff.
+/// Saves a frame set as image files: left.png, right.png, disparity.tiff, labels.png, mech_depth_mm.tiff,
+/// and camera.yaml (the rectified left pinhole and the baseline: fx, fy, cx, cy, baseline in m).
 pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let t = &frames.truth;
@@ -189,6 +190,14 @@ pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Resul
         m.width as u32,
         m.height as u32,
         &frames.mech_depth_mm,
+    )?;
+    let l = &scene.rig.left;
+    std::fs::write(
+        dir.join("camera.yaml"),
+        format!(
+            "# ZED-left rectified pinhole (px) and stereo baseline (m)\nfx: {}\nfy: {}\ncx: {}\ncy: {}\nbaseline: {}\n",
+            l.fx, l.fy, l.cx, l.cy, scene.rig.baseline
+        ),
     )?;
     Ok(())
 }

@@ -9,7 +9,7 @@ use plantstereo_msgs::RosMessage;
 macro_rules! with_message_type {
     ($name:expr, $M:ident => $body:expr) => {{
         use plantstereo_msgs::{
-            builtin_interfaces, geometry_msgs, sensor_msgs, std_msgs, stereo_msgs, tf2_msgs,
+            builtin_interfaces, geometry_msgs, plantstereo, sensor_msgs, std_msgs, stereo_msgs, tf2_msgs,
         };
         let def = plantstereo_msgs::definition($name);
         match def.map(|d| d.type_name) {
@@ -31,6 +31,10 @@ macro_rules! with_message_type {
             }
             Some("sensor_msgs/msg/RegionOfInterest") => {
                 type $M = sensor_msgs::RegionOfInterest;
+                $body
+            }
+            Some("plantstereo_msgs/msg/PlantTraits") => {
+                type $M = plantstereo::PlantTraits;
                 $body
             }
             Some("stereo_msgs/msg/DisparityImage") => {

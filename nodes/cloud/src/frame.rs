@@ -1,0 +1,104 @@
+//! One frame through the cloud pipeline, from ROS messages to ROS messages: disparity + left image +
+//! camera_info → all / plant / ground PointCloud2s and PlantTraits. Used by the node and the CLI.
+
+use plantstereo_msgs::geometry_msgs::Vector3;
+use plantstereo_msgs::image_view::ImageView;
+use plantstereo_msgs::plantstereo::PlantTraits;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+
+use crate::encode::point_cloud2;
+use crate::{plant_traits, points_from_disparity, segment, Cloud, CloudParams, Label, SegmentParams};
+use crate::{StereoGeometry, TraitParams};
+
+/// Everything a frame gives.
+#[derive(Debug, Clone)]
+pub struct FrameOutput {
+    pub cloud: Cloud,
+    pub labels: Vec<Label>,
+    pub all: PointCloud2,
+    pub plant: PointCloud2,
+    pub ground: PointCloud2,
+    pub traits: PlantTraits,
+}
+
+/// Settings of the whole pipeline.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Settings {
+    pub cloud: CloudParams,
+    pub segment: SegmentParams,
+    pub traits: TraitParams,
+    /// One point per pixel (NaN where none) instead of only the points.
+    pub organised: bool,
+}
+
+/// The geometry of a disparity message: f and T from it, principal point and fy from the left
+/// camera_info (fy = f when the camera_info's K has none).
+pub fn geometry(disparity: &DisparityImage, info: &CameraInfo) -> StereoGeometry {
+    let f = disparity.f as f64;
+    let fy = if info.k[4] != 0.0 { info.k[4] * f / info.k[0].max(f64::MIN_POSITIVE) } else { f };
+    StereoGeometry {
+        fx: f,
+        fy,
+        cx: info.k[2],
+        cy: info.k[5],
+        baseline: disparity.t as f64,
+    }
+}
+
+/// Runs the pipeline on one frame.
+pub fn process(
+    disparity: &DisparityImage,
+    image: &Image,
+    info: &CameraInfo,
+    settings: &Settings,
+) -> anyhow::Result<FrameOutput> {
+    let values = ImageView::new(&disparity.image)
+        .and_then(|v| v.to_f32())
+        .map_err(|e| anyhow::anyhow!("disparity image: {e}"))?;
+    let (w, h) = (values.width() as usize, values.height() as usize);
+    // Values below min_disparity mark invalid pixels (the message's convention).
+    let min = disparity.min_disparity;
+    let data: Vec<f32> = values
+        .as_raw()
+        .iter()
+        .map(|&d| if d >= min && d.is_finite() { d } else { f32::NAN })
+        .collect();
+    let rgb = ImageView::new(image)
+        .and_then(|v| v.to_rgb8())
+        .map_err(|e| anyhow::anyhow!("left image: {e}"))?;
+    let cloud = points_from_disparity(&data, w, h, &rgb, &geometry(disparity, info), &settings.cloud)?;
+    let (plane, labels) = segment(&cloud, &settings.segment);
+    let traits = plant_traits(&cloud, &labels, plane.as_ref(), &settings.traits);
+    let header = disparity.header.clone();
+    let of = |class: Label| {
+        let labels = &labels;
+        point_cloud2(&cloud, move |i| labels[i] == class, settings.organised, header.clone())
+    };
+    let (plant, ground) = (of(Label::Plant), of(Label::Ground));
+    let all = point_cloud2(&cloud, |_| true, settings.organised, header.clone());
+    let count = |class: Label| labels.iter().filter(|l| **l == class).count() as u32;
+    let traits = PlantTraits {
+        header,
+        plant_height: traits.plant_height,
+        canopy_area: traits.canopy_area,
+        footprint_area: traits.footprint_area,
+        plant_points: traits.plant_points as u32,
+        ground_points: count(Label::Ground),
+        ground_normal: plane.map_or(Vector3::default(), |p| Vector3 {
+            x: p.normal.x,
+            y: p.normal.y,
+            z: p.normal.z,
+        }),
+        ground_offset: plane.map_or(0.0, |p| p.offset),
+        ground_found: plane.is_some(),
+    };
+    Ok(FrameOutput {
+        cloud,
+        labels,
+        all,
+        plant,
+        ground,
+        traits,
+    })
+}

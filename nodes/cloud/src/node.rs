@@ -1,0 +1,151 @@
+//! The cloud node's wiring: a disparity (`/plantstereo/stereo/disparity`; remap it to the registered
+//! one) synced with the ZED-left image, plus the left camera_info, in; clouds and traits out.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use futures::StreamExt;
+use plantstereo_cloud::frame::{process, Settings};
+use plantstereo_cloud::{CloudParams, SegmentParams};
+use plantstereo_msgs::plantstereo::PlantTraits;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
+use serde::Deserialize;
+
+/// Node parameters (`-p name:=value`, `--params-file`).
+#[derive(Debug, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Params {
+    /// Depth range kept (m).
+    min_depth: f64,
+    max_depth: f64,
+    /// Publish organised clouds (one point per pixel, NaN where none) instead of dense ones.
+    organised: bool,
+    /// Write every n-th frame's labelled cloud as PLY into `ply_dir`; 0 never.
+    ply_every: u64,
+    ply_dir: String,
+    ground_tolerance: f64,
+    excess_green: f64,
+    /// Disparity/image stamps closer than this (s) belong together.
+    slop: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        let segment = SegmentParams::default();
+        let cloud = CloudParams::default();
+        Params {
+            min_depth: cloud.min_depth,
+            max_depth: cloud.max_depth,
+            organised: false,
+            ply_every: 0,
+            ply_dir: "clouds".into(),
+            ground_tolerance: segment.ground_tolerance,
+            excess_green: segment.excess_green,
+            slop: 0.005,
+        }
+    }
+}
+
+enum Input {
+    Disparity(DisparityImage),
+    Image(Image),
+}
+
+pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
+    let mut node = RosNode::new("cloud", &ros)?;
+    let params: Params = node.params.deserialize()?;
+    let settings = Settings {
+        cloud: CloudParams {
+            min_depth: params.min_depth,
+            max_depth: params.max_depth,
+        },
+        segment: SegmentParams {
+            ground_tolerance: params.ground_tolerance,
+            excess_green: params.excess_green,
+            ..Default::default()
+        },
+        traits: Default::default(),
+        organised: params.organised,
+    };
+    let disparity_sub = node.subscribe::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
+    let image_sub = node.subscribe::<Image>("/zed/zed_node/left/image_rect_color", qos::sensor_data())?;
+    let info_subs = node.subscribe_streamed_or_latched::<CameraInfo>("/zed/zed_node/left/camera_info")?;
+    let all_pub = node.publisher::<PointCloud2>("/plantstereo/cloud", qos::reliable(5))?;
+    let plant_pub = node.publisher::<PointCloud2>("/plantstereo/cloud/plant", qos::reliable(5))?;
+    let ground_pub = node.publisher::<PointCloud2>("/plantstereo/cloud/ground", qos::reliable(5))?;
+    let traits_pub = node.publisher::<PlantTraits>("/plantstereo/traits", qos::reliable(10))?;
+
+    let mut inputs = futures::stream::select(
+        disparity_sub
+            .async_stream()
+            .map(|m| m.map(|(d, _)| Input::Disparity(d)))
+            .boxed(),
+        image_sub
+            .async_stream()
+            .map(|m| m.map(|(i, _)| Input::Image(i)))
+            .boxed(),
+    );
+    let mut infos = futures::stream::select_all(info_subs.iter().map(|s| s.async_stream().boxed()));
+    let mut info: Option<CameraInfo> = None;
+    let mut sync = ApproximateTimeSync::new(2, params.slop, 5);
+    let mut throttle = Throttle::new(Duration::from_secs(5));
+    let mut frames = 0u64;
+    let shutdown = plantstereo_runtime::shutdown::signal();
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            Some(msg) = infos.next() => if let Ok((i, _)) = msg { info = Some(i) },
+            Some(msg) = inputs.next() => {
+                let input = match msg {
+                    Ok(input) => input,
+                    Err(e) => { throttle.warn("decode", format!("dropped a message that does not decode: {e:?}")); continue; }
+                };
+                let (index, stamp) = match &input {
+                    Input::Disparity(d) => (0, d.header.stamp),
+                    Input::Image(i) => (1, i.header.stamp),
+                };
+                let Some(mut pair) = sync.push(index, stamp, input) else { continue };
+                let Some(info) = info.as_ref() else {
+                    throttle.warn("missing info", "disparity and image received but no ZED left camera_info yet: no cloud");
+                    continue;
+                };
+                let (Some(Input::Image(image)), Some(Input::Disparity(disparity))) = (pair.pop(), pair.pop()) else {
+                    unreachable!("the sync returns one message per topic, in topic order");
+                };
+                let output = tokio::task::block_in_place(|| process(&disparity, &image, info, &settings));
+                let output = match output {
+                    Ok(output) => output,
+                    Err(e) => { throttle.warn("bad frame", format!("frame stamped {}.{:09} rejected: {e:#}", stamp.sec, stamp.nanosec)); continue; }
+                };
+                if output.cloud.is_empty() {
+                    throttle.warn("empty", "no valid disparity within the depth range: publishing empty clouds");
+                }
+                frames += 1;
+                tracing::debug!(points = output.cloud.len(), plant_height = output.traits.plant_height, "frame");
+                for (publisher, msg) in [(&all_pub, output.all), (&plant_pub, output.plant), (&ground_pub, output.ground)] {
+                    if let Err(e) = publisher.send(msg) { throttle.warn("publish", e); }
+                }
+                if let Err(e) = traits_pub.send(output.traits) { throttle.warn("publish", e); }
+                if params.ply_every > 0 && frames % params.ply_every == 0 {
+                    let path = PathBuf::from(&params.ply_dir).join(format!("cloud_{:010}_{:09}.ply", stamp.sec, stamp.nanosec));
+                    let written = std::fs::create_dir_all(&params.ply_dir)
+                        .and_then(|_| std::fs::File::create(&path))
+                        .and_then(|f| {
+                            let mut f = std::io::BufWriter::new(f);
+                            plantstereo_cloud::encode::write_ply(&mut f, &output.cloud, &output.labels)?;
+                            std::io::Write::flush(&mut f)
+                        });
+                    match written {
+                        Ok(()) => tracing::info!(path = %path.display(), "wrote PLY"),
+                        Err(e) => throttle.warn("ply", format!("cannot write {}: {e}", path.display())),
+                    }
+                }
+            },
+        }
+    }
+    tracing::info!(frames, "stopped");
+    Ok(())
+}
