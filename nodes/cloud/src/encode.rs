@@ -18,7 +18,12 @@ pub fn pack_rgb([r, g, b]: [u8; 3]) -> f32 {
 
 /// The points for which `keep(i)` holds, as a PointCloud2. Organised: one point per pixel of the
 /// disparity image (`height`×`width`), NaN where no point is kept; dense: the kept points in a row.
-pub fn point_cloud2(cloud: &Cloud, keep: impl Fn(usize) -> bool, organised: bool, header: Header) -> PointCloud2 {
+pub fn point_cloud2(
+    cloud: &Cloud,
+    keep: impl Fn(usize) -> bool,
+    organised: bool,
+    header: Header,
+) -> PointCloud2 {
     let fields = ["x", "y", "z", "rgb"]
         .iter()
         .enumerate()
@@ -47,7 +52,9 @@ pub fn point_cloud2(cloud: &Cloud, keep: impl Fn(usize) -> bool, organised: bool
         (cloud.width as u32, cloud.height as u32)
     } else {
         for i in (0..cloud.len()).filter(|&i| keep(i)) {
-            point(i).iter().for_each(|v| data.extend_from_slice(&v.to_le_bytes()));
+            point(i)
+                .iter()
+                .for_each(|v| data.extend_from_slice(&v.to_le_bytes()));
         }
         ((data.len() / POINT_STEP as usize) as u32, 1)
     };
@@ -105,14 +112,20 @@ mod tests {
     fn organised_and_dense_layouts() {
         let c = cloud();
         let org = point_cloud2(&c, |_| true, true, Header::default());
-        assert_eq!((org.width, org.height, org.row_step, org.is_dense), (3, 2, 48, false));
+        assert_eq!(
+            (org.width, org.height, org.row_step, org.is_dense),
+            (3, 2, 48, false)
+        );
         assert_eq!(org.data.len(), 6 * 16);
         let f = |m: &PointCloud2, k: usize| f32::from_le_bytes(m.data[k * 4..k * 4 + 4].try_into().unwrap());
         assert!(f(&org, 0).is_nan());
         assert_eq!((f(&org, 4), f(&org, 6)), (0.1, 0.5));
         assert_eq!(f(&org, 7).to_bits(), 0x00FF_8001);
         let dense = point_cloud2(&c, |i| i == 1, false, Header::default());
-        assert_eq!((dense.width, dense.height, dense.row_step, dense.is_dense), (1, 1, 16, true));
+        assert_eq!(
+            (dense.width, dense.height, dense.row_step, dense.is_dense),
+            (1, 1, 16, true)
+        );
         assert_eq!(f(&dense, 2), 0.6);
         assert_eq!(dense.fields[3].name, "rgb");
         assert_eq!(dense.fields[3].offset, 12);

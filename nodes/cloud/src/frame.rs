@@ -36,7 +36,11 @@ pub struct Settings {
 /// camera_info (fy = f when the camera_info's K has none).
 pub fn geometry(disparity: &DisparityImage, info: &CameraInfo) -> StereoGeometry {
     let f = disparity.f as f64;
-    let fy = if info.k[4] != 0.0 { info.k[4] * f / info.k[0].max(f64::MIN_POSITIVE) } else { f };
+    let fy = if info.k[4] != 0.0 {
+        info.k[4] * f / info.k[0].max(f64::MIN_POSITIVE)
+    } else {
+        f
+    };
     StereoGeometry {
         fx: f,
         fy,
@@ -73,7 +77,12 @@ pub fn process(
     let header = disparity.header.clone();
     let of = |class: Label| {
         let labels = &labels;
-        point_cloud2(&cloud, move |i| labels[i] == class, settings.organised, header.clone())
+        point_cloud2(
+            &cloud,
+            move |i| labels[i] == class,
+            settings.organised,
+            header.clone(),
+        )
     };
     let (plant, ground) = (of(Label::Plant), of(Label::Ground));
     let all = point_cloud2(&cloud, |_| true, settings.organised, header.clone());

@@ -69,7 +69,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         traits: Default::default(),
         organised: params.organised,
     };
-    let disparity_sub = node.subscribe::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
+    let disparity_sub =
+        node.subscribe::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
     let image_sub = node.subscribe::<Image>("/zed/zed_node/left/image_rect_color", qos::sensor_data())?;
     let info_subs = node.subscribe_streamed_or_latched::<CameraInfo>("/zed/zed_node/left/camera_info")?;
     let all_pub = node.publisher::<PointCloud2>("/plantstereo/cloud", qos::reliable(5))?;
@@ -129,7 +130,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     if let Err(e) = publisher.send(msg) { throttle.warn("publish", e); }
                 }
                 if let Err(e) = traits_pub.send(output.traits) { throttle.warn("publish", e); }
-                if params.ply_every > 0 && frames % params.ply_every == 0 {
+                if params.ply_every > 0 && frames.is_multiple_of(params.ply_every) {
                     let path = PathBuf::from(&params.ply_dir).join(format!("cloud_{:010}_{:09}.ply", stamp.sec, stamp.nanosec));
                     let written = std::fs::create_dir_all(&params.ply_dir)
                         .and_then(|_| std::fs::File::create(&path))

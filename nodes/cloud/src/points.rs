@@ -66,11 +66,7 @@ pub enum CloudError {
 
 impl StereoGeometry {
     fn check(&self) -> Result<(), CloudError> {
-        for (name, v) in [
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("baseline", self.baseline),
-        ] {
+        for (name, v) in [("fx", self.fx), ("fy", self.fy), ("baseline", self.baseline)] {
             if !v.is_finite() || v == 0.0 {
                 return Err(CloudError::Geometry(name));
             }
@@ -107,27 +103,37 @@ pub fn points_from_disparity(
         });
     }
     geometry.check()?;
-    let fb = geometry.fx * geometry.baseline.abs();
+    let fb = (geometry.fx * geometry.baseline.abs()) as f32;
+    // Disparities giving depths in range: fb / max ≤ d ≤ fb / min.
+    let (d_min, d_max) = (
+        (fb / params.max_depth as f32).max(f32::MIN_POSITIVE),
+        fb / params.min_depth as f32,
+    );
+    let column: Vec<f32> = (0..width)
+        .map(|u| ((u as f64 - geometry.cx) / geometry.fx) as f32)
+        .collect();
+    let valid = disparity.iter().filter(|d| (d_min..=d_max).contains(*d)).count();
     let mut cloud = Cloud {
         width,
         height,
-        ..Default::default()
+        xyz: Vec::with_capacity(valid),
+        rgb: Vec::with_capacity(valid),
+        pixel: Vec::with_capacity(valid),
     };
     let raw = image.as_raw();
-    for (i, &d) in disparity.iter().enumerate() {
-        if !(d.is_finite() && d > 0.0) {
-            continue;
+    for (v, row) in disparity.chunks_exact(width).enumerate() {
+        let row_factor = ((v as f64 - geometry.cy) / geometry.fy) as f32;
+        for (u, &d) in row.iter().enumerate() {
+            // NaN fails the range test too.
+            if !(d_min..=d_max).contains(&d) {
+                continue;
+            }
+            let z = fb / d;
+            let i = v * width + u;
+            cloud.xyz.push([column[u] * z, row_factor * z, z]);
+            cloud.rgb.push([raw[i * 3], raw[i * 3 + 1], raw[i * 3 + 2]]);
+            cloud.pixel.push(i as u32);
         }
-        let z = fb / d as f64;
-        if !(params.min_depth..=params.max_depth).contains(&z) {
-            continue;
-        }
-        let (u, v) = ((i % width) as f64, (i / width) as f64);
-        let x = (u - geometry.cx) * z / geometry.fx;
-        let y = (v - geometry.cy) * z / geometry.fy;
-        cloud.xyz.push([x as f32, y as f32, z as f32]);
-        cloud.rgb.push([raw[i * 3], raw[i * 3 + 1], raw[i * 3 + 2]]);
-        cloud.pixel.push(i as u32);
     }
     Ok(cloud)
 }
@@ -155,8 +161,14 @@ mod tests {
         assert_eq!(c.rgb[1], [10, 200, 30]);
         let bad = StereoGeometry { baseline: 0.0, ..g };
         let err = points_from_disparity(&d, 4, 2, &image, &bad, &CloudParams::default()).unwrap_err();
-        assert_eq!(err.to_string(), "camera geometry: baseline must be finite and non-zero");
+        assert_eq!(
+            err.to_string(),
+            "camera geometry: baseline must be finite and non-zero"
+        );
         let err = points_from_disparity(&d, 8, 1, &image, &g, &CloudParams::default()).unwrap_err();
-        assert!(err.to_string().contains("disparity is 8×1 but the image is 4×2"), "{err}");
+        assert!(
+            err.to_string().contains("disparity is 8×1 but the image is 4×2"),
+            "{err}"
+        );
     }
 }

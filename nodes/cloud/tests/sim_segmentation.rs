@@ -49,7 +49,8 @@ fn score(scene: &Scene, frames: &plantstereo_sim::FrameSet, disparity: &[f32]) -
         baseline: rig.baseline,
     };
     let (w, h) = (rig.left.width, rig.left.height);
-    let cloud = points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap();
+    let cloud =
+        points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap();
     let (plane, labels) = segment(&cloud, &SegmentParams::default());
     let truth = |i: usize| match frames.truth.labels[cloud.pixel[i] as usize] {
         1 => Label::Ground,
@@ -97,6 +98,9 @@ fn labels_and_height_match_the_simulator() {
         );
         assert!(plant_iou >= 0.9, "{plant:?}: plant IoU {plant_iou}");
         assert!(ground_iou >= 0.9, "{plant:?}: ground IoU {ground_iou}");
-        assert!(height_error.abs() <= 0.005, "{plant:?}: height error {height_error}");
+        assert!(
+            height_error.abs() <= 0.005,
+            "{plant:?}: height error {height_error}"
+        );
     }
 }
