@@ -8,6 +8,7 @@ use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 
 use crate::encode::point_cloud2;
+use crate::filter::{remove_outliers, voxel_downsample};
 use crate::{plant_traits, points_from_disparity, segment, Cloud, CloudParams, Label, SegmentParams};
 use crate::{StereoGeometry, TraitParams};
 
@@ -23,13 +24,33 @@ pub struct FrameOutput {
 }
 
 /// Settings of the whole pipeline.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
     pub cloud: CloudParams,
     pub segment: SegmentParams,
     pub traits: TraitParams,
     /// One point per pixel (NaN where none) instead of only the points.
     pub organised: bool,
+    /// Statistical outlier removal over a (2r + 1)² pixel window; 0 off.
+    pub outlier_radius: usize,
+    /// Points farther from their neighbours than the mean by this many standard deviations go.
+    pub outlier_std_ratio: f64,
+    /// Voxel down-sampling cube side (m); 0 off.
+    pub voxel_size: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            cloud: Default::default(),
+            segment: Default::default(),
+            traits: Default::default(),
+            organised: false,
+            outlier_radius: 0,
+            outlier_std_ratio: 2.0,
+            voxel_size: 0.0,
+        }
+    }
 }
 
 /// The geometry of a disparity message: f and T from it, principal point and fy from the left
@@ -71,7 +92,13 @@ pub fn process(
     let rgb = ImageView::new(image)
         .and_then(|v| v.to_rgb8())
         .map_err(|e| anyhow::anyhow!("left image: {e}"))?;
-    let cloud = points_from_disparity(&data, w, h, &rgb, &geometry(disparity, info), &settings.cloud)?;
+    let mut cloud = points_from_disparity(&data, w, h, &rgb, &geometry(disparity, info), &settings.cloud)?;
+    if settings.outlier_radius > 0 {
+        cloud = remove_outliers(&cloud, settings.outlier_radius, settings.outlier_std_ratio);
+    }
+    if settings.voxel_size > 0.0 {
+        cloud = voxel_downsample(&cloud, settings.voxel_size);
+    }
     let (plane, labels) = segment(&cloud, &settings.segment);
     let traits = plant_traits(&cloud, &labels, plane.as_ref(), &settings.traits);
     let header = disparity.header.clone();
@@ -110,4 +137,70 @@ pub fn process(
         ground,
         traits,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plantstereo_msgs::image_view::{from_f32, from_rgb8, FloatImage};
+    use plantstereo_msgs::std_msgs::Header;
+
+    fn inputs(value: f32) -> (DisparityImage, Image, CameraInfo) {
+        let disparity = DisparityImage {
+            image: from_f32(
+                Header::default(),
+                &FloatImage::from_pixel(8, 6, image::Luma([value])),
+            ),
+            f: 1000.0,
+            t: 0.12,
+            min_disparity: 100.0,
+            ..Default::default()
+        };
+        let image = from_rgb8(
+            Header::default(),
+            &image::RgbImage::from_pixel(8, 6, image::Rgb([9, 200, 9])),
+        );
+        let mut info = CameraInfo::default();
+        info.k = [1000.0, 0.0, 4.0, 0.0, 1000.0, 3.0, 0.0, 0.0, 1.0];
+        (disparity, image, info)
+    }
+
+    #[test]
+    fn all_invalid_disparity_gives_empty_clouds() {
+        // 50 px is below min_disparity: invalid everywhere.
+        let (d, i, info) = inputs(50.0);
+        let out = process(&d, &i, &info, &Settings::default()).unwrap();
+        assert!(out.cloud.is_empty());
+        assert_eq!((out.all.width, out.all.height, out.all.data.len()), (0, 1, 0));
+        assert!(!out.traits.ground_found);
+        assert_eq!(out.traits.plant_points, 0);
+    }
+
+    #[test]
+    fn valid_frame_and_bad_inputs() {
+        let (d, i, info) = inputs(240.0);
+        let out = process(
+            &d,
+            &i,
+            &info,
+            &Settings {
+                organised: true,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(out.cloud.len(), 48);
+        assert_eq!((out.all.width, out.all.height), (8, 6));
+        let mut zero_f = d.clone();
+        zero_f.f = 0.0;
+        let err = process(&zero_f, &i, &info, &Settings::default()).unwrap_err();
+        assert!(
+            err.to_string().contains("fx must be finite and non-zero"),
+            "{err}"
+        );
+        let mut wrong = i.clone();
+        wrong.encoding = "yuv422".into();
+        let err = process(&d, &wrong, &info, &Settings::default()).unwrap_err();
+        assert!(err.to_string().starts_with("left image:"), "{err}");
+    }
 }

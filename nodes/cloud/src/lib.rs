@@ -2,6 +2,7 @@
 //! (RANSAC ground plane + excess green), per-frame traits, and their PointCloud2 and PLY encodings.
 
 pub mod encode;
+pub mod filter;
 pub mod frame;
 pub mod points;
 pub mod segment;

@@ -27,6 +27,11 @@ struct Params {
     ply_dir: String,
     ground_tolerance: f64,
     excess_green: f64,
+    /// Statistical outlier removal over a (2r + 1)² pixel window; 0 off.
+    outlier_radius: usize,
+    outlier_std_ratio: f64,
+    /// Voxel down-sampling cube side (m); 0 off.
+    voxel_size: f64,
     /// Disparity/image stamps closer than this (s) belong together.
     slop: f64,
 }
@@ -43,6 +48,9 @@ impl Default for Params {
             ply_dir: "clouds".into(),
             ground_tolerance: segment.ground_tolerance,
             excess_green: segment.excess_green,
+            outlier_radius: 0,
+            outlier_std_ratio: 2.0,
+            voxel_size: 0.0,
             slop: 0.005,
         }
     }
@@ -68,6 +76,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         },
         traits: Default::default(),
         organised: params.organised,
+        outlier_radius: params.outlier_radius,
+        outlier_std_ratio: params.outlier_std_ratio,
+        voxel_size: params.voxel_size,
     };
     let disparity_sub =
         node.subscribe::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
