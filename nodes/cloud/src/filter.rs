@@ -85,9 +85,9 @@ pub fn voxel_downsample(cloud: &Cloud, size: f64) -> Cloud {
             sums.len() - 1
         });
         let s = &mut sums[slot];
-        for k in 0..3 {
-            s.0[k] += p[k] as f64;
-            s.1[k] += cloud.rgb[i][k] as u32;
+        for ((sum, v), (colour, c)) in s.0.iter_mut().zip(p).zip(s.1.iter_mut().zip(cloud.rgb[i])) {
+            *sum += v as f64;
+            *colour += c as u32;
         }
         s.2 += 1;
     }
