@@ -160,8 +160,10 @@ mod tests {
             Header::default(),
             &image::RgbImage::from_pixel(8, 6, image::Rgb([9, 200, 9])),
         );
-        let mut info = CameraInfo::default();
-        info.k = [1000.0, 0.0, 4.0, 0.0, 1000.0, 3.0, 0.0, 0.0, 1.0];
+        let info = CameraInfo {
+            k: [1000.0, 0.0, 4.0, 0.0, 1000.0, 3.0, 0.0, 0.0, 1.0],
+            ..Default::default()
+        };
         (disparity, image, info)
     }
 
