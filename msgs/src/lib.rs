@@ -4,6 +4,7 @@
 pub mod builtin_interfaces;
 pub mod camera_model;
 pub mod cdr;
+pub mod float_tiff;
 pub mod geometry_msgs;
 pub mod image_view;
 pub mod plantstereo;
@@ -110,6 +111,7 @@ pub fn all_definitions() -> Vec<&'static MsgDef> {
         tf2_msgs::TFMessage::DEF,
         rosgraph_msgs::Clock::DEF,
         plantstereo::PlantTraits::DEF,
+        plantstereo::EvalMetrics::DEF,
     ]
 }
 

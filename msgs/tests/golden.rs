@@ -61,6 +61,7 @@ golden_tests! {
     golden_tf_message: TFMessage,
     golden_clock: plantstereo_msgs::rosgraph_msgs::Clock,
     golden_plant_traits: plantstereo_msgs::plantstereo::PlantTraits,
+    golden_eval_metrics: plantstereo_msgs::plantstereo::EvalMetrics,
 }
 
 #[test]

@@ -26,8 +26,21 @@ geometry_msgs/Vector3 ground_normal
 float64 ground_offset
 bool ground_found
 """
+EVAL_METRICS = """std_msgs/Header header
+float64[] thresholds
+float64[] bad_counted
+float64[] bad_valid_only
+float64 epe_counted
+float64 rmse_counted
+float64 epe_valid_only
+float64 rmse_valid_only
+float64 density
+uint32 gt_pixels
+uint32 frames
+"""
 for store in (HUMBLE, JAZZY):
     store.register(get_types_from_msg(PLANT_TRAITS, "plantstereo_msgs/msg/PlantTraits"))
+    store.register(get_types_from_msg(EVAL_METRICS, "plantstereo_msgs/msg/EvalMetrics"))
 
 
 def build(ts, name, values):
@@ -103,6 +116,12 @@ SAMPLES = {
     "geometry_msgs/msg/Transform": TRANSFORM,
     "geometry_msgs/msg/TransformStamped": TRANSFORM_STAMPED,
     "rosgraph_msgs/msg/Clock": {"clock": {"sec": 1700000000, "nanosec": 66666667}},
+    "plantstereo_msgs/msg/EvalMetrics": {
+        "header": header(1700000000, 250000000, "zed_left_camera_optical_frame"),
+        "thresholds": [1.0, 3.0, 5.0], "bad_counted": [31.5, 12.25, 9.0], "bad_valid_only": [20.0, 1.5, 0.75],
+        "epe_counted": 25.125, "rmse_counted": 70.5, "epe_valid_only": 0.55, "rmse_valid_only": 1.25,
+        "density": 89.5, "gt_pixels": 480000, "frames": 12,
+    },
     "plantstereo_msgs/msg/PlantTraits": {
         "header": header(1700000000, 250000000, "zed_left_camera_optical_frame"),
         "plant_height": 0.1677, "canopy_area": 0.0123, "footprint_area": 0.0201,

@@ -40,24 +40,8 @@ fn main() -> anyhow::Result<()> {
     }
 }
 
-/// A float32 single-channel TIFF as (width, height, values).
-fn read_tiff_f32(path: &Path) -> anyhow::Result<(usize, usize, Vec<f32>)> {
-    let file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mut decoder = tiff::decoder::Decoder::new(std::io::BufReader::new(file))
-        .with_context(|| format!("{}: not a TIFF", path.display()))?;
-    let (w, h) = decoder.dimensions()?;
-    match decoder.read_image()? {
-        tiff::decoder::DecodingResult::F32(values) => Ok((w as usize, h as usize, values)),
-        other => anyhow::bail!(
-            "{}: expected float32 disparity, found {:?} samples",
-            path.display(),
-            std::mem::discriminant(&other)
-        ),
-    }
-}
-
 fn offline(cli: &Cli, disparity_path: &Path) -> anyhow::Result<()> {
-    let (w, h, disparity) = read_tiff_f32(disparity_path)?;
+    let (w, h, disparity) = plantstereo_msgs::float_tiff::read(disparity_path)?;
     let image_path = cli.image.as_ref().expect("clap requires it");
     let image = image::open(image_path)
         .with_context(|| format!("cannot read image {}", image_path.display()))?

@@ -7,6 +7,7 @@ use anyhow::Context as _;
 use image::{GrayImage, ImageBuffer, Luma};
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::camera_model::PinholeCamera;
+use plantstereo_msgs::float_tiff;
 use plantstereo_msgs::geometry_msgs::{Transform, TransformStamped};
 use plantstereo_msgs::image_view::{self, FloatImage};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, RegionOfInterest};
@@ -136,14 +137,6 @@ pub fn tf_static(scene: &Scene, stamp: Time) -> TFMessage {
     }
 }
 
-/// Writes a float32 single-channel TIFF (the PlantStereo `disp_high_acc` format).
-pub fn write_tiff_f32(path: &Path, width: u32, height: u32, data: &[f32]) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut encoder = tiff::encoder::TiffEncoder::new(std::io::BufWriter::new(file))?;
-    encoder.write_image::<tiff::encoder::colortype::Gray32Float>(width, height, data)?;
-    Ok(())
-}
-
 /// Writes the integer disparity PNG: 8-bit when every value fits, else 16-bit (disparities reach ~260).
 pub fn write_integer_disparity(
     path: &Path,
@@ -174,7 +167,7 @@ pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Resul
     let t = &frames.truth;
     frames.left.save(dir.join("left.png"))?;
     frames.right.save(dir.join("right.png"))?;
-    write_tiff_f32(
+    float_tiff::write(
         &dir.join("disparity.tiff"),
         t.width as u32,
         t.height as u32,
@@ -185,7 +178,7 @@ pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Resul
         .expect("size")
         .save(dir.join("labels.png"))?;
     let m = &scene.rig.mech;
-    write_tiff_f32(
+    float_tiff::write(
         &dir.join("mech_depth_mm.tiff"),
         m.width as u32,
         m.height as u32,
@@ -237,7 +230,7 @@ pub fn write_dataset_entry(dir: &Path, number: u32, frames: &FrameSet) -> anyhow
     frames
         .right
         .save(dir.join("right_view").join(format!("{name}.png")))?;
-    write_tiff_f32(
+    float_tiff::write(
         &dir.join("disp_high_acc").join(format!("{name}.tiff")),
         w,
         h,

@@ -107,7 +107,7 @@ fn main() {
     frames.left.save(dir.join("left.png")).unwrap();
     frames.right.save(dir.join("right.png")).unwrap();
     let truth = &frames.truth.disparity;
-    plantstereo_sim::output::write_tiff_f32(&dir.join("gt.tiff"), 1046, 606, truth).unwrap();
+    plantstereo_msgs::float_tiff::write(&dir.join("gt.tiff"), 1046, 606, truth).unwrap();
     // The auto window, widened to a multiple of 16 as OpenCV needs.
     let mut auto = window_for(value_range(truth).expect("the scene has disparities"), 8.0, 16);
     auto.num_disparities = auto.num_disparities.div_ceil(16) * 16;

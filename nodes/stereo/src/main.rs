@@ -155,9 +155,7 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
         .iter()
         .map(|d| if d.is_finite() { *d } else { 0.0 })
         .collect();
-    let file = std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
-    tiff::encoder::TiffEncoder::new(std::io::BufWriter::new(file))?
-        .write_image::<tiff::encoder::colortype::Gray32Float>(map.width as u32, map.height as u32, &data)?;
+    plantstereo_msgs::float_tiff::write(out, map.width as u32, map.height as u32, &data)?;
     println!(
         "{{\"seconds\": {seconds:.4}, \"density\": {:.4}, \"width\": {}, \"height\": {}}}",
         map.density(),

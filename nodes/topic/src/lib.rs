@@ -33,6 +33,10 @@ macro_rules! with_message_type {
                 type $M = sensor_msgs::RegionOfInterest;
                 $body
             }
+            Some("plantstereo_msgs/msg/EvalMetrics") => {
+                type $M = plantstereo::EvalMetrics;
+                $body
+            }
             Some("plantstereo_msgs/msg/PlantTraits") => {
                 type $M = plantstereo::PlantTraits;
                 $body

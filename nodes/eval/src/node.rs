@@ -1,0 +1,133 @@
+//! The online evaluation node: the stereo disparity and the registered (depth-camera) disparity,
+//! approximately synced, scored per frame on `/plantstereo/eval/metrics`, with running summaries logged.
+
+use std::time::Duration;
+
+use futures::StreamExt;
+use plantstereo_eval::metrics::{evaluate, Aggregate, Metrics, Protocol};
+use plantstereo_eval::record::disparity_values;
+use plantstereo_msgs::plantstereo::EvalMetrics;
+use plantstereo_msgs::std_msgs::Header;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
+use serde::Deserialize;
+
+/// Node parameters (`-p name:=value`, `--params-file`).
+#[derive(Debug, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Params {
+    /// D_max: ground truth counts where 0 < d* < D_max.
+    max_disparity: f64,
+    thresholds: Vec<f64>,
+    /// Warn (rate-limited) when a frame's valid-only bad-3 exceeds this (%).
+    warn_bad3: f64,
+    /// Stereo and registered stamps closer than this (s) are one frame (the depth camera lags a little).
+    slop: f64,
+    /// Log the running summary every this many frames.
+    summary_every: u64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            max_disparity: 256.0,
+            thresholds: vec![1.0, 3.0, 5.0],
+            warn_bad3: 10.0,
+            slop: 0.03,
+            summary_every: 20,
+        }
+    }
+}
+
+/// The message of one frame's metrics.
+pub fn to_message(m: &Metrics, header: Header, frames: u32) -> EvalMetrics {
+    EvalMetrics {
+        header,
+        thresholds: m.thresholds.clone(),
+        bad_counted: m.counted.bad.clone(),
+        bad_valid_only: m.valid_only.bad.clone(),
+        epe_counted: m.counted.epe,
+        rmse_counted: m.counted.rmse,
+        epe_valid_only: m.valid_only.epe,
+        rmse_valid_only: m.valid_only.rmse,
+        density: m.density,
+        gt_pixels: m.gt_pixels as u32,
+        frames,
+    }
+}
+
+fn log_summary(all: &Aggregate) {
+    if let Some(m) = all.pixel_weighted() {
+        let bad3 = m
+            .thresholds
+            .iter()
+            .position(|t| *t == 3.0)
+            .map(|k| m.valid_only.bad[k]);
+        tracing::info!(
+            frames = all.images(),
+            epe_valid_only = m.valid_only.epe,
+            bad3_valid_only = bad3,
+            epe_counted = m.counted.epe,
+            density = m.density,
+            "running summary (pixel-weighted)"
+        );
+    }
+}
+
+pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
+    let mut node = RosNode::new("eval", &ros)?;
+    let params: Params = node.params.deserialize()?;
+    let protocol = Protocol {
+        max_disparity: params.max_disparity,
+        thresholds: params.thresholds.clone(),
+    };
+    let stereo = node.subscribe::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
+    let registered =
+        node.subscribe::<DisparityImage>("/plantstereo/registered/disparity", qos::reliable(5))?;
+    let publisher = node.publisher::<EvalMetrics>("/plantstereo/eval/metrics", qos::reliable(10))?;
+    let mut inputs = futures::stream::select(
+        stereo.async_stream().map(|m| (0, m)).boxed(),
+        registered.async_stream().map(|m| (1, m)).boxed(),
+    );
+    let mut sync = ApproximateTimeSync::new(2, params.slop, 10);
+    let mut throttle = Throttle::new(Duration::from_secs(5));
+    let mut all = Aggregate::default();
+    let shutdown = plantstereo_runtime::shutdown::signal();
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            Some((index, msg)) = inputs.next() => {
+                let msg = match msg {
+                    Ok((m, _)) => m,
+                    Err(e) => { throttle.warn("decode", format!("dropped a disparity that does not decode: {e:?}")); continue; }
+                };
+                let stamp = msg.header.stamp;
+                let Some(pair) = sync.push(index, stamp, msg) else { continue };
+                let scored = disparity_values(&pair[0])
+                    .and_then(|(_, _, est)| Ok((est, disparity_values(&pair[1])?.2)))
+                    .and_then(|(est, gt)| Ok(evaluate(&est, &gt, &protocol)?));
+                let scored = match scored {
+                    Ok(s) => s,
+                    Err(e) => { throttle.warn("bad pair", format!("frame stamped {}.{:09} not scored: {e:#}", stamp.sec, stamp.nanosec)); continue; }
+                };
+                all.add(&scored);
+                let m = scored.metrics();
+                if let Some(k) = m.thresholds.iter().position(|t| *t == 3.0) {
+                    if m.valid_only.bad[k] > params.warn_bad3 {
+                        throttle.warn("bad3", format!("bad-3 {:.2} % (valid-only) is above warn_bad3 {} %", m.valid_only.bad[k], params.warn_bad3));
+                    }
+                }
+                if let Err(e) = publisher.send(to_message(&m, pair[0].header.clone(), all.images() as u32)) {
+                    throttle.warn("publish", e);
+                }
+                if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
+                    log_summary(&all);
+                }
+            },
+        }
+    }
+    log_summary(&all);
+    tracing::info!(frames = all.images(), "stopped");
+    Ok(())
+}

@@ -1,0 +1,210 @@
+//! The dataset recorder (the paper's semi-automatic dataset construction): synchronised ZED left/right
+//! images and registered disparity become entries of the PlantStereo layout, numbered on from what the
+//! subset already holds, split by ratio, skipping frames whose registered disparity is too sparse.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use image::RgbImage;
+
+use crate::dataset::{MAX_STORED_DISPARITY, SPLITS};
+
+/// Writes entries into `ROOT/<subset>/<split>/`.
+#[derive(Debug)]
+pub struct DatasetWriter {
+    root: PathBuf,
+    subset: String,
+    /// Frames per split in each cycle of `ratios.iter().sum()` frames (training, validation, testing).
+    ratios: [u32; 3],
+    /// Smallest share of pixels with a registered disparity for a frame to be kept.
+    min_density: f64,
+    next_number: u32,
+    seen: u64,
+    pub written: u64,
+    pub skipped: u64,
+}
+
+/// The largest `NNNNNN` under any split's left_view of `dir`, if any.
+fn last_number(dir: &Path) -> Option<u32> {
+    SPLITS
+        .iter()
+        .filter_map(|split| std::fs::read_dir(dir.join(split).join("left_view")).ok())
+        .flatten()
+        .filter_map(|e| e.ok()?.file_name().to_str()?.strip_suffix(".png")?.parse().ok())
+        .max()
+}
+
+impl DatasetWriter {
+    /// A writer continuing the numbering of `root/subset` (from 0 when it is new).
+    pub fn new(root: &Path, subset: &str, ratios: [u32; 3], min_density: f64) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            !subset.is_empty() && !subset.contains(['/', '\\']),
+            "subset '{subset}': expected a plain folder name such as spinach"
+        );
+        anyhow::ensure!(
+            ratios.iter().sum::<u32>() > 0,
+            "split ratios {ratios:?}: at least one must be positive"
+        );
+        let dir = root.join(subset);
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create dataset folder {}", dir.display()))?;
+        Ok(DatasetWriter {
+            root: root.to_owned(),
+            subset: subset.to_owned(),
+            ratios,
+            min_density,
+            next_number: last_number(&dir).map_or(0, |n| n + 1),
+            seen: 0,
+            written: 0,
+            skipped: 0,
+        })
+    }
+
+    pub fn next_number(&self) -> u32 {
+        self.next_number
+    }
+
+    /// The split of the `k`-th kept frame: cycles of training, validation, testing by the ratios.
+    fn split(&self, k: u64) -> &'static str {
+        let cycle = self.ratios.iter().sum::<u32>() as u64;
+        let at = (k % cycle) as u32;
+        if at < self.ratios[0] {
+            SPLITS[0]
+        } else if at < self.ratios[0] + self.ratios[1] {
+            SPLITS[1]
+        } else {
+            SPLITS[2]
+        }
+    }
+
+    /// Adds one synchronised frame; returns the entry's folder and name, or None when it was skipped
+    /// for density. `disparity` is row-major at the images' size, NaN or ≤ 0 where invalid.
+    pub fn add(
+        &mut self,
+        left: &RgbImage,
+        right: &RgbImage,
+        disparity: &[f32],
+    ) -> anyhow::Result<Option<PathBuf>> {
+        let (w, h) = left.dimensions();
+        anyhow::ensure!(
+            right.dimensions() == (w, h) && disparity.len() == (w * h) as usize,
+            "left {w}×{h}, right {}×{}, disparity {} values: a frame needs one size",
+            right.width(),
+            right.height(),
+            disparity.len()
+        );
+        self.seen += 1;
+        let stored: Vec<f32> = disparity
+            .iter()
+            .map(|&d| {
+                if d.is_finite() && d > 0.0 && d <= MAX_STORED_DISPARITY {
+                    d
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let density = stored.iter().filter(|d| **d > 0.0).count() as f64 / stored.len().max(1) as f64;
+        if density < self.min_density {
+            self.skipped += 1;
+            return Ok(None);
+        }
+        let split = self.split(self.written);
+        let dir = self.root.join(&self.subset).join(split);
+        for sub in ["left_view", "right_view", "disp", "disp_high_acc"] {
+            std::fs::create_dir_all(dir.join(sub))
+                .with_context(|| format!("cannot create {}", dir.join(sub).display()))?;
+        }
+        let name = format!("{:06}", self.next_number);
+        left.save(dir.join("left_view").join(format!("{name}.png")))?;
+        right.save(dir.join("right_view").join(format!("{name}.png")))?;
+        plantstereo_msgs::float_tiff::write(
+            &dir.join("disp_high_acc").join(format!("{name}.tiff")),
+            w,
+            h,
+            &stored,
+        )?;
+        plantstereo_sim::output::write_integer_disparity(
+            &dir.join("disp").join(format!("{name}.png")),
+            w,
+            h,
+            &stored,
+        )?;
+        self.next_number += 1;
+        self.written += 1;
+        Ok(Some(dir.join(name)))
+    }
+}
+
+/// One synchronised frame: ZED left and right and the registered disparity (NaN where invalid).
+pub struct Frame {
+    pub left: RgbImage,
+    pub right: RgbImage,
+    pub disparity: Vec<f32>,
+}
+
+/// Disparity values of a DisparityImage, NaN where invalid (below min_disparity or not finite).
+pub fn disparity_values(
+    msg: &plantstereo_msgs::stereo_msgs::DisparityImage,
+) -> anyhow::Result<(u32, u32, Vec<f32>)> {
+    let img = plantstereo_msgs::image_view::ImageView::new(&msg.image)
+        .and_then(|v| v.to_f32())
+        .map_err(|e| anyhow::anyhow!("disparity image: {e}"))?;
+    let min = msg.min_disparity;
+    let values = img
+        .as_raw()
+        .iter()
+        .map(|&d| if d.is_finite() && d >= min { d } else { f32::NAN })
+        .collect();
+    Ok((img.width(), img.height(), values))
+}
+
+/// The frames of a bag: each registered disparity with the left image nearest in stamp (within 30 ms,
+/// the depth camera lags the ZED a little) and the right image of that left image's stamp.
+pub fn frames_from_bag(bag: &Path, left: &str, right: &str, disparity: &str) -> anyhow::Result<Vec<Frame>> {
+    use plantstereo_msgs::sensor_msgs::Image;
+    use plantstereo_msgs::stereo_msgs::DisparityImage;
+    let reader = plantstereo_bag::BagReader::open(bag)?;
+    let lefts: Vec<(u64, Image)> = reader.decoded(left)?;
+    let rights: Vec<(u64, Image)> = reader.decoded(right)?;
+    let disparities: Vec<(u64, DisparityImage)> = reader.decoded(disparity)?;
+    for (topic, count) in [
+        (left, lefts.len()),
+        (right, rights.len()),
+        (disparity, disparities.len()),
+    ] {
+        anyhow::ensure!(count > 0, "{}: no messages on {topic}", bag.display());
+    }
+    let nanos = |t: plantstereo_msgs::builtin_interfaces::Time| t.as_nanos();
+    let mut frames = Vec::new();
+    for (_, d) in &disparities {
+        let stamp = nanos(d.header.stamp);
+        let Some((_, l)) = lefts
+            .iter()
+            .min_by_key(|(_, l)| (nanos(l.header.stamp) - stamp).abs())
+            .filter(|(_, l)| (nanos(l.header.stamp) - stamp).abs() <= 30_000_000)
+        else {
+            tracing::warn!(
+                stamp,
+                "no left image within 30 ms of a registered disparity: skipped"
+            );
+            continue;
+        };
+        let Some((_, r)) = rights.iter().find(|(_, r)| r.header.stamp == l.header.stamp) else {
+            tracing::warn!(stamp, "no right image with the left image's stamp: skipped");
+            continue;
+        };
+        let to_rgb = |m: &Image, what: &str| {
+            plantstereo_msgs::image_view::ImageView::new(m)
+                .and_then(|v| v.to_rgb8())
+                .map_err(|e| anyhow::anyhow!("{what} image: {e}"))
+        };
+        let (_, _, values) = disparity_values(d)?;
+        frames.push(Frame {
+            left: to_rgb(l, "left")?,
+            right: to_rgb(r, "right")?,
+            disparity: values,
+        });
+    }
+    Ok(frames)
+}

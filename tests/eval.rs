@@ -1,0 +1,374 @@
+//! Evaluation end to end: `eval pair` against the reference harness's metrics.py, `eval dataset` on a
+//! simulated PlantStereo-layout dataset, the online node (register + stereo + eval over DDS) against
+//! `eval pair` on the same recorded frames, and the dataset recorder read back by `eval dataset`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use plantstereo_bag::BagReader;
+use plantstereo_e2e::{
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, workspace, Guard,
+};
+use plantstereo_msgs::plantstereo::EvalMetrics;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+
+/// Runs `eval ARGS`, asserts success and returns stdout.
+fn eval(args: &[&str]) -> String {
+    let out = Command::new(bin("eval")).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "eval {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Runs `eval ARGS`, asserts failure and returns stderr.
+fn eval_fails(args: &[&str]) -> String {
+    let out = Command::new(bin("eval")).args(args).output().unwrap();
+    assert!(!out.status.success(), "eval {args:?} should fail");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn close(a: &serde_json::Value, b: &serde_json::Value, what: &str) {
+    let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{what}: {a} vs {b}");
+}
+
+#[test]
+fn pair_metrics_equal_the_reference_harness() {
+    let dir = scratch_dir("eval-pair");
+    let frames = dir.join("frames");
+    assert!(Command::new(bin("sim"))
+        .args(["render", "--out", path(&frames)])
+        .status()
+        .unwrap()
+        .success());
+    let f = frames.join("000000");
+    let est = dir.join("sgm.tiff");
+    let out = Command::new(bin("stereo"))
+        .args([
+            "--left",
+            path(&f.join("left.png")),
+            "--right",
+            path(&f.join("right.png")),
+            "--out",
+            path(&est),
+        ])
+        .args(["--min-disparity", "176", "--num-disparities", "96"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let gt = f.join("disparity.tiff");
+    let ours = json_lines(eval(&["pair", path(&est), path(&gt)]).as_bytes())
+        .pop()
+        .unwrap();
+    let reference = Command::new(python())
+        .arg(workspace().join("../shared/bench/metrics.py"))
+        .args([&est, &gt])
+        .output()
+        .unwrap();
+    assert!(
+        reference.status.success(),
+        "{}",
+        String::from_utf8_lossy(&reference.stderr)
+    );
+    let reference = json_lines(&reference.stdout).pop().unwrap();
+    eprintln!("ours: {ours}\nmetrics.py: {reference}");
+    assert_eq!(ours["gt_pixels"], reference["n_gt_valid"]);
+    close(&ours["density"], &reference["density"], "density");
+    for (block, theirs) in [("counted", "all"), ("valid_only", "valid_only")] {
+        let (a, b) = (&ours[block], &reference[theirs]);
+        assert_eq!(a["pixels"], b["n"], "{block} pixels");
+        for (k, name) in ["bad1", "bad3", "bad5"].iter().enumerate() {
+            close(&a["bad"][k], &b[*name], &format!("{block} {name}"));
+        }
+        close(&a["epe"], &b["epe"], &format!("{block} EPE"));
+        close(&a["rmse"], &b["rmse"], &format!("{block} RMSE"));
+    }
+    let err = eval_fails(&["pair", path(&est), path(&dir.join("missing.tiff"))]);
+    assert!(
+        err.contains("cannot open") && err.contains("missing.tiff"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn dataset_tables_for_sgm_and_bm() {
+    let dir = scratch_dir("eval-dataset");
+    let root = dir.join("plantstereo");
+    let status = Command::new(bin("sim"))
+        .args([
+            "dataset",
+            "--out",
+            path(&root),
+            "--frames",
+            "2",
+            "--plants",
+            "pepper",
+            "--split",
+            "1,0,1",
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = dir.join("results");
+    let json = eval(&[
+        "dataset",
+        path(&root),
+        "--method",
+        "sgm",
+        "--method",
+        "bm",
+        "--window",
+        "auto",
+        "--truth",
+        "high-accuracy,integer",
+        "--format",
+        "json",
+        "--out",
+        path(&out),
+    ]);
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&json).unwrap();
+    // 2 methods × 2 truths × (training, testing, all).
+    assert_eq!(rows.len(), 12, "{json}");
+    for method in ["SGM", "BM"] {
+        let all = rows
+            .iter()
+            .find(|r| r["method"] == method && r["subset"] == "all" && r["truth"] == "disp_high_acc")
+            .unwrap();
+        assert_eq!(all["images"], 2);
+        let m = &all["pixel_weighted"];
+        let valid_bad3 = m["valid_only"]["bad"][1].as_f64().unwrap();
+        assert!(
+            valid_bad3 < 5.0 && m["density"].as_f64().unwrap() > 60.0,
+            "{method}: {m}"
+        );
+        // Invalid estimates counted as 0 make every error at least as large.
+        assert!(m["counted"]["epe"].as_f64().unwrap() > m["valid_only"]["epe"].as_f64().unwrap());
+    }
+    let markdown = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(
+        markdown.contains("### Per subset and split") && markdown.contains("### Methods over all images")
+    );
+    assert!(
+        markdown.contains("| SGM | disp_high_acc | pepper | training | 1 |"),
+        "{markdown}"
+    );
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 12 * 2, "{csv}");
+    // The written estimates, scored again as a folder, give the SGM numbers back.
+    let again = eval(&[
+        "dataset",
+        path(&root),
+        "--method",
+        path(&out.join("SGM")),
+        "--format",
+        "json",
+    ]);
+    let again: Vec<serde_json::Value> = serde_json::from_str(&again).unwrap();
+    let pick = |rows: &[serde_json::Value], method: &str| {
+        rows.iter()
+            .find(|r| r["method"] == method && r["subset"] == "all" && r["truth"] == "disp_high_acc")
+            .unwrap()["pixel_weighted"]
+            .clone()
+    };
+    assert_eq!(pick(&again, "SGM"), pick(&rows, "SGM"));
+    let err = eval_fails(&["dataset", path(&dir.join("nowhere")), "--method", "sgm"]);
+    assert!(err.contains("nowhere: no such dataset folder"), "{err}");
+    let err = eval_fails(&["dataset", path(&root), "--method", "sgm", "--subsets", "cactus"]);
+    assert!(
+        err.contains("no PlantStereo entries for subsets [\"cactus\"]"),
+        "{err}"
+    );
+    let err = eval_fails(&["dataset", path(&root), "--method", "sift"]);
+    assert!(
+        err.contains("method 'sift': expected sgm, bm, or a folder"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Writes a DisparityImage's values (0 where invalid) as a TIFF for `eval pair`.
+fn disparity_tiff(msg: &DisparityImage, path: &PathBuf) {
+    let (w, h, values) = plantstereo_eval::record::disparity_values(msg).unwrap();
+    let zeroed: Vec<f32> = values
+        .iter()
+        .map(|d| if d.is_finite() { *d } else { 0.0 })
+        .collect();
+    plantstereo_msgs::float_tiff::write(path, w, h, &zeroed).unwrap();
+}
+
+#[test]
+fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("eval-online");
+    // Three Mech-Mind frames (every 5th ZED frame), played slowly so the stereo node matches every pair.
+    let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
+    let domain = 85;
+    let spawn = |name: &str, args: &[&str]| {
+        Guard(
+            loopback(bin(name), domain)
+                .args(args)
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let _register = spawn("register", &[]);
+    let _stereo = spawn(
+        "stereo",
+        &[
+            "--ros-args",
+            "-p",
+            "min_disparity:=176",
+            "-p",
+            "num_disparities:=96",
+        ],
+    );
+    let mut eval_node = Guard(
+        loopback(bin("eval"), domain)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let recorded = dir.join("run");
+    let recorder = loopback(bin("bag"), domain)
+        .args(["record", "-o", path(&recorded)])
+        .args([
+            "/plantstereo/eval/metrics",
+            "/plantstereo/stereo/disparity",
+            "/plantstereo/registered/disparity",
+            "/zed/zed_node/left/image_rect_color",
+            "/zed/zed_node/right/image_rect_color",
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(play_bag(domain, &sim_bag, &["--delay", "4", "--rate", "0.15"])
+        .wait()
+        .unwrap()
+        .success());
+    std::thread::sleep(Duration::from_millis(3000));
+    Command::new("kill")
+        .args(["-INT", &recorder.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(recorder.wait_with_output().unwrap().status.success());
+    Command::new("kill")
+        .args(["-INT", &eval_node.0.id().to_string()])
+        .status()
+        .unwrap();
+    eval_node.0.wait().unwrap();
+    let mut log = String::new();
+    std::io::Read::read_to_string(&mut eval_node.0.stderr.take().unwrap(), &mut log).unwrap();
+    assert!(log.contains("running summary"), "{log}");
+
+    let bag = BagReader::open(&recorded).unwrap();
+    let metrics: Vec<(u64, EvalMetrics)> = bag.decoded("/plantstereo/eval/metrics").unwrap();
+    let stereo: Vec<(u64, DisparityImage)> = bag.decoded("/plantstereo/stereo/disparity").unwrap();
+    let registered: Vec<(u64, DisparityImage)> = bag.decoded("/plantstereo/registered/disparity").unwrap();
+    assert!(metrics.len() >= 2, "{} metrics messages", metrics.len());
+    for (_, m) in &metrics {
+        let (_, est) = stereo
+            .iter()
+            .find(|(_, s)| s.header.stamp == m.header.stamp)
+            .expect("the scored stereo frame");
+        let (_, gt) = registered
+            .iter()
+            .min_by_key(|(_, r)| (r.header.stamp.as_nanos() - m.header.stamp.as_nanos()).abs())
+            .unwrap();
+        let (e, g) = (dir.join("e.tiff"), dir.join("g.tiff"));
+        disparity_tiff(est, &e);
+        disparity_tiff(gt, &g);
+        let offline = json_lines(eval(&["pair", path(&e), path(&g)]).as_bytes())
+            .pop()
+            .unwrap();
+        let f = |v: &serde_json::Value| v.as_f64().unwrap();
+        assert_eq!(m.gt_pixels as u64, offline["gt_pixels"].as_u64().unwrap());
+        assert!((m.density - f(&offline["density"])).abs() < 1e-9);
+        assert!((m.epe_valid_only - f(&offline["valid_only"]["epe"])).abs() < 1e-9);
+        assert!((m.rmse_counted - f(&offline["counted"]["rmse"])).abs() < 1e-9);
+        for k in 0..3 {
+            assert!((m.bad_valid_only[k] - f(&offline["valid_only"]["bad"][k])).abs() < 1e-9);
+            assert!((m.bad_counted[k] - f(&offline["counted"]["bad"][k])).abs() < 1e-9);
+        }
+        assert!(m.epe_valid_only < 1.5 && m.density > 50.0, "{m:?}");
+    }
+
+    // The recorder: bag → dataset, twice (numbering resumes), read back by `eval dataset`.
+    let root = dir.join("dataset");
+    let record = || {
+        json_lines(
+            eval(&[
+                "record",
+                "--bag",
+                path(&recorded),
+                "--out",
+                path(&root),
+                "--subset",
+                "spinach",
+                "--ratios",
+                "1,0,1",
+                "--min-density",
+                "0.3",
+            ])
+            .as_bytes(),
+        )
+        .pop()
+        .unwrap()
+    };
+    let first = record();
+    let second = record();
+    let written = first["written"].as_u64().unwrap();
+    assert_eq!(written, registered.len() as u64, "{first}");
+    assert_eq!(first["first_number"], 0);
+    assert_eq!(second["first_number"].as_u64().unwrap(), written);
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&eval(&[
+        "dataset",
+        path(&root),
+        "--method",
+        "bm",
+        "--window",
+        "auto",
+        "--subsets",
+        "spinach",
+        "--format",
+        "json",
+    ]))
+    .unwrap();
+    let all = rows.iter().find(|r| r["subset"] == "all").unwrap();
+    assert_eq!(all["images"].as_u64().unwrap(), 2 * written);
+    let err = eval_fails(&["record", "--bag", path(&dir.join("no-bag")), "--out", path(&root)]);
+    assert!(err.contains("no-bag is not a bag folder"), "{err}");
+    let err = eval_fails(&[
+        "record",
+        "--bag",
+        path(&recorded),
+        "--out",
+        path(&root),
+        "--left",
+        "/wrong/topic",
+    ]);
+    assert!(err.contains("no messages on /wrong/topic"), "{err}");
+    let err = eval_fails(&[
+        "record",
+        "--bag",
+        path(&recorded),
+        "--out",
+        path(&root),
+        "--subset",
+        "a/b",
+    ]);
+    assert!(
+        err.contains("subset 'a/b': expected a plain folder name"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
