@@ -2,7 +2,7 @@
 //! simulated PlantStereo-layout dataset, the online node (register + stereo + eval over DDS) against
 //! `eval pair` on the same recorded frames, and the dataset recorder read back by `eval dataset`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
@@ -196,7 +196,7 @@ fn dataset_tables_for_sgm_and_bm() {
 }
 
 /// Writes a DisparityImage's values (0 where invalid) as a TIFF for `eval pair`.
-fn disparity_tiff(msg: &DisparityImage, path: &PathBuf) {
+fn disparity_tiff(msg: &DisparityImage, path: &Path) {
     let (w, h, values) = plantstereo_eval::record::disparity_values(msg).unwrap();
     let zeroed: Vec<f32> = values
         .iter()

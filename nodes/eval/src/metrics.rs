@@ -158,19 +158,10 @@ impl Evaluation {
 
 /// Metrics over many images, both ways: pixel-weighted (all pixels pooled) and image-mean (the mean of
 /// the per-image values, images with no ground truth left out).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Aggregate {
     pooled: Option<Evaluation>,
     per_image: Vec<Metrics>,
-}
-
-impl Default for Aggregate {
-    fn default() -> Self {
-        Aggregate {
-            pooled: None,
-            per_image: Vec::new(),
-        }
-    }
 }
 
 impl Aggregate {
