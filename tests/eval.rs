@@ -238,6 +238,21 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
             .spawn()
             .unwrap(),
     );
+    // The recorder on the live topics too.
+    let live_root = dir.join("live-dataset");
+    let live = loopback(bin("eval"), domain)
+        .args([
+            "record",
+            "--out",
+            path(&live_root),
+            "--subset",
+            "tomato",
+            "--min-density",
+            "0.3",
+        ])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
     let recorded = dir.join("run");
     let recorder = loopback(bin("bag"), domain)
         .args(["record", "-o", path(&recorded)])
@@ -261,6 +276,13 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
         .status()
         .unwrap();
     assert!(recorder.wait_with_output().unwrap().status.success());
+    Command::new("kill")
+        .args(["-INT", &live.id().to_string()])
+        .status()
+        .unwrap();
+    let live = live.wait_with_output().unwrap();
+    assert!(live.status.success());
+    let live = json_lines(&live.stdout).pop().unwrap();
     Command::new("kill")
         .args(["-INT", &eval_node.0.id().to_string()])
         .status()
@@ -345,6 +367,23 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
     .unwrap();
     let all = rows.iter().find(|r| r["subset"] == "all").unwrap();
     assert_eq!(all["images"].as_u64().unwrap(), 2 * written);
+    // Live: every registered frame made an entry (the same ones the bag gave).
+    assert_eq!(live["written"].as_u64().unwrap(), written, "{live}");
+    let live_rows: Vec<serde_json::Value> = serde_json::from_str(&eval(&[
+        "dataset",
+        path(&live_root),
+        "--method",
+        "bm",
+        "--window",
+        "auto",
+        "--subsets",
+        "tomato",
+        "--format",
+        "json",
+    ]))
+    .unwrap();
+    let live_all = live_rows.iter().find(|r| r["subset"] == "all").unwrap();
+    assert_eq!(live_all["images"].as_u64().unwrap(), written);
     let err = eval_fails(&["record", "--bag", path(&dir.join("no-bag")), "--out", path(&root)]);
     assert!(err.contains("no-bag is not a bag folder"), "{err}");
     let err = eval_fails(&[

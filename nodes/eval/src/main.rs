@@ -69,10 +69,11 @@ enum Command {
         #[arg(long, value_delimiter = ',', default_values_t = [1.0, 3.0, 5.0])]
         thresholds: Vec<f64>,
     },
-    /// Build a PlantStereo-layout dataset from a bag: ZED left/right + registered disparity of the same stamp.
+    /// Build a PlantStereo-layout dataset from a bag, or from the live topics when no bag is given (until
+    /// Ctrl-C): ZED left/right + the registered disparity of the same frame.
     Record {
         #[arg(long)]
-        bag: PathBuf,
+        bag: Option<PathBuf>,
         /// Dataset root; entries go to ROOT/<subset>/<split>/, numbered on from what is there.
         #[arg(long)]
         out: PathBuf,
@@ -210,13 +211,23 @@ fn main() -> anyhow::Result<()> {
             })?;
             let mut writer = DatasetWriter::new(&out, &subset, ratios, min_density)?;
             let first = writer.next_number();
-            let frames = plantstereo_eval::record::frames_from_bag(&bag, &left, &right, &disparity)?;
-            for frame in &frames {
-                writer.add(&frame.left, &frame.right, &frame.disparity)?;
-            }
+            let frames = match bag {
+                Some(bag) => {
+                    let frames = plantstereo_eval::record::frames_from_bag(&bag, &left, &right, &disparity)?;
+                    for frame in &frames {
+                        writer.add(&frame.left, &frame.right, &frame.disparity)?;
+                    }
+                    frames.len() as u64
+                }
+                None => tokio::runtime::Runtime::new()?.block_on(node::record_live(
+                    ros,
+                    &mut writer,
+                    [&left, &right, &disparity],
+                ))?,
+            };
             println!(
                 "{{\"frames\": {}, \"written\": {}, \"skipped\": {}, \"first_number\": {first}, \"next_number\": {}}}",
-                frames.len(),
+                frames,
                 writer.written,
                 writer.skipped,
                 writer.next_number()

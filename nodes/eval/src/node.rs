@@ -104,30 +104,154 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 };
                 let stamp = msg.header.stamp;
                 let Some(pair) = sync.push(index, stamp, msg) else { continue };
-                let scored = disparity_values(&pair[0])
-                    .and_then(|(_, _, est)| Ok((est, disparity_values(&pair[1])?.2)))
-                    .and_then(|(est, gt)| Ok(evaluate(&est, &gt, &protocol)?));
-                let scored = match scored {
-                    Ok(s) => s,
-                    Err(e) => { throttle.warn("bad pair", format!("frame stamped {}.{:09} not scored: {e:#}", stamp.sec, stamp.nanosec)); continue; }
-                };
-                all.add(&scored);
-                let m = scored.metrics();
-                if let Some(k) = m.thresholds.iter().position(|t| *t == 3.0) {
-                    if m.valid_only.bad[k] > params.warn_bad3 {
-                        throttle.warn("bad3", format!("bad-3 {:.2} % (valid-only) is above warn_bad3 {} %", m.valid_only.bad[k], params.warn_bad3));
-                    }
-                }
-                if let Err(e) = publisher.send(to_message(&m, pair[0].header.clone(), all.images() as u32)) {
-                    throttle.warn("publish", e);
-                }
-                if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
-                    log_summary(&all);
-                }
+                score(&pair, &protocol, &params, &mut all, &mut throttle, &publisher);
             },
         }
+    }
+    // The last frame waits for a later message that will not come: score it now.
+    if let Some(pair) = sync.flush() {
+        score(&pair, &protocol, &params, &mut all, &mut throttle, &publisher);
     }
     log_summary(&all);
     tracing::info!(frames = all.images(), "stopped");
     Ok(())
+}
+
+/// Scores one (stereo, registered) pair, publishes its metrics and adds it to the running summary.
+fn score(
+    pair: &[DisparityImage],
+    protocol: &Protocol,
+    params: &Params,
+    all: &mut Aggregate,
+    throttle: &mut Throttle,
+    publisher: &impl Publish<EvalMetrics>,
+) {
+    let stamp = pair[0].header.stamp;
+    let scored = disparity_values(&pair[0])
+        .and_then(|(_, _, est)| Ok((est, disparity_values(&pair[1])?.2)))
+        .and_then(|(est, gt)| Ok(evaluate(&est, &gt, &protocol)?));
+    let scored = match scored {
+        Ok(s) => s,
+        Err(e) => {
+            throttle.warn(
+                "bad pair",
+                format!(
+                    "frame stamped {}.{:09} not scored: {e:#}",
+                    stamp.sec, stamp.nanosec
+                ),
+            );
+            return;
+        }
+    };
+    all.add(&scored);
+    let m = scored.metrics();
+    if let Some(k) = m.thresholds.iter().position(|t| *t == 3.0) {
+        if m.valid_only.bad[k] > params.warn_bad3 {
+            throttle.warn(
+                "bad3",
+                format!(
+                    "bad-3 {:.2} % (valid-only) is above warn_bad3 {} %",
+                    m.valid_only.bad[k], params.warn_bad3
+                ),
+            );
+        }
+    }
+    if let Err(e) = publisher.send(to_message(&m, pair[0].header.clone(), all.images() as u32)) {
+        throttle.warn("publish", e);
+    }
+    if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
+        log_summary(all);
+    }
+}
+
+enum RecordInput {
+    Image(plantstereo_msgs::sensor_msgs::Image),
+    Disparity(DisparityImage),
+}
+
+/// The recorder on live topics: left, right and registered disparity, approximately synced (the
+/// depth camera lags the ZED a little), written until SIGINT/SIGTERM. Returns how many frames came.
+pub async fn record_live(
+    ros: plantstereo_runtime::RosArgs,
+    writer: &mut plantstereo_eval::record::DatasetWriter,
+    topics: [&str; 3],
+) -> anyhow::Result<u64> {
+    use plantstereo_msgs::sensor_msgs::Image;
+    let mut node = RosNode::new("dataset_recorder", &ros)?;
+    let left = node.subscribe::<Image>(topics[0], qos::sensor_data())?;
+    let right = node.subscribe::<Image>(topics[1], qos::sensor_data())?;
+    let disparity = node.subscribe::<DisparityImage>(topics[2], qos::reliable(5))?;
+    let mut inputs = futures::stream::select_all([
+        left.async_stream()
+            .map(|m| (0, m.map(|(i, _)| RecordInput::Image(i))))
+            .boxed(),
+        right
+            .async_stream()
+            .map(|m| (1, m.map(|(i, _)| RecordInput::Image(i))))
+            .boxed(),
+        disparity
+            .async_stream()
+            .map(|m| (2, m.map(|(d, _)| RecordInput::Disparity(d))))
+            .boxed(),
+    ]);
+    let mut sync = ApproximateTimeSync::new(3, 0.03, 10);
+    let mut throttle = Throttle::new(Duration::from_secs(5));
+    let mut frames = 0u64;
+    let shutdown = plantstereo_runtime::shutdown::signal();
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            Some((index, msg)) = inputs.next() => {
+                let msg = match msg {
+                    Ok(m) => m,
+                    Err(e) => { throttle.warn("decode", format!("dropped a message that does not decode: {e:?}")); continue; }
+                };
+                let stamp = match &msg { RecordInput::Image(i) => i.header.stamp, RecordInput::Disparity(d) => d.header.stamp };
+                let Some(set) = sync.push(index, stamp, msg) else { continue };
+                frames += 1;
+                write_set(&set, writer, &mut throttle);
+            },
+        }
+    }
+    // The last frame waits for a later message that will not come: write it now.
+    if let Some(set) = sync.flush() {
+        frames += 1;
+        write_set(&set, writer, &mut throttle);
+    }
+    Ok(frames)
+}
+
+/// Writes one synced (left, right, disparity) set as a dataset entry.
+fn write_set(
+    set: &[RecordInput],
+    writer: &mut plantstereo_eval::record::DatasetWriter,
+    throttle: &mut Throttle,
+) {
+    use plantstereo_msgs::image_view::ImageView;
+    use plantstereo_msgs::sensor_msgs::Image;
+    let [RecordInput::Image(l), RecordInput::Image(r), RecordInput::Disparity(d)] = set else {
+        unreachable!("the sync returns one message per topic, in topic order");
+    };
+    let stamp = d.header.stamp;
+    let rgb = |m: &Image| {
+        ImageView::new(m)
+            .and_then(|v| v.to_rgb8())
+            .map_err(|e| anyhow::anyhow!("{e}"))
+    };
+    let added = rgb(l).and_then(|l| Ok((l, rgb(r)?))).and_then(|(l, r)| {
+        let (_, _, values) = plantstereo_eval::record::disparity_values(d)?;
+        writer.add(&l, &r, &values)
+    });
+    match added {
+        Ok(Some(entry)) => tracing::info!(entry = %entry.display(), "recorded"),
+        Ok(None) => tracing::debug!("frame skipped: registered disparity too sparse"),
+        Err(e) => throttle.warn(
+            "bad frame",
+            format!(
+                "frame stamped {}.{:09} not recorded: {e:#}",
+                stamp.sec, stamp.nanosec
+            ),
+        ),
+    }
 }

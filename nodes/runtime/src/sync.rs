@@ -52,10 +52,16 @@ impl<M> ApproximateTimeSync<M> {
                 self.dropped += 1;
             }
         }
-        self.try_match()
+        self.try_match(true)
     }
 
-    fn try_match(&mut self) -> Option<Vec<M>> {
+    /// At the end of the input (shutdown, end of a bag): the best set within slop of what is queued,
+    /// without waiting for later messages to confirm it — so the last frame is not lost.
+    pub fn flush(&mut self) -> Option<Vec<M>> {
+        self.try_match(false)
+    }
+
+    fn try_match(&mut self, wait_for_later: bool) -> Option<Vec<M>> {
         loop {
             if self.queues.iter().any(|q| q.is_empty()) {
                 return None;
@@ -89,7 +95,7 @@ impl<M> ApproximateTimeSync<M> {
                 .iter()
                 .zip(&self.queues)
                 .all(|(&i, q)| q[i].0 >= pivot || i + 1 < q.len());
-            if !settled {
+            if wait_for_later && !settled {
                 return None;
             }
             let mut set = Vec::with_capacity(picks.len());
@@ -106,6 +112,16 @@ impl<M> ApproximateTimeSync<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flush_gives_the_last_set_that_waits_for_confirmation() {
+        let mut sync = ApproximateTimeSync::new(2, 0.01, 5);
+        assert!(sync.push(0, ms(100), "a100").is_none());
+        // b lags a by 4 ms: the set could still tighten if a later `a` came, so push holds it.
+        assert!(sync.push(1, ms(104), "b104").is_none());
+        assert_eq!(sync.flush(), Some(vec!["a100", "b104"]));
+        assert_eq!(sync.flush(), None);
+    }
 
     fn ms(v: i64) -> Time {
         Time::from_nanos(1_000_000_000_000 + v * 1_000_000)
