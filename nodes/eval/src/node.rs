@@ -129,7 +129,7 @@ fn score(
     let stamp = pair[0].header.stamp;
     let scored = disparity_values(&pair[0])
         .and_then(|(_, _, est)| Ok((est, disparity_values(&pair[1])?.2)))
-        .and_then(|(est, gt)| Ok(evaluate(&est, &gt, &protocol)?));
+        .and_then(|(est, gt)| Ok(evaluate(&est, &gt, protocol)?));
     let scored = match scored {
         Ok(s) => s,
         Err(e) => {
