@@ -1,0 +1,16 @@
+# The main job: a simulated plant scene published live on the real driver topics, through every node,
+# recorded for Rerun. Ends when the simulator has published its frames.
+#   launch launch_configs/demo.yaml [out:=out] [frames:=30]
+launch:
+- arg: {name: out, default: out}
+- arg: {name: frames, default: "30", description: "Frame sets the simulator publishes"}
+- arg: {name: rate, default: "2", description: "ZED frames per second"}
+- include:
+    file: nodes.yaml
+    arg:
+    - {name: out, value: $(var out)}
+    - {name: rerun, value: "--save $(var out)/demo.rrd"}
+- executable:
+    name: sim
+    cmd: sim --scene $(dirname)/demo_scene.yaml live --count $(var frames) --rate $(var rate)
+    on_exit: shutdown

@@ -1,0 +1,37 @@
+# The plantstereo node set, shared by robot.yaml, replay.yaml and demo.yaml: registration of the
+# Mech-Mind depth, stereo matching, clouds, online evaluation, and the Rerun stream.
+launch:
+- arg: {name: out, default: out, description: "Folder for recordings and PLY clouds"}
+- arg: {name: rerun, default: "--connect", description: "rerun_node sink arguments (--connect URL, --save FILE)"}
+- arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use /tf_static"}
+- node:
+    pkg: plantstereo
+    exec: register
+    name: register
+    param:
+    - from: $(dirname)/params/nodes.yaml
+    - {name: calibration_file, value: $(var calibration)}
+- node:
+    pkg: plantstereo
+    exec: stereo
+    name: stereo
+    param:
+    - from: $(dirname)/params/nodes.yaml
+- node:
+    pkg: plantstereo
+    exec: cloud
+    name: cloud
+    param:
+    - from: $(dirname)/params/nodes.yaml
+    - {name: ply_dir, value: $(var out)/clouds}
+- node:
+    pkg: plantstereo
+    exec: eval
+    name: eval
+    param:
+    - from: $(dirname)/params/nodes.yaml
+- node:
+    pkg: plantstereo
+    exec: rerun_node
+    name: rerun_node
+    args: $(var rerun)

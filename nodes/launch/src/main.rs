@@ -1,0 +1,56 @@
+//! `launch FILE [name:=value …]`: runs a ROS 2 YAML launch file with no ROS install (children are our
+//! executables, found next to this one, or anything on PATH).
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Parser;
+use plantstereo_launch::supervise::{run, Outcome};
+
+/// Run a ROS 2 YAML launch file.
+#[derive(Parser, Debug)]
+#[command(name = "launch", version)]
+struct Cli {
+    file: PathBuf,
+    /// Launch arguments, name:=value.
+    args: Vec<String>,
+    /// Seconds processes get to stop after SIGINT before they are killed.
+    #[arg(long, default_value_t = 10.0)]
+    grace: f64,
+    /// Print the processes the file resolves to, and exit.
+    #[arg(long)]
+    print: bool,
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+    let args = cli
+        .args
+        .iter()
+        .map(|a| {
+            a.split_once(":=")
+                .map(|(n, v)| (n.to_string(), v.to_string()))
+                .ok_or_else(|| anyhow::anyhow!("launch argument '{a}': expected name:=value"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let specs = plantstereo_launch::resolve(&cli.file, &args)?;
+    if cli.print {
+        for s in &specs {
+            println!("{}: {} {}", s.name, s.program.display(), s.args.join(" "));
+        }
+        return Ok(());
+    }
+    let outcome = tokio::runtime::Runtime::new()?.block_on(run(&specs, Duration::from_secs_f64(cli.grace)))?;
+    match outcome {
+        Outcome::Finished => Ok(()),
+        Outcome::RequiredFailed { name, code } => {
+            eprintln!("launch: required process {name} failed ({})", code.map_or("killed".into(), |c| format!("exit code {c}")));
+            std::process::exit(1)
+        }
+    }
+}

@@ -1,0 +1,151 @@
+//! ROS messages → the plain data Rerun archetypes take: float images, metres from disparity, points and
+//! colours from PointCloud2 (fields found by name), with a point budget.
+
+use plantstereo_msgs::image_view::ImageView;
+use plantstereo_msgs::sensor_msgs::{PointCloud2, PointField};
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+
+/// Why a message cannot be shown.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConvertError {
+    #[error("{0}")]
+    Image(String),
+    #[error("PointCloud2 has no float32 field '{0}' (fields: {1})")]
+    MissingField(&'static str, String),
+    #[error("PointCloud2 is big-endian: only little-endian clouds are shown")]
+    BigEndian,
+    #[error("PointCloud2 data holds {len} bytes, expected {expected} (point_step {step} × {points} points)")]
+    Length { len: usize, expected: usize, step: u32, points: usize },
+}
+
+/// A disparity image as (width, height, raw disparity px, depth m); NaN where invalid.
+pub fn disparity_and_depth(msg: &DisparityImage) -> Result<(u32, u32, Vec<f32>, Vec<f32>), ConvertError> {
+    let img = ImageView::new(&msg.image)
+        .and_then(|v| v.to_f32())
+        .map_err(|e| ConvertError::Image(format!("disparity image: {e}")))?;
+    let fb = msg.f * msg.t.abs();
+    let min = msg.min_disparity;
+    let raw: Vec<f32> = img
+        .as_raw()
+        .iter()
+        .map(|&d| if d.is_finite() && d >= min && d > 0.0 { d } else { f32::NAN })
+        .collect();
+    let depth = raw.iter().map(|d| fb / d).collect();
+    Ok((img.width(), img.height(), raw, depth))
+}
+
+/// Positions and colours of a PointCloud2 (x, y, z float32 and optional packed rgb), NaN points left
+/// out, evenly thinned to at most `budget` points. Returns the points kept and how many the cloud had.
+pub fn cloud_points(
+    msg: &PointCloud2,
+    budget: usize,
+) -> Result<(Vec<[f32; 3]>, Option<Vec<[u8; 3]>>, usize), ConvertError> {
+    if msg.is_bigendian {
+        return Err(ConvertError::BigEndian);
+    }
+    let names = || msg.fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ");
+    let offset = |name: &'static str| {
+        msg.fields
+            .iter()
+            .find(|f| f.name == name && f.datatype == PointField::FLOAT32)
+            .map(|f| f.offset as usize)
+    };
+    let (x, y, z) = match (offset("x"), offset("y"), offset("z")) {
+        (Some(x), Some(y), Some(z)) => (x, y, z),
+        (None, _, _) => return Err(ConvertError::MissingField("x", names())),
+        (_, None, _) => return Err(ConvertError::MissingField("y", names())),
+        _ => return Err(ConvertError::MissingField("z", names())),
+    };
+    let rgb = offset("rgb");
+    let step = msg.point_step as usize;
+    let points = (msg.width * msg.height) as usize;
+    let needed = points * step;
+    let widest = [x, y, z].into_iter().chain(rgb).max().unwrap_or(0) + 4;
+    if msg.data.len() < needed || widest > step {
+        return Err(ConvertError::Length {
+            len: msg.data.len(),
+            expected: needed,
+            step: msg.point_step,
+            points,
+        });
+    }
+    let f32_at = |p: usize, o: usize| f32::from_le_bytes(msg.data[p * step + o..p * step + o + 4].try_into().expect("4 bytes"));
+    let valid: Vec<usize> = (0..points)
+        .filter(|&p| f32_at(p, x).is_finite() && f32_at(p, y).is_finite() && f32_at(p, z).is_finite())
+        .collect();
+    let stride = valid.len().div_ceil(budget.max(1)).max(1);
+    let kept: Vec<usize> = valid.iter().copied().step_by(stride).collect();
+    let positions = kept.iter().map(|&p| [f32_at(p, x), f32_at(p, y), f32_at(p, z)]).collect();
+    let colours = rgb.map(|o| {
+        kept.iter()
+            .map(|&p| {
+                let v = f32_at(p, o).to_bits();
+                [(v >> 16) as u8, (v >> 8) as u8, v as u8]
+            })
+            .collect()
+    });
+    Ok((positions, colours, valid.len()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plantstereo_msgs::image_view::{from_f32, FloatImage};
+    use plantstereo_msgs::std_msgs::Header;
+
+    fn cloud(points: &[[f32; 4]]) -> PointCloud2 {
+        let fields = ["x", "y", "z", "rgb"]
+            .iter()
+            .enumerate()
+            .map(|(i, n)| PointField {
+                name: n.to_string(),
+                offset: 4 * i as u32,
+                datatype: PointField::FLOAT32,
+                count: 1,
+            })
+            .collect();
+        PointCloud2 {
+            width: points.len() as u32,
+            height: 1,
+            fields,
+            point_step: 16,
+            row_step: 16 * points.len() as u32,
+            data: points.iter().flatten().flat_map(|v| v.to_le_bytes()).collect(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn clouds_decode_thin_and_reject_bad_layouts() {
+        let rgb = f32::from_bits(0x00FF_8001);
+        let pts: Vec<[f32; 4]> = (0..10).map(|i| [i as f32, 0.0, 1.0, rgb]).chain([[f32::NAN, 0.0, 0.0, rgb]]).collect();
+        let (pos, col, total) = cloud_points(&cloud(&pts), 100).unwrap();
+        assert_eq!((pos.len(), total), (10, 10));
+        assert_eq!(col.unwrap()[3], [255, 128, 1]);
+        let (pos, _, total) = cloud_points(&cloud(&pts), 4).unwrap();
+        assert_eq!((pos.len(), total), (4, 10));
+        assert_eq!(pos[1], [3.0, 0.0, 1.0]);
+        let mut no_z = cloud(&pts);
+        no_z.fields.retain(|f| f.name != "z");
+        assert!(cloud_points(&no_z, 10).unwrap_err().to_string().contains("no float32 field 'z' (fields: x, y, rgb)"));
+        let mut short = cloud(&pts);
+        short.data.truncate(20);
+        assert!(matches!(cloud_points(&short, 10), Err(ConvertError::Length { .. })));
+    }
+
+    #[test]
+    fn disparity_becomes_metres() {
+        let img = FloatImage::from_raw(2, 1, vec![240.0, -1.0]).unwrap();
+        let msg = DisparityImage {
+            image: from_f32(Header::default(), &img),
+            f: 1000.0,
+            t: 0.12,
+            ..Default::default()
+        };
+        let (w, h, raw, depth) = disparity_and_depth(&msg).unwrap();
+        assert_eq!((w, h), (2, 1));
+        assert_eq!(raw[0], 240.0);
+        assert!(raw[1].is_nan() && depth[1].is_nan());
+        assert!((depth[0] - 0.5).abs() < 1e-6);
+    }
+}

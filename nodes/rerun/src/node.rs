@@ -1,0 +1,277 @@
+//! The rerun node's wiring: every topic it shows is received into a newest-only slot; one logging job at
+//! a time drains the slots into the recording, so a slow sink drops stale frames (counted) instead of
+//! queueing them. Once a second it logs each topic's rate, latency behind the ZED image and drops.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use futures::StreamExt;
+use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_msgs::tf2_msgs::TFMessage;
+use plantstereo_rerun::scene::{CloudKind, DisparitySource};
+use plantstereo_rerun::{Scene, SceneOptions};
+use plantstereo_runtime::{qos, RosNode, Throttle};
+
+use crate::Cli;
+
+/// A message to show.
+enum Input {
+    Left(Image),
+    Disparity(DisparitySource, DisparityImage),
+    Cloud(CloudKind, PointCloud2),
+    Traits(PlantTraits),
+    Metrics(EvalMetrics),
+}
+
+impl Input {
+    /// The slot (topic) it waits in.
+    fn topic(&self) -> &'static str {
+        match self {
+            Input::Left(_) => LEFT,
+            Input::Disparity(DisparitySource::Stereo, _) => "/plantstereo/stereo/disparity",
+            Input::Disparity(DisparitySource::Registered, _) => "/plantstereo/registered/disparity",
+            Input::Cloud(CloudKind::All, _) => "/plantstereo/cloud",
+            Input::Cloud(CloudKind::Plant, _) => "/plantstereo/cloud/plant",
+            Input::Cloud(CloudKind::Ground, _) => "/plantstereo/cloud/ground",
+            Input::Traits(_) => "/plantstereo/traits",
+            Input::Metrics(_) => "/plantstereo/eval/metrics",
+        }
+    }
+
+    fn stamp_ns(&self) -> i64 {
+        match self {
+            Input::Left(m) => m.header.stamp.as_nanos(),
+            Input::Disparity(_, m) => m.header.stamp.as_nanos(),
+            Input::Cloud(_, m) => m.header.stamp.as_nanos(),
+            Input::Traits(m) => m.header.stamp.as_nanos(),
+            Input::Metrics(m) => m.header.stamp.as_nanos(),
+        }
+    }
+}
+
+const LEFT: &str = "/zed/zed_node/left/image_rect_color";
+
+/// Per topic: messages received this second and in all, dropped, and the latest latency.
+#[derive(Default)]
+struct Health {
+    this_second: u64,
+    dropped: u64,
+    latency_ms: Option<f64>,
+}
+
+/// What one logging job gets: the newest message of each topic, and the health figures due.
+struct Job {
+    inputs: Vec<Input>,
+    health: Vec<(String, f64, Option<f64>, u64)>,
+}
+
+fn log_job(scene: &mut Scene, job: Job) -> Vec<String> {
+    let mut errors = Vec::new();
+    for input in job.inputs {
+        let topic = input.topic();
+        let result = match &input {
+            Input::Left(m) => scene.left_image(m),
+            Input::Disparity(source, m) => scene.disparity(*source, m),
+            Input::Cloud(kind, m) => scene.cloud(*kind, m).map(|_| ()),
+            Input::Traits(m) => scene.traits(m),
+            Input::Metrics(m) => scene.metrics(m),
+        };
+        if let Err(e) = result {
+            errors.push(format!("{topic}: {e:#}"));
+        }
+    }
+    for (topic, rate, latency, dropped) in job.health {
+        if let Err(e) = scene.health(&topic, rate, latency, dropped) {
+            errors.push(format!("health of {topic}: {e:#}"));
+        }
+    }
+    errors
+}
+
+/// The pose of the Mech-Mind camera in the ZED-left frame from /tf_static, either direction.
+fn mech_pose(tf: &TFMessage, zed: &str, mech: &str) -> Option<nalgebra::Isometry3<f64>> {
+    tf.transforms.iter().find_map(|t| {
+        if t.header.frame_id == zed && t.child_frame_id == mech {
+            Some(t.transform.to_isometry())
+        } else if t.header.frame_id == mech && t.child_frame_id == zed {
+            Some(t.transform.to_isometry().inverse())
+        } else {
+            None
+        }
+    })
+}
+
+pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result<()> {
+    let mut node = RosNode::new("rerun_node", &ros)?;
+    let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+    if let Some(path) = &cli.save {
+        sinks.push(Box::new(rerun::sink::FileSink::new(path)?));
+        tracing::info!(path = %path.display(), "recording to file");
+    }
+    let url = cli.connect.clone().or_else(|| cli.save.is_none().then(|| crate::DEFAULT_URL.to_string()));
+    if let Some(url) = &url {
+        let uri = url
+            .parse()
+            .map_err(|e| anyhow::anyhow!("--connect {url}: not a viewer address (expected e.g. {}): {e}", crate::DEFAULT_URL))?;
+        sinks.push(Box::new(rerun::sink::GrpcSink::new(uri)));
+        tracing::info!(%url, "streaming to viewer");
+    }
+    let rec = rerun::RecordingStreamBuilder::new("plantstereo").buffered()?;
+    rec.set_sinks(sinks);
+    let mut scene = Some(Scene::new(
+        rec.clone(),
+        SceneOptions {
+            point_budget: cli.point_budget,
+            ..Default::default()
+        },
+    )?);
+
+    let left = node.subscribe::<Image>(LEFT, qos::sensor_data())?;
+    let disparity = |n: &mut RosNode, topic| n.subscribe::<DisparityImage>(topic, qos::reliable(5));
+    let stereo = disparity(&mut node, "/plantstereo/stereo/disparity")?;
+    let registered = disparity(&mut node, "/plantstereo/registered/disparity")?;
+    let cloud = |n: &mut RosNode, topic| n.subscribe::<PointCloud2>(topic, qos::reliable(5));
+    let (all, plant, ground) = (
+        cloud(&mut node, "/plantstereo/cloud")?,
+        cloud(&mut node, "/plantstereo/cloud/plant")?,
+        cloud(&mut node, "/plantstereo/cloud/ground")?,
+    );
+    let traits = node.subscribe::<PlantTraits>("/plantstereo/traits", qos::reliable(10))?;
+    let metrics = node.subscribe::<EvalMetrics>("/plantstereo/eval/metrics", qos::reliable(10))?;
+    let left_infos = node.subscribe_streamed_or_latched::<CameraInfo>("/zed/zed_node/left/camera_info")?;
+    let mech_infos = node.subscribe_streamed_or_latched::<CameraInfo>("/mechmind/camera_info")?;
+    let tf_subs = node.subscribe_streamed_or_latched::<TFMessage>("/tf_static")?;
+
+    let mut inputs = futures::stream::select_all([
+        left.async_stream().map(|m| m.map(|(v, _)| Input::Left(v))).boxed(),
+        stereo.async_stream().map(|m| m.map(|(v, _)| Input::Disparity(DisparitySource::Stereo, v))).boxed(),
+        registered.async_stream().map(|m| m.map(|(v, _)| Input::Disparity(DisparitySource::Registered, v))).boxed(),
+        all.async_stream().map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::All, v))).boxed(),
+        plant.async_stream().map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::Plant, v))).boxed(),
+        ground.async_stream().map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::Ground, v))).boxed(),
+        traits.async_stream().map(|m| m.map(|(v, _)| Input::Traits(v))).boxed(),
+        metrics.async_stream().map(|m| m.map(|(v, _)| Input::Metrics(v))).boxed(),
+    ]);
+    let mut left_infos = futures::stream::select_all(left_infos.iter().map(|s| s.async_stream().boxed()));
+    let mut mech_infos = futures::stream::select_all(mech_infos.iter().map(|s| s.async_stream().boxed()));
+    let mut tfs = futures::stream::select_all(tf_subs.iter().map(|s| s.async_stream().boxed()));
+    let (mut left_info, mut mech_info, mut tf): (Option<CameraInfo>, Option<CameraInfo>, Option<TFMessage>) = (None, None, None);
+    let mut cameras_logged = (false, false);
+
+    let mut slots: Vec<Input> = Vec::new();
+    let mut health: HashMap<&'static str, Health> = HashMap::new();
+    // When each recent ZED image arrived, by stamp: the reference for the other topics' latency.
+    let mut left_arrivals: std::collections::VecDeque<(i64, Instant)> = Default::default();
+    let mut job: Option<tokio::task::JoinHandle<(Scene, Vec<String>)>> = None;
+    let mut throttle = Throttle::new(Duration::from_secs(5));
+    let mut tick = tokio::time::interval(Duration::from_secs(1));
+    let mut health_due = false;
+    let shutdown = plantstereo_runtime::shutdown::signal();
+    tokio::pin!(shutdown);
+    loop {
+        let finished = async {
+            match job.as_mut() {
+                Some(handle) => handle.await,
+                None => std::future::pending().await,
+            }
+        };
+        tokio::select! {
+            _ = &mut shutdown => break,
+            _ = tick.tick() => health_due = true,
+            Some(msg) = left_infos.next() => if let Ok((i, _)) = msg { left_info = Some(i); cameras_logged.0 = false },
+            Some(msg) = mech_infos.next() => if let Ok((i, _)) = msg { mech_info = Some(i); cameras_logged.1 = false },
+            Some(msg) = tfs.next() => if let Ok((t, _)) = msg { tf = Some(t); cameras_logged.1 = false },
+            Some(msg) = inputs.next() => {
+                let input = match msg {
+                    Ok(i) => i,
+                    Err(e) => { throttle.warn("decode", format!("dropped a message that does not decode: {e:?}")); continue; }
+                };
+                let topic = input.topic();
+                let now = Instant::now();
+                let h = health.entry(topic).or_default();
+                h.this_second += 1;
+                if let Input::Left(_) = input {
+                    left_arrivals.push_back((input.stamp_ns(), now));
+                    if left_arrivals.len() > 64 { left_arrivals.pop_front(); }
+                } else if let Some((_, at)) = left_arrivals.iter().find(|(s, _)| *s == input.stamp_ns()) {
+                    h.latency_ms = Some(now.duration_since(*at).as_secs_f64() * 1e3);
+                }
+                // Newest only: a message still waiting for the logger is replaced, and counted as dropped.
+                if let Some(k) = slots.iter().position(|s| s.topic() == topic) {
+                    slots[k] = input;
+                    h.dropped += 1;
+                } else {
+                    slots.push(input);
+                }
+            },
+            result = finished => {
+                job = None;
+                match result {
+                    Ok((s, errors)) => {
+                        scene = Some(s);
+                        for e in errors { throttle.warn("log", e); }
+                    }
+                    Err(e) => anyhow::bail!("the logging task failed: {e}"),
+                }
+            },
+        }
+        let Some(s) = scene.as_ref() else { continue };
+        if !cameras_logged.0 {
+            if let Some(info) = &left_info {
+                if let Err(e) = s.left_camera(info) { throttle.warn("log", format!("left camera: {e:#}")); }
+                cameras_logged.0 = true;
+            }
+        }
+        if !cameras_logged.1 && (mech_info.is_some() || tf.is_some()) {
+            let pose = match (&tf, &left_info, &mech_info) {
+                (Some(tf), Some(l), Some(m)) => mech_pose(tf, &l.header.frame_id, &m.header.frame_id),
+                _ => None,
+            };
+            if let Err(e) = s.mech_camera(mech_info.as_ref(), pose.as_ref()) { throttle.warn("log", format!("Mech-Mind camera: {e:#}")); }
+            cameras_logged.1 = pose.is_some() && mech_info.is_some();
+        }
+        if job.is_none() && (!slots.is_empty() || health_due) {
+            let mut figures = Vec::new();
+            if health_due {
+                for (topic, h) in health.iter_mut() {
+                    figures.push((topic.to_string(), h.this_second as f64, h.latency_ms, h.dropped));
+                    h.this_second = 0;
+                }
+                let dropped: u64 = health.values().map(|h| h.dropped).sum();
+                if dropped > 0 {
+                    tracing::debug!(dropped, "frames dropped so far to keep up");
+                }
+                health_due = false;
+            }
+            let work = Job { inputs: std::mem::take(&mut slots), health: figures };
+            let mut s = scene.take().expect("checked above");
+            job = Some(tokio::task::spawn_blocking(move || {
+                let errors = log_job(&mut s, work);
+                (s, errors)
+            }));
+        }
+    }
+    if let Some(handle) = job.take() {
+        if let Ok((s, _)) = handle.await {
+            scene = Some(s);
+        }
+    }
+    // What was accepted is still logged before the file is closed.
+    if let Some(mut s) = scene.take() {
+        let errors = tokio::task::spawn_blocking(move || {
+            let errors = log_job(&mut s, Job { inputs: slots, health: Vec::new() });
+            drop(s);
+            errors
+        })
+        .await?;
+        for e in errors {
+            throttle.warn("log", e);
+        }
+    }
+    rec.flush_blocking()?;
+    let dropped: u64 = health.values().map(|h| h.dropped).sum();
+    tracing::info!(dropped, "stopped");
+    Ok(())
+}

@@ -1,0 +1,229 @@
+//! The recording's layout and the logging of each message kind into it. Entities:
+//! `world` (ZED-left optical frame, y down), `world/zed_left` (pinhole) with `image`, `stereo_depth`,
+//! `registered_depth`; `world/mechmind` (pose from tf, pinhole); `world/cloud/rgb`,
+//! `world/cloud/labels/{plant,ground}`; `disparity/{stereo,registered}` (raw px); time series under
+//! `metrics/`, `traits/` and `nodes/`. Timelines: `capture_time` (header stamps) and `frame` (ZED-left
+//! images so far).
+
+use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::image_view::ImageView;
+use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use rerun::blueprint::{Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, TimeSeriesView, Vertical};
+use rerun::RecordingStream;
+
+use crate::convert::{cloud_points, disparity_and_depth};
+
+/// Label colours: plant green, ground soil brown.
+const PLANT: [u8; 3] = [40, 200, 60];
+const GROUND: [u8; 3] = [150, 100, 60];
+
+/// How much is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneOptions {
+    /// Clouds above this many points are evenly thinned to it.
+    pub point_budget: usize,
+    /// Point radius (m).
+    pub point_radius: f32,
+}
+
+impl Default for SceneOptions {
+    fn default() -> Self {
+        SceneOptions {
+            point_budget: 300_000,
+            point_radius: 0.0015,
+        }
+    }
+}
+
+/// A recording being written: one method per message kind.
+pub struct Scene {
+    rec: RecordingStream,
+    options: SceneOptions,
+    frame: i64,
+}
+
+/// Which disparity a message is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DisparitySource {
+    Stereo,
+    Registered,
+}
+
+/// Which cloud a message is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloudKind {
+    All,
+    Plant,
+    Ground,
+}
+
+/// The layout sent at start: images and disparities left, clouds and cameras centre, plots right.
+pub fn blueprint() -> Blueprint {
+    Blueprint::new(Horizontal::new([
+        Vertical::new([
+            Spatial2DView::new("ZED left").with_origin("world/zed_left").into(),
+            Spatial2DView::new("Stereo disparity (px)").with_origin("disparity/stereo").into(),
+            Spatial2DView::new("Registered disparity (px)").with_origin("disparity/registered").into(),
+        ])
+        .into(),
+        Spatial3DView::new("Plant clouds and cameras").with_origin("world").into(),
+        Vertical::new([
+            TimeSeriesView::new("Stereo vs depth camera").with_origin("metrics").into(),
+            TimeSeriesView::new("Plant traits").with_origin("traits").into(),
+            TimeSeriesView::new("Node rates and latencies").with_origin("nodes").into(),
+        ])
+        .into(),
+    ]))
+    .with_auto_views(false)
+}
+
+impl Scene {
+    /// Starts the recording: the layout and the world's axes.
+    pub fn new(rec: RecordingStream, options: SceneOptions) -> anyhow::Result<Self> {
+        blueprint().send(&rec, BlueprintActivation::default())?;
+        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Y_DOWN())?;
+        Ok(Scene { rec, options, frame: 0 })
+    }
+
+    pub fn recording(&self) -> &RecordingStream {
+        &self.rec
+    }
+
+    fn at(&self, stamp: Time) {
+        self.rec.set_time_sequence("frame", self.frame);
+        self.rec
+            .set_timestamp_secs_since_epoch("capture_time", stamp.sec as f64 + stamp.nanosec as f64 * 1e-9);
+    }
+
+    fn pinhole(info: &CameraInfo) -> rerun::Pinhole {
+        let k = info.k.map(|v| v as f32);
+        // Column-major: columns (fx, 0, 0), (0, fy, 0), (cx, cy, 1).
+        rerun::Pinhole::new([[k[0], 0.0, 0.0], [0.0, k[4], 0.0], [k[2], k[5], 1.0]])
+            .with_resolution([info.width as f32, info.height as f32])
+    }
+
+    /// The ZED-left camera (static: it is the world's origin).
+    pub fn left_camera(&self, info: &CameraInfo) -> anyhow::Result<()> {
+        self.rec.log_static("world/zed_left", &Self::pinhole(info))?;
+        Ok(())
+    }
+
+    /// The Mech-Mind camera: its intrinsics, and its pose in the ZED-left frame from the calibration.
+    pub fn mech_camera(&self, info: Option<&CameraInfo>, mech_to_zed: Option<&nalgebra::Isometry3<f64>>) -> anyhow::Result<()> {
+        if let Some(iso) = mech_to_zed {
+            let t = iso.translation.vector.map(|v| v as f32);
+            let q = iso.rotation.coords.map(|v| v as f32);
+            self.rec.log_static(
+                "world/mechmind",
+                &rerun::Transform3D::from_translation_rotation([t.x, t.y, t.z], rerun::Quaternion::from_xyzw([q.x, q.y, q.z, q.w])),
+            )?;
+        }
+        if let Some(info) = info {
+            self.rec.log_static("world/mechmind", &Self::pinhole(info))?;
+        }
+        Ok(())
+    }
+
+    /// The ZED-left image; advances the `frame` timeline.
+    pub fn left_image(&mut self, msg: &Image) -> anyhow::Result<()> {
+        let rgb = ImageView::new(msg).and_then(|v| v.to_rgb8()).map_err(|e| anyhow::anyhow!("left image: {e}"))?;
+        self.frame += 1;
+        self.at(msg.header.stamp);
+        let (w, h) = rgb.dimensions();
+        self.rec.log("world/zed_left/image", &rerun::Image::from_rgb24(rgb.into_raw(), [w, h]))?;
+        Ok(())
+    }
+
+    /// A disparity: raw pixels under `disparity/…`, metres on the camera.
+    pub fn disparity(&self, source: DisparitySource, msg: &DisparityImage) -> anyhow::Result<()> {
+        let (w, h, raw, depth) = disparity_and_depth(msg)?;
+        self.at(msg.header.stamp);
+        let (raw_path, depth_path) = match source {
+            DisparitySource::Stereo => ("disparity/stereo", "world/zed_left/stereo_depth"),
+            DisparitySource::Registered => ("disparity/registered", "world/zed_left/registered_depth"),
+        };
+        let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let image = |v: &[f32], meter: f32, colormap| {
+            rerun::DepthImage::from_data_type_and_bytes(bytes(v), [w, h], rerun::datatypes::ChannelDatatype::F32)
+                .with_meter(meter)
+                .with_colormap(colormap)
+        };
+        self.rec.log(raw_path, &image(&raw, 1.0, rerun::components::Colormap::Viridis))?;
+        self.rec.log(depth_path, &image(&depth, 1.0, rerun::components::Colormap::Turbo))?;
+        Ok(())
+    }
+
+    /// A cloud: the whole one coloured by rgb, plant and ground ones by label. Returns the points drawn.
+    pub fn cloud(&self, kind: CloudKind, msg: &PointCloud2) -> anyhow::Result<usize> {
+        let (positions, colours, _total) = cloud_points(msg, self.options.point_budget)?;
+        self.at(msg.header.stamp);
+        let n = positions.len();
+        let points = rerun::Points3D::new(positions).with_radii([self.options.point_radius]);
+        match kind {
+            CloudKind::All => {
+                let points = match colours {
+                    Some(c) => points.with_colors(c.into_iter().map(|[r, g, b]| rerun::Color::from_rgb(r, g, b))),
+                    None => points,
+                };
+                self.rec.log("world/cloud/rgb", &points)?;
+            }
+            CloudKind::Plant => {
+                let [r, g, b] = PLANT;
+                self.rec.log("world/cloud/labels/plant", &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
+            }
+            CloudKind::Ground => {
+                let [r, g, b] = GROUND;
+                self.rec.log("world/cloud/labels/ground", &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
+            }
+        }
+        Ok(n)
+    }
+
+    fn scalar(&self, path: &str, value: f64) -> anyhow::Result<()> {
+        if value.is_finite() {
+            self.rec.log(path, &rerun::Scalars::single(value))?;
+        }
+        Ok(())
+    }
+
+    pub fn traits(&self, msg: &PlantTraits) -> anyhow::Result<()> {
+        self.at(msg.header.stamp);
+        self.scalar("traits/plant_height_m", msg.plant_height)?;
+        self.scalar("traits/canopy_area_m2", msg.canopy_area)?;
+        self.scalar("traits/footprint_area_m2", msg.footprint_area)?;
+        self.scalar("traits/plant_points", msg.plant_points as f64)?;
+        Ok(())
+    }
+
+    /// The evaluation's metrics: bad-δ (valid-only and counted), EPE, RMSE and density.
+    pub fn metrics(&self, msg: &EvalMetrics) -> anyhow::Result<()> {
+        self.at(msg.header.stamp);
+        for (k, t) in msg.thresholds.iter().enumerate() {
+            let name = if t.fract() == 0.0 { format!("{t:.0}") } else { t.to_string().replace('.', "_") };
+            if let Some(v) = msg.bad_valid_only.get(k) {
+                self.scalar(&format!("metrics/bad{name}_valid_only"), *v)?;
+            }
+            if let Some(v) = msg.bad_counted.get(k) {
+                self.scalar(&format!("metrics/bad{name}_counted"), *v)?;
+            }
+        }
+        self.scalar("metrics/epe_valid_only", msg.epe_valid_only)?;
+        self.scalar("metrics/rmse_valid_only", msg.rmse_valid_only)?;
+        self.scalar("metrics/density", msg.density)?;
+        Ok(())
+    }
+
+    /// A node's message rate (Hz) and latency behind the ZED image of the same stamp (ms), and the
+    /// frames this node dropped to keep up.
+    pub fn health(&self, topic: &str, rate_hz: f64, latency_ms: Option<f64>, dropped: u64) -> anyhow::Result<()> {
+        let name = topic.trim_start_matches('/').replace('/', "_");
+        self.scalar(&format!("nodes/rate_hz/{name}"), rate_hz)?;
+        if let Some(l) = latency_ms {
+            self.scalar(&format!("nodes/latency_ms/{name}"), l)?;
+        }
+        self.scalar(&format!("nodes/dropped/{name}"), dropped as f64)?;
+        Ok(())
+    }
+}
