@@ -91,18 +91,18 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
     let rows = |name: &str| entity(name)["rows"].as_u64().unwrap();
     eprintln!("entities: {:?}", summary.as_object().unwrap().iter().map(|(k, v)| (k.clone(), v["rows"].clone())).collect::<Vec<_>>());
     // Every ZED frame, at the ZED's size.
-    let image = entity("world/zed_left/image");
-    assert_eq!(rows("world/zed_left/image"), 11);
+    let image = entity("/world/zed_left/image");
+    assert_eq!(rows("/world/zed_left/image"), 11);
     assert!(image["image_sizes"].as_array().unwrap().iter().all(|s| s == &serde_json::json!([1046, 606])));
-    assert_eq!(entity("world/zed_left")["components"]["Pinhole:image_from_camera"], 1);
-    assert!(entity("world/mechmind")["components"]["Transform3D:translation"].as_u64().unwrap() >= 1);
-    assert!(rows("disparity/stereo") >= 8, "stereo disparities");
-    assert_eq!(rows("disparity/registered"), 3);
-    assert_eq!(rows("world/zed_left/registered_depth"), 3);
+    assert_eq!(entity("/world/zed_left")["components"]["Pinhole:image_from_camera"], 1);
+    assert!(entity("/world/mechmind")["components"]["Transform3D:translation"].as_u64().unwrap() >= 1);
+    assert!(rows("/disparity/stereo") >= 8, "stereo disparities");
+    assert_eq!(rows("/disparity/registered"), 3);
+    assert_eq!(rows("/world/zed_left/registered_depth"), 3);
     // Clouds of the registered frames... and of the stereo ones: the cloud node follows the stereo disparity.
-    let points = entity("world/cloud/rgb")["points"].as_array().unwrap().clone();
+    let points = entity("/world/cloud/rgb")["points"].as_array().unwrap().clone();
     assert!(points.len() >= 8 && points.iter().all(|p| p.as_u64().unwrap() > 50_000), "{points:?}");
-    assert!(rows("world/cloud/labels/plant") >= 8 && rows("world/cloud/labels/ground") >= 8);
+    assert!(rows("/world/cloud/labels/plant") >= 8 && rows("/world/cloud/labels/ground") >= 8);
     // Metrics and traits: the very values published.
     let bag = BagReader::open(&published).unwrap();
     let metrics: Vec<(u64, EvalMetrics)> = bag.decoded("/plantstereo/eval/metrics").unwrap();
@@ -111,16 +111,24 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         entity(name)["scalars"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
     };
     assert!(!metrics.is_empty());
-    assert_eq!(logged("metrics/bad3_valid_only"), metrics.iter().map(|(_, m)| m.bad_valid_only[1]).collect::<Vec<_>>());
-    assert_eq!(logged("metrics/epe_valid_only"), metrics.iter().map(|(_, m)| m.epe_valid_only).collect::<Vec<_>>());
-    assert_eq!(logged("traits/plant_height_m"), traits.iter().map(|(_, t)| t.plant_height).collect::<Vec<_>>());
-    assert!(logged("nodes/rate_hz/zed_zed_node_left_image_rect_color").iter().any(|r| *r > 0.0));
+    // The same numbers (JSON text in between: equal to the last bit but for float parsing).
+    let same = |name: &str, published: Vec<f64>| {
+        let got = logged(name);
+        assert_eq!(got.len(), published.len(), "{name}: {got:?} vs {published:?}");
+        for (a, b) in got.iter().zip(&published) {
+            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{name}: {a} vs {b}");
+        }
+    };
+    same("/metrics/bad3_valid_only", metrics.iter().map(|(_, m)| m.bad_valid_only[1]).collect());
+    same("/metrics/epe_valid_only", metrics.iter().map(|(_, m)| m.epe_valid_only).collect());
+    same("/traits/plant_height_m", traits.iter().map(|(_, t)| t.plant_height).collect());
+    assert!(logged("/nodes/rate_hz/zed_zed_node_left_image_rect_color").iter().any(|r| *r > 0.0));
 
     // The viewer's own tools accept the file, and the gRPC server got the same entities.
     let verify = rerun_cli(&dir).args(["rrd", "verify"]).arg(&recording).output().unwrap();
     assert!(verify.status.success(), "rerun rrd verify: {}", String::from_utf8_lossy(&verify.stderr));
     let served = inspect(&server_file);
-    for name in ["world/zed_left/image", "disparity/stereo", "world/cloud/rgb", "metrics/bad3_valid_only", "traits/plant_height_m"] {
+    for name in ["/world/zed_left/image", "/disparity/stereo", "/world/cloud/rgb", "/metrics/bad3_valid_only", "/traits/plant_height_m"] {
         assert_eq!(served[name]["rows"], summary[name]["rows"], "{name} over --connect");
     }
 

@@ -311,7 +311,12 @@ fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSp
                 }
                 for p in &n.param {
                     match p {
-                        ParamDecl::Value { name, value } => args.extend(["-p".into(), format!("{name}:={}", cx.value(value)?)]),
+                        ParamDecl::Value { name, value } => {
+                            // `-p name:=` would read as null: an empty string is passed quoted.
+                            let text = cx.value(value)?;
+                            let text = if text.is_empty() { "''".to_string() } else { text };
+                            args.extend(["-p".into(), format!("{name}:={text}")]);
+                        }
                         ParamDecl::File { from } => {
                             let file = cx.substitute(from)?;
                             anyhow::ensure!(Path::new(&file).is_file(), "{}: param from '{file}': no such file", at());

@@ -107,6 +107,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     let mut node = RosNode::new("rerun_node", &ros)?;
     let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
     if let Some(path) = &cli.save {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--save {}: cannot create {}: {e}", path.display(), dir.display()))?;
+        }
         sinks.push(Box::new(rerun::sink::FileSink::new(path)?));
         tracing::info!(path = %path.display(), "recording to file");
     }
@@ -180,9 +183,18 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         tokio::select! {
             _ = &mut shutdown => break,
             _ = tick.tick() => health_due = true,
-            Some(msg) = left_infos.next() => if let Ok((i, _)) = msg { left_info = Some(i); cameras_logged.0 = false },
-            Some(msg) = mech_infos.next() => if let Ok((i, _)) = msg { mech_info = Some(i); cameras_logged.1 = false },
-            Some(msg) = tfs.next() => if let Ok((t, _)) = msg { tf = Some(t); cameras_logged.1 = false },
+            // Cameras are re-logged only when their calibration changes (drivers repeat it every frame).
+            Some(msg) = left_infos.next() => if let Ok((mut i, _)) = msg {
+                i.header.stamp = Default::default();
+                if left_info.as_ref() != Some(&i) { left_info = Some(i); cameras_logged.0 = false }
+            },
+            Some(msg) = mech_infos.next() => if let Ok((mut i, _)) = msg {
+                i.header.stamp = Default::default();
+                if mech_info.as_ref() != Some(&i) { mech_info = Some(i); cameras_logged.1 = false }
+            },
+            Some(msg) = tfs.next() => if let Ok((t, _)) = msg {
+                if tf.as_ref() != Some(&t) { tf = Some(t); cameras_logged.1 = false }
+            },
             Some(msg) = inputs.next() => {
                 let input = match msg {
                     Ok(i) => i,
