@@ -1,6 +1,6 @@
 //! The rerun node at the end of the whole chain over DDS: a simulator bag through register, stereo,
-//! cloud and eval into `rerun_node --save --connect` (the viewer's own CLI from rerun-sdk as the gRPC
-//! server). The recording is read back (`rerun_node inspect`, and `rerun rrd verify`), checked against
+//! cloud and eval into `rerun_node --save --connect --serve` (the viewer's own CLI from rerun-sdk as the
+//! gRPC server it connects to). The recording is read back (`rerun_node inspect`, and `rerun rrd verify`), checked against
 //! the published messages, and rendered headless into a screenshot whose views must not be blank.
 
 use std::path::Path;
@@ -24,12 +24,24 @@ fn rerun_cli(dir: &Path) -> Command {
 }
 
 fn interrupt(child: &Child) {
-    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
 }
 
 fn inspect(file: &Path) -> serde_json::Value {
-    let out = Command::new(bin("rerun_node")).arg("inspect").arg(file).output().unwrap();
-    assert!(out.status.success(), "inspect {}: {}", file.display(), String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(bin("rerun_node"))
+        .arg("inspect")
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "inspect {}: {}",
+        file.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -51,10 +63,25 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
             .unwrap(),
     );
     let spawn = |name: &str, args: &[&str]| {
-        Guard(loopback(bin(name), domain).args(args).stderr(Stdio::null()).spawn().unwrap())
+        Guard(
+            loopback(bin(name), domain)
+                .args(args)
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        )
     };
     let _register = spawn("register", &[]);
-    let _stereo = spawn("stereo", &["--ros-args", "-p", "min_disparity:=176", "-p", "num_disparities:=96"]);
+    let _stereo = spawn(
+        "stereo",
+        &[
+            "--ros-args",
+            "-p",
+            "min_disparity:=176",
+            "-p",
+            "num_disparities:=96",
+        ],
+    );
     let _cloud = spawn("cloud", &[]);
     let _eval = spawn("eval", &[]);
     let recording = dir.join("chain.rrd");
@@ -63,7 +90,13 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         loopback(bin("rerun_node"), domain)
             .arg("--save")
             .arg(&recording)
-            .args(["--connect", "rerun+http://127.0.0.1:9881/proxy"])
+            .args([
+                "--connect",
+                "rerun+http://127.0.0.1:9881/proxy",
+                "--serve",
+                "--port",
+                "9882",
+            ])
             .stderr(Stdio::piped())
             .spawn()
             .unwrap(),
@@ -76,41 +109,97 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    assert!(play_bag(domain, &sim_bag, &["--delay", "4", "--rate", "0.15"]).wait().unwrap().success());
+    assert!(play_bag(domain, &sim_bag, &["--delay", "4", "--rate", "0.15"])
+        .wait()
+        .unwrap()
+        .success());
     std::thread::sleep(Duration::from_millis(3000));
+    // --serve: our gRPC server accepts connections on loopback while the node runs.
+    assert!(
+        std::net::TcpStream::connect_timeout(&"127.0.0.1:9882".parse().unwrap(), Duration::from_secs(2))
+            .is_ok()
+    );
     interrupt(&recorder);
     assert!(recorder.wait_with_output().unwrap().status.success());
     interrupt(&viewer_node.0);
-    assert!(viewer_node.0.wait().unwrap().success(), "rerun_node exits cleanly on SIGINT");
+    assert!(
+        viewer_node.0.wait().unwrap().success(),
+        "rerun_node exits cleanly on SIGINT"
+    );
     std::thread::sleep(Duration::from_millis(1000));
     interrupt(&server.0);
     server.0.wait().unwrap();
 
     let summary = inspect(&recording);
-    let entity = |name: &str| summary.get(name).unwrap_or_else(|| panic!("no entity {name} in {}", summary.as_object().unwrap().keys().cloned().collect::<Vec<_>>().join(", ")));
+    let entity = |name: &str| {
+        summary.get(name).unwrap_or_else(|| {
+            panic!(
+                "no entity {name} in {}",
+                summary
+                    .as_object()
+                    .unwrap()
+                    .keys()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+    };
     let rows = |name: &str| entity(name)["rows"].as_u64().unwrap();
-    eprintln!("entities: {:?}", summary.as_object().unwrap().iter().map(|(k, v)| (k.clone(), v["rows"].clone())).collect::<Vec<_>>());
+    eprintln!(
+        "entities: {:?}",
+        summary
+            .as_object()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| (k.clone(), v["rows"].clone()))
+            .collect::<Vec<_>>()
+    );
     // Every ZED frame, at the ZED's size.
     let image = entity("/world/zed_left/image");
     assert_eq!(rows("/world/zed_left/image"), 11);
-    assert!(image["image_sizes"].as_array().unwrap().iter().all(|s| s == &serde_json::json!([1046, 606])));
-    assert_eq!(entity("/world/zed_left")["components"]["Pinhole:image_from_camera"], 1);
-    assert!(entity("/world/mechmind")["components"]["Transform3D:translation"].as_u64().unwrap() >= 1);
+    assert!(image["image_sizes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|s| s == &serde_json::json!([1046, 606])));
+    assert_eq!(
+        entity("/world/zed_left")["components"]["Pinhole:image_from_camera"],
+        1
+    );
+    assert!(
+        entity("/world/mechmind")["components"]["Transform3D:translation"]
+            .as_u64()
+            .unwrap()
+            >= 1
+    );
     assert!(rows("/disparity/stereo") >= 8, "stereo disparities");
     assert_eq!(rows("/disparity/registered"), 3);
     assert_eq!(rows("/world/zed_left/registered_depth"), 3);
     // Clouds of the registered frames... and of the stereo ones: the cloud node follows the stereo disparity.
     let points = entity("/world/cloud/rgb")["points"].as_array().unwrap().clone();
-    assert!(points.len() >= 8 && points.iter().all(|p| p.as_u64().unwrap() > 50_000), "{points:?}");
+    assert!(
+        points.len() >= 8 && points.iter().all(|p| p.as_u64().unwrap() > 50_000),
+        "{points:?}"
+    );
     assert!(rows("/world/cloud/labels/plant") >= 8 && rows("/world/cloud/labels/ground") >= 8);
     // Metrics and traits: the very values published.
     let bag = BagReader::open(&published).unwrap();
     let metrics: Vec<(u64, EvalMetrics)> = bag.decoded("/plantstereo/eval/metrics").unwrap();
     let traits: Vec<(u64, PlantTraits)> = bag.decoded("/plantstereo/traits").unwrap();
     let logged = |name: &str| -> Vec<f64> {
-        entity(name)["scalars"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
+        entity(name)["scalars"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
     };
     assert!(!metrics.is_empty());
+    // The chain's stereo disparity against the registered depth: sub-pixel where valid, dense.
+    for (_, m) in &metrics {
+        assert!(m.epe_valid_only < 1.5 && m.density > 50.0, "{m:?}");
+    }
     // The same numbers (JSON text in between: equal to the last bit but for float parsing).
     let same = |name: &str, published: Vec<f64>| {
         let got = logged(name);
@@ -119,17 +208,45 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
             assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{name}: {a} vs {b}");
         }
     };
-    same("/metrics/bad3_valid_only", metrics.iter().map(|(_, m)| m.bad_valid_only[1]).collect());
-    same("/metrics/epe_valid_only", metrics.iter().map(|(_, m)| m.epe_valid_only).collect());
-    same("/traits/plant_height_m", traits.iter().map(|(_, t)| t.plant_height).collect());
-    assert!(logged("/nodes/rate_hz/zed_zed_node_left_image_rect_color").iter().any(|r| *r > 0.0));
+    same(
+        "/metrics/bad3_valid_only",
+        metrics.iter().map(|(_, m)| m.bad_valid_only[1]).collect(),
+    );
+    same(
+        "/metrics/epe_valid_only",
+        metrics.iter().map(|(_, m)| m.epe_valid_only).collect(),
+    );
+    same(
+        "/traits/plant_height_m",
+        traits.iter().map(|(_, t)| t.plant_height).collect(),
+    );
+    assert!(logged("/nodes/rate_hz/zed_zed_node_left_image_rect_color")
+        .iter()
+        .any(|r| *r > 0.0));
 
     // The viewer's own tools accept the file, and the gRPC server got the same entities.
-    let verify = rerun_cli(&dir).args(["rrd", "verify"]).arg(&recording).output().unwrap();
-    assert!(verify.status.success(), "rerun rrd verify: {}", String::from_utf8_lossy(&verify.stderr));
+    let verify = rerun_cli(&dir)
+        .args(["rrd", "verify"])
+        .arg(&recording)
+        .output()
+        .unwrap();
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify: {}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
     let served = inspect(&server_file);
-    for name in ["/world/zed_left/image", "/disparity/stereo", "/world/cloud/rgb", "/metrics/bad3_valid_only", "/traits/plant_height_m"] {
-        assert_eq!(served[name]["rows"], summary[name]["rows"], "{name} over --connect");
+    for name in [
+        "/world/zed_left/image",
+        "/disparity/stereo",
+        "/world/cloud/rgb",
+        "/metrics/bad3_valid_only",
+        "/traits/plant_height_m",
+    ] {
+        assert_eq!(
+            served[name]["rows"], summary[name]["rows"],
+            "{name} over --connect"
+        );
     }
 
     // Headless screenshot (Vulkan on lavapipe): the image view and the 3-D view are not blank.
@@ -140,7 +257,11 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         .arg(&recording)
         .output()
         .unwrap();
-    assert!(render.status.success() && shot.exists(), "screenshot: {}", String::from_utf8_lossy(&render.stderr));
+    assert!(
+        render.status.success() && shot.exists(),
+        "screenshot: {}",
+        String::from_utf8_lossy(&render.stderr)
+    );
     let img = image::open(&shot).unwrap().to_luma8();
     let (w, h) = img.dimensions();
     let spread = |x0: u32, x1: u32| {
@@ -153,7 +274,10 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
     };
     let (left_view, centre_view) = (spread(w / 20, w / 4), spread(w * 3 / 8, w * 5 / 8));
     eprintln!("screenshot {w}×{h}: image column spread {left_view:.1}, 3-D view spread {centre_view:.1}");
-    assert!(left_view > 8.0 && centre_view > 8.0, "views look blank: {left_view} {centre_view}");
+    assert!(
+        left_view > 8.0 && centre_view > 8.0,
+        "views look blank: {left_view} {centre_view}"
+    );
     let artefact = plantstereo_e2e::workspace().join("target/artefacts");
     std::fs::create_dir_all(&artefact).unwrap();
     std::fs::copy(&shot, artefact.join("rerun-chain.png")).unwrap();

@@ -160,6 +160,64 @@ pub struct ProcessSpec {
     pub required: bool,
 }
 
+/// Splits a command line into words as a POSIX shell would, without running one: whitespace separates,
+/// 'single' and "double" quotes group (backslash escapes inside double quotes and outside quotes).
+pub fn split_command(line: &str) -> anyhow::Result<Vec<String>> {
+    let (mut words, mut word, mut in_word) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars();
+    while let Some(c) = chars.next() {
+        match c {
+            '\'' => {
+                in_word = true;
+                loop {
+                    match chars.next() {
+                        Some('\'') => break,
+                        Some(c) => word.push(c),
+                        None => anyhow::bail!("unterminated ' quote in: {line}"),
+                    }
+                }
+            }
+            '"' => {
+                in_word = true;
+                loop {
+                    match chars.next() {
+                        Some('"') => break,
+                        Some('\\') => word.push(
+                            chars
+                                .next()
+                                .ok_or_else(|| anyhow::anyhow!("trailing \\ in: {line}"))?,
+                        ),
+                        Some(c) => word.push(c),
+                        None => anyhow::bail!("unterminated \" quote in: {line}"),
+                    }
+                }
+            }
+            '\\' => {
+                in_word = true;
+                word.push(
+                    chars
+                        .next()
+                        .ok_or_else(|| anyhow::anyhow!("trailing \\ in: {line}"))?,
+                );
+            }
+            c if c.is_whitespace() => {
+                if in_word {
+                    words.push(std::mem::take(&mut word));
+                    in_word = false;
+                }
+            }
+            c => {
+                in_word = true;
+                word.push(c);
+            }
+        }
+    }
+    if in_word {
+        words.push(word);
+    }
+    Ok(words)
+}
+
 /// Where executables are looked for: next to the `launch` executable, then PATH.
 pub fn find_program(name: &str) -> PathBuf {
     if name.contains('/') {
@@ -192,10 +250,14 @@ impl Scope {
             let inner: Vec<&str> = rest[start + 2..end].split_whitespace().collect();
             let value = match inner.as_slice() {
                 ["var", name] => self.vars.get(*name).cloned().with_context(|| {
-                    format!("{}: $(var {name}): no argument or let named '{name}'", self.file.display())
+                    format!(
+                        "{}: $(var {name}): no argument or let named '{name}'",
+                        self.file.display()
+                    )
                 })?,
-                ["env", name] => std::env::var(name)
-                    .with_context(|| format!("{}: $(env {name}): the variable is not set", self.file.display()))?,
+                ["env", name] => std::env::var(name).with_context(|| {
+                    format!("{}: $(env {name}): the variable is not set", self.file.display())
+                })?,
                 ["env", name, default @ ..] => std::env::var(name).unwrap_or_else(|_| default.join(" ")),
                 ["dirname"] => self.dir.display().to_string(),
                 other => anyhow::bail!(
@@ -227,7 +289,10 @@ impl Scope {
             Some(v) => match self.value(v)?.as_str() {
                 "true" | "True" => Ok(true),
                 "false" | "False" => Ok(false),
-                other => anyhow::bail!("{}: {key}: expected true or false, got '{other}'", self.file.display()),
+                other => anyhow::bail!(
+                    "{}: {key}: expected true or false, got '{other}'",
+                    self.file.display()
+                ),
             },
         }
     }
@@ -236,7 +301,10 @@ impl Scope {
         match on_exit.as_deref() {
             None => Ok(false),
             Some("shutdown") => Ok(true),
-            Some(other) => anyhow::bail!("{}: on_exit: '{other}' is not supported (expected shutdown)", self.file.display()),
+            Some(other) => anyhow::bail!(
+                "{}: on_exit: '{other}' is not supported (expected shutdown)",
+                self.file.display()
+            ),
         }
     }
 }
@@ -248,10 +316,21 @@ pub fn resolve(path: &Path, args: &[(String, String)]) -> anyhow::Result<Vec<Pro
     Ok(out)
 }
 
-fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSpec>, depth: usize) -> anyhow::Result<()> {
-    anyhow::ensure!(depth < 16, "{}: includes nest more than 16 deep (a cycle?)", path.display());
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read launch file {}", path.display()))?;
-    let file: LaunchFile = serde_yaml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+fn resolve_into(
+    path: &Path,
+    given: &[(String, String)],
+    out: &mut Vec<ProcessSpec>,
+    depth: usize,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        depth < 16,
+        "{}: includes nest more than 16 deep (a cycle?)",
+        path.display()
+    );
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read launch file {}", path.display()))?;
+    let file: LaunchFile =
+        serde_yaml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let actions = file
         .launch
         .into_iter()
@@ -267,7 +346,13 @@ fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSp
     };
     let declared: Vec<&str> = actions
         .iter()
-        .filter_map(|a| if let Action::Arg(d) = a { Some(d.name.as_str()) } else { None })
+        .filter_map(|a| {
+            if let Action::Arg(d) = a {
+                Some(d.name.as_str())
+            } else {
+                None
+            }
+        })
         .collect();
     for (name, _) in given {
         anyhow::ensure!(
@@ -285,7 +370,11 @@ fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSp
                     Some((_, v)) => v.clone(),
                     None => match &d.default {
                         Some(v) => cx.value(v)?,
-                        None => anyhow::bail!("{}: argument '{}' has no default and was not given (name:=value)", at(), d.name),
+                        None => anyhow::bail!(
+                            "{}: argument '{}' has no default and was not given (name:=value)",
+                            at(),
+                            d.name
+                        ),
                     },
                 };
                 cx.vars.insert(d.name.clone(), value);
@@ -302,7 +391,7 @@ fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSp
                     None => exec.clone(),
                 };
                 let mut args: Vec<String> = match &n.args {
-                    Some(a) => cx.substitute(a)?.split_whitespace().map(String::from).collect(),
+                    Some(a) => split_command(&cx.substitute(a)?).with_context(at)?,
                     None => Vec::new(),
                 };
                 args.extend(["--ros-args".into(), "-r".into(), format!("__node:={name}")]);
@@ -319,22 +408,33 @@ fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSp
                         }
                         ParamDecl::File { from } => {
                             let file = cx.substitute(from)?;
-                            anyhow::ensure!(Path::new(&file).is_file(), "{}: param from '{file}': no such file", at());
+                            anyhow::ensure!(
+                                Path::new(&file).is_file(),
+                                "{}: param from '{file}': no such file",
+                                at()
+                            );
                             args.extend(["--params-file".into(), file]);
                         }
                     }
                 }
                 for r in &n.remap {
-                    args.extend(["-r".into(), format!("{}:={}", cx.substitute(&r.from)?, cx.substitute(&r.to)?)]);
+                    args.extend([
+                        "-r".into(),
+                        format!("{}:={}", cx.substitute(&r.from)?, cx.substitute(&r.to)?),
+                    ]);
                 }
                 if let Some(extra) = &n.ros_args {
-                    args.extend(cx.substitute(extra)?.split_whitespace().map(String::from));
+                    args.extend(split_command(&cx.substitute(extra)?).with_context(at)?);
                 }
                 out.push(ProcessSpec {
                     name,
                     program: find_program(&exec),
                     args,
-                    env: n.env.iter().map(|e| Ok((e.name.clone(), cx.value(&e.value)?))).collect::<anyhow::Result<_>>()?,
+                    env: n
+                        .env
+                        .iter()
+                        .map(|e| Ok((e.name.clone(), cx.value(&e.value)?)))
+                        .collect::<anyhow::Result<_>>()?,
                     respawn: cx.flag(&n.respawn, "respawn")?,
                     respawn_delay: n.respawn_delay.unwrap_or(1.0),
                     required: cx.required(&n.on_exit)?,
@@ -342,17 +442,25 @@ fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSp
             }
             Action::Executable(e) => {
                 let cmd = cx.substitute(&e.cmd)?;
-                let mut words = cmd.split_whitespace().map(String::from);
-                let program = words.next().with_context(|| format!("{}: executable: cmd is empty", at()))?;
+                let mut words = split_command(&cmd).with_context(at)?.into_iter();
+                let program = words
+                    .next()
+                    .with_context(|| format!("{}: executable: cmd is empty", at()))?;
                 let name = match &e.name {
                     Some(n) => cx.substitute(n)?,
-                    None => Path::new(&program).file_name().map_or(program.clone(), |n| n.to_string_lossy().into_owned()),
+                    None => Path::new(&program)
+                        .file_name()
+                        .map_or(program.clone(), |n| n.to_string_lossy().into_owned()),
                 };
                 out.push(ProcessSpec {
                     name,
                     program: find_program(&program),
                     args: words.collect(),
-                    env: e.env.iter().map(|v| Ok((v.name.clone(), cx.value(&v.value)?))).collect::<anyhow::Result<_>>()?,
+                    env: e
+                        .env
+                        .iter()
+                        .map(|v| Ok((v.name.clone(), cx.value(&v.value)?)))
+                        .collect::<anyhow::Result<_>>()?,
                     respawn: cx.flag(&e.respawn, "respawn")?,
                     respawn_delay: e.respawn_delay.unwrap_or(1.0),
                     required: cx.required(&e.on_exit)?,
@@ -360,13 +468,18 @@ fn resolve_into(path: &Path, given: &[(String, String)], out: &mut Vec<ProcessSp
             }
             Action::Include(i) => {
                 let file = PathBuf::from(cx.substitute(&i.file)?);
-                let file = if file.is_relative() { cx.dir.join(file) } else { file };
+                let file = if file.is_relative() {
+                    cx.dir.join(file)
+                } else {
+                    file
+                };
                 let args = i
                     .arg
                     .iter()
                     .map(|a| Ok((a.name.clone(), cx.value(&a.value)?)))
                     .collect::<anyhow::Result<Vec<_>>>()?;
-                resolve_into(&file, &args, out, depth + 1).with_context(|| format!("included from {}", at()))?;
+                resolve_into(&file, &args, out, depth + 1)
+                    .with_context(|| format!("included from {}", at()))?;
             }
         }
     }
@@ -414,8 +527,19 @@ mod tests {
         assert_eq!(
             n.args,
             [
-                "--ros-args", "-r", "__node:=matcher", "-r", "__ns:=/robot", "-p", "method:=bm", "-p",
-                "num_disparities:=96", "--params-file", &format!("{}/stereo.yaml", dir.display()), "-r", "/a:=/b",
+                "--ros-args",
+                "-r",
+                "__node:=matcher",
+                "-r",
+                "__ns:=/robot",
+                "-p",
+                "method:=bm",
+                "-p",
+                "num_disparities:=96",
+                "--params-file",
+                &format!("{}/stereo.yaml", dir.display()),
+                "-r",
+                "/a:=/b",
             ]
         );
         assert!(n.respawn && n.respawn_delay == 0.5 && !n.required);
@@ -424,20 +548,52 @@ mod tests {
     }
 
     #[test]
+    fn commands_split_like_a_shell() {
+        let words = split_command(r#"sh -c 'echo a b; exit 3' "x \"y\"" z\ w ''"#).unwrap();
+        assert_eq!(words, ["sh", "-c", "echo a b; exit 3", "x \"y\"", "z w", ""]);
+        assert!(split_command("echo 'open")
+            .unwrap_err()
+            .to_string()
+            .contains("unterminated ' quote"));
+    }
+
+    #[test]
     fn malformed_files_name_line_and_key() {
         let d = scratch("errors");
-        let bad = write(&d, "bad.yaml", "launch:\n- node:\n    pkg: p\n    exec: stereo\n    parm: []\n");
+        let bad = write(
+            &d,
+            "bad.yaml",
+            "launch:\n- node:\n    pkg: p\n    exec: stereo\n    parm: []\n",
+        );
         let err = resolve(&bad, &[]).unwrap_err().to_string();
-        assert!(err.contains("bad.yaml") && err.contains("unknown field `parm`") && err.contains("line"), "{err}");
+        assert!(
+            err.contains("bad.yaml") && err.contains("unknown field `parm`") && err.contains("line"),
+            "{err}"
+        );
         let var = write(&d, "var.yaml", "launch:\n- executable: {cmd: echo $(var nope)}\n");
         let err = resolve(&var, &[]).unwrap_err().to_string();
-        assert!(err.contains("$(var nope): no argument or let named 'nope'"), "{err}");
+        assert!(
+            err.contains("$(var nope): no argument or let named 'nope'"),
+            "{err}"
+        );
         let arg = write(&d, "arg.yaml", "launch:\n- arg: {name: a, default: 1}\n");
-        let err = resolve(&arg, &[("b".into(), "2".into())]).unwrap_err().to_string();
+        let err = resolve(&arg, &[("b".into(), "2".into())])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("no argument named 'b' (it declares: a)"), "{err}");
-        let exit = write(&d, "exit.yaml", "launch:\n- executable: {cmd: true, on_exit: restart}\n");
-        assert!(resolve(&exit, &[]).unwrap_err().to_string().contains("on_exit: 'restart' is not supported"));
-        assert!(resolve(&d.join("missing.yaml"), &[]).unwrap_err().to_string().contains("cannot read launch file"));
+        let exit = write(
+            &d,
+            "exit.yaml",
+            "launch:\n- executable: {cmd: true, on_exit: restart}\n",
+        );
+        assert!(resolve(&exit, &[])
+            .unwrap_err()
+            .to_string()
+            .contains("on_exit: 'restart' is not supported"));
+        assert!(resolve(&d.join("missing.yaml"), &[])
+            .unwrap_err()
+            .to_string()
+            .contains("cannot read launch file"));
         std::fs::remove_dir_all(d).unwrap();
     }
 }

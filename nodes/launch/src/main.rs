@@ -25,8 +25,13 @@ struct Cli {
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
         .with_writer(std::io::stderr)
+        .with_ansi(
+            std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none(),
+        )
         .with_target(false)
         .init();
     let args = cli
@@ -45,11 +50,15 @@ fn main() -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let outcome = tokio::runtime::Runtime::new()?.block_on(run(&specs, Duration::from_secs_f64(cli.grace)))?;
+    let outcome =
+        tokio::runtime::Runtime::new()?.block_on(run(&specs, Duration::from_secs_f64(cli.grace)))?;
     match outcome {
         Outcome::Finished => Ok(()),
         Outcome::RequiredFailed { name, code } => {
-            eprintln!("launch: required process {name} failed ({})", code.map_or("killed".into(), |c| format!("exit code {c}")));
+            eprintln!(
+                "launch: required process {name} failed ({})",
+                code.map_or("killed".into(), |c| format!("exit code {c}"))
+            );
             std::process::exit(1)
         }
     }

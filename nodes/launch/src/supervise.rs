@@ -23,7 +23,12 @@ pub enum Outcome {
     RequiredFailed { name: String, code: Option<i32> },
 }
 
-fn start(spec: &ProcessSpec, index: usize, colour: bool, exits: mpsc::UnboundedSender<(usize, Option<i32>)>) -> anyhow::Result<u32> {
+fn start(
+    spec: &ProcessSpec,
+    index: usize,
+    colour: bool,
+    exits: mpsc::UnboundedSender<(usize, Option<i32>)>,
+) -> anyhow::Result<u32> {
     let mut child: Child = Command::new(&spec.program)
         .args(&spec.args)
         .envs(spec.env.iter().cloned())
@@ -39,19 +44,20 @@ fn start(spec: &ProcessSpec, index: usize, colour: bool, exits: mpsc::UnboundedS
         format!("[{}]", spec.name)
     };
     let (out, err) = (child.stdout.take(), child.stderr.take());
-    let forward = |stream: Option<Box<dyn tokio::io::AsyncRead + Unpin + Send>>, to_stderr: bool, prefix: String| {
-        tokio::spawn(async move {
-            let Some(stream) = stream else { return };
-            let mut lines = BufReader::new(stream).lines();
-            while let Ok(Some(line)) = lines.next_line().await {
-                if to_stderr {
-                    eprintln!("{prefix} {line}");
-                } else {
-                    println!("{prefix} {line}");
+    let forward =
+        |stream: Option<Box<dyn tokio::io::AsyncRead + Unpin + Send>>, to_stderr: bool, prefix: String| {
+            tokio::spawn(async move {
+                let Some(stream) = stream else { return };
+                let mut lines = BufReader::new(stream).lines();
+                while let Ok(Some(line)) = lines.next_line().await {
+                    if to_stderr {
+                        eprintln!("{prefix} {line}");
+                    } else {
+                        println!("{prefix} {line}");
+                    }
                 }
-            }
-        })
-    };
+            })
+        };
     let out_task = forward(out.map(|s| Box::new(s) as _), false, prefix.clone());
     let err_task = forward(err.map(|s| Box::new(s) as _), true, prefix);
     tokio::spawn(async move {
@@ -75,7 +81,8 @@ fn signal(pid: u32, sig: i32) {
 /// Runs `specs` until they end, a required one ends, or SIGINT/SIGTERM. `grace` is how long children
 /// get to stop after SIGINT before SIGKILL.
 pub async fn run(specs: &[ProcessSpec], grace: Duration) -> anyhow::Result<Outcome> {
-    let colour = std::env::var_os("NO_COLOR").is_none();
+    let colour =
+        std::env::var_os("NO_COLOR").is_none() && std::io::IsTerminal::is_terminal(&std::io::stdout());
     let (tx, mut exits) = mpsc::unbounded_channel();
     let mut pids: Vec<Option<u32>> = Vec::with_capacity(specs.len());
     for (i, spec) in specs.iter().enumerate() {

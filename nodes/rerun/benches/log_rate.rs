@@ -25,7 +25,12 @@ fn cloud(n: usize, frame: usize) -> PointCloud2 {
     for i in 0..n {
         let (u, v) = ((i % 700) as f32, (i / 700) as f32);
         let z = 0.5 + 0.02 * ((u * 0.05 + frame as f32 * 0.1).sin());
-        for value in [u * 0.0005 - 0.17, v * 0.0005 - 0.1, z, f32::from_bits(0x0030_a040)] {
+        for value in [
+            u * 0.0005 - 0.17,
+            v * 0.0005 - 0.1,
+            z,
+            f32::from_bits(0x0030_a040),
+        ] {
             data.extend_from_slice(&value.to_le_bytes());
         }
     }
@@ -53,9 +58,13 @@ fn cloud(n: usize, frame: usize) -> PointCloud2 {
 
 fn main() {
     let path = std::env::temp_dir().join(format!("plantstereo-rerun-bench-{}.rrd", std::process::id()));
-    let rec = rerun::RecordingStreamBuilder::new("plantstereo-bench").save(&path).unwrap();
+    let rec = rerun::RecordingStreamBuilder::new("plantstereo-bench")
+        .save(&path)
+        .unwrap();
     let mut scene = Scene::new(rec.clone(), SceneOptions::default()).unwrap();
-    let rgb = image::RgbImage::from_fn(1046, 606, |x, y| image::Rgb([(x % 256) as u8, (y % 256) as u8, 90]));
+    let rgb = image::RgbImage::from_fn(1046, 606, |x, y| {
+        image::Rgb([(x % 256) as u8, (y % 256) as u8, 90])
+    });
     let image = from_rgb8(Header::default(), &rgb);
     let clouds: Vec<PointCloud2> = (0..4).map(|f| cloud(300_000, f)).collect();
     let period = Duration::from_secs_f64(1.0 / 15.0);

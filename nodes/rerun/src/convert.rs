@@ -15,7 +15,12 @@ pub enum ConvertError {
     #[error("PointCloud2 is big-endian: only little-endian clouds are shown")]
     BigEndian,
     #[error("PointCloud2 data holds {len} bytes, expected {expected} (point_step {step} × {points} points)")]
-    Length { len: usize, expected: usize, step: u32, points: usize },
+    Length {
+        len: usize,
+        expected: usize,
+        step: u32,
+        points: usize,
+    },
 }
 
 /// A disparity image as (width, height, raw disparity px, depth m); NaN where invalid.
@@ -28,22 +33,35 @@ pub fn disparity_and_depth(msg: &DisparityImage) -> Result<(u32, u32, Vec<f32>, 
     let raw: Vec<f32> = img
         .as_raw()
         .iter()
-        .map(|&d| if d.is_finite() && d >= min && d > 0.0 { d } else { f32::NAN })
+        .map(|&d| {
+            if d.is_finite() && d >= min && d > 0.0 {
+                d
+            } else {
+                f32::NAN
+            }
+        })
         .collect();
     let depth = raw.iter().map(|d| fb / d).collect();
     Ok((img.width(), img.height(), raw, depth))
 }
 
+/// The points drawn of a cloud: positions, colours when it has an rgb field, and how many valid points
+/// it had before thinning.
+pub type CloudPoints = (Vec<[f32; 3]>, Option<Vec<[u8; 3]>>, usize);
+
 /// Positions and colours of a PointCloud2 (x, y, z float32 and optional packed rgb), NaN points left
 /// out, evenly thinned to at most `budget` points. Returns the points kept and how many the cloud had.
-pub fn cloud_points(
-    msg: &PointCloud2,
-    budget: usize,
-) -> Result<(Vec<[f32; 3]>, Option<Vec<[u8; 3]>>, usize), ConvertError> {
+pub fn cloud_points(msg: &PointCloud2, budget: usize) -> Result<CloudPoints, ConvertError> {
     if msg.is_bigendian {
         return Err(ConvertError::BigEndian);
     }
-    let names = || msg.fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ");
+    let names = || {
+        msg.fields
+            .iter()
+            .map(|f| f.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let offset = |name: &'static str| {
         msg.fields
             .iter()
@@ -69,13 +87,22 @@ pub fn cloud_points(
             points,
         });
     }
-    let f32_at = |p: usize, o: usize| f32::from_le_bytes(msg.data[p * step + o..p * step + o + 4].try_into().expect("4 bytes"));
+    let f32_at = |p: usize, o: usize| {
+        f32::from_le_bytes(
+            msg.data[p * step + o..p * step + o + 4]
+                .try_into()
+                .expect("4 bytes"),
+        )
+    };
     let valid: Vec<usize> = (0..points)
         .filter(|&p| f32_at(p, x).is_finite() && f32_at(p, y).is_finite() && f32_at(p, z).is_finite())
         .collect();
     let stride = valid.len().div_ceil(budget.max(1)).max(1);
     let kept: Vec<usize> = valid.iter().copied().step_by(stride).collect();
-    let positions = kept.iter().map(|&p| [f32_at(p, x), f32_at(p, y), f32_at(p, z)]).collect();
+    let positions = kept
+        .iter()
+        .map(|&p| [f32_at(p, x), f32_at(p, y), f32_at(p, z)])
+        .collect();
     let colours = rgb.map(|o| {
         kept.iter()
             .map(|&p| {
@@ -118,7 +145,10 @@ mod tests {
     #[test]
     fn clouds_decode_thin_and_reject_bad_layouts() {
         let rgb = f32::from_bits(0x00FF_8001);
-        let pts: Vec<[f32; 4]> = (0..10).map(|i| [i as f32, 0.0, 1.0, rgb]).chain([[f32::NAN, 0.0, 0.0, rgb]]).collect();
+        let pts: Vec<[f32; 4]> = (0..10)
+            .map(|i| [i as f32, 0.0, 1.0, rgb])
+            .chain([[f32::NAN, 0.0, 0.0, rgb]])
+            .collect();
         let (pos, col, total) = cloud_points(&cloud(&pts), 100).unwrap();
         assert_eq!((pos.len(), total), (10, 10));
         assert_eq!(col.unwrap()[3], [255, 128, 1]);
@@ -127,10 +157,16 @@ mod tests {
         assert_eq!(pos[1], [3.0, 0.0, 1.0]);
         let mut no_z = cloud(&pts);
         no_z.fields.retain(|f| f.name != "z");
-        assert!(cloud_points(&no_z, 10).unwrap_err().to_string().contains("no float32 field 'z' (fields: x, y, rgb)"));
+        assert!(cloud_points(&no_z, 10)
+            .unwrap_err()
+            .to_string()
+            .contains("no float32 field 'z' (fields: x, y, rgb)"));
         let mut short = cloud(&pts);
         short.data.truncate(20);
-        assert!(matches!(cloud_points(&short, 10), Err(ConvertError::Length { .. })));
+        assert!(matches!(
+            cloud_points(&short, 10),
+            Err(ConvertError::Length { .. })
+        ));
     }
 
     #[test]

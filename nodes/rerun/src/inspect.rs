@@ -46,18 +46,26 @@ pub fn summarize(path: &Path) -> anyhow::Result<BTreeMap<String, EntitySummary>>
             let rows = chunk.iter_component_offsets(component).count();
             *entry.components.entry(name.clone()).or_default() += rows;
             if name == "Points3D:positions" {
-                entry.points.extend(chunk.iter_component_offsets(component).map(|span| span.len));
+                entry
+                    .points
+                    .extend(chunk.iter_component_offsets(component).map(|span| span.len));
             } else if name == "Scalars:scalars" {
                 for values in chunk.iter_slices::<f64>(component) {
                     entry.scalars.extend_from_slice(values);
                 }
             } else if name.ends_with("Image:format") {
                 for formats in chunk.iter_component::<rerun::components::ImageFormat>(component) {
-                    entry.image_sizes.extend(formats.iter().map(|f| [f.width, f.height]));
+                    entry
+                        .image_sizes
+                        .extend(formats.iter().map(|f| [f.width, f.height]));
                 }
             }
         }
     }
-    anyhow::ensure!(!out.is_empty(), "{}: the recording holds no entities", path.display());
+    anyhow::ensure!(
+        !out.is_empty(),
+        "{}: the recording holds no entities",
+        path.display()
+    );
     Ok(out)
 }

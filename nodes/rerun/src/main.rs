@@ -1,5 +1,5 @@
 //! `rerun_node`: streams the robot's topics into Rerun — a running viewer (`--connect`), an `.rrd` file
-//! (`--save`), or both — with the layout ready; `rerun_node inspect FILE.rrd` prints what a recording
+//! (`--save`), a gRPC server for viewers on the network (`--serve`), or several — with the layout ready; `rerun_node inspect FILE.rrd` prints what a recording
 //! holds as JSON. (Named so that it never shadows the `rerun` viewer CLI.)
 
 mod node;
@@ -20,6 +20,15 @@ pub struct Cli {
     /// Write the recording to this .rrd file.
     #[arg(long)]
     save: Option<PathBuf>,
+    /// Serve the stream over gRPC for viewers on the robot's network (`rerun --connect
+    /// rerun+http://HOST:PORT/proxy`, or the web viewer pointed at it); late viewers get what was logged.
+    #[arg(long)]
+    serve: bool,
+    /// Address --serve listens on: loopback unless set (e.g. 0.0.0.0 for every interface).
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: String,
+    #[arg(long, default_value_t = 9876)]
+    port: u16,
     /// Clouds above this many points are evenly thinned to it.
     #[arg(long, default_value_t = 300_000)]
     point_budget: usize,

@@ -108,16 +108,31 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
     if let Some(path) = &cli.save {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--save {}: cannot create {}: {e}", path.display(), dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(|e| {
+                anyhow::anyhow!("--save {}: cannot create {}: {e}", path.display(), dir.display())
+            })?;
         }
         sinks.push(Box::new(rerun::sink::FileSink::new(path)?));
         tracing::info!(path = %path.display(), "recording to file");
     }
-    let url = cli.connect.clone().or_else(|| cli.save.is_none().then(|| crate::DEFAULT_URL.to_string()));
+    if cli.serve {
+        let sink =
+            rerun::grpc_server::GrpcServerSink::new(&cli.bind, cli.port, rerun::ServerOptions::default())
+                .map_err(|e| anyhow::anyhow!("--serve on {}:{}: {e}", cli.bind, cli.port))?;
+        sinks.push(Box::new(sink));
+        tracing::info!(url = %format!("rerun+http://{}:{}/proxy", cli.bind, cli.port), "serving viewers");
+    }
+    let url = cli
+        .connect
+        .clone()
+        .or_else(|| (cli.save.is_none() && !cli.serve).then(|| crate::DEFAULT_URL.to_string()));
     if let Some(url) = &url {
-        let uri = url
-            .parse()
-            .map_err(|e| anyhow::anyhow!("--connect {url}: not a viewer address (expected e.g. {}): {e}", crate::DEFAULT_URL))?;
+        let uri = url.parse().map_err(|e| {
+            anyhow::anyhow!(
+                "--connect {url}: not a viewer address (expected e.g. {}): {e}",
+                crate::DEFAULT_URL
+            )
+        })?;
         sinks.push(Box::new(rerun::sink::GrpcSink::new(uri)));
         tracing::info!(%url, "streaming to viewer");
     }
@@ -148,19 +163,42 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     let tf_subs = node.subscribe_streamed_or_latched::<TFMessage>("/tf_static")?;
 
     let mut inputs = futures::stream::select_all([
-        left.async_stream().map(|m| m.map(|(v, _)| Input::Left(v))).boxed(),
-        stereo.async_stream().map(|m| m.map(|(v, _)| Input::Disparity(DisparitySource::Stereo, v))).boxed(),
-        registered.async_stream().map(|m| m.map(|(v, _)| Input::Disparity(DisparitySource::Registered, v))).boxed(),
-        all.async_stream().map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::All, v))).boxed(),
-        plant.async_stream().map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::Plant, v))).boxed(),
-        ground.async_stream().map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::Ground, v))).boxed(),
-        traits.async_stream().map(|m| m.map(|(v, _)| Input::Traits(v))).boxed(),
-        metrics.async_stream().map(|m| m.map(|(v, _)| Input::Metrics(v))).boxed(),
+        left.async_stream()
+            .map(|m| m.map(|(v, _)| Input::Left(v)))
+            .boxed(),
+        stereo
+            .async_stream()
+            .map(|m| m.map(|(v, _)| Input::Disparity(DisparitySource::Stereo, v)))
+            .boxed(),
+        registered
+            .async_stream()
+            .map(|m| m.map(|(v, _)| Input::Disparity(DisparitySource::Registered, v)))
+            .boxed(),
+        all.async_stream()
+            .map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::All, v)))
+            .boxed(),
+        plant
+            .async_stream()
+            .map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::Plant, v)))
+            .boxed(),
+        ground
+            .async_stream()
+            .map(|m| m.map(|(v, _)| Input::Cloud(CloudKind::Ground, v)))
+            .boxed(),
+        traits
+            .async_stream()
+            .map(|m| m.map(|(v, _)| Input::Traits(v)))
+            .boxed(),
+        metrics
+            .async_stream()
+            .map(|m| m.map(|(v, _)| Input::Metrics(v)))
+            .boxed(),
     ]);
     let mut left_infos = futures::stream::select_all(left_infos.iter().map(|s| s.async_stream().boxed()));
     let mut mech_infos = futures::stream::select_all(mech_infos.iter().map(|s| s.async_stream().boxed()));
     let mut tfs = futures::stream::select_all(tf_subs.iter().map(|s| s.async_stream().boxed()));
-    let (mut left_info, mut mech_info, mut tf): (Option<CameraInfo>, Option<CameraInfo>, Option<TFMessage>) = (None, None, None);
+    let (mut left_info, mut mech_info, mut tf): (Option<CameraInfo>, Option<CameraInfo>, Option<TFMessage>) =
+        (None, None, None);
     let mut cameras_logged = (false, false);
 
     let mut slots: Vec<Input> = Vec::new();
@@ -232,7 +270,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         let Some(s) = scene.as_ref() else { continue };
         if !cameras_logged.0 {
             if let Some(info) = &left_info {
-                if let Err(e) = s.left_camera(info) { throttle.warn("log", format!("left camera: {e:#}")); }
+                if let Err(e) = s.left_camera(info) {
+                    throttle.warn("log", format!("left camera: {e:#}"));
+                }
                 cameras_logged.0 = true;
             }
         }
@@ -241,7 +281,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                 (Some(tf), Some(l), Some(m)) => mech_pose(tf, &l.header.frame_id, &m.header.frame_id),
                 _ => None,
             };
-            if let Err(e) = s.mech_camera(mech_info.as_ref(), pose.as_ref()) { throttle.warn("log", format!("Mech-Mind camera: {e:#}")); }
+            if let Err(e) = s.mech_camera(mech_info.as_ref(), pose.as_ref()) {
+                throttle.warn("log", format!("Mech-Mind camera: {e:#}"));
+            }
             cameras_logged.1 = pose.is_some() && mech_info.is_some();
         }
         if job.is_none() && (!slots.is_empty() || health_due) {
@@ -257,7 +299,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                 }
                 health_due = false;
             }
-            let work = Job { inputs: std::mem::take(&mut slots), health: figures };
+            let work = Job {
+                inputs: std::mem::take(&mut slots),
+                health: figures,
+            };
             let mut s = scene.take().expect("checked above");
             job = Some(tokio::task::spawn_blocking(move || {
                 let errors = log_job(&mut s, work);
@@ -273,7 +318,13 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     // What was accepted is still logged before the file is closed.
     if let Some(mut s) = scene.take() {
         let errors = tokio::task::spawn_blocking(move || {
-            let errors = log_job(&mut s, Job { inputs: slots, health: Vec::new() });
+            let errors = log_job(
+                &mut s,
+                Job {
+                    inputs: slots,
+                    health: Vec::new(),
+                },
+            );
             drop(s);
             errors
         })

@@ -10,7 +10,9 @@ use plantstereo_msgs::image_view::ImageView;
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use rerun::blueprint::{Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, TimeSeriesView, Vertical};
+use rerun::blueprint::{
+    Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, TimeSeriesView, Vertical,
+};
 use rerun::RecordingStream;
 
 use crate::convert::{cloud_points, disparity_and_depth};
@@ -63,16 +65,28 @@ pub enum CloudKind {
 pub fn blueprint() -> Blueprint {
     Blueprint::new(Horizontal::new([
         Vertical::new([
-            Spatial2DView::new("ZED left").with_origin("world/zed_left").into(),
-            Spatial2DView::new("Stereo disparity (px)").with_origin("disparity/stereo").into(),
-            Spatial2DView::new("Registered disparity (px)").with_origin("disparity/registered").into(),
+            Spatial2DView::new("ZED left")
+                .with_origin("world/zed_left")
+                .into(),
+            Spatial2DView::new("Stereo disparity (px)")
+                .with_origin("disparity/stereo")
+                .into(),
+            Spatial2DView::new("Registered disparity (px)")
+                .with_origin("disparity/registered")
+                .into(),
         ])
         .into(),
-        Spatial3DView::new("Plant clouds and cameras").with_origin("world").into(),
+        Spatial3DView::new("Plant clouds and cameras")
+            .with_origin("world")
+            .into(),
         Vertical::new([
-            TimeSeriesView::new("Stereo vs depth camera").with_origin("metrics").into(),
+            TimeSeriesView::new("Stereo vs depth camera")
+                .with_origin("metrics")
+                .into(),
             TimeSeriesView::new("Plant traits").with_origin("traits").into(),
-            TimeSeriesView::new("Node rates and latencies").with_origin("nodes").into(),
+            TimeSeriesView::new("Node rates and latencies")
+                .with_origin("nodes")
+                .into(),
         ])
         .into(),
     ]))
@@ -84,7 +98,11 @@ impl Scene {
     pub fn new(rec: RecordingStream, options: SceneOptions) -> anyhow::Result<Self> {
         blueprint().send(&rec, BlueprintActivation::default())?;
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Y_DOWN())?;
-        Ok(Scene { rec, options, frame: 0 })
+        Ok(Scene {
+            rec,
+            options,
+            frame: 0,
+        })
     }
 
     pub fn recording(&self) -> &RecordingStream {
@@ -111,13 +129,20 @@ impl Scene {
     }
 
     /// The Mech-Mind camera: its intrinsics, and its pose in the ZED-left frame from the calibration.
-    pub fn mech_camera(&self, info: Option<&CameraInfo>, mech_to_zed: Option<&nalgebra::Isometry3<f64>>) -> anyhow::Result<()> {
+    pub fn mech_camera(
+        &self,
+        info: Option<&CameraInfo>,
+        mech_to_zed: Option<&nalgebra::Isometry3<f64>>,
+    ) -> anyhow::Result<()> {
         if let Some(iso) = mech_to_zed {
             let t = iso.translation.vector.map(|v| v as f32);
             let q = iso.rotation.coords.map(|v| v as f32);
             self.rec.log_static(
                 "world/mechmind",
-                &rerun::Transform3D::from_translation_rotation([t.x, t.y, t.z], rerun::Quaternion::from_xyzw([q.x, q.y, q.z, q.w])),
+                &rerun::Transform3D::from_translation_rotation(
+                    [t.x, t.y, t.z],
+                    rerun::Quaternion::from_xyzw([q.x, q.y, q.z, q.w]),
+                ),
             )?;
         }
         if let Some(info) = info {
@@ -128,11 +153,16 @@ impl Scene {
 
     /// The ZED-left image; advances the `frame` timeline.
     pub fn left_image(&mut self, msg: &Image) -> anyhow::Result<()> {
-        let rgb = ImageView::new(msg).and_then(|v| v.to_rgb8()).map_err(|e| anyhow::anyhow!("left image: {e}"))?;
+        let rgb = ImageView::new(msg)
+            .and_then(|v| v.to_rgb8())
+            .map_err(|e| anyhow::anyhow!("left image: {e}"))?;
         self.frame += 1;
         self.at(msg.header.stamp);
         let (w, h) = rgb.dimensions();
-        self.rec.log("world/zed_left/image", &rerun::Image::from_rgb24(rgb.into_raw(), [w, h]))?;
+        self.rec.log(
+            "world/zed_left/image",
+            &rerun::Image::from_rgb24(rgb.into_raw(), [w, h]),
+        )?;
         Ok(())
     }
 
@@ -146,12 +176,20 @@ impl Scene {
         };
         let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let image = |v: &[f32], meter: f32, colormap| {
-            rerun::DepthImage::from_data_type_and_bytes(bytes(v), [w, h], rerun::datatypes::ChannelDatatype::F32)
-                .with_meter(meter)
-                .with_colormap(colormap)
+            rerun::DepthImage::from_data_type_and_bytes(
+                bytes(v),
+                [w, h],
+                rerun::datatypes::ChannelDatatype::F32,
+            )
+            .with_meter(meter)
+            .with_colormap(colormap)
         };
-        self.rec.log(raw_path, &image(&raw, 1.0, rerun::components::Colormap::Viridis))?;
-        self.rec.log(depth_path, &image(&depth, 1.0, rerun::components::Colormap::Turbo))?;
+        self.rec
+            .log(raw_path, &image(&raw, 1.0, rerun::components::Colormap::Viridis))?;
+        self.rec.log(
+            depth_path,
+            &image(&depth, 1.0, rerun::components::Colormap::Turbo),
+        )?;
         Ok(())
     }
 
@@ -164,18 +202,26 @@ impl Scene {
         match kind {
             CloudKind::All => {
                 let points = match colours {
-                    Some(c) => points.with_colors(c.into_iter().map(|[r, g, b]| rerun::Color::from_rgb(r, g, b))),
+                    Some(c) => {
+                        points.with_colors(c.into_iter().map(|[r, g, b]| rerun::Color::from_rgb(r, g, b)))
+                    }
                     None => points,
                 };
                 self.rec.log("world/cloud/rgb", &points)?;
             }
             CloudKind::Plant => {
                 let [r, g, b] = PLANT;
-                self.rec.log("world/cloud/labels/plant", &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
+                self.rec.log(
+                    "world/cloud/labels/plant",
+                    &points.with_colors([rerun::Color::from_rgb(r, g, b)]),
+                )?;
             }
             CloudKind::Ground => {
                 let [r, g, b] = GROUND;
-                self.rec.log("world/cloud/labels/ground", &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
+                self.rec.log(
+                    "world/cloud/labels/ground",
+                    &points.with_colors([rerun::Color::from_rgb(r, g, b)]),
+                )?;
             }
         }
         Ok(n)
@@ -201,7 +247,11 @@ impl Scene {
     pub fn metrics(&self, msg: &EvalMetrics) -> anyhow::Result<()> {
         self.at(msg.header.stamp);
         for (k, t) in msg.thresholds.iter().enumerate() {
-            let name = if t.fract() == 0.0 { format!("{t:.0}") } else { t.to_string().replace('.', "_") };
+            let name = if t.fract() == 0.0 {
+                format!("{t:.0}")
+            } else {
+                t.to_string().replace('.', "_")
+            };
             if let Some(v) = msg.bad_valid_only.get(k) {
                 self.scalar(&format!("metrics/bad{name}_valid_only"), *v)?;
             }
@@ -217,7 +267,13 @@ impl Scene {
 
     /// A node's message rate (Hz) and latency behind the ZED image of the same stamp (ms), and the
     /// frames this node dropped to keep up.
-    pub fn health(&self, topic: &str, rate_hz: f64, latency_ms: Option<f64>, dropped: u64) -> anyhow::Result<()> {
+    pub fn health(
+        &self,
+        topic: &str,
+        rate_hz: f64,
+        latency_ms: Option<f64>,
+        dropped: u64,
+    ) -> anyhow::Result<()> {
         let name = topic.trim_start_matches('/').replace('/', "_");
         self.scalar(&format!("nodes/rate_hz/{name}"), rate_hz)?;
         if let Some(l) = latency_ms {

@@ -30,6 +30,11 @@ where
     }
 }
 
+/// Colours on a terminal, unless NO_COLOR is set (https://no-color.org); plain text into files and pipes.
+pub fn colour() -> bool {
+    std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none()
+}
+
 /// Installs the global subscriber (stderr). `level` (from `--log-level`) applies when `RUST_LOG` is unset.
 /// Calling it twice is harmless (the second call keeps the first setup).
 pub fn init(node: &str, level: Option<&str>) {
@@ -40,6 +45,7 @@ pub fn init(node: &str, level: Option<&str>) {
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(colour())
         .event_format(NodePrefixed {
             node: node.to_owned(),
             inner: format::Format::default().with_target(false),

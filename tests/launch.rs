@@ -1,0 +1,157 @@
+//! The launcher on real processes: respawn, a failing required process, SIGINT forwarded to every child,
+//! and the main job — `launch_configs/demo.yaml` end to end (simulator → every node over DDS → .rrd,
+//! PLY clouds, evaluation summary).
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use plantstereo_e2e::{bin, heavy_dds_test, loopback, scratch_dir, workspace};
+
+fn launch_file(dir: &std::path::Path, text: &str) -> std::path::PathBuf {
+    let path = dir.join("test.launch.yaml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn respawn_and_a_failing_required_process() {
+    let dir = scratch_dir("launch-faults");
+    let counter = dir.join("starts");
+    let file = launch_file(
+        &dir,
+        &format!(
+            "launch:\n- executable: {{cmd: sh -c 'echo start >> {c}; exit 3', name: flaky, respawn: true, respawn_delay: 0.2}}\n- executable: {{cmd: sh -c 'sleep 1.5; exit 4', name: critical, on_exit: shutdown}}\n",
+            c = counter.display()
+        ),
+    );
+    let started = Instant::now();
+    let out = Command::new(bin("launch"))
+        .arg(&file)
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(
+        log.contains("launch: required process critical failed (exit code 4)"),
+        "{log}"
+    );
+    assert!(
+        log.contains("respawning in 0.2 s") && log.contains("process=flaky"),
+        "{log}"
+    );
+    let starts = std::fs::read_to_string(&counter).unwrap().lines().count();
+    assert!(
+        starts >= 3,
+        "flaky started {starts} times in {:?}",
+        started.elapsed()
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn sigint_reaches_every_child_and_output_is_prefixed() {
+    let dir = scratch_dir("launch-sigint");
+    let file = launch_file(
+        &dir,
+        "launch:\n- arg: {name: word, default: hello}\n- executable: {cmd: sh -c 'echo $(var word); trap \"echo got-int; exit 0\" INT; while true; do sleep 0.1; done', name: first}\n- executable: {cmd: sh -c 'trap \"echo second-int; exit 0\" INT; while true; do sleep 0.1; done', name: second}\n",
+    );
+    let child = Command::new(bin("launch"))
+        .arg(&file)
+        .arg("word:=bonjour")
+        .env("NO_COLOR", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1000));
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("[first] bonjour"), "{stdout}");
+    assert!(
+        stdout.contains("[first] got-int") && stdout.contains("[second] second-int"),
+        "{stdout}"
+    );
+    // A malformed file: the key and line are named, nothing starts.
+    let bad = launch_file(
+        &dir,
+        "launch:\n- node: {pkg: plantstereo, exec: stereo, parm: []}\n",
+    );
+    let out = Command::new(bin("launch")).arg(&bad).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("unknown field `parm`") && err.contains("line 2"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("launch-demo");
+    let out_dir = dir.join("out");
+    let started = Instant::now();
+    let out = loopback(bin("launch"), 87)
+        .arg(workspace().join("launch_configs/demo.yaml"))
+        .arg(format!("out:={}", out_dir.display()))
+        .args(["frames:=12", "rate:=2"])
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    eprintln!("demo took {:.0} s", started.elapsed().as_secs_f64());
+    for node in ["register", "stereo", "cloud", "eval", "rerun_node"] {
+        assert!(
+            stderr.contains(&format!("stopped process={node} code=0"))
+                || stderr.contains(&format!("process={node} code=0")),
+            "{node} did not stop cleanly: {stderr}"
+        );
+    }
+    let logs = format!("{stdout}{stderr}");
+    assert!(
+        logs.contains("[eval]") && logs.contains("running summary"),
+        "{logs}"
+    );
+    let inspect = Command::new(bin("rerun_node"))
+        .arg("inspect")
+        .arg(out_dir.join("demo.rrd"))
+        .output()
+        .unwrap();
+    assert!(
+        inspect.status.success(),
+        "{}",
+        String::from_utf8_lossy(&inspect.stderr)
+    );
+    let entities: serde_json::Value = serde_json::from_slice(&inspect.stdout).unwrap();
+    assert!(
+        entities["/world/zed_left/image"]["rows"].as_u64().unwrap() >= 10,
+        "{}",
+        entities["/world/zed_left/image"]
+    );
+    assert!(entities["/disparity/stereo"]["rows"].as_u64().unwrap() >= 8);
+    assert!(entities["/disparity/registered"]["rows"].as_u64().unwrap() >= 2);
+    assert!(entities["/metrics/bad3_valid_only"]["rows"].as_u64().unwrap() >= 1);
+    let heights: Vec<f64> = entities["/traits/plant_height_m"]["scalars"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        heights.iter().filter(|h| (**h - 0.17).abs() < 0.01).count() * 2 > heights.len(),
+        "{heights:?}"
+    );
+    let plys = std::fs::read_dir(out_dir.join("clouds")).unwrap().count();
+    assert!(plys >= 1, "no PLY written");
+    std::fs::remove_dir_all(dir).unwrap();
+}
