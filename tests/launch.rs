@@ -92,6 +92,56 @@ fn sigint_reaches_every_child_and_output_is_prefixed() {
 }
 
 #[test]
+fn a_killed_node_is_reported_and_respawned() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("launch-respawn");
+    let file = launch_file(
+        &dir,
+        "launch:\n- node: {pkg: plantstereo, exec: register, name: register, respawn: true, respawn_delay: 0.5}\n",
+    );
+    let launcher = loopback(bin("launch"), 89)
+        .arg(&file)
+        .env("NO_COLOR", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    // The register node's pid: the launcher's only child.
+    let children = Command::new("pgrep")
+        .args(["-P", &launcher.id().to_string()])
+        .output()
+        .unwrap();
+    let pid = String::from_utf8_lossy(&children.stdout).trim().to_string();
+    assert!(!pid.is_empty(), "no child of the launcher");
+    Command::new("kill").args(["-KILL", &pid]).status().unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    Command::new("kill")
+        .args(["-INT", &launcher.id().to_string()])
+        .status()
+        .unwrap();
+    let out = launcher.wait_with_output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("exited with an error process=register"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("respawning in 0.5 s process=register"),
+        "{stderr}"
+    );
+    let starts = format!("{stdout}{stderr}")
+        .matches("node started node=/register")
+        .count();
+    assert_eq!(starts, 2, "the node started again: {stdout}{stderr}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
     let _serial = heavy_dds_test();
     let dir = scratch_dir("launch-demo");

@@ -1,0 +1,79 @@
+//! Our nodes among real ROS 2 DDS peers: a Cyclone DDS process (rmw_cyclonedds's DDS, from PyPI) plays
+//! the drivers — ZED images and camera_infos, Mech-Mind depth and camera_info, /tf_static — and reads
+//! back what register and cloud publish, decoding stereo_msgs/DisparityImage and sensor_msgs/PointCloud2.
+
+use std::process::Stdio;
+
+use plantstereo_e2e::{
+    bin, heavy_dds_test, json_lines, loopback, python, scratch_dir, simulated_bag, workspace, Guard,
+};
+
+#[test]
+fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("cyclone-chain");
+    let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
+    let domain = 88;
+    let _register = Guard(
+        loopback(bin("register"), domain)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let _cloud = Guard(
+        loopback(bin("cloud"), domain)
+            .args([
+                "--ros-args",
+                "-r",
+                "/plantstereo/stereo/disparity:=/plantstereo/registered/disparity",
+            ])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let out = loopback(python(), domain)
+        .arg(workspace().join("tests/python/cyclone_chain.py"))
+        .arg(&sim_bag)
+        .args(["--disparities", "2", "--clouds", "2", "--period", "0.8"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "cyclone peer: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = json_lines(&out.stdout);
+    let disparities: Vec<_> = lines.iter().filter(|l| l["topic"] == "disparity").collect();
+    let clouds: Vec<_> = lines.iter().filter(|l| l["topic"] == "cloud").collect();
+    eprintln!("{disparities:?}\n{clouds:?}");
+    assert!(disparities.len() >= 2 && clouds.len() >= 2);
+    for d in &disparities {
+        assert_eq!(
+            (d["width"].as_u64(), d["height"].as_u64()),
+            (Some(1046), Some(606))
+        );
+        assert_eq!(d["encoding"], "32FC1");
+        assert!(
+            (d["f"].as_f64().unwrap() - 1384.4).abs() < 0.01
+                && (d["t"].as_f64().unwrap() - 0.1216).abs() < 1e-4
+        );
+        let mean = d["mean"].as_f64().unwrap();
+        assert!(
+            d["valid"].as_f64().unwrap() > 0.5 && (150.0..300.0).contains(&mean),
+            "{d}"
+        );
+    }
+    for c in &clouds {
+        assert_eq!(
+            c["fields"],
+            serde_json::json!([["x", 0, 7], ["y", 4, 7], ["z", 8, 7], ["rgb", 12, 7]])
+        );
+        assert_eq!(c["point_step"], 16);
+        let z = c["mean_z"].as_f64().unwrap();
+        assert!(
+            c["points"].as_u64().unwrap() > 100_000 && (0.3..1.0).contains(&z),
+            "{c}"
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
