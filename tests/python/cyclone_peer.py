@@ -11,62 +11,15 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import dataclass
 
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct, types
 from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: types.int32
-    nanosec: types.uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
-    header: Header
-    height: types.uint32
-    width: types.uint32
-    encoding: str
-    is_bigendian: types.uint8
-    step: types.uint32
-    data: types.sequence[types.uint8]
-
-
-@dataclass
-class RegionOfInterest(IdlStruct, typename="sensor_msgs::msg::dds_::RegionOfInterest_"):
-    x_offset: types.uint32
-    y_offset: types.uint32
-    height: types.uint32
-    width: types.uint32
-    do_rectify: bool
-
-
-@dataclass
-class CameraInfo(IdlStruct, typename="sensor_msgs::msg::dds_::CameraInfo_"):
-    header: Header
-    height: types.uint32
-    width: types.uint32
-    distortion_model: str
-    d: types.sequence[types.float64]
-    k: types.array[types.float64, 9]
-    r: types.array[types.float64, 9]
-    p: types.array[types.float64, 12]
-    binning_x: types.uint32
-    binning_y: types.uint32
-    roi: RegionOfInterest
+from ros_idl import CameraInfo, Header, Image, RegionOfInterest, Time
 
 
 def sample(kind, seq):

@@ -6,7 +6,7 @@
 use std::time::{Duration, Instant};
 
 use plantstereo_msgs::image_view::from_rgb8;
-use plantstereo_msgs::sensor_msgs::{PointCloud2, PointField};
+use plantstereo_msgs::sensor_msgs::PointCloud2;
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_rerun::scene::CloudKind;
 use plantstereo_rerun::{Scene, SceneOptions};
@@ -20,40 +20,26 @@ fn cpu_seconds() -> f64 {
     ticks / 100.0
 }
 
+/// A 300 k-point surface, encoded as the cloud node publishes it.
 fn cloud(n: usize, frame: usize) -> PointCloud2 {
-    let mut data = Vec::with_capacity(n * 16);
-    for i in 0..n {
-        let (u, v) = ((i % 700) as f32, (i / 700) as f32);
-        let z = 0.5 + 0.02 * ((u * 0.05 + frame as f32 * 0.1).sin());
-        for value in [
-            u * 0.0005 - 0.17,
-            v * 0.0005 - 0.1,
-            z,
-            f32::from_bits(0x0030_a040),
-        ] {
-            data.extend_from_slice(&value.to_le_bytes());
-        }
-    }
-    PointCloud2 {
-        header: Header::default(),
+    let xyz: Vec<[f32; 3]> = (0..n)
+        .map(|i| {
+            let (u, v) = ((i % 700) as f32, (i / 700) as f32);
+            [
+                u * 0.0005 - 0.17,
+                v * 0.0005 - 0.1,
+                0.5 + 0.02 * (u * 0.05 + frame as f32 * 0.1).sin(),
+            ]
+        })
+        .collect();
+    let c = plantstereo_cloud::Cloud {
+        width: n,
         height: 1,
-        width: n as u32,
-        fields: ["x", "y", "z", "rgb"]
-            .iter()
-            .enumerate()
-            .map(|(i, name)| PointField {
-                name: name.to_string(),
-                offset: 4 * i as u32,
-                datatype: PointField::FLOAT32,
-                count: 1,
-            })
-            .collect(),
-        is_bigendian: false,
-        point_step: 16,
-        row_step: 16 * n as u32,
-        data,
-        is_dense: true,
-    }
+        rgb: vec![[48, 160, 64]; n],
+        pixel: (0..n as u32).collect(),
+        xyz,
+    };
+    plantstereo_cloud::encode::point_cloud2(&c, |_| true, false, Header::default())
 }
 
 fn main() {

@@ -120,48 +120,37 @@ mod tests {
     use plantstereo_msgs::image_view::{from_f32, FloatImage};
     use plantstereo_msgs::std_msgs::Header;
 
-    fn cloud(points: &[[f32; 4]]) -> PointCloud2 {
-        let fields = ["x", "y", "z", "rgb"]
-            .iter()
-            .enumerate()
-            .map(|(i, n)| PointField {
-                name: n.to_string(),
-                offset: 4 * i as u32,
-                datatype: PointField::FLOAT32,
-                count: 1,
-            })
-            .collect();
-        PointCloud2 {
-            width: points.len() as u32,
+    /// A dense cloud of `xyz` points of one colour, encoded by the cloud node's library.
+    fn cloud(xyz: &[[f32; 3]], rgb: [u8; 3]) -> PointCloud2 {
+        let c = plantstereo_cloud::Cloud {
+            width: xyz.len(),
             height: 1,
-            fields,
-            point_step: 16,
-            row_step: 16 * points.len() as u32,
-            data: points.iter().flatten().flat_map(|v| v.to_le_bytes()).collect(),
-            ..Default::default()
-        }
+            xyz: xyz.to_vec(),
+            rgb: vec![rgb; xyz.len()],
+            pixel: (0..xyz.len() as u32).collect(),
+        };
+        plantstereo_cloud::encode::point_cloud2(&c, |_| true, false, Header::default())
     }
 
     #[test]
     fn clouds_decode_thin_and_reject_bad_layouts() {
-        let rgb = f32::from_bits(0x00FF_8001);
-        let pts: Vec<[f32; 4]> = (0..10)
-            .map(|i| [i as f32, 0.0, 1.0, rgb])
-            .chain([[f32::NAN, 0.0, 0.0, rgb]])
+        let pts: Vec<[f32; 3]> = (0..10)
+            .map(|i| [i as f32, 0.0, 1.0])
+            .chain([[f32::NAN, 0.0, 0.0]])
             .collect();
-        let (pos, col, total) = cloud_points(&cloud(&pts), 100).unwrap();
+        let (pos, col, total) = cloud_points(&cloud(&pts, [255, 128, 1]), 100).unwrap();
         assert_eq!((pos.len(), total), (10, 10));
         assert_eq!(col.unwrap()[3], [255, 128, 1]);
-        let (pos, _, total) = cloud_points(&cloud(&pts), 4).unwrap();
+        let (pos, _, total) = cloud_points(&cloud(&pts, [255, 128, 1]), 4).unwrap();
         assert_eq!((pos.len(), total), (4, 10));
         assert_eq!(pos[1], [3.0, 0.0, 1.0]);
-        let mut no_z = cloud(&pts);
+        let mut no_z = cloud(&pts, [0; 3]);
         no_z.fields.retain(|f| f.name != "z");
         assert!(cloud_points(&no_z, 10)
             .unwrap_err()
             .to_string()
             .contains("no float32 field 'z' (fields: x, y, rgb)"));
-        let mut short = cloud(&pts);
+        let mut short = cloud(&pts, [0; 3]);
         short.data.truncate(20);
         assert!(matches!(
             cloud_points(&short, 10),
