@@ -8,7 +8,9 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use plantstereo_bag::{BagReader, BagWriter, WriterOptions};
-use plantstereo_e2e::{bin, heavy_dds_test, json_lines, loopback, play_bag, python, workspace, Guard};
+use plantstereo_e2e::{
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, stop_recorder, workspace, Guard,
+};
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::Image;
 use plantstereo_msgs::std_msgs::Header;
@@ -288,11 +290,7 @@ fn real_rosbag2_recording_plays_and_records_byte_identically() {
     .unwrap()
     .success());
     std::thread::sleep(Duration::from_millis(500));
-    Command::new("kill")
-        .args(["-INT", &recorder.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(recorder.wait_with_output().unwrap().status.success());
+    stop_recorder(recorder);
     let original: Vec<Vec<u8>> = BagReader::open(&fixture)
         .unwrap()
         .messages()
@@ -330,11 +328,7 @@ fn recorder_adapts_to_latched_publishers_and_keeps_their_qos() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(2500));
-    Command::new("kill")
-        .args(["-INT", &recorder.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(recorder.wait_with_output().unwrap().status.success());
+    stop_recorder(recorder);
     drop(publisher);
     let bag = BagReader::open(&out).unwrap();
     let tf = bag

@@ -2,13 +2,13 @@
 //! independent readers (rosbags + numpy, plyfile) against points computed from the same disparity;
 //! bad input is rejected with a logged reason while the node keeps running.
 
-use std::io::Read;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, workspace, Guard,
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, stop_node,
+    stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::PlantTraits;
 
@@ -159,22 +159,8 @@ fn cloud_node_over_dds_publishes_what_numpy_recomputes() {
     a.wait().unwrap();
     b.wait().unwrap();
     std::thread::sleep(Duration::from_millis(800));
-    Command::new("kill")
-        .args(["-INT", &recorder.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(recorder.wait_with_output().unwrap().status.success());
-    assert!(
-        node.0.try_wait().unwrap().is_none(),
-        "the node survived bad input"
-    );
-    Command::new("kill")
-        .args(["-INT", &node.0.id().to_string()])
-        .status()
-        .unwrap();
-    node.0.wait().unwrap();
-    let mut log = String::new();
-    node.0.stderr.take().unwrap().read_to_string(&mut log).unwrap();
+    stop_recorder(recorder);
+    let log = stop_node(&mut node);
     assert!(
         log.contains("rejected: disparity is 2×2 but the image is 4×4"),
         "{log}"

@@ -8,7 +8,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, workspace, Guard,
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, stop_recorder,
+    workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::EvalMetrics;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -271,11 +272,7 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
         .unwrap()
         .success());
     std::thread::sleep(Duration::from_millis(3000));
-    Command::new("kill")
-        .args(["-INT", &recorder.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(recorder.wait_with_output().unwrap().status.success());
+    stop_recorder(recorder);
     Command::new("kill")
         .args(["-INT", &live.id().to_string()])
         .status()

@@ -4,11 +4,13 @@
 //! the published messages, and rendered headless into a screenshot whose views must not be blank.
 
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use plantstereo_bag::BagReader;
-use plantstereo_e2e::{bin, heavy_dds_test, loopback, play_bag, python, scratch_dir, simulated_bag, Guard};
+use plantstereo_e2e::{
+    bin, heavy_dds_test, interrupt, loopback, play_bag, python, scratch_dir, simulated_bag, Guard,
+};
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
 
 /// The `rerun` CLI of the venv, with its config and data kept in `dir` and analytics off.
@@ -21,13 +23,6 @@ fn rerun_cli(dir: &Path) -> Command {
         .env("RERUN_ANALYTICS", "0")
         .stdin(Stdio::null());
     cmd
-}
-
-fn interrupt(child: &Child) {
-    Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
 }
 
 fn inspect(file: &Path) -> serde_json::Value {

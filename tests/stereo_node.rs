@@ -2,12 +2,13 @@
 //! falls behind), and each published disparity equals the library's on the same pair; mismatched input
 //! is rejected with a logged reason while the node keeps running.
 
-use std::io::Read;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
 use plantstereo_bag::BagReader;
-use plantstereo_e2e::{bin, heavy_dds_test, loopback, play_bag, scratch_dir, simulated_bag, Guard};
+use plantstereo_e2e::{
+    bin, heavy_dds_test, loopback, play_bag, scratch_dir, simulated_bag, stop_node, stop_recorder, Guard,
+};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
@@ -62,22 +63,8 @@ fn stereo_disparity_over_dds_matches_the_library() {
     a.wait().unwrap();
     b.wait().unwrap();
     std::thread::sleep(Duration::from_millis(800));
-    Command::new("kill")
-        .args(["-INT", &recorder.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(recorder.wait_with_output().unwrap().status.success());
-    assert!(
-        node.0.try_wait().unwrap().is_none(),
-        "the node survived bad input"
-    );
-    Command::new("kill")
-        .args(["-INT", &node.0.id().to_string()])
-        .status()
-        .unwrap();
-    node.0.wait().unwrap();
-    let mut log = String::new();
-    node.0.stderr.take().unwrap().read_to_string(&mut log).unwrap();
+    stop_recorder(recorder);
+    let log = stop_node(&mut node);
     assert!(
         log.contains("rejected: left image is 2×2 but right is 4×4"),
         "{log}"

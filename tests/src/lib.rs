@@ -115,3 +115,35 @@ pub fn simulated_bag(dir: &std::path::Path, scene_yaml: &str) -> PathBuf {
     assert!(status.expect("run sim").success(), "sim bag failed");
     bag
 }
+
+/// Sends SIGINT, as Ctrl-C would: how our nodes and tools are stopped cleanly.
+pub fn interrupt(child: &Child) {
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(status.success(), "kill -INT {}", child.id());
+}
+
+/// Stops a `bag record` and asserts that it finalised the bag.
+pub fn stop_recorder(recorder: Child) {
+    interrupt(&recorder);
+    let out = recorder.wait_with_output().expect("wait for bag record");
+    assert!(out.status.success(), "bag record did not finish cleanly");
+}
+
+/// Asserts that a node (started with stderr piped) is still running, stops it with SIGINT and returns
+/// what it logged.
+pub fn stop_node(node: &mut Guard) -> String {
+    assert!(
+        node.0.try_wait().expect("poll the node").is_none(),
+        "the node exited before the end of the test (it must survive bad input)"
+    );
+    interrupt(&node.0);
+    node.0.wait().expect("wait for the node");
+    let mut log = String::new();
+    if let Some(mut stderr) = node.0.stderr.take() {
+        std::io::Read::read_to_string(&mut stderr, &mut log).expect("read the node's log");
+    }
+    log
+}
