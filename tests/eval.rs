@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, stop_recorder,
-    workspace, Guard,
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, spawn_node,
+    stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::EvalMetrics;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -213,15 +213,7 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
     // Three Mech-Mind frames (every 5th ZED frame), played slowly so the stereo node matches every pair.
     let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
     let domain = 85;
-    let spawn = |name: &str, args: &[&str]| {
-        Guard(
-            loopback(bin(name), domain)
-                .args(args)
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        )
-    };
+    let spawn = |name: &str, args: &[&str]| spawn_node(name, domain, args);
     let _register = spawn("register", &[]);
     let _stereo = spawn(
         "stereo",

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, interrupt, loopback, play_bag, python, scratch_dir, simulated_bag, Guard,
+    bin, heavy_dds_test, interrupt, loopback, play_bag, python, scratch_dir, simulated_bag, spawn_node, Guard,
 };
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
 
@@ -57,15 +57,7 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
             .spawn()
             .unwrap(),
     );
-    let spawn = |name: &str, args: &[&str]| {
-        Guard(
-            loopback(bin(name), domain)
-                .args(args)
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        )
-    };
+    let spawn = |name: &str, args: &[&str]| spawn_node(name, domain, args);
     let _register = spawn("register", &[]);
     let _stereo = spawn(
         "stereo",

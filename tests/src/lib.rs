@@ -147,3 +147,15 @@ pub fn stop_node(node: &mut Guard) -> String {
     }
     log
 }
+
+/// Starts one of our nodes in `domain` (loopback only) with `args`, its log discarded; killed when the
+/// guard drops.
+pub fn spawn_node(name: &str, domain: u16, args: &[&str]) -> Guard {
+    Guard(
+        loopback(bin(name), domain)
+            .args(args)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {name}: {e}")),
+    )
+}

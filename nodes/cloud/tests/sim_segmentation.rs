@@ -3,38 +3,17 @@
 
 use plantstereo_cloud::{plant_traits, points_from_disparity, segment, CloudParams, Label, SegmentParams};
 use plantstereo_cloud::{StereoGeometry, TraitParams};
-use plantstereo_register::{DepthMetres, Mode, Pinhole, Registration};
+use plantstereo_register::Mode;
 use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
 use plantstereo_stereo::window::{value_range, window_for};
 
+/// The registration and depth of a simulated scene, shared with the registration tests.
+#[path = "../../register/tests/support/mod.rs"]
+mod support;
+
 /// Registered disparity of frame 0 through the registration library (the scene's true extrinsics).
 fn registered(scene: &Scene, frames: &plantstereo_sim::FrameSet) -> Vec<f32> {
-    let rig = &scene.rig;
-    let pinhole = |c: &plantstereo_sim::raster::Camera| Pinhole {
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-        width: c.width,
-        height: c.height,
-    };
-    let reg = Registration::new(
-        pinhole(&rig.mech),
-        pinhole(&rig.left),
-        rig.mech_to_zed,
-        rig.focal,
-        rig.baseline,
-        0.03,
-    );
-    let depth = DepthMetres {
-        width: rig.mech.width,
-        height: rig.mech.height,
-        data: frames
-            .mech_depth_mm
-            .iter()
-            .map(|mm| if *mm > 0.0 { mm * 1e-3 } else { f32::NAN })
-            .collect(),
-    };
+    let (reg, depth) = support::registration_and_depth(scene, frames);
     reg.register(&depth, Mode::Mesh).unwrap().disparity
 }
 
