@@ -1,11 +1,13 @@
 //! Our nodes among real ROS 2 DDS peers: a Cyclone DDS process (rmw_cyclonedds's DDS, from PyPI) plays
 //! the drivers — ZED images and camera_infos, Mech-Mind depth and camera_info, /tf_static — and reads
 //! back what register and cloud publish, decoding stereo_msgs/DisparityImage and sensor_msgs/PointCloud2.
+//! Midway the depth camera stops and bad depth images arrive: register says so, stereo and clouds go on.
 
 use std::process::Stdio;
 
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, python, scratch_dir, simulated_bag, workspace, Guard,
+    bin, heavy_dds_test, json_lines, loopback, python, scratch_dir, simulated_bag, spawn_node, stop_node,
+    workspace, Guard,
 };
 
 #[test]
@@ -14,27 +16,40 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
     let dir = scratch_dir("cyclone-chain");
     let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
     let domain = 88;
-    let _register = Guard(
+    let mut register = Guard(
         loopback(bin("register"), domain)
-            .stderr(Stdio::null())
+            .stderr(Stdio::piped())
             .spawn()
             .unwrap(),
     );
-    let _cloud = Guard(
-        loopback(bin("cloud"), domain)
-            .args([
-                "--ros-args",
-                "-r",
-                "/plantstereo/stereo/disparity:=/plantstereo/registered/disparity",
-            ])
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
+    let _stereo = spawn_node(
+        "stereo",
+        domain,
+        &[
+            "--ros-args",
+            "-p",
+            "min_disparity:=176",
+            "-p",
+            "num_disparities:=96",
+        ],
     );
+    // 4 mm voxels keep the clouds small: the Python peer decodes every byte.
+    let _cloud = spawn_node("cloud", domain, &["--ros-args", "-p", "voxel_size:=0.004"]);
+    // The Mech-Mind sends one depth image and stops; then bad depth images arrive.
     let out = loopback(python(), domain)
         .arg(workspace().join("tests/python/cyclone_chain.py"))
         .arg(&sim_bag)
-        .args(["--disparities", "2", "--clouds", "2", "--period", "0.8"])
+        .args([
+            "--disparities",
+            "1",
+            "--clouds",
+            "4",
+            "--period",
+            "0.8",
+            "--depth-frames",
+            "1",
+            "--malformed",
+        ])
         .output()
         .unwrap();
     assert!(
@@ -42,11 +57,23 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
         "cyclone peer: {}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let log = stop_node(&mut register);
+    assert!(
+        log.contains("no Mech-Mind depth on /mechmind/depth_image for"),
+        "{log}"
+    );
+    // The first bad image is logged; the rate limit holds back the second (short data) one.
+    assert!(
+        log.contains("depth image rejected: depth image encoding rgb8 is not a depth encoding"),
+        "{log}"
+    );
     let lines = json_lines(&out.stdout);
     let disparities: Vec<_> = lines.iter().filter(|l| l["topic"] == "disparity").collect();
     let clouds: Vec<_> = lines.iter().filter(|l| l["topic"] == "cloud").collect();
     eprintln!("{disparities:?}\n{clouds:?}");
-    assert!(disparities.len() >= 2 && clouds.len() >= 2);
+    // The registered disparity of the one depth image, and clouds from stereo before and after the depth
+    // camera stopped.
+    assert!(!disparities.is_empty() && clouds.len() >= 4);
     for d in &disparities {
         assert_eq!(
             (d["width"].as_u64(), d["height"].as_u64()),
@@ -71,7 +98,7 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
         assert_eq!(c["point_step"], 16);
         let z = c["mean_z"].as_f64().unwrap();
         assert!(
-            c["points"].as_u64().unwrap() > 100_000 && (0.3..1.0).contains(&z),
+            c["points"].as_u64().unwrap() > 5_000 && (0.3..1.0).contains(&z),
             "{c}"
         );
     }

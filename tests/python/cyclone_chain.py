@@ -88,6 +88,10 @@ def main():
     ap.add_argument("--clouds", type=int, default=2)
     ap.add_argument("--period", type=float, default=1.0)
     ap.add_argument("--timeout", type=float, default=60.0)
+    ap.add_argument("--depth-frames", type=int, default=-1,
+                    help="publish the Mech-Mind depth of only the first N frame sets (the camera then stops)")
+    ap.add_argument("--malformed", action="store_true",
+                    help="also publish bad depth images: an rgb8 one and a 32FC1 one with short data")
     args = ap.parse_args()
     ts = get_typestore(Stores.ROS2_JAZZY)
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
@@ -123,13 +127,23 @@ def main():
                 counts[kind] += 1
                 print(json.dumps(describe[kind](m)), flush=True)
 
+    depth_sent = 0
     for frame in frames:
         for topic, msg in frame:
+            if topic == "/mechmind/depth_image":
+                if 0 <= args.depth_frames <= depth_sent:
+                    continue
+                depth_sent += 1
             writers[topic].write(msg)
         end = time.time() + args.period
         while time.time() < end:
             drain()
             time.sleep(0.02)
+    if args.malformed:
+        stamp = Header(Time(5, 0), "mechmind_camera_optical_frame")
+        writers["/mechmind/depth_image"].write(Image(stamp, 1, 2, "rgb8", 0, 6, [1, 2, 3, 4, 5, 6]))
+        writers["/mechmind/depth_image"].write(Image(stamp, 2, 2, "32FC1", 0, 8, [0] * 12))
+        time.sleep(1.0)
     deadline = time.time() + args.timeout
     while any(counts[k] < wanted[k] for k in counts):
         if time.time() > deadline:

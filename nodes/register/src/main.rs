@@ -64,6 +64,8 @@ struct Params {
     calibration_file: String,
     /// Value of unregistered disparity pixels (below min_disparity, as the message defines).
     invalid_value: f64,
+    /// Warn when the ZED publishes but no depth image came for this long (s).
+    depth_timeout: f64,
 }
 
 impl Default for Params {
@@ -76,6 +78,7 @@ impl Default for Params {
             max_jump: 0.03,
             calibration_file: String::new(),
             invalid_value: -1.0,
+            depth_timeout: 3.0,
         }
     }
 }
@@ -265,15 +268,31 @@ async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     tokio::pin!(shutdown);
 
     let mut published = 0u64;
+    // The depth camera can stop while the ZED goes on: say so (the stereo chain keeps working).
+    let (mut last_depth, mut last_zed) = (std::time::Instant::now(), None::<std::time::Instant>);
+    let mut watchdog = tokio::time::interval(Duration::from_secs(1));
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
+            _ = watchdog.tick() => {
+                let zed_running = last_zed.is_some_and(|t| t.elapsed() < Duration::from_secs(2));
+                let quiet = last_depth.elapsed().as_secs_f64();
+                if zed_running && quiet > params.depth_timeout {
+                    throttle.warn("no depth", format!("no Mech-Mind depth on /mechmind/depth_image for {quiet:.0} s while the ZED publishes: no registered disparity until it returns"));
+                }
+            },
             Some((slot, msg)) = info_stream.next() => match msg {
-                Ok((info, _)) => infos[slot] = Some(info),
+                Ok((info, _)) => {
+                    if slot == 1 {
+                        last_zed = Some(std::time::Instant::now());
+                    }
+                    infos[slot] = Some(info)
+                }
                 Err(e) => throttle.warn("bad camera_info", format!("dropped a camera_info that does not decode: {e:?}")),
             },
             Some(msg) = tf_stream.next() => if let Ok((tf, _)) = msg { tf_transform = Some(tf) },
             Some(msg) = depth_stream.next() => {
+                last_depth = std::time::Instant::now();
                 let depth = match msg {
                     Ok((depth, _)) => depth,
                     Err(e) => { throttle.warn("bad depth", format!("dropped a depth image that does not decode: {e:?}")); continue; }
