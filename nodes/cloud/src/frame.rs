@@ -78,17 +78,11 @@ pub fn process(
     info: &CameraInfo,
     settings: &Settings,
 ) -> anyhow::Result<FrameOutput> {
-    let values = ImageView::new(&disparity.image)
-        .and_then(|v| v.to_f32())
+    let values = disparity
+        .values()
         .map_err(|e| anyhow::anyhow!("disparity image: {e}"))?;
     let (w, h) = (values.width() as usize, values.height() as usize);
-    // Values below min_disparity mark invalid pixels (the message's convention).
-    let min = disparity.min_disparity;
-    let data: Vec<f32> = values
-        .as_raw()
-        .iter()
-        .map(|&d| if d >= min && d.is_finite() { d } else { f32::NAN })
-        .collect();
+    let data = values.into_raw();
     let rgb = ImageView::new(image)
         .and_then(|v| v.to_rgb8())
         .map_err(|e| anyhow::anyhow!("left image: {e}"))?;

@@ -147,16 +147,10 @@ pub struct Frame {
 pub fn disparity_values(
     msg: &plantstereo_msgs::stereo_msgs::DisparityImage,
 ) -> anyhow::Result<(u32, u32, Vec<f32>)> {
-    let img = plantstereo_msgs::image_view::ImageView::new(&msg.image)
-        .and_then(|v| v.to_f32())
+    let img = msg
+        .values()
         .map_err(|e| anyhow::anyhow!("disparity image: {e}"))?;
-    let min = msg.min_disparity;
-    let values = img
-        .as_raw()
-        .iter()
-        .map(|&d| if d.is_finite() && d >= min { d } else { f32::NAN })
-        .collect();
-    Ok((img.width(), img.height(), values))
+    Ok((img.width(), img.height(), img.into_raw()))
 }
 
 /// The frames of a bag: each registered disparity with the left image nearest in stamp (within 30 ms,

@@ -1,7 +1,6 @@
 //! ROS messages → the plain data Rerun archetypes take: float images, metres from disparity, points and
 //! colours from PointCloud2 (fields found by name), with a point budget.
 
-use plantstereo_msgs::image_view::ImageView;
 use plantstereo_msgs::sensor_msgs::{PointCloud2, PointField};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 
@@ -25,21 +24,15 @@ pub enum ConvertError {
 
 /// A disparity image as (width, height, raw disparity px, depth m); NaN where invalid.
 pub fn disparity_and_depth(msg: &DisparityImage) -> Result<(u32, u32, Vec<f32>, Vec<f32>), ConvertError> {
-    let img = ImageView::new(&msg.image)
-        .and_then(|v| v.to_f32())
+    let img = msg
+        .values()
         .map_err(|e| ConvertError::Image(format!("disparity image: {e}")))?;
     let fb = msg.f * msg.t.abs();
-    let min = msg.min_disparity;
+    // Zero or negative disparities have no depth.
     let raw: Vec<f32> = img
         .as_raw()
         .iter()
-        .map(|&d| {
-            if d.is_finite() && d >= min && d > 0.0 {
-                d
-            } else {
-                f32::NAN
-            }
-        })
+        .map(|&d| if d > 0.0 { d } else { f32::NAN })
         .collect();
     let depth = raw.iter().map(|d| fb / d).collect();
     Ok((img.width(), img.height(), raw, depth))

@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod dds;
+pub mod job;
 pub mod logging;
 pub mod names;
 pub mod params;

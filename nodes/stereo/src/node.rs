@@ -169,12 +169,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let shutdown = plantstereo_runtime::shutdown::signal();
     tokio::pin!(shutdown);
     loop {
-        let finished = async {
-            match job.as_mut() {
-                Some(handle) => handle.await,
-                None => std::future::pending().await,
-            }
-        };
+        let finished = plantstereo_runtime::job::finished(&mut job);
         tokio::select! {
             _ = &mut shutdown => break,
             Some(msg) = left_infos.next() => if let Ok((info, _)) = msg { left_info = Some(info) },
