@@ -1,6 +1,7 @@
 //! The stereo node over DDS: a simulator bag is played, the node matches ZED pairs (the newest when it
 //! falls behind), and each published disparity equals the library's on the same pair; mismatched input
-//! is rejected with a logged reason while the node keeps running.
+//! is rejected with a logged reason while the node keeps running. GwcNet (the tiny fixture) runs the same
+//! way with the disparity offset.
 
 use std::process::Stdio;
 use std::time::Duration;
@@ -14,6 +15,66 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
 use plantstereo_stereo::sgm::{compute, SgmParams};
 use plantstereo_stereo::Window;
+
+/// `bag record` of the stereo node's disparity into `dir`/stereo on `domain`.
+fn record_disparity(domain: u16, dir: &std::path::Path) -> (std::process::Child, std::path::PathBuf) {
+    let recorded = dir.join("stereo");
+    let recorder = loopback(bin("bag"), domain)
+        .args(["record", "-o"])
+        .arg(&recorded)
+        .arg("/plantstereo/stereo/disparity")
+        .spawn()
+        .unwrap();
+    (recorder, recorded)
+}
+
+fn recorded_disparities(recorded: &std::path::Path) -> Vec<(u64, DisparityImage)> {
+    BagReader::open(recorded)
+        .and_then(|b| b.decoded("/plantstereo/stereo/disparity"))
+        .unwrap_or_default()
+}
+
+/// The ZED pairs and camera_infos a simulator bag holds.
+struct Played {
+    lefts: Vec<(u64, Image)>,
+    rights: Vec<(u64, Image)>,
+    infos: (CameraInfo, CameraInfo),
+}
+
+impl Played {
+    fn read(bag: &std::path::Path) -> Played {
+        let input = BagReader::open(bag).unwrap();
+        let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
+        Played {
+            lefts: input.decoded("/zed/zed_node/left/image_rect_color").unwrap(),
+            rights: input.decoded("/zed/zed_node/right/image_rect_color").unwrap(),
+            infos: (
+                info("/zed/zed_node/left/camera_info"),
+                info("/zed/zed_node/right/camera_info"),
+            ),
+        }
+    }
+
+    /// The pair a published disparity was computed from (same stamp), as the node decodes it.
+    fn pair_of(
+        &self,
+        msg: &DisparityImage,
+    ) -> (
+        image::RgbImage,
+        image::RgbImage,
+        plantstereo_msgs::camera_model::StereoCamera,
+        usize,
+    ) {
+        let k = self
+            .lefts
+            .iter()
+            .position(|(_, l)| l.header.stamp == msg.header.stamp)
+            .expect("stamp of a played frame");
+        let (l, r, rig) =
+            pair_from_messages(&self.lefts[k].1, &self.rights[k].1, &self.infos.0, &self.infos.1).unwrap();
+        (l, r, rig, k)
+    }
+}
 
 #[test]
 fn stereo_disparity_over_dds_matches_the_library() {
@@ -34,13 +95,7 @@ fn stereo_disparity_over_dds_matches_the_library() {
             .spawn()
             .unwrap(),
     );
-    let recorded = dir.join("stereo");
-    let recorder = loopback(bin("bag"), 83)
-        .args(["record", "-o"])
-        .arg(&recorded)
-        .arg("/plantstereo/stereo/disparity")
-        .spawn()
-        .unwrap();
+    let (recorder, recorded) = record_disparity(83, &dir);
     std::thread::sleep(Duration::from_millis(500));
     assert!(play_bag(83, &sim_bag, &["--delay", "1.5"])
         .wait()
@@ -70,31 +125,17 @@ fn stereo_disparity_over_dds_matches_the_library() {
         "{log}"
     );
 
-    let input = BagReader::open(&sim_bag).unwrap();
-    let lefts: Vec<(u64, Image)> = input.decoded("/zed/zed_node/left/image_rect_color").unwrap();
-    let rights: Vec<(u64, Image)> = input.decoded("/zed/zed_node/right/image_rect_color").unwrap();
-    let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
-    let (li, ri) = (
-        info("/zed/zed_node/left/camera_info"),
-        info("/zed/zed_node/right/camera_info"),
-    );
-    let got: Vec<(u64, DisparityImage)> = BagReader::open(&recorded)
-        .unwrap()
-        .decoded("/plantstereo/stereo/disparity")
-        .unwrap();
+    let played = Played::read(&sim_bag);
+    let got = recorded_disparities(&recorded);
     assert!(got.len() >= 2, "{} disparities", got.len());
     let window = Window {
         min_disparity: 176,
         num_disparities: 96,
     };
     for (_, msg) in &got {
-        let k = lefts
-            .iter()
-            .position(|(_, l)| l.header.stamp == msg.header.stamp)
-            .expect("stamp of a played frame");
-        let (l, r, rig) = pair_from_messages(&lefts[k].1, &rights[k].1, &li, &ri).unwrap();
+        let (l, r, rig, k) = played.pair_of(msg);
         let map = compute(&l, &r, window, &SgmParams::default()).unwrap();
-        let expected = to_message(&map, lefts[k].1.header.clone(), &rig, window, -1.0);
+        let expected = to_message(&map, played.lefts[k].1.header.clone(), &rig, window, -1.0);
         assert!(
             msg.image.data == expected.image.data,
             "disparity bytes differ from the library's"
@@ -102,6 +143,74 @@ fn stereo_disparity_over_dds_matches_the_library() {
         assert_eq!(
             (msg.f, msg.t, msg.min_disparity, msg.max_disparity),
             (expected.f, expected.t, 176.0, 271.0)
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn gwcnet_disparity_over_dds_matches_the_library_with_the_offset() {
+    use plantstereo_stereo::gwcnet::{GwcNet, Runtime};
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("stereo-node-gwcnet");
+    let sim_bag = simulated_bag(&dir, "frames: {count: 2, rate_hz: 1}\n");
+    let model = plantstereo_e2e::workspace().join("nodes/stereo/tests/fixtures/gwcnet/tiny-gwcnet-gc.onnx");
+    let mut node = Guard(
+        loopback(bin("stereo"), 83)
+            .args(["--ros-args", "-p", "method:=gwcnet", "-p"])
+            .arg(format!("model:={}", model.display()))
+            .args(["-p", "min_disparity:=192", "-p", "threads:=2"])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let (recorder, recorded) = record_disparity(83, &dir);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(play_bag(83, &sim_bag, &["--delay", "1.5"])
+        .wait()
+        .unwrap()
+        .success());
+    // Wait for the matcher to finish the pair it has (CPU inference takes seconds).
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while std::time::Instant::now() < deadline && recorded_disparities(&recorded).is_empty() {
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    stop_recorder(recorder);
+    let log = stop_node(&mut node);
+    assert!(log.contains("GwcNet loaded"), "{log}");
+    let played = Played::read(&sim_bag);
+    let got = recorded_disparities(&recorded);
+    assert!(!got.is_empty(), "no disparity published: {log}");
+    let mut net = GwcNet::load(&model, Runtime::Tract, 2).unwrap();
+    for (_, msg) in &got {
+        let (l, r, _, _) = played.pair_of(msg);
+        let map = net.compute(&l, &r, 192).unwrap();
+        let published = msg.values().unwrap();
+        let (mut max_diff, mut valid) = (0.0f32, 0usize);
+        for (x, (a, b)) in published
+            .as_raw()
+            .iter()
+            .zip(&map.data)
+            .enumerate()
+            .map(|(k, v)| (k % 1046, v))
+        {
+            assert_eq!(a.is_finite(), b.is_finite(), "validity at x = {x}");
+            if x < 192 {
+                assert!(a.is_nan(), "the left border x < offset is invalid");
+            }
+            if a.is_finite() {
+                max_diff = max_diff.max((a - b).abs());
+                valid += 1;
+            }
+        }
+        assert!(
+            max_diff < 1e-3 && valid > 400_000,
+            "max |Δ| {max_diff}, {valid} valid"
+        );
+        assert_eq!(
+            (msg.min_disparity, msg.max_disparity, msg.image.width),
+            (192.0, 255.0, 1046)
         );
     }
     std::fs::remove_dir_all(dir).unwrap();

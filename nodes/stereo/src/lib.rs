@@ -3,6 +3,7 @@
 
 pub mod bm;
 pub mod cost;
+pub mod gwcnet;
 pub mod messages;
 pub mod sgm;
 mod simd;

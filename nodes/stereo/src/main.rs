@@ -1,12 +1,15 @@
-//! `stereo`: the stereo node (ZED pair → stereo_msgs/DisparityImage by SGM or BM) and, with `--left`,
-//! the same matchers on files (float32 tiff, 0 = invalid, the PlantStereo convention) with the time spent.
+//! `stereo`: the stereo node (ZED pair → stereo_msgs/DisparityImage by SGM, BM or GwcNet) and, with
+//! `--left`, the same matchers on files (float32 tiff, 0 = invalid, the PlantStereo convention) with the
+//! time spent.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Parser;
 use plantstereo_stereo::bm::BmParams;
+use plantstereo_stereo::gwcnet::{GwcNet, Runtime};
 use plantstereo_stereo::sgm::{compute, Paths, SgmParams};
 use plantstereo_stereo::{DisparityMap, Window};
 
@@ -55,9 +58,19 @@ struct Cli {
     /// Worker threads; 0 uses every core.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Matcher: sgm, or bm (then --block-size defaults to 15, uniqueness to 15).
-    #[arg(long, default_value = "sgm", value_parser = ["sgm", "bm"])]
+    /// Matcher: sgm, bm (then --block-size defaults to 15, uniqueness to 15) or gwcnet (needs --model;
+    /// --min-disparity is the disparity offset).
+    #[arg(long, default_value = "sgm", value_parser = ["sgm", "bm", "gwcnet"])]
     method: String,
+    /// GwcNet: exported ONNX model (its .json sidecar beside it).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// GwcNet runtime: tract (CPU) or ort (ONNX Runtime, build feature `ort`, ORT_DYLIB_PATH).
+    #[arg(long, default_value = "tract")]
+    runtime: String,
+    /// GwcNet device for ort: cpu, cuda or tensorrt.
+    #[arg(long, default_value = "cpu")]
+    device: String,
     /// BM: minimum texture over the block.
     #[arg(long, default_value_t = 10)]
     texture_threshold: u32,
@@ -69,23 +82,50 @@ fn parse_paths(text: &str) -> Result<u8, String> {
 }
 
 /// The matcher and its parameters, whichever method.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 enum Matcher {
     Sgm(SgmParams),
     Bm(BmParams),
+    /// One network, one pair at a time.
+    GwcNet(Arc<Mutex<GwcNet>>),
 }
 
 impl Matcher {
+    fn gwcnet(model: &Path, runtime: &str, device: &str, threads: usize) -> anyhow::Result<Matcher> {
+        let runtime = Runtime::parse(runtime, device).map_err(anyhow::Error::msg)?;
+        let net = GwcNet::load(model, runtime, threads)?;
+        tracing::info!(model = %model.display(), runtime = runtime.name(), maxdisp = net.sidecar().maxdisp, "GwcNet loaded");
+        Ok(Matcher::GwcNet(Arc::new(Mutex::new(net))))
+    }
+
+    /// The disparities actually searched for `window`: GwcNet covers its maxdisp from the window's
+    /// minimum (the disparity offset).
+    fn searched(&self, window: Window) -> Window {
+        match self {
+            Matcher::GwcNet(net) => Window {
+                min_disparity: window.min_disparity.max(0),
+                num_disparities: net.lock().map_or(window.num_disparities, |n| n.sidecar().maxdisp),
+            },
+            _ => window,
+        }
+    }
+
     fn run(
         &self,
         left: &image::RgbImage,
         right: &image::RgbImage,
         window: Window,
-    ) -> Result<DisparityMap, plantstereo_stereo::StereoError> {
-        match self {
-            Matcher::Sgm(p) => compute(left, right, window, p),
-            Matcher::Bm(p) => plantstereo_stereo::bm::compute(left, right, window, p),
-        }
+    ) -> anyhow::Result<DisparityMap> {
+        Ok(match self {
+            Matcher::Sgm(p) => compute(left, right, window, p)?,
+            Matcher::Bm(p) => plantstereo_stereo::bm::compute(left, right, window, p)?,
+            Matcher::GwcNet(net) => {
+                let mut net = net
+                    .lock()
+                    .map_err(|_| anyhow::anyhow!("GwcNet failed on an earlier pair"))?;
+                net.compute(left, right, window.min_disparity.max(0) as u32)?
+            }
+        })
     }
 }
 
@@ -118,7 +158,13 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
         cli.out.as_ref().expect("clap requires it"),
     );
     let (left, right) = (open(left_path)?, open(right_path)?);
-    let matcher = if cli.method == "bm" {
+    let matcher = if cli.method == "gwcnet" {
+        let model = cli
+            .model
+            .as_ref()
+            .context("--method gwcnet needs --model path.onnx")?;
+        Matcher::gwcnet(model, &cli.runtime, &cli.device, cli.threads)?
+    } else if cli.method == "bm" {
         Matcher::Bm(BmParams {
             block_size: cli.block_size.unwrap_or(15),
             pre_filter_cap: if cli.pre_filter_cap == 15 {

@@ -21,8 +21,14 @@ use crate::Matcher;
 #[derive(Debug, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct Params {
-    /// sgm or bm.
+    /// sgm, bm or gwcnet.
     method: String,
+    /// gwcnet: the exported ONNX model (sidecar .json beside it).
+    model: String,
+    /// gwcnet: tract (CPU) or ort (ONNX Runtime; build feature `ort`).
+    runtime: String,
+    /// gwcnet with ort: cpu, cuda or tensorrt (registered with error-on-failure).
+    device: String,
     /// fixed (min_disparity, num_disparities) or auto (from the registered disparity, else the last frame).
     window: String,
     min_disparity: i32,
@@ -53,6 +59,9 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             method: "sgm".into(),
+            model: String::new(),
+            runtime: "tract".into(),
+            device: "cpu".into(),
             window: "fixed".into(),
             min_disparity: 0,
             num_disparities: 256,
@@ -107,7 +116,21 @@ impl Params {
                 texture_threshold: self.texture_threshold,
                 uniqueness_ratio: uniqueness(15),
             })),
-            other => anyhow::bail!("parameter method: '{other}' is not a matcher: expected sgm or bm (gwcnet comes with its own issue)"),
+            "gwcnet" => {
+                anyhow::ensure!(
+                    !self.model.is_empty(),
+                    "parameter model: method gwcnet needs the path of an exported .onnx model"
+                );
+                Matcher::gwcnet(
+                    std::path::Path::new(&self.model),
+                    &self.runtime,
+                    &self.device,
+                    self.threads,
+                )
+            }
+            other => {
+                anyhow::bail!("parameter method: '{other}' is not a matcher: expected sgm, bm or gwcnet")
+            }
         }
     }
 }
@@ -224,8 +247,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 } else {
                     fixed
                 };
+                let window = matcher.searched(window);
                 let invalid = params.invalid_value as f32;
-                let pool = pool.clone();
+                let (pool, matcher) = (pool.clone(), matcher.clone());
                 job = Some(tokio::task::spawn_blocking(move || {
                     let stamp = pair[0].header.stamp;
                     let result = pair_from_messages(&pair[0], &pair[1], &li, &ri)
@@ -233,7 +257,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                         .and_then(|(l, r, rig)| {
                             let map = pool
                                 .install(|| matcher.run(&l, &r, window))
-                                .map_err(|e| e.to_string())?;
+                                .map_err(|e| format!("{e:#}"))?;
                             Ok((
                                 to_message(&map, pair[0].header.clone(), &rig, window, invalid),
                                 map,
