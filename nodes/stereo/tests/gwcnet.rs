@@ -35,7 +35,7 @@ fn against_golden(runtime: Runtime) -> (Vec<f32>, Vec<f32>) {
         .network_disparity(&rgb("golden_left.png"), &rgb("golden_right.png"))
         .unwrap();
     let (w, h, golden) = plantstereo_msgs::float_tiff::read(&fixture("golden.tiff")).unwrap();
-    assert_eq!((out.width, out.height), (w as usize, h as usize));
+    assert_eq!((out.width, out.height), (w, h));
     assert_eq!(
         (w, h),
         (260, 150),
@@ -232,8 +232,10 @@ fn pairs_the_network_cannot_take_are_errors() {
 /// A full-resolution simulator frame of `plant`: left, right, ground-truth disparity (0 = none).
 fn sim_frame(plant: plantstereo_sim::PlantKind, seed: u64) -> (RgbImage, RgbImage, Vec<f32>, u32) {
     use plantstereo_sim::{render, Scene, SceneConfig};
-    let mut config = SceneConfig::default();
-    config.seed = seed;
+    let mut config = SceneConfig {
+        seed,
+        ..Default::default()
+    };
     config.scene.plant = plant;
     let frames = render(&Scene::build(&config), 0);
     (
