@@ -16,16 +16,29 @@ use plantstereo_stereo::messages::{pair_from_messages, to_message};
 use plantstereo_stereo::sgm::{compute, SgmParams};
 use plantstereo_stereo::Window;
 
-/// `bag record` of the stereo node's disparity into `dir`/stereo on `domain`.
-fn record_disparity(domain: u16, dir: &std::path::Path) -> (std::process::Child, std::path::PathBuf) {
+/// Starts the stereo node with `-p` `params` and a `bag record` of its disparity (into `dir`/stereo), then
+/// plays `bag` into it, all on domain 83.
+fn stereo_over_bag(
+    dir: &std::path::Path,
+    bag: &std::path::Path,
+    params: &[&str],
+) -> (Guard, std::process::Child, std::path::PathBuf) {
+    let mut command = loopback(bin("stereo"), 83);
+    command.arg("--ros-args");
+    for p in params {
+        command.args(["-p", p]);
+    }
+    let node = Guard(command.stderr(Stdio::piped()).spawn().unwrap());
     let recorded = dir.join("stereo");
-    let recorder = loopback(bin("bag"), domain)
+    let recorder = loopback(bin("bag"), 83)
         .args(["record", "-o"])
         .arg(&recorded)
         .arg("/plantstereo/stereo/disparity")
         .spawn()
         .unwrap();
-    (recorder, recorded)
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(play_bag(83, bag, &["--delay", "1.5"]).wait().unwrap().success());
+    (node, recorder, recorded)
 }
 
 fn recorded_disparities(recorded: &std::path::Path) -> Vec<(u64, DisparityImage)> {
@@ -82,25 +95,8 @@ fn stereo_disparity_over_dds_matches_the_library() {
     let dir = scratch_dir("stereo-node");
     let sim_bag = simulated_bag(&dir, "frames: {count: 4, rate_hz: 2}\n");
 
-    let mut node = Guard(
-        loopback(bin("stereo"), 83)
-            .args([
-                "--ros-args",
-                "-p",
-                "min_disparity:=176",
-                "-p",
-                "num_disparities:=96",
-            ])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    let (recorder, recorded) = record_disparity(83, &dir);
-    std::thread::sleep(Duration::from_millis(500));
-    assert!(play_bag(83, &sim_bag, &["--delay", "1.5"])
-        .wait()
-        .unwrap()
-        .success());
+    let (mut node, recorder, recorded) =
+        stereo_over_bag(&dir, &sim_bag, &["min_disparity:=176", "num_disparities:=96"]);
     std::thread::sleep(Duration::from_millis(2500));
     // Mismatched pair: same stamp, different sizes.
     let bad = |topic: &str, size: u32| {
@@ -155,21 +151,12 @@ fn gwcnet_disparity_over_dds_matches_the_library_with_the_offset() {
     let dir = scratch_dir("stereo-node-gwcnet");
     let sim_bag = simulated_bag(&dir, "frames: {count: 2, rate_hz: 1}\n");
     let model = plantstereo_e2e::workspace().join("nodes/stereo/tests/fixtures/gwcnet/tiny-gwcnet-gc.onnx");
-    let mut node = Guard(
-        loopback(bin("stereo"), 83)
-            .args(["--ros-args", "-p", "method:=gwcnet", "-p"])
-            .arg(format!("model:={}", model.display()))
-            .args(["-p", "min_disparity:=192", "-p", "threads:=2"])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
+    let model_param = format!("model:={}", model.display());
+    let (mut node, recorder, recorded) = stereo_over_bag(
+        &dir,
+        &sim_bag,
+        &["method:=gwcnet", &model_param, "min_disparity:=192", "threads:=2"],
     );
-    let (recorder, recorded) = record_disparity(83, &dir);
-    std::thread::sleep(Duration::from_millis(500));
-    assert!(play_bag(83, &sim_bag, &["--delay", "1.5"])
-        .wait()
-        .unwrap()
-        .success());
     // Wait for the matcher to finish the pair it has (CPU inference takes seconds).
     let deadline = std::time::Instant::now() + Duration::from_secs(60);
     while std::time::Instant::now() < deadline && recorded_disparities(&recorded).is_empty() {
