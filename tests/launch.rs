@@ -54,9 +54,9 @@ fn sigint_reaches_every_child_and_output_is_prefixed() {
     let dir = scratch_dir("launch-sigint");
     let file = launch_file(
         &dir,
-        "launch:\n- arg: {name: word, default: hello}\n- executable: {cmd: sh -c 'echo $(var word); trap \"echo got-int; exit 0\" INT; while true; do sleep 0.1; done', name: first}\n- executable: {cmd: sh -c 'trap \"echo second-int; exit 0\" INT; while true; do sleep 0.1; done', name: second}\n",
+        "launch:\n- arg: {name: word, default: hello}\n- executable: {cmd: sh -c 'trap \"echo got-int; exit 0\" INT; echo $(var word); while true; do sleep 0.1; done', name: first}\n- executable: {cmd: sh -c 'trap \"echo second-int; exit 0\" INT; echo second-ready; while true; do sleep 0.1; done', name: second}\n",
     );
-    let child = Command::new(bin("launch"))
+    let mut child = Command::new(bin("launch"))
         .arg(&file)
         .arg("word:=bonjour")
         .env("NO_COLOR", "1")
@@ -64,18 +64,36 @@ fn sigint_reaches_every_child_and_output_is_prefixed() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1000));
+    // Interrupt once both shells have set their traps (they print after `trap`), however busy the machine.
+    let (lines_tx, lines) = std::sync::mpsc::channel::<String>();
+    let stdout = child.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        for line in std::io::BufRead::lines(std::io::BufReader::new(stdout)).map_while(Result::ok) {
+            let _ = lines_tx.send(line);
+        }
+    });
+    let mut seen = Vec::new();
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while !(seen.iter().any(|l: &String| l == "[first] bonjour")
+        && seen.iter().any(|l| l == "[second] second-ready"))
+    {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match lines.recv_timeout(left) {
+            Ok(line) => seen.push(line),
+            Err(_) => panic!("both processes must start: {seen:?}"),
+        }
+    }
     Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .unwrap();
     let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    reader.join().unwrap();
+    seen.extend(lines.try_iter());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.contains("[first] bonjour"), "{stdout}");
     assert!(
-        stdout.contains("[first] got-int") && stdout.contains("[second] second-int"),
-        "{stdout}"
+        seen.iter().any(|l| l == "[first] got-int") && seen.iter().any(|l| l == "[second] second-int"),
+        "{seen:?}"
     );
     // A malformed file: the key and line are named, nothing starts.
     let bad = launch_file(
