@@ -29,12 +29,24 @@ fn start(
     colour: bool,
     exits: mpsc::UnboundedSender<(usize, Option<i32>)>,
 ) -> anyhow::Result<u32> {
-    let mut child: Child = Command::new(&spec.program)
+    let mut command = Command::new(&spec.program);
+    command
         .args(&spec.args)
         .envs(spec.env.iter().cloned())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+        .stderr(Stdio::piped());
+    // A launch started as a background job inherits SIGINT and SIGQUIT ignored, and ignored signals
+    // survive exec: children would never see the interrupt that stops them. Give them the defaults.
+    // SAFETY: only async-signal-safe calls (signal(2)) between fork and exec.
+    unsafe {
+        command.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            libc::signal(libc::SIGQUIT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    let mut child: Child = command
         .spawn()
         .with_context(|| format!("cannot start {} ({})", spec.name, spec.program.display()))?;
     let pid = child.id().unwrap_or(0);
