@@ -5,6 +5,7 @@
 //! check (disp12MaxDiff) and a speckle filter.
 
 use image::RgbImage;
+use rayon::prelude::*;
 
 use crate::cost::{prefilter, raw, CostInputs, CostStream};
 use crate::simd::{min_of, U16s, LANES};
@@ -48,9 +49,10 @@ pub struct SgmParams {
     pub uniqueness_ratio: u32,
     /// Largest allowed left-right disagreement in pixels; negative disables the check.
     pub disp12_max_diff: i32,
-    /// Regions of similar disparity smaller than this many pixels are removed; 0 disables.
+    /// Regions of similar disparity of at most this many pixels are removed; 0 disables.
     pub speckle_window_size: usize,
-    /// Disparity difference (in 1/16 px, as OpenCV) within a speckle region.
+    /// Largest disparity difference (px) between 4-neighbours of one speckle region (OpenCV's
+    /// speckleRange: it passes 16 × this to its filter, in its 1/16-px units).
     pub speckle_range: i32,
     /// Clip of the Sobel prefilter (OpenCV uses 15 when given 0).
     pub pre_filter_cap: i32,
@@ -432,33 +434,39 @@ crate::simd::multiversion! {
         let min_d = window.min_disparity as f32;
         // As OpenCV: only columns where every disparity of the window has a right pixel are matched
         // (nearer ones would pick among the few disparities left, usually wrongly).
-        let first = ((window.min_disparity as i64 + nd as i64 - 1).max(0) as usize).min(w);
+        let first = ((window.min_disparity as i64 + nd as i64).max(0) as usize).min(w);
         out.fill(f32::NAN);
         let (mut right_cost, mut right_k) = (vec![u16::MAX; w], vec![-1i64; w]);
+        // The winner in OpenCV's 1/16 px fixed point, for the left-right check to round as it does.
+        let mut fixed = vec![0i64; w];
         for x in first..w {
             let s = &total[x * nd..(x + 1) * nd];
             let Some((k, best)) = winner(s, p.uniqueness_ratio) else {
                 continue;
             };
-            // The right image's disparity: the left winner of least cost landing on each right pixel.
+            // The right image's disparity: the left winner of least cost landing on each right pixel (on a
+            // tie the rightmost, as OpenCV, which walks the row right to left).
             let xr = x as i64 - (window.min_disparity as i64 + k as i64);
-            if (0..w as i64).contains(&xr) && best < right_cost[xr as usize] {
+            if (0..w as i64).contains(&xr) && best <= right_cost[xr as usize] {
                 right_cost[xr as usize] = best;
                 right_k[xr as usize] = k as i64;
             }
             let mut d = min_d + k as f32;
+            fixed[x] = (window.min_disparity as i64 + k as i64) * 16;
             if k > 0 && k + 1 < nd {
                 let (a, b, c) = (s[k - 1] as f32, best as f32, s[k + 1] as f32);
                 let denom = a + c - 2.0 * b;
                 if denom > 0.0 {
                     d += (a - c) / (2.0 * denom);
                 }
+                let (a, c, denom) = (a as i64, c as i64, (denom as i64).max(1));
+                fixed[x] += ((a - c) * 16 + denom) / (denom * 2);
             }
             out[x] = d;
         }
         if p.disp12_max_diff >= 0 {
-            // Left-right check with the disparity rounded down and up (OpenCV's rule): the pixel is
-            // dropped only if the right image disagrees with both.
+            // Left-right check with the 1/16-px disparity rounded down and up (OpenCV's rule): the
+            // pixel is dropped only if the right image disagrees with both.
             let max_diff = p.disp12_max_diff as i64;
             for (x, slot) in out.iter_mut().enumerate().skip(first) {
                 let d = *slot;
@@ -471,7 +479,7 @@ crate::simd::multiversion! {
                         && right_k[xr as usize] >= 0
                         && (window.min_disparity as i64 + right_k[xr as usize] - di).abs() > max_diff
                 };
-                if disagrees(d.floor() as i64) && disagrees(d.ceil() as i64) {
+                if disagrees(fixed[x] >> 4) && disagrees((fixed[x] + 15) >> 4) {
                     *slot = f32::NAN;
                 }
             }
@@ -512,17 +520,77 @@ pub fn compute(
         height: h,
         data,
     };
+    // As StereoSGBM: a 3×3 median, then the speckle filter.
+    median_3x3(&mut map, window.min_disparity);
     if params.speckle_window_size > 0 {
-        filter_speckles(
-            &mut map,
-            params.speckle_window_size,
-            params.speckle_range as f32 / 16.0,
-        );
+        filter_speckles(&mut map, params.speckle_window_size, params.speckle_range as f32);
     }
     Ok(map)
 }
 
-/// Removes connected regions (4-neighbours differing by ≤ `range`) smaller than `max_size` pixels.
+/// StereoSGBM's 3×3 median over the disparity map (replicated borders), with "no disparity" ranked
+/// below the window as OpenCV's invalid value is: isolated holes fill, isolated values go.
+pub fn median_3x3(map: &mut DisparityMap, min_disparity: i32) {
+    let (w, h) = (map.width, map.height);
+    if w == 0 || h == 0 {
+        return;
+    }
+    let invalid = min_disparity as f32 - 1.0;
+    let src: Vec<f32> = map
+        .data
+        .iter()
+        .map(|d| if d.is_finite() { *d } else { invalid })
+        .collect();
+    map.data.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+        let rows = [y.saturating_sub(1), y, (y + 1).min(h - 1)].map(|r| &src[r * w..(r + 1) * w]);
+        for (x, slot) in out.iter_mut().enumerate() {
+            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let mut v = [0f32; 9];
+            for (i, row) in rows.iter().enumerate() {
+                v[3 * i..3 * i + 3].copy_from_slice(&[row[xm], row[x], row[xp]]);
+            }
+            let m = median9(v);
+            *slot = if m > invalid { m } else { f32::NAN };
+        }
+    });
+}
+
+/// Median of nine values by a fixed exchange network (no branches).
+#[inline(always)]
+fn median9(mut v: [f32; 9]) -> f32 {
+    let mut sort = |a: usize, b: usize| {
+        let (lo, hi) = (v[a].min(v[b]), v[a].max(v[b]));
+        v[a] = lo;
+        v[b] = hi;
+    };
+    for (a, b) in [
+        (1, 2),
+        (4, 5),
+        (7, 8),
+        (0, 1),
+        (3, 4),
+        (6, 7),
+        (1, 2),
+        (4, 5),
+        (7, 8),
+        (0, 3),
+        (5, 8),
+        (4, 7),
+        (3, 6),
+        (1, 4),
+        (2, 5),
+        (4, 7),
+        (4, 2),
+        (6, 4),
+        (4, 2),
+    ] {
+        sort(a, b);
+    }
+    v[4]
+}
+
+/// Removes connected regions (4-neighbours differing by ≤ `range`) of at most `max_size` pixels, as
+/// OpenCV's filterSpeckles.
 pub fn filter_speckles(map: &mut DisparityMap, max_size: usize, range: f32) {
     let (w, h) = (map.width, map.height);
     let mut label = vec![0u32; w * h];
@@ -553,10 +621,47 @@ pub fn filter_speckles(map: &mut DisparityMap, max_size: usize, range: f32) {
                 }
             }
         }
-        if region.len() < max_size {
+        if region.len() <= max_size {
             for &p in &region {
                 map.data[p] = f32::NAN;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_network_and_map_median_follow_opencv() {
+        let mut state = 12345u64;
+        for _ in 0..2000 {
+            let v: [f32; 9] = std::array::from_fn(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((state >> 40) % 7) as f32
+            });
+            let mut sorted = v;
+            sorted.sort_by(f32::total_cmp);
+            assert_eq!(median9(v), sorted[4], "{v:?}");
+        }
+        // A hole inside a plateau fills; a lone value among holes goes.
+        let nan = f32::NAN;
+        let mut hole = DisparityMap {
+            width: 3,
+            height: 3,
+            data: vec![10.0, 10.0, 10.0, 10.0, nan, 10.0, 10.0, 10.0, 10.0],
+        };
+        median_3x3(&mut hole, 5);
+        assert_eq!(hole.data, vec![10.0; 9]);
+        let mut lone = DisparityMap {
+            width: 3,
+            height: 3,
+            data: vec![nan, nan, nan, nan, 20.0, nan, nan, nan, nan],
+        };
+        median_3x3(&mut lone, 5);
+        assert!(lone.data.iter().all(|d| d.is_nan()), "{:?}", lone.data);
     }
 }
