@@ -99,7 +99,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             .map(|m| m.map(|(i, _)| Input::Image(i)))
             .boxed(),
     );
-    let mut infos = futures::stream::select_all(info_subs.iter().map(|s| s.async_stream().boxed()));
+    let mut infos = plantstereo_runtime::dds::merged(&info_subs);
     let mut info: Option<CameraInfo> = None;
     let mut sync = ApproximateTimeSync::new(2, params.slop, 5);
     let mut throttle = Throttle::new(Duration::from_secs(5));

@@ -194,9 +194,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
             .map(|m| m.map(|(v, _)| Input::Metrics(v)))
             .boxed(),
     ]);
-    let mut left_infos = futures::stream::select_all(left_infos.iter().map(|s| s.async_stream().boxed()));
-    let mut mech_infos = futures::stream::select_all(mech_infos.iter().map(|s| s.async_stream().boxed()));
-    let mut tfs = futures::stream::select_all(tf_subs.iter().map(|s| s.async_stream().boxed()));
+    let mut left_infos = plantstereo_runtime::dds::merged(&left_infos);
+    let mut mech_infos = plantstereo_runtime::dds::merged(&mech_infos);
+    let mut tfs = plantstereo_runtime::dds::merged(&tf_subs);
     let (mut left_info, mut mech_info, mut tf): (Option<CameraInfo>, Option<CameraInfo>, Option<TFMessage>) =
         (None, None, None);
     let mut cameras_logged = (false, false);

@@ -326,6 +326,16 @@ pub fn ros_type_name(dds_type: &str) -> String {
     }
 }
 
+/// The readers of [`RosNode::subscribe_streamed_or_latched`] as one stream: whichever delivers.
+pub fn merged<M: 'static + serde::de::DeserializeOwned + Send + Sync>(
+    readers: &[Subscription<M>],
+) -> futures::stream::SelectAll<
+    futures::stream::BoxStream<'_, ros2_client::ReadResult<(M, ros2_client::MessageInfo)>>,
+> {
+    use futures::StreamExt as _;
+    futures::stream::select_all(readers.iter().map(|r| r.async_stream().boxed()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

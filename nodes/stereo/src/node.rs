@@ -176,9 +176,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             .map(|m| m.map(|(i, _)| Input::Right(i)))
             .boxed(),
     );
-    let mut left_infos = futures::stream::select_all(left_info_subs.iter().map(|s| s.async_stream().boxed()));
-    let mut right_infos =
-        futures::stream::select_all(right_info_subs.iter().map(|s| s.async_stream().boxed()));
+    let mut left_infos = plantstereo_runtime::dds::merged(&left_info_subs);
+    let mut right_infos = plantstereo_runtime::dds::merged(&right_info_subs);
     let mut registered = Box::pin(registered_sub.async_stream());
     let (mut left_info, mut right_info): (Option<CameraInfo>, Option<CameraInfo>) = (None, None);
     let mut sync = ApproximateTimeSync::new(2, params.slop, 5);
