@@ -48,48 +48,9 @@ fn bm_and_sgm_agree_with_opencv() {
         let (left, right, truth) = (f.join("left.png"), f.join("right.png"), f.join("disparity.tiff"));
         for method in ["bm", "sgm"] {
             let ours = f.join(format!("ours_{method}.tiff"));
-            let run = Command::new(bin("stereo"))
-                .args([
-                    "--method",
-                    method,
-                    "--min-disparity",
-                    "176",
-                    "--num-disparities",
-                    "96",
-                    "--left",
-                ])
-                .arg(&left)
-                .arg("--right")
-                .arg(&right)
-                .arg("--out")
-                .arg(&ours)
-                .output()
-                .unwrap();
-            assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
             let reference = f.join(format!("opencv_{method}.tiff"));
-            let cv_method = if method == "bm" { "bm" } else { "sgbm" };
-            let cv = Command::new(python())
-                .arg(workspace().join("../shared/bench/opencv_baseline.py"))
-                .args([&left, &right])
-                .args([
-                    "--method",
-                    cv_method,
-                    "--min-disp",
-                    "176",
-                    "--num-disp",
-                    "96",
-                    "--threads",
-                    "1",
-                    "--repeat",
-                    "1",
-                    "--invalid-value",
-                    "0",
-                    "--out",
-                ])
-                .arg(&reference)
-                .output()
-                .unwrap();
-            assert!(cv.status.success(), "{}", String::from_utf8_lossy(&cv.stderr));
+            match_pair(method, true, &left, &right, &ours);
+            match_pair(method, false, &left, &right, &reference);
             let (ours_bad3, ours_epe, ours_density) = score(&ours, &truth);
             let (cv_bad3, cv_epe, cv_density) = score(&reference, &truth);
             eprintln!(
@@ -118,18 +79,15 @@ fn bm_and_sgm_agree_with_opencv() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// Our SGM, or OpenCV's SGBM through the reference harness, on one pair into `out`, window 176..272.
-fn match_pair(ours: bool, left: &Path, right: &Path, out: &Path) {
+/// Our `method` (sgm | bm), or OpenCV's (StereoSGBM | StereoBM) through the reference harness, on one
+/// pair into `out`, window 176..272.
+fn match_pair(method: &str, ours: bool, left: &Path, right: &Path, out: &Path) {
     let window = ["176", "96"];
     let run = if ours {
         Command::new(bin("stereo"))
-            .args([
-                "--min-disparity",
-                window[0],
-                "--num-disparities",
-                window[1],
-                "--left",
-            ])
+            .args(["--method", method])
+            .args(["--min-disparity", window[0], "--num-disparities", window[1]])
+            .arg("--left")
             .arg(left)
             .arg("--right")
             .arg(right)
@@ -137,12 +95,13 @@ fn match_pair(ours: bool, left: &Path, right: &Path, out: &Path) {
             .arg(out)
             .output()
     } else {
+        let cv_method = if method == "bm" { "bm" } else { "sgbm" };
         Command::new(python())
             .arg(workspace().join("../shared/bench/opencv_baseline.py"))
             .args([left, right])
             .args([
                 "--method",
-                "sgbm",
+                cv_method,
                 "--min-disp",
                 window[0],
                 "--num-disp",
@@ -160,12 +119,8 @@ fn match_pair(ours: bool, left: &Path, right: &Path, out: &Path) {
 fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
     let dir = std::env::temp_dir().join(format!("plantstereo-stereo-dataset-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    std::fs::write(
-        std::env::temp_dir().join(format!("plantstereo-dataset-{}.yaml", std::process::id())),
-        "seed: 11\n",
-    )
-    .unwrap();
     let scene = std::env::temp_dir().join(format!("plantstereo-dataset-{}.yaml", std::process::id()));
+    std::fs::write(&scene, "seed: 11\n").unwrap();
     assert!(Command::new(bin("sim"))
         .arg("--scene")
         .arg(&scene)
@@ -187,7 +142,7 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
             let truth = split.join("disp_high_acc").join(format!("{name}.tiff"));
             for (k, ours) in [(0, true), (3, false)] {
                 let out = split.join(format!("{name}_{}.tiff", if ours { "ours" } else { "cv" }));
-                match_pair(ours, &left, &right, &out);
+                match_pair("sgm", ours, &left, &right, &out);
                 let (bad3, epe, density) = score(&out, &truth);
                 sums[k] += bad3;
                 sums[k + 1] += epe;

@@ -248,9 +248,9 @@ pub fn shift_right(right: &image::RgbImage, offset: u32) -> image::RgbImage {
 pub fn with_offset(mut map: DisparityMap, offset: u32) -> DisparityMap {
     let width = map.width;
     for (k, d) in map.data.iter_mut().enumerate() {
-        let x = (k % width) as f32;
+        let x = k % width;
         let total = *d + offset as f32;
-        *d = if d.is_finite() && total <= x && (k % width) as u32 >= offset {
+        *d = if d.is_finite() && total <= x as f32 && x as u32 >= offset {
             total
         } else {
             f32::NAN
