@@ -61,6 +61,9 @@ pub fn compute(
 ) -> Result<DisparityMap, StereoError> {
     let (w, h, nd) = crate::check_inputs(left, right, window, params.block_size)?;
     let cap = params.pre_filter_cap;
+    if !(1..=63).contains(&cap) {
+        return Err(StereoError::PreFilterCap(cap));
+    }
     let l = prefilter(&grey(left), w, h, cap);
     let r = prefilter(&grey(right), w, h, cap);
     let half = params.block_size / 2;

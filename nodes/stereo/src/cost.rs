@@ -37,113 +37,250 @@ pub fn raw(image: &RgbImage) -> Vec<[u8; 3]> {
 }
 
 /// Birchfield–Tomasi inputs of one image row, per channel (0–2 prefiltered, 3–5 raw): the value and the
-/// minimum and maximum over its half-sample neighbourhood, structure-of-arrays for vector loops.
+/// minimum and maximum over its half-sample neighbourhood, as bytes in structure-of-arrays form so that
+/// the disparity loops run 32 lanes a vector.
+#[derive(Default)]
 struct RowSpans {
-    value: [Vec<u16>; 6],
-    low: [Vec<u16>; 6],
-    high: [Vec<u16>; 6],
+    value: [Vec<u8>; 6],
+    low: [Vec<u8>; 6],
+    high: [Vec<u8>; 6],
 }
 
 impl RowSpans {
-    /// `reversed` stores the row right-to-left, so that walking disparities up walks memory forwards.
-    fn new(filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool) -> Self {
+    /// Fills the spans of one row; `reversed` stores it right-to-left, so that walking disparities up
+    /// walks memory forwards. The buffers are reused from row to row.
+    fn fill(&mut self, filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool) {
         let w = filtered.len();
-        let mut spans = RowSpans {
-            value: Default::default(),
-            low: Default::default(),
-            high: Default::default(),
-        };
         for ch in 0..6 {
-            let src = |x: usize| if ch < 3 { filtered[x][ch] } else { raw[x][ch - 3] } as u16;
-            let (mut v, mut lo, mut hi) = (
-                Vec::with_capacity(w),
-                Vec::with_capacity(w),
-                Vec::with_capacity(w),
-            );
-            for i in 0..w {
+            let (value, low, high) = (&mut self.value[ch], &mut self.low[ch], &mut self.high[ch]);
+            value.clear();
+            value.extend((0..w).map(|i| {
                 let x = if reversed { w - 1 - i } else { i };
-                let c = src(x);
-                let a = (c + src(x.saturating_sub(1))) / 2;
-                let b = (c + src((x + 1).min(w - 1))) / 2;
-                v.push(c);
-                lo.push(c.min(a).min(b));
-                hi.push(c.max(a).max(b));
-            }
-            (spans.value[ch], spans.low[ch], spans.high[ch]) = (v, lo, hi);
-        }
-        spans
-    }
-}
-
-/// The per-pixel costs of row `y` into `pixel` (`w·D` values).
-#[inline(always)]
-fn pixel_row(inputs: &CostInputs, y: usize, pixel: &mut [u16]) {
-    let CostInputs { w, window, .. } = *inputs;
-    let nd = window.num_disparities;
-    let outside = outside_cost(inputs.cap);
-    let row = y * w..(y + 1) * w;
-    let l = RowSpans::new(&inputs.left[row.clone()], &inputs.left_raw[row.clone()], false);
-    let r = RowSpans::new(&inputs.right[row.clone()], &inputs.right_raw[row], true);
-    for x in 0..w {
-        // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
-        let base = x as i64 - window.min_disparity as i64;
-        let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
-        let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
-        let cell = &mut pixel[x * nd..(x + 1) * nd];
-        cell[..k_lo].fill(outside);
-        cell[k_hi..].fill(outside);
-        if k_lo == k_hi {
-            continue;
-        }
-        // In the reversed right row, right pixel base − k sits at index (w − 1 − base) + k.
-        let start = (w as i64 - 1 - base) as usize + k_lo;
-        let len = k_hi - k_lo;
-        for ch in 0..6 {
-            let (lv, llo, lhi) = (l.value[ch][x], l.low[ch][x], l.high[ch][x]);
-            let shift = if ch < 3 { 0 } else { 2 };
-            let rv = &r.value[ch][start..start + len];
-            let rlo = &r.low[ch][start..start + len];
-            let rhi = &r.high[ch][start..start + len];
-            let costs = cell[k_lo..k_hi].iter_mut().zip(rv).zip(rlo).zip(rhi);
-            // max(0, a − b) is a saturating difference on unsigned values.
-            let bt = |v: u16, lo: u16, hi: u16| {
-                let d1 = lv.saturating_sub(hi).max(lo.saturating_sub(lv));
-                let d2 = v.saturating_sub(lhi).max(llo.saturating_sub(v));
-                d1.min(d2) >> shift
+                if ch < 3 {
+                    filtered[x][ch]
+                } else {
+                    raw[x][ch - 3]
+                }
+            }));
+            low.resize(w, 0);
+            high.resize(w, 0);
+            // The half-samples towards both neighbours (a border pixel is its own neighbour); the
+            // neighbourhood is symmetric, so storage order does not matter.
+            let span = |a: u8, c: u8, b: u8| {
+                let half = |n: u8| ((c as u16 + n as u16) / 2) as u8;
+                let (a, b) = (half(a), half(b));
+                (c.min(a).min(b), c.max(a).max(b))
             };
-            // The first channel starts the sum, so the cell needs no clearing.
-            if ch == 0 {
-                for (((c, &v), &lo), &hi) in costs {
-                    *c = bt(v, lo, hi);
+            if w >= 2 {
+                let inner = value[..w - 2].iter().zip(&value[1..w - 1]).zip(&value[2..]);
+                let spans = low[1..w - 1].iter_mut().zip(high[1..w - 1].iter_mut());
+                for (((&a, &c), &b), (lo, hi)) in inner.zip(spans) {
+                    (*lo, *hi) = span(a, c, b);
                 }
-            } else {
-                for (((c, &v), &lo), &hi) in costs {
-                    *c += bt(v, lo, hi);
-                }
+            }
+            for i in [0, w - 1] {
+                let (a, b) = (value[i.saturating_sub(1)], value[(i + 1).min(w - 1)]);
+                (low[i], high[i]) = span(a, value[i], b);
             }
         }
     }
 }
 
-/// The per-pixel costs of row `y`, summed horizontally over the block, into `out` (`w·D` values).
+/// Per-row working memory of the cost: both rows' spans and a ring of the pixel costs of the block's columns.
+#[derive(Default)]
+struct RowScratch {
+    left: RowSpans,
+    right: RowSpans,
+    /// `block` cells of `D` pixel costs, and the column each holds.
+    ring: Vec<u16>,
+    ring_column: Vec<usize>,
+}
+
+/// One channel's Birchfield–Tomasi dissimilarity: the left pixel's value and half-sample range
+/// against a right pixel's. max(0, a − b) is a saturating difference on unsigned values.
 #[inline(always)]
-fn block_row(inputs: &CostInputs, y: usize, pixel: &mut [u16], out: &mut [u16]) {
-    let CostInputs { w, window, block, .. } = *inputs;
+fn bt((lv, llo, lhi): (u8, u8, u8), (v, lo, hi): (u8, u8, u8)) -> u8 {
+    let d1 = lv.saturating_sub(hi).max(lo.saturating_sub(lv));
+    let d2 = v.saturating_sub(lhi).max(llo.saturating_sub(v));
+    d1.min(d2)
+}
+
+/// A pixel's six channels (value, half-sample minimum, maximum) and, for the right image, the spans of
+/// the right pixels of consecutive disparities.
+type LeftChannels = [(u8, u8, u8); 6];
+type RightChannels<'a> = [[&'a [u8]; 3]; 6];
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::{LeftChannels, RightChannels};
+
+    /// Disparities per step: one 256-bit vector of bytes.
+    pub const STEP: usize = 32;
+
+    /// The costs of the first `steps · STEP` disparities into `cell`, 32 at a time over all six
+    /// channels. Two Sobel channels, and the three quartered raw ones, stay below 256 (4·63 and 189),
+    /// so bytes hold their sums; the third Sobel channel and the sums are widened to 16 bits.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn cost_steps(left: &LeftChannels, right: &RightChannels, cell: &mut [u16], steps: usize) {
+        let splat = |v: u8| _mm256_set1_epi8(v as i8);
+        let l: [[__m256i; 3]; 6] = std::array::from_fn(|ch| {
+            let (v, lo, hi) = left[ch];
+            [splat(v), splat(lo), splat(hi)]
+        });
+        let quarter_mask = splat(0x3f);
+        for step in 0..steps {
+            let i = step * STEP;
+            let channel = |ch: usize| {
+                let load = |s: &[u8]| {
+                    let lanes = &s[i..i + STEP];
+                    // SAFETY: `lanes` holds 32 bytes; unaligned loads are allowed.
+                    unsafe { _mm256_loadu_si256(lanes.as_ptr().cast()) }
+                };
+                let (v, lo, hi) = (load(right[ch][0]), load(right[ch][1]), load(right[ch][2]));
+                let [lv, llo, lhi] = l[ch];
+                let d1 = _mm256_max_epu8(_mm256_subs_epu8(lv, hi), _mm256_subs_epu8(lo, lv));
+                let d2 = _mm256_max_epu8(_mm256_subs_epu8(v, lhi), _mm256_subs_epu8(llo, v));
+                _mm256_min_epu8(d1, d2)
+            };
+            // Bytes ÷ 4: a 16-bit shift, then dropping the bits that crossed from the upper byte.
+            let quarter = |v: __m256i| _mm256_and_si256(_mm256_srli_epi16::<2>(v), quarter_mask);
+            let sobel = _mm256_adds_epu8(channel(0), channel(1));
+            let raw = _mm256_adds_epu8(
+                _mm256_adds_epu8(quarter(channel(3)), quarter(channel(4))),
+                quarter(channel(5)),
+            );
+            let third = channel(2);
+            let widen = |v: __m256i, upper: bool| {
+                let half = if upper {
+                    _mm256_extracti128_si256::<1>(v)
+                } else {
+                    _mm256_castsi256_si128(v)
+                };
+                _mm256_cvtepu8_epi16(half)
+            };
+            for (h, upper) in [false, true].into_iter().enumerate() {
+                let sum = _mm256_add_epi16(
+                    _mm256_add_epi16(widen(sobel, upper), widen(third, upper)),
+                    widen(raw, upper),
+                );
+                let out = &mut cell[i + h * 16..i + h * 16 + 16];
+                // SAFETY: `out` holds 16 u16 values; unaligned stores are allowed.
+                unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), sum) };
+            }
+        }
+    }
+}
+
+/// The per-pixel costs of left column `x` into `cell` (`D` values): the Sobel channels'
+/// dissimilarities plus a quarter of the raw ones', 32 disparities a step with AVX2, the rest one at a
+/// time.
+#[inline(always)]
+fn pixel_cell(inputs: &CostInputs, l: &RowSpans, r: &RowSpans, x: usize, cell: &mut [u16]) {
+    let CostInputs { w, window, cap, .. } = *inputs;
     let nd = window.num_disparities;
-    if block <= 1 {
-        pixel_row(inputs, y, out);
+    // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
+    let base = x as i64 - window.min_disparity as i64;
+    let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
+    let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
+    let outside = outside_cost(cap);
+    cell[..k_lo].fill(outside);
+    cell[k_hi..].fill(outside);
+    if k_lo == k_hi {
         return;
     }
-    pixel_row(inputs, y, pixel);
+    // In the reversed right row, right pixel base − k sits at index (w − 1 − base) + k.
+    let start = (w as i64 - 1 - base) as usize + k_lo;
+    let len = k_hi - k_lo;
+    let mut left: LeftChannels = [(0, 0, 0); 6];
+    let mut right: RightChannels = [[&[]; 3]; 6];
+    for ch in 0..6 {
+        left[ch] = (l.value[ch][x], l.low[ch][x], l.high[ch][x]);
+        let span = start..start + len;
+        right[ch] = [
+            &r.value[ch][span.clone()],
+            &r.low[ch][span.clone()],
+            &r.high[ch][span],
+        ];
+    }
+    let cell = &mut cell[k_lo..k_hi];
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if inputs.avx2 && len >= avx2::STEP {
+        let steps = len / avx2::STEP;
+        // SAFETY: `avx2` is set only when the CPU supports AVX2.
+        unsafe { avx2::cost_steps(&left, &right, cell, steps) };
+        // The disparities left over: one more step ending at the last one (the overlap is rewritten
+        // with the same values).
+        let last = len - avx2::STEP;
+        let tail: RightChannels = right.map(|spans| spans.map(|s| &s[last..]));
+        // SAFETY: as above.
+        unsafe { avx2::cost_steps(&left, &tail, &mut cell[last..], 1) };
+        done = len;
+    }
+    for (i, c) in cell.iter_mut().enumerate().skip(done) {
+        let mut sum = 0u16;
+        for ch in 0..6 {
+            let d = bt(left[ch], (right[ch][0][i], right[ch][1][i], right[ch][2][i]));
+            sum += if ch < 3 { d } else { d >> 2 } as u16;
+        }
+        *c = sum;
+    }
+}
+
+/// The per-pixel costs of row `y`, summed horizontally over the block, into `out` (`w·D` values):
+/// each column's pixel costs are made once into a ring of a block of columns.
+#[inline(always)]
+fn block_row(inputs: &CostInputs, y: usize, scratch: &mut RowScratch, out: &mut [u16]) {
+    let CostInputs { w, window, .. } = *inputs;
+    let nd = window.num_disparities;
+    let block = inputs.block.max(1);
+    let row = y * w..(y + 1) * w;
+    let RowScratch {
+        left,
+        right,
+        ring,
+        ring_column,
+    } = scratch;
+    left.fill(&inputs.left[row.clone()], &inputs.left_raw[row.clone()], false);
+    right.fill(&inputs.right[row.clone()], &inputs.right_raw[row], true);
+    if block == 1 {
+        for (x, cell) in out.chunks_exact_mut(nd).enumerate() {
+            pixel_cell(inputs, left, right, x, cell);
+        }
+        return;
+    }
+    ring.resize(block * nd, 0);
+    ring_column.clear();
+    ring_column.resize(block, usize::MAX);
     let half = (block / 2) as i64;
-    for x in 0..w {
-        let sources: Vec<&[u16]> = (-half..=half)
-            .map(|dx| {
-                let xs = (x as i64 + dx).clamp(0, w as i64 - 1) as usize;
-                &pixel[xs * nd..(xs + 1) * nd]
-            })
-            .collect();
-        sum_into(&sources, &mut out[x * nd..(x + 1) * nd]);
+    for (x, cell) in out.chunks_exact_mut(nd).enumerate() {
+        // The block's columns are ≤ block consecutive ones, so column mod block is a free slot.
+        let columns = (-half..=half).map(|dx| (x as i64 + dx).clamp(0, w as i64 - 1) as usize);
+        for column in columns.clone() {
+            let slot = column % block;
+            if ring_column[slot] != column {
+                pixel_cell(inputs, left, right, column, &mut ring[slot * nd..(slot + 1) * nd]);
+                ring_column[slot] = column;
+            }
+        }
+        let mut sources = columns.map(|c| &ring[(c % block) * nd..(c % block + 1) * nd]);
+        let (a, b) = (
+            sources.next().expect("block ≥ 3"),
+            sources.next().expect("block ≥ 3"),
+        );
+        for ((o, a), b) in cell.iter_mut().zip(a).zip(b) {
+            *o = a + b;
+        }
+        for src in sources {
+            for (o, s) in cell.iter_mut().zip(src) {
+                *o += *s;
+            }
+        }
     }
 }
 
@@ -172,11 +309,23 @@ pub struct CostInputs<'a> {
     pub window: Window,
     pub block: usize,
     pub cap: i32,
+    /// Whether the CPU has AVX2 (`CostInputs::has_avx2`), for the byte-wide cost kernel.
+    pub avx2: bool,
+}
+
+impl CostInputs<'_> {
+    /// Whether the running CPU has AVX2.
+    pub fn has_avx2() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        false
+    }
 }
 
 crate::simd::multiversion! {
-    fn block_row_fast(inputs: &CostInputs, y: usize, pixel: &mut [u16], out: &mut [u16]) {
-        block_row(inputs, y, pixel, out)
+    fn block_row_fast(inputs: &CostInputs, y: usize, scratch: &mut RowScratch, out: &mut [u16]) {
+        block_row(inputs, y, scratch, out)
     }
 }
 
@@ -196,7 +345,7 @@ pub struct CostStream<'a> {
     inputs: &'a CostInputs<'a>,
     /// Horizontally summed rows and the row each holds (`usize::MAX`: none yet).
     ring: Vec<(usize, Vec<u16>)>,
-    pixel: Vec<u16>,
+    scratch: RowScratch,
 }
 
 impl<'a> CostStream<'a> {
@@ -207,7 +356,7 @@ impl<'a> CostStream<'a> {
             ring: (0..inputs.block.max(1))
                 .map(|_| (usize::MAX, vec![0u16; stride]))
                 .collect(),
-            pixel: vec![0u16; stride],
+            scratch: RowScratch::default(),
         }
     }
 
@@ -231,7 +380,7 @@ impl<'a> CostStream<'a> {
                 .iter_mut()
                 .find(|(row, _)| !needed.contains(row))
                 .expect("the ring holds a block of rows");
-            block_row_fast(self.inputs, ys, &mut self.pixel, &mut slot.1);
+            block_row_fast(self.inputs, ys, &mut self.scratch, &mut slot.1);
             slot.0 = ys;
         }
         let sources: Vec<&[u16]> = needed
@@ -264,7 +413,7 @@ mod tests {
         let right = RgbImage::from_fn(w as u32, h as u32, |x, _| {
             image::Rgb([texture(x as usize + 6); 3])
         });
-        let (pl, pr) = (prefilter(&left, 127), prefilter(&right, 127));
+        let (pl, pr) = (prefilter(&left, 63), prefilter(&right, 63));
         let window = Window {
             min_disparity: 0,
             num_disparities: 8,
@@ -279,7 +428,8 @@ mod tests {
             h,
             window,
             block: 3,
-            cap: 127,
+            cap: 63,
+            avx2: CostInputs::has_avx2(),
         };
         let mut volume = vec![0u16; w * h * 8];
         let mut stream = CostStream::new(&inputs);
@@ -298,8 +448,81 @@ mod tests {
         }
         assert_eq!(
             at(1, 5),
-            9 * outside_cost(127),
+            9 * outside_cost(63),
             "right pixels outside the image, over the 3×3 block"
         );
+    }
+
+    /// The whole cost volume of a pair through the stream, with or without the AVX2 kernel.
+    fn volume(
+        left: &RgbImage,
+        right: &RgbImage,
+        window: Window,
+        cap: i32,
+        block: usize,
+        avx2: bool,
+    ) -> Vec<u16> {
+        let (w, h) = (left.width() as usize, left.height() as usize);
+        let (pl, pr, rl, rr) = (prefilter(left, cap), prefilter(right, cap), raw(left), raw(right));
+        let inputs = CostInputs {
+            left: &pl,
+            right: &pr,
+            left_raw: &rl,
+            right_raw: &rr,
+            w,
+            h,
+            window,
+            block,
+            cap,
+            avx2,
+        };
+        let stride = w * window.num_disparities;
+        let mut out = vec![0u16; h * stride];
+        let mut stream = CostStream::new(&inputs);
+        for (y, row) in out.chunks_exact_mut(stride).enumerate() {
+            stream.row(y, row);
+        }
+        out
+    }
+
+    #[test]
+    fn the_vector_kernel_computes_what_the_scalar_one_does() {
+        if !CostInputs::has_avx2() {
+            eprintln!("no AVX2 on this CPU: only the scalar kernel runs");
+            return;
+        }
+        // Noise over the full byte range (saturation at 0 and 255, the largest raw sums) and the
+        // largest cap (the largest Sobel sums), with windows whose sizes leave a scalar tail.
+        let mut state = 99u64;
+        let mut noise = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            match (state >> 33) % 4 {
+                0 => 0,
+                1 => 255,
+                _ => (state >> 41) as u8,
+            }
+        };
+        let (w, h) = (97u32, 5u32);
+        let left = RgbImage::from_fn(w, h, |_, _| image::Rgb([noise(), noise(), noise()]));
+        let right = RgbImage::from_fn(w, h, |_, _| image::Rgb([noise(), noise(), noise()]));
+        for (min_disparity, num_disparities, cap, block) in
+            [(0, 64, 63, 3), (-7, 45, 15, 1), (20, 33, 1, 5), (3, 96, 40, 3)]
+        {
+            let window = Window {
+                min_disparity,
+                num_disparities,
+            };
+            let vector = volume(&left, &right, window, cap, block, true);
+            let scalar = volume(&left, &right, window, cap, block, false);
+            assert_eq!(vector.len(), (w * h) as usize * num_disparities);
+            let first_diff = vector.iter().zip(&scalar).position(|(a, b)| a != b);
+            assert_eq!(first_diff, None, "window {window:?}, cap {cap}, block {block}");
+            assert!(
+                vector.iter().any(|&c| c > 255),
+                "sums beyond a byte are exercised"
+            );
+        }
     }
 }

@@ -42,6 +42,8 @@ pub enum StereoError {
     BlockSize(usize),
     #[error("BM block_size {block_size} with pre_filter_cap {pre_filter_cap}: block sums would overflow 16 bits (block² · 2 · cap must stay below 65536)")]
     BlockTooLarge { block_size: usize, pre_filter_cap: i32 },
+    #[error("pre_filter_cap must be in 1..=63 (OpenCV's range), got {0}")]
+    PreFilterCap(i32),
     #[error("SGM aggregates over 3, 4, 5 or 8 paths, not {0}")]
     Paths(u8),
 }

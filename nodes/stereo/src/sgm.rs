@@ -497,7 +497,11 @@ pub fn compute(
     params: &SgmParams,
 ) -> Result<DisparityMap, StereoError> {
     let (w, h, _) = crate::check_inputs(left, right, window, params.block_size)?;
+    // 0 or less: the smallest cap, as OpenCV clamps it.
     let cap = params.pre_filter_cap.max(1);
+    if cap > 63 {
+        return Err(StereoError::PreFilterCap(cap));
+    }
     let (pl, pr) = (prefilter(left, cap), prefilter(right, cap));
     let (rl, rr) = (raw(left), raw(right));
     let inputs = CostInputs {
@@ -510,6 +514,7 @@ pub fn compute(
         window,
         block: params.block_size,
         cap,
+        avx2: CostInputs::has_avx2(),
     };
     let mut data = vec![f32::NAN; w * h];
     aggregate(&inputs, params, |y, total| {
