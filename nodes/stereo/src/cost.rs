@@ -3,26 +3,30 @@
 //! intensities; the per-pixel costs are summed over a square block.
 
 use image::RgbImage;
+use rayon::prelude::*;
 
 use crate::Window;
 
-/// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders.
+/// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders;
+/// rows in parallel on the current rayon pool.
 pub fn prefilter(image: &RgbImage, cap: i32) -> Vec<[u8; 3]> {
     let (w, h) = (image.width() as usize, image.height() as usize);
     let raw = image.as_raw();
-    let px = |x: usize, y: usize, c: usize| raw[(y * w + x) * 3 + c] as i32;
     let mut out = vec![[0u8; 3]; w * h];
-    for y in 0..h {
-        let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        for x in 0..w {
+    out.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, out)| {
+        let row = |y: usize| &raw[y * w * 3..(y + 1) * w * 3];
+        let (above, at, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+        for (x, v) in out.iter_mut().enumerate() {
             let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            for (c, v) in out[y * w + x].iter_mut().enumerate() {
-                let sobel = (px(xp, ym, c) + 2 * px(xp, y, c) + px(xp, yp, c))
-                    - (px(xm, ym, c) + 2 * px(xm, y, c) + px(xm, yp, c));
-                *v = (sobel.clamp(-cap, cap) + cap) as u8;
+            for (c, v) in v.iter_mut().enumerate() {
+                let column = |x: usize| {
+                    let i = x * 3 + c;
+                    above[i] as i32 + 2 * at[i] as i32 + below[i] as i32
+                };
+                *v = ((column(xp) - column(xm)).clamp(-cap, cap) + cap) as u8;
             }
         }
-    }
+    });
     out
 }
 
@@ -216,10 +220,16 @@ fn pixel_cell(inputs: &CostInputs, l: &RowSpans, r: &RowSpans, x: usize, cell: &
         unsafe { avx2::cost_steps(&left, &right, cell, steps) };
         // The disparities left over: one more step ending at the last one (the overlap is rewritten
         // with the same values).
-        let last = len - avx2::STEP;
-        let tail: RightChannels = right.map(|spans| spans.map(|s| &s[last..]));
-        // SAFETY: as above.
-        unsafe { avx2::cost_steps(&left, &tail, &mut cell[last..], 1) };
+        if !len.is_multiple_of(avx2::STEP) {
+            let last = len - avx2::STEP;
+            for spans in right.iter_mut() {
+                for s in spans.iter_mut() {
+                    *s = &s[last..];
+                }
+            }
+            // SAFETY: as above.
+            unsafe { avx2::cost_steps(&left, &right, &mut cell[last..], 1) };
+        }
         done = len;
     }
     for (i, c) in cell.iter_mut().enumerate().skip(done) {

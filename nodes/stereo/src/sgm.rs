@@ -107,7 +107,8 @@ fn start_cell(nd: usize) -> Vec<u16> {
 
 /// One pixel of `N` paths: for each path j, L_j(d) = C(d) + min(L'_j(d), L'_j(d±1) + P1, min L'_j + P2)
 /// − min L'_j from its predecessor's padded cell `prev[j]` and minimum `prev_least[j]`, written into the
-/// padded cell `out[j]`; `total(d)` becomes `base(d)` plus the N new costs. Returns the new minima. One loop over the disparities for all paths, on 16-bit lanes.
+/// padded cell `out[j]`; `total(d)` becomes `base(d)` plus the N new costs. Returns the new minima.
+/// One loop over the disparities for all paths, on 16-bit lanes.
 #[inline(always)]
 fn update<const N: usize>(
     cost: &[u16],
@@ -119,43 +120,41 @@ fn update<const N: usize>(
     (p1, p2): (u16, u16),
 ) -> [u16; N] {
     let nd = cost.len();
-    let lo: [&[u16]; N] = std::array::from_fn(|j| &prev[j][..nd]);
-    let mid: [&[u16]; N] = std::array::from_fn(|j| &prev[j][1..nd + 1]);
-    let hi: [&[u16]; N] = std::array::from_fn(|j| &prev[j][2..nd + 2]);
     let jump: [u16; N] = std::array::from_fn(|j| prev_least[j].saturating_add(p2));
-    let out: [&mut [u16]; N] = out.map(|o| &mut o[1..nd + 1]);
-    let (base, total) = (&base[..nd], &mut total[..nd]);
     // Whole vectors first, then the disparities left over one at a time, by the same formula.
     let vectors = nd / LANES * LANES;
     let mut least_lanes = [U16s::splat(u16::MAX); N];
+    let p1_lanes = U16s::splat(p1);
     for k in (0..vectors).step_by(LANES) {
         let c = U16s::load(&cost[k..]);
         let mut sum = U16s::load(&base[k..]);
         for j in 0..N {
-            let p1 = U16s::splat(p1);
-            let best = U16s::load(&mid[j][k..])
-                .min(U16s::load(&lo[j][k..]).saturating_add(p1))
-                .min(U16s::load(&hi[j][k..]).saturating_add(p1))
+            let (lo, mid, hi) = (
+                U16s::load(&prev[j][k..]),
+                U16s::load(&prev[j][k + 1..]),
+                U16s::load(&prev[j][k + 2..]),
+            );
+            // min(lo + P1, hi + P1) = min(lo, hi) + P1, saturating.
+            let best = mid
+                .min(lo.min(hi).saturating_add(p1_lanes))
                 .min(U16s::splat(jump[j]));
             // best ≥ min L', so the difference never underflows.
             let v = c.saturating_add(best.wrapping_sub(U16s::splat(prev_least[j])));
-            v.store(&mut out[j][k..]);
+            v.store(&mut out[j][k + 1..]);
             least_lanes[j] = least_lanes[j].min(v);
             sum = sum.saturating_add(v);
         }
         sum.store(&mut total[k..]);
     }
-    let mut least = least_lanes.map(U16s::reduce_min);
+    let mut least: [u16; N] = std::array::from_fn(|j| least_lanes[j].reduce_min());
     for k in vectors..nd {
         let c = cost[k];
         let mut sum = base[k];
         for j in 0..N {
-            let best = mid[j][k]
-                .min(lo[j][k].saturating_add(p1))
-                .min(hi[j][k].saturating_add(p1))
-                .min(jump[j]);
+            let (lo, mid, hi) = (prev[j][k], prev[j][k + 1], prev[j][k + 2]);
+            let best = mid.min(lo.min(hi).saturating_add(p1)).min(jump[j]);
             let v = c.saturating_add(best - prev_least[j]);
-            out[j][k] = v;
+            out[j][k + 1] = v;
             least[j] = least[j].min(v);
             sum = sum.saturating_add(v);
         }
@@ -164,96 +163,179 @@ fn update<const N: usize>(
     least
 }
 
-crate::simd::multiversion! {
-    /// The two in-row paths of one row of costs: left to right into `scratch`, then right to left
-    /// added into `out`.
-    fn horizontal_paths(cost: &[u16], nd: usize, penalties: (u16, u16), scratch: &mut [u16], out: &mut [u16]) {
-        let w = cost.len() / nd;
-        let zeros = vec![0u16; nd];
-        let start = start_cell(nd);
-        let (mut prev, mut cur) = (start_cell(nd), start_cell(nd));
-        let mut least = 0u16;
-        for x in 0..w {
-            let from = if x == 0 { &start } else { &prev };
-            let (c, t) = (&cost[x * nd..(x + 1) * nd], &mut scratch[x * nd..(x + 1) * nd]);
-            least = update::<1>(c, [from], [least], [&mut cur], &zeros, t, penalties)[0];
-            std::mem::swap(&mut prev, &mut cur);
-        }
-        for x in (0..w).rev() {
-            let from = if x + 1 == w { &start } else { &prev };
-            let c = &cost[x * nd..(x + 1) * nd];
-            let (b, t) = (&scratch[x * nd..(x + 1) * nd], &mut out[x * nd..(x + 1) * nd]);
-            least = update::<1>(c, [from], [if x + 1 == w { 0 } else { least }], [&mut cur], b, t, penalties)[0];
-            std::mem::swap(&mut prev, &mut cur);
+/// Where a row's summed path costs go: into the buffer a later pass adds to, or straight to the
+/// winner-take-all.
+enum Sink<'a> {
+    Sums(&'a mut [u16]),
+    Winners(&'a mut RowWinners),
+}
+
+impl Sink<'_> {
+    /// Takes pixel `x`'s summed costs.
+    #[inline(always)]
+    fn take(&mut self, x: usize, total: &[u16], params: &SgmParams) {
+        let nd = total.len();
+        match self {
+            Sink::Sums(out) => out[x * nd..(x + 1) * nd].copy_from_slice(total),
+            Sink::Winners(winners) => winners.take(x, total, params),
         }
     }
 }
 
-/// The paths that come from the previous row, for one row: `offsets[j]` is where path j's predecessor
-/// sits (x − 1, x or x + 1 on the previous row); `first` starts every path at its cost. `total` becomes
-/// `base` plus the N paths.
+/// One row of one pass: the paths from the previous row (`prev` → `cur`, predecessor offsets
+/// `offsets`) and, when `horizontal`, the two in-row ones, added to `base` (the first pass's sums, in
+/// two-pass modes) and handed to `sink`. As OpenCV: a left-to-right sweep advances the left-to-right
+/// path with the vertical ones into `sums`, then a right-to-left sweep adds the last path and hands
+/// each pixel over while its costs are in cache. `N` counts the paths of the first sweep.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn vertical_row<const N: usize>(
+fn row_paths<const N: usize>(
     cost: &[u16],
-    nd: usize,
-    offsets: &[i64],
-    prev: &[PathRow; N],
-    cur: &mut [PathRow; N],
+    rows: &mut RowBuffers,
+    vertical: &mut VerticalPaths,
+    horizontal: bool,
     first: bool,
-    base: &[u16],
-    total: &mut [u16],
-    penalties: (u16, u16),
+    base: Option<&[u16]>,
+    sink: &mut Sink,
+    params: &SgmParams,
 ) {
+    let nd = rows.total.len();
     let w = cost.len() / nd;
     let cell = nd + 2;
-    let start = start_cell(nd);
+    let in_row = horizontal as usize;
+    let penalties = (params.p1, params.p2);
+    let RowBuffers {
+        start,
+        zeros,
+        sums,
+        total,
+        path,
+        next,
+    } = rows;
+    let (prev, cur, offsets) = (&vertical.prev, &mut vertical.cur, vertical.offsets);
+    let mut least_in_row = 0u16;
     for x in 0..w {
+        // Path j's predecessor: x − 1 on this row for the in-row path, else on the previous row.
         let from: [Option<usize>; N] = std::array::from_fn(|j| {
-            let f = x as i64 + offsets[j];
-            (!first && (0..w as i64).contains(&f)).then_some(f as usize)
+            if j < in_row {
+                (x > 0).then(|| x - 1)
+            } else {
+                let f = x as i64 + offsets[j - in_row];
+                (!first && (0..w as i64).contains(&f)).then_some(f as usize)
+            }
         });
         let prev_cells: [&[u16]; N] = std::array::from_fn(|j| match from[j] {
-            Some(f) => &prev[j].values[f * cell..(f + 1) * cell],
-            None => &start,
+            Some(_) if j < in_row => path.as_slice(),
+            Some(f) => &prev[j - in_row].values[f * cell..(f + 1) * cell],
+            None => start.as_slice(),
         });
-        let prev_least: [u16; N] = std::array::from_fn(|j| from[j].map_or(0, |f| prev[j].least[f]));
-        let out = cur.each_mut().map(|r| &mut r.values[x * cell..(x + 1) * cell]);
+        let prev_least: [u16; N] = std::array::from_fn(|j| match from[j] {
+            Some(_) if j < in_row => least_in_row,
+            Some(f) => prev[j - in_row].least[f],
+            None => 0,
+        });
+        let mut next_in_row = Some(next.as_mut_slice());
+        let mut cur_cells = cur.iter_mut().map(|r| &mut r.values[x * cell..(x + 1) * cell]);
+        let out: [&mut [u16]; N] = std::array::from_fn(|j| {
+            if j < in_row {
+                next_in_row.take().expect("one in-row path")
+            } else {
+                cur_cells.next().expect("a row per vertical path")
+            }
+        });
+        let span = x * nd..(x + 1) * nd;
+        let base = base.map_or(zeros.as_slice(), |b| &b[span.clone()]);
         let least = update::<N>(
-            &cost[x * nd..(x + 1) * nd],
+            &cost[span.clone()],
             prev_cells,
             prev_least,
             out,
-            &base[x * nd..(x + 1) * nd],
-            &mut total[x * nd..(x + 1) * nd],
+            base,
+            &mut sums[span],
             penalties,
         );
-        for (r, l) in cur.iter_mut().zip(least) {
-            r.least[x] = l;
+        for (j, l) in least.into_iter().enumerate() {
+            if j < in_row {
+                least_in_row = l;
+            } else {
+                cur[j - in_row].least[x] = l;
+            }
+        }
+        if horizontal {
+            std::mem::swap(path, next);
+        }
+    }
+    std::mem::swap(&mut vertical.prev, &mut vertical.cur);
+    if !horizontal {
+        for (x, s) in sums.chunks_exact(nd).enumerate() {
+            sink.take(x, s, params);
+        }
+        return;
+    }
+    for x in (0..w).rev() {
+        let (from, from_least) = if x + 1 == w {
+            (start.as_slice(), 0)
+        } else {
+            (path.as_slice(), least_in_row)
+        };
+        let span = x * nd..(x + 1) * nd;
+        least_in_row = update::<1>(
+            &cost[span.clone()],
+            [from],
+            [from_least],
+            [next],
+            &sums[span],
+            total,
+            penalties,
+        )[0];
+        std::mem::swap(path, next);
+        sink.take(x, total, params);
+    }
+}
+
+/// A row's working buffers: the cell of a path that has not started, zeros (no base), the first
+/// sweep's sums (`w·D`), one pixel's total, and the in-row path's current and next cells.
+struct RowBuffers {
+    start: Vec<u16>,
+    zeros: Vec<u16>,
+    sums: Vec<u16>,
+    total: Vec<u16>,
+    path: Vec<u16>,
+    next: Vec<u16>,
+}
+
+impl RowBuffers {
+    fn new(w: usize, nd: usize) -> Self {
+        RowBuffers {
+            start: start_cell(nd),
+            zeros: vec![0; nd],
+            sums: vec![0; w * nd],
+            total: vec![0; nd],
+            path: start_cell(nd),
+            next: start_cell(nd),
         }
     }
 }
 
-/// Sweeps the rows in `order`, advancing the paths from the previous row (`pass.offsets`) over a row of
-/// costs and adding them to `base` into `total`.
+macro_rules! row_paths_for {
+    ($($name:ident = $n:literal),*) => {$(
+        crate::simd::multiversion! {
+            #[allow(clippy::too_many_arguments)]
+            fn $name(cost: &[u16], rows: &mut RowBuffers, vertical: &mut VerticalPaths, horizontal: bool, first: bool, base: Option<&[u16]>, sink: &mut Sink, params: &SgmParams) {
+                row_paths::<$n>(cost, rows, vertical, horizontal, first, base, sink, params)
+            }
+        }
+    )*};
+}
+
+row_paths_for!(row_paths_1 = 1, row_paths_2 = 2, row_paths_3 = 3, row_paths_4 = 4);
+
+/// The paths that come from the previous row, for a whole row: their current and previous rows of
+/// padded cells, and the x offset of each path's predecessor (−1, 0 or 1).
 struct VerticalPaths {
     prev: Vec<PathRow>,
     cur: Vec<PathRow>,
     offsets: &'static [i64],
-}
-
-crate::simd::multiversion! {
-    #[allow(clippy::too_many_arguments)]
-    fn vertical_row_1(cost: &[u16], nd: usize, offsets: &[i64], prev: &[PathRow; 1], cur: &mut [PathRow; 1], first: bool, base: &[u16], total: &mut [u16], penalties: (u16, u16)) {
-        vertical_row::<1>(cost, nd, offsets, prev, cur, first, base, total, penalties)
-    }
-}
-
-crate::simd::multiversion! {
-    #[allow(clippy::too_many_arguments)]
-    fn vertical_row_3(cost: &[u16], nd: usize, offsets: &[i64], prev: &[PathRow; 3], cur: &mut [PathRow; 3], first: bool, base: &[u16], total: &mut [u16], penalties: (u16, u16)) {
-        vertical_row::<3>(cost, nd, offsets, prev, cur, first, base, total, penalties)
-    }
 }
 
 impl VerticalPaths {
@@ -265,32 +347,26 @@ impl VerticalPaths {
             offsets,
         }
     }
+}
 
-    /// Advances every path by one row; `first` starts them.
-    fn advance(
-        &mut self,
-        cost: &[u16],
-        nd: usize,
-        first: bool,
-        base: &[u16],
-        total: &mut [u16],
-        penalties: (u16, u16),
-    ) {
-        let offsets = self.offsets;
-        match (
-            self.prev.as_slice().try_into(),
-            self.cur.as_mut_slice().try_into(),
-        ) {
-            (Ok(prev), Ok(cur)) => {
-                vertical_row_1(cost, nd, offsets, prev, cur, first, base, total, penalties)
-            }
-            _ => {
-                let prev: &[PathRow; 3] = self.prev.as_slice().try_into().expect("1 or 3 paths");
-                let cur: &mut [PathRow; 3] = self.cur.as_mut_slice().try_into().expect("1 or 3 paths");
-                vertical_row_3(cost, nd, offsets, prev, cur, first, base, total, penalties)
-            }
-        }
-        std::mem::swap(&mut self.prev, &mut self.cur);
+/// Advances every path of a pass by one row and hands the sums on (see `row_paths`).
+#[allow(clippy::too_many_arguments)]
+fn advance(
+    cost: &[u16],
+    rows: &mut RowBuffers,
+    vertical: &mut VerticalPaths,
+    horizontal: bool,
+    first: bool,
+    base: Option<&[u16]>,
+    sink: &mut Sink,
+    params: &SgmParams,
+) {
+    match vertical.offsets.len() + horizontal as usize {
+        1 => row_paths_1(cost, rows, vertical, horizontal, first, base, sink, params),
+        2 => row_paths_2(cost, rows, vertical, horizontal, first, base, sink, params),
+        3 => row_paths_3(cost, rows, vertical, horizontal, first, base, sink, params),
+        4 => row_paths_4(cost, rows, vertical, horizontal, first, base, sink, params),
+        n => unreachable!("{n} paths in one sweep: passes have 1 or 3 vertical paths"),
     }
 }
 
@@ -327,7 +403,7 @@ impl Paths {
 }
 
 /// Rows per pipeline step: the costs of the next rows are made while these are aggregated.
-const BATCH_ROWS: usize = 2;
+const BATCH_ROWS: usize = 1;
 
 /// Rows on their way through a pass, with their costs.
 struct Batch {
@@ -352,27 +428,25 @@ impl Batch {
     }
 }
 
-/// Aggregates all paths, calling `finish(y, total_row)` for each row once its total is complete. The
-/// costs of the next rows are made on another worker while a row is aggregated (the two halves of the
-/// work are about equal, so two threads take about half the time of one). Two-pass modes keep
-/// the first pass's sums (`w·h·D` u16), the only full-size buffer.
-fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &[u16]) + Send) {
+/// Aggregates all paths and picks each pixel's winner, calling `finish(y, winners)` for each row once
+/// its winners are known. The costs of the next rows are made on another worker while a row is
+/// aggregated (the two halves of the work are about equal, so two threads take about half the time of
+/// one). Two-pass modes keep the first pass's sums (`w·h·D` u16), the only full-size buffer.
+fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &mut RowWinners) + Send) {
     let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
     let stride = w * nd;
-    let penalties = (p.p1, p.p2);
     let passes = p.paths.passes();
     let mut first_sums = if passes.len() > 1 {
         vec![0u16; h * stride]
     } else {
         Vec::new()
     };
-    // One row each: the path totals, the in-row paths, and the left-to-right path on its own.
-    let (mut total, mut horizontal, mut scratch) =
-        (vec![0u16; stride], vec![0u16; stride], vec![0u16; stride]);
+    let mut rows = RowBuffers::new(w, nd);
+    let mut winners = RowWinners::new(w, inputs.window);
     let (mut ready, mut spare) = (Batch::new(stride), Batch::new(stride));
     for (pass_index, pass) in passes.iter().enumerate() {
         let last = pass_index + 1 == passes.len();
-        let mut paths = VerticalPaths::new(w, nd, pass.offsets);
+        let mut vertical = VerticalPaths::new(w, nd, pass.offsets);
         let mut stream = CostStream::new(inputs);
         let order: Vec<usize> = if pass.downwards {
             (0..h).collect()
@@ -384,8 +458,8 @@ fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &
         for b in 0..batches.len() {
             rayon::join(
                 || {
-                    if let Some(rows) = batches.get(b + 1) {
-                        spare.prepare(&mut stream, rows);
+                    if let Some(next) = batches.get(b + 1) {
+                        spare.prepare(&mut stream, next);
                     }
                 },
                 || {
@@ -393,19 +467,16 @@ fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &
                         let cost = &ready.cost[i * stride..(i + 1) * stride];
                         let first = y == order[0];
                         let row = y * stride..(y + 1) * stride;
-                        if pass.horizontal {
-                            horizontal_paths(cost, nd, penalties, &mut scratch, &mut horizontal);
-                        }
+                        let h_paths = pass.horizontal;
                         if last {
-                            let base = if pass.horizontal {
-                                &horizontal
-                            } else {
-                                &first_sums[row]
-                            };
-                            paths.advance(cost, nd, first, base, &mut total, penalties);
-                            finish(y, &total);
+                            let base = (pass_index > 0).then(|| &first_sums[row]);
+                            winners.clear();
+                            let mut sink = Sink::Winners(&mut winners);
+                            advance(cost, &mut rows, &mut vertical, h_paths, first, base, &mut sink, p);
+                            finish(y, &mut winners);
                         } else {
-                            paths.advance(cost, nd, first, &horizontal, &mut first_sums[row], penalties);
+                            let mut sink = Sink::Sums(&mut first_sums[row]);
+                            advance(cost, &mut rows, &mut vertical, h_paths, first, None, &mut sink, p);
                         }
                     }
                 },
@@ -416,72 +487,142 @@ fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &
 }
 
 /// The winner of one pixel's aggregated costs: its index and cost, or `None` when another disparity
-/// (not a neighbour) comes within the uniqueness ratio.
+/// (not a neighbour) comes within the uniqueness ratio. One vector pass finds the least cost and its
+/// first index, a second the least of the others.
 #[inline(always)]
 fn winner(s: &[u16], uniqueness_ratio: u32) -> Option<(usize, u16)> {
-    let best = min_of(s);
-    let k = s.iter().position(|&v| v == best).unwrap_or(0);
+    let nd = s.len();
+    let vectors = nd / LANES * LANES;
+    let (mut least, mut at) = (U16s::splat(u16::MAX), U16s::splat(0));
+    let lane = U16s(std::array::from_fn(|i| i as u16));
+    for k in (0..vectors).step_by(LANES) {
+        let v = U16s::load(&s[k..]);
+        // Strictly less: each lane keeps the first index of its minimum.
+        at = v.where_less(least, lane.wrapping_add(U16s::splat(k as u16)), at);
+        least = least.min(v);
+    }
+    // The least lane, and the first index among the lanes that hold it.
+    let (mut best, mut k) = (u16::MAX, 0usize);
+    if vectors > 0 {
+        best = least.reduce_min();
+        k = U16s(std::array::from_fn(|i| {
+            if least.0[i] == best {
+                at.0[i]
+            } else {
+                u16::MAX
+            }
+        }))
+        .reduce_min() as usize;
+    }
+    for (i, &v) in s.iter().enumerate().skip(vectors) {
+        if v < best || (vectors == 0 && i == 0) {
+            (best, k) = (v, i);
+        }
+    }
     let others = min_of(&s[..k.saturating_sub(1)]).min(min_of(s.get(k + 2..).unwrap_or(&[])));
     let factor = 100 - uniqueness_ratio.min(100);
     (others as u32 * factor >= best as u32 * 100).then_some((k, best))
 }
 
-crate::simd::multiversion! {
-    /// Winner-take-all with sub-pixel refinement and the left-right check over one row of totals.
-    fn select_row(total: &[u16], window: Window, p: &SgmParams, out: &mut [f32]) {
-        let nd = window.num_disparities;
-        let w = out.len();
-        let min_d = window.min_disparity as f32;
-        // As OpenCV: only columns where every disparity of the window has a right pixel are matched
-        // (nearer ones would pick among the few disparities left, usually wrongly).
-        let first = ((window.min_disparity as i64 + nd as i64).max(0) as usize).min(w);
-        out.fill(f32::NAN);
-        let (mut right_cost, mut right_k) = (vec![u16::MAX; w], vec![-1i64; w]);
-        // The winner in OpenCV's 1/16 px fixed point, for the left-right check to round as it does.
-        let mut fixed = vec![0i64; w];
-        for x in first..w {
-            let s = &total[x * nd..(x + 1) * nd];
-            let Some((k, best)) = winner(s, p.uniqueness_ratio) else {
-                continue;
-            };
-            // The right image's disparity: the left winner of least cost landing on each right pixel (on a
-            // tie the rightmost, as OpenCV, which walks the row right to left).
-            let xr = x as i64 - (window.min_disparity as i64 + k as i64);
-            if (0..w as i64).contains(&xr) && best <= right_cost[xr as usize] {
-                right_cost[xr as usize] = best;
-                right_k[xr as usize] = k as i64;
-            }
-            let mut d = min_d + k as f32;
-            fixed[x] = (window.min_disparity as i64 + k as i64) * 16;
-            if k > 0 && k + 1 < nd {
-                let (a, b, c) = (s[k - 1] as f32, best as f32, s[k + 1] as f32);
-                let denom = a + c - 2.0 * b;
-                if denom > 0.0 {
-                    d += (a - c) / (2.0 * denom);
-                }
-                let (a, c, denom) = (a as i64, c as i64, (denom as i64).max(1));
-                fixed[x] += ((a - c) * 16 + denom) / (denom * 2);
-            }
-            out[x] = d;
+/// One row's winner-take-all: per pixel the winning disparity index (−1: none), its cost, and the
+/// sub-pixel disparity in pixels and in OpenCV's 1/16 px (for the left-right check to round as it does).
+struct RowWinners {
+    window: Window,
+    /// As OpenCV: only columns where every disparity of the window has a right pixel are matched
+    /// (nearer ones would pick among the few disparities left, usually wrongly).
+    first: usize,
+    index: Vec<i64>,
+    cost: Vec<u16>,
+    disparity: Vec<f32>,
+    fixed: Vec<i64>,
+    /// The right image's winners, for the left-right check.
+    right_cost: Vec<u16>,
+    right_index: Vec<i64>,
+}
+
+impl RowWinners {
+    fn new(w: usize, window: Window) -> Self {
+        let first = ((window.min_disparity as i64 + window.num_disparities as i64).max(0) as usize).min(w);
+        RowWinners {
+            window,
+            first,
+            index: vec![-1; w],
+            cost: vec![0; w],
+            disparity: vec![f32::NAN; w],
+            fixed: vec![0; w],
+            right_cost: vec![u16::MAX; w],
+            right_index: vec![-1; w],
         }
-        if p.disp12_max_diff >= 0 {
-            // Left-right check with the 1/16-px disparity rounded down and up (OpenCV's rule): the
-            // pixel is dropped only if the right image disagrees with both.
-            let max_diff = p.disp12_max_diff as i64;
-            for (x, slot) in out.iter_mut().enumerate().skip(first) {
-                let d = *slot;
-                if !d.is_finite() {
-                    continue;
-                }
-                let disagrees = |di: i64| {
-                    let xr = x as i64 - di;
-                    (0..w as i64).contains(&xr)
-                        && right_k[xr as usize] >= 0
-                        && (window.min_disparity as i64 + right_k[xr as usize] - di).abs() > max_diff
-                };
-                if disagrees(fixed[x] >> 4) && disagrees((fixed[x] + 15) >> 4) {
-                    *slot = f32::NAN;
-                }
+    }
+
+    fn clear(&mut self) {
+        self.index.fill(-1);
+    }
+
+    /// Pixel `x`'s winner from its aggregated costs `s`, with parabola sub-pixel refinement.
+    #[inline(always)]
+    fn take(&mut self, x: usize, s: &[u16], p: &SgmParams) {
+        if x < self.first {
+            return;
+        }
+        let Some((k, best)) = winner(s, p.uniqueness_ratio) else {
+            return;
+        };
+        let min_d = self.window.min_disparity as i64;
+        let mut d = (min_d + k as i64) as f32;
+        let mut fixed = (min_d + k as i64) * 16;
+        if k > 0 && k + 1 < s.len() {
+            let (a, b, c) = (s[k - 1] as f32, best as f32, s[k + 1] as f32);
+            let denom = a + c - 2.0 * b;
+            if denom > 0.0 {
+                d += (a - c) / (2.0 * denom);
+            }
+            let (a, c, denom) = (a as i64, c as i64, (denom as i64).max(1));
+            fixed += ((a - c) * 16 + denom) / (denom * 2);
+        }
+        (self.index[x], self.cost[x], self.disparity[x], self.fixed[x]) = (k as i64, best, d, fixed);
+    }
+
+    /// The row's disparities into `out` (NaN where none), after the left-right check.
+    fn write(&mut self, p: &SgmParams, out: &mut [f32]) {
+        let w = out.len();
+        let min_d = self.window.min_disparity as i64;
+        out.fill(f32::NAN);
+        self.right_cost.fill(u16::MAX);
+        self.right_index.fill(-1);
+        for (x, slot) in out.iter_mut().enumerate().skip(self.first) {
+            let k = self.index[x];
+            if k < 0 {
+                continue;
+            }
+            // The right image's disparity: the left winner of least cost landing on each right pixel
+            // (on a tie the rightmost, as OpenCV, which walks the row right to left).
+            let xr = x as i64 - (min_d + k);
+            if (0..w as i64).contains(&xr) && self.cost[x] <= self.right_cost[xr as usize] {
+                self.right_cost[xr as usize] = self.cost[x];
+                self.right_index[xr as usize] = k;
+            }
+            *slot = self.disparity[x];
+        }
+        if p.disp12_max_diff < 0 {
+            return;
+        }
+        // Left-right check with the 1/16-px disparity rounded down and up (OpenCV's rule): the pixel is
+        // dropped only if the right image disagrees with both.
+        let max_diff = p.disp12_max_diff as i64;
+        for (x, slot) in out.iter_mut().enumerate().skip(self.first) {
+            if self.index[x] < 0 {
+                continue;
+            }
+            let disagrees = |di: i64| {
+                let xr = x as i64 - di;
+                (0..w as i64).contains(&xr)
+                    && self.right_index[xr as usize] >= 0
+                    && (min_d + self.right_index[xr as usize] - di).abs() > max_diff
+            };
+            let fixed = self.fixed[x];
+            if disagrees(fixed >> 4) && disagrees((fixed + 15) >> 4) {
+                *slot = f32::NAN;
             }
         }
     }
@@ -502,8 +643,10 @@ pub fn compute(
     if cap > 63 {
         return Err(StereoError::PreFilterCap(cap));
     }
-    let (pl, pr) = (prefilter(left, cap), prefilter(right, cap));
-    let (rl, rr) = (raw(left), raw(right));
+    let ((pl, rl), (pr, rr)) = rayon::join(
+        || (prefilter(left, cap), raw(left)),
+        || (prefilter(right, cap), raw(right)),
+    );
     let inputs = CostInputs {
         left: &pl,
         right: &pr,
@@ -517,8 +660,8 @@ pub fn compute(
         avx2: CostInputs::has_avx2(),
     };
     let mut data = vec![f32::NAN; w * h];
-    aggregate(&inputs, params, |y, total| {
-        select_row(total, window, params, &mut data[y * w..(y + 1) * w])
+    aggregate(&inputs, params, |y, winners| {
+        winners.write(params, &mut data[y * w..(y + 1) * w])
     });
     let mut map = DisparityMap {
         width: w,
@@ -548,25 +691,52 @@ pub fn median_3x3(map: &mut DisparityMap, min_disparity: i32) {
         .collect();
     map.data.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
         let rows = [y.saturating_sub(1), y, (y + 1).min(h - 1)].map(|r| &src[r * w..(r + 1) * w]);
-        for (x, slot) in out.iter_mut().enumerate() {
-            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let mut v = [0f32; 9];
-            for (i, row) in rows.iter().enumerate() {
-                v[3 * i..3 * i + 3].copy_from_slice(&[row[xm], row[x], row[xp]]);
-            }
-            let m = median9(v);
-            *slot = if m > invalid { m } else { f32::NAN };
-        }
+        median_row(rows, invalid, out);
     });
 }
 
-/// Median of nine values by a fixed exchange network (no branches).
+/// Pixels per step of the row median: one 256-bit vector of f32.
+const MEDIAN_LANES: usize = 8;
+
+crate::simd::multiversion! {
+    /// One row of the 3×3 median from the rows above, at and below it (`rows`), into `out`: the
+    /// interior eight pixels a step, the rest one at a time.
+    fn median_row(rows: [&[f32]; 3], invalid: f32, out: &mut [f32]) {
+        let w = out.len();
+        let finish = |m: f32| if m > invalid { m } else { f32::NAN };
+        let mut x = 1;
+        while x + MEDIAN_LANES < w {
+            let mut v = [[0f32; MEDIAN_LANES]; 9];
+            for (i, row) in rows.iter().enumerate() {
+                for dx in 0..3 {
+                    v[3 * i + dx].copy_from_slice(&row[x + dx - 1..x + dx - 1 + MEDIAN_LANES]);
+                }
+            }
+            let m = median9(v);
+            for (o, m) in out[x..x + MEDIAN_LANES].iter_mut().zip(m) {
+                *o = finish(m);
+            }
+            x += MEDIAN_LANES;
+        }
+        let rest = (x..w).chain(std::iter::once(0));
+        for x in rest {
+            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let mut v = [[0f32; 1]; 9];
+            for (i, row) in rows.iter().enumerate() {
+                (v[3 * i][0], v[3 * i + 1][0], v[3 * i + 2][0]) = (row[xm], row[x], row[xp]);
+            }
+            out[x] = finish(median9(v)[0]);
+        }
+    }
+}
+
+/// Lane-wise median of nine values by a fixed exchange network (no branches; no NaN among them).
 #[inline(always)]
-fn median9(mut v: [f32; 9]) -> f32 {
+fn median9<const L: usize>(mut v: [[f32; L]; 9]) -> [f32; L] {
     let mut sort = |a: usize, b: usize| {
-        let (lo, hi) = (v[a].min(v[b]), v[a].max(v[b]));
-        v[a] = lo;
-        v[b] = hi;
+        let (p, q) = (v[a], v[b]);
+        v[a] = std::array::from_fn(|i| if p[i] < q[i] { p[i] } else { q[i] });
+        v[b] = std::array::from_fn(|i| if p[i] < q[i] { q[i] } else { p[i] });
     };
     for (a, b) in [
         (1, 2),
@@ -650,7 +820,7 @@ mod tests {
             });
             let mut sorted = v;
             sorted.sort_by(f32::total_cmp);
-            assert_eq!(median9(v), sorted[4], "{v:?}");
+            assert_eq!(median9(v.map(|x| [x]))[0], sorted[4], "{v:?}");
         }
         // A hole inside a plateau fills; a lone value among holes goes.
         let nan = f32::NAN;

@@ -75,10 +75,28 @@ impl U16s {
         U16s(std::array::from_fn(|i| self.0[i].wrapping_sub(o.0[i])))
     }
 
-    /// The smallest lane.
+    /// Lane-wise `if self < o { a } else { b }`.
+    #[inline(always)]
+    pub fn where_less(self, o: Self, a: Self, b: Self) -> Self {
+        U16s(std::array::from_fn(|i| {
+            if self.0[i] < o.0[i] {
+                a.0[i]
+            } else {
+                b.0[i]
+            }
+        }))
+    }
+
+    /// The smallest lane, by halving the vector four times.
     #[inline(always)]
     pub fn reduce_min(self) -> u16 {
-        self.0.iter().copied().fold(u16::MAX, u16::min)
+        let mut v = self.0;
+        for width in [8, 4, 2, 1] {
+            for i in 0..width {
+                v[i] = v[i].min(v[i + width]);
+            }
+        }
+        v[0]
     }
 }
 
