@@ -90,14 +90,12 @@ impl RowSpans {
     }
 }
 
-/// Per-row working memory of the cost: both rows' spans and a ring of the pixel costs of the block's columns.
+/// The pixel costs of the block's columns, in a ring: the working memory of one task of a row.
 #[derive(Default)]
-struct RowScratch {
-    left: RowSpans,
-    right: RowSpans,
-    /// `block` cells of `D` pixel costs, and the column each holds.
-    ring: Vec<u16>,
-    ring_column: Vec<usize>,
+struct ColumnRing {
+    /// Cells of `D` pixel costs, and the column each holds.
+    cells: Vec<u16>,
+    column: Vec<usize>,
 }
 
 /// One channel's Birchfield–Tomasi dissimilarity: the left pixel's value and half-sample range
@@ -242,43 +240,52 @@ fn pixel_cell(inputs: &CostInputs, l: &RowSpans, r: &RowSpans, x: usize, cell: &
     }
 }
 
-/// The per-pixel costs of row `y`, summed horizontally over the block, into `out` (`w·D` values):
-/// each column's pixel costs are made once into a ring of a block of columns.
+/// The per-pixel costs of the row whose spans are `left` and `right`, summed horizontally over the
+/// block, for the columns from `x0` on into `out` (a whole number of `D`-value cells): each column's
+/// pixel costs are made once into a ring of a block of columns.
 #[inline(always)]
-fn block_row(inputs: &CostInputs, y: usize, scratch: &mut RowScratch, out: &mut [u16]) {
+fn block_columns(
+    inputs: &CostInputs,
+    (left, right): (&RowSpans, &RowSpans),
+    x0: usize,
+    out: &mut [u16],
+    ring: &mut ColumnRing,
+) {
     let CostInputs { w, window, .. } = *inputs;
     let nd = window.num_disparities;
     let block = inputs.block.max(1);
-    let row = y * w..(y + 1) * w;
-    let RowScratch {
-        left,
-        right,
-        ring,
-        ring_column,
-    } = scratch;
-    left.fill(&inputs.left[row.clone()], &inputs.left_raw[row.clone()], false);
-    right.fill(&inputs.right[row.clone()], &inputs.right_raw[row], true);
     if block == 1 {
-        for (x, cell) in out.chunks_exact_mut(nd).enumerate() {
-            pixel_cell(inputs, left, right, x, cell);
+        for (i, cell) in out.chunks_exact_mut(nd).enumerate() {
+            pixel_cell(inputs, left, right, x0 + i, cell);
         }
         return;
     }
-    ring.resize(block * nd, 0);
-    ring_column.clear();
-    ring_column.resize(block, usize::MAX);
+    // The block's columns are ≤ block consecutive ones, so with a power-of-two ring of at least a
+    // block of slots, column & mask is a free slot.
+    let slots = block.next_power_of_two();
+    let mask = slots - 1;
+    ring.cells.resize(slots * nd, 0);
+    ring.column.clear();
+    ring.column.resize(slots, usize::MAX);
     let half = (block / 2) as i64;
-    for (x, cell) in out.chunks_exact_mut(nd).enumerate() {
-        // The block's columns are ≤ block consecutive ones, so column mod block is a free slot.
+    for (i, cell) in out.chunks_exact_mut(nd).enumerate() {
+        let x = x0 + i;
         let columns = (-half..=half).map(|dx| (x as i64 + dx).clamp(0, w as i64 - 1) as usize);
         for column in columns.clone() {
-            let slot = column % block;
-            if ring_column[slot] != column {
-                pixel_cell(inputs, left, right, column, &mut ring[slot * nd..(slot + 1) * nd]);
-                ring_column[slot] = column;
+            let slot = column & mask;
+            if ring.column[slot] != column {
+                pixel_cell(
+                    inputs,
+                    left,
+                    right,
+                    column,
+                    &mut ring.cells[slot * nd..(slot + 1) * nd],
+                );
+                ring.column[slot] = column;
             }
         }
-        let mut sources = columns.map(|c| &ring[(c % block) * nd..(c % block + 1) * nd]);
+        let cells = &ring.cells;
+        let mut sources = columns.map(|c| &cells[(c & mask) * nd..((c & mask) + 1) * nd]);
         let (a, b) = (
             sources.next().expect("block ≥ 3"),
             sources.next().expect("block ≥ 3"),
@@ -292,6 +299,28 @@ fn block_row(inputs: &CostInputs, y: usize, scratch: &mut RowScratch, out: &mut 
             }
         }
     }
+}
+
+/// Columns per task when a row is split between workers.
+const COLUMNS_PER_TASK: usize = 128;
+
+/// Row `y`'s horizontally summed costs into `out`, in column tasks on the current rayon pool (an idle
+/// worker takes some: the aggregation of the previous rows runs beside).
+fn block_row(inputs: &CostInputs, y: usize, spans: &mut (RowSpans, RowSpans), out: &mut [u16]) {
+    let (w, nd) = (inputs.w, inputs.window.num_disparities);
+    let row = y * w..(y + 1) * w;
+    spans
+        .0
+        .fill(&inputs.left[row.clone()], &inputs.left_raw[row.clone()], false);
+    spans
+        .1
+        .fill(&inputs.right[row.clone()], &inputs.right_raw[row], true);
+    let spans = (&spans.0, &spans.1);
+    out.par_chunks_mut(COLUMNS_PER_TASK * nd)
+        .enumerate()
+        .for_each_init(ColumnRing::default, |ring, (task, out)| {
+            block_columns_fast(inputs, spans, task * COLUMNS_PER_TASK, out, ring)
+        });
 }
 
 /// `out` = the element-wise sum of `sources` (at least two), in as few passes as it takes.
@@ -334,8 +363,8 @@ impl CostInputs<'_> {
 }
 
 crate::simd::multiversion! {
-    fn block_row_fast(inputs: &CostInputs, y: usize, scratch: &mut RowScratch, out: &mut [u16]) {
-        block_row(inputs, y, scratch, out)
+    fn block_columns_fast(inputs: &CostInputs, spans: (&RowSpans, &RowSpans), x0: usize, out: &mut [u16], ring: &mut ColumnRing) {
+        block_columns(inputs, spans, x0, out, ring)
     }
 }
 
@@ -355,7 +384,8 @@ pub struct CostStream<'a> {
     inputs: &'a CostInputs<'a>,
     /// Horizontally summed rows and the row each holds (`usize::MAX`: none yet).
     ring: Vec<(usize, Vec<u16>)>,
-    scratch: RowScratch,
+    /// The spans of the row being made, left and right.
+    spans: (RowSpans, RowSpans),
 }
 
 impl<'a> CostStream<'a> {
@@ -366,7 +396,7 @@ impl<'a> CostStream<'a> {
             ring: (0..inputs.block.max(1))
                 .map(|_| (usize::MAX, vec![0u16; stride]))
                 .collect(),
-            scratch: RowScratch::default(),
+            spans: Default::default(),
         }
     }
 
@@ -390,7 +420,7 @@ impl<'a> CostStream<'a> {
                 .iter_mut()
                 .find(|(row, _)| !needed.contains(row))
                 .expect("the ring holds a block of rows");
-            block_row_fast(self.inputs, ys, &mut self.scratch, &mut slot.1);
+            block_row(self.inputs, ys, &mut self.spans, &mut slot.1);
             slot.0 = ys;
         }
         let sources: Vec<&[u16]> = needed
@@ -403,7 +433,12 @@ impl<'a> CostStream<'a> {
                     .expect("made above")
             })
             .collect();
-        vertical_sum(&sources, out);
+        let chunk = COLUMNS_PER_TASK * self.inputs.window.num_disparities;
+        out.par_chunks_mut(chunk).enumerate().for_each(|(task, out)| {
+            let span = task * chunk..task * chunk + out.len();
+            let parts: Vec<&[u16]> = sources.iter().map(|s| &s[span.clone()]).collect();
+            vertical_sum(&parts, out);
+        });
     }
 }
 
