@@ -109,6 +109,7 @@ fn start_cell(nd: usize) -> Vec<u16> {
 /// − min L'_j from its predecessor's padded cell `prev[j]` and minimum `prev_least[j]`, written into the
 /// padded cell `out[j]`; `total(d)` becomes `base(d)` plus the N new costs. Returns the new minima.
 /// One loop over the disparities for all paths, on 16-bit lanes.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn update<const N: usize>(
     cost: &[u16],
@@ -118,11 +119,45 @@ fn update<const N: usize>(
     base: &[u16],
     total: &mut [u16],
     (p1, p2): (u16, u16),
+    avx2: bool,
 ) -> [u16; N] {
     let nd = cost.len();
     let jump: [u16; N] = std::array::from_fn(|j| prev_least[j].saturating_add(p2));
-    // Whole vectors first, then the disparities left over one at a time, by the same formula.
+    // Whole vectors first (AVX2 intrinsics where the CPU has them, else portable lanes), then the
+    // disparities left over one at a time, by the same formula.
     let vectors = nd / LANES * LANES;
+    let mut least = [u16::MAX; N];
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        let mut out = out;
+        // SAFETY: `avx2` is set only when the CPU supports AVX2.
+        least = unsafe {
+            path_avx2::steps(
+                cost,
+                &prev,
+                &jump,
+                &prev_least,
+                &mut out,
+                base,
+                total,
+                p1,
+                nd / LANES,
+            )
+        };
+        return scalar_tail(
+            cost,
+            prev,
+            prev_least,
+            out,
+            base,
+            total,
+            (p1, jump),
+            vectors,
+            least,
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = avx2;
     let mut least_lanes = [U16s::splat(u16::MAX); N];
     let p1_lanes = U16s::splat(p1);
     for k in (0..vectors).step_by(LANES) {
@@ -146,8 +181,37 @@ fn update<const N: usize>(
         }
         sum.store(&mut total[k..]);
     }
-    let mut least: [u16; N] = std::array::from_fn(|j| least_lanes[j].reduce_min());
-    for k in vectors..nd {
+    for (l, lanes) in least.iter_mut().zip(least_lanes) {
+        *l = lanes.reduce_min();
+    }
+    scalar_tail(
+        cost,
+        prev,
+        prev_least,
+        out,
+        base,
+        total,
+        (p1, jump),
+        vectors,
+        least,
+    )
+}
+
+/// `update` for the disparities from `from` on, one at a time, folding their minima into `least`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn scalar_tail<const N: usize>(
+    cost: &[u16],
+    prev: [&[u16]; N],
+    prev_least: [u16; N],
+    out: [&mut [u16]; N],
+    base: &[u16],
+    total: &mut [u16],
+    (p1, jump): (u16, [u16; N]),
+    from: usize,
+    mut least: [u16; N],
+) -> [u16; N] {
+    for k in from..cost.len() {
         let c = cost[k];
         let mut sum = base[k];
         for j in 0..N {
@@ -161,6 +225,63 @@ fn update<const N: usize>(
         total[k] = sum;
     }
     least
+}
+
+#[cfg(target_arch = "x86_64")]
+mod path_avx2 {
+    use std::arch::x86_64::*;
+
+    use crate::simd::LANES;
+
+    /// The vector part of `update` with AVX2 intrinsics: `steps` vectors of 16 disparities. Returns
+    /// each path's minimum over them.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn steps<const N: usize>(
+        cost: &[u16],
+        prev: &[&[u16]; N],
+        jump: &[u16; N],
+        prev_least: &[u16; N],
+        out: &mut [&mut [u16]; N],
+        base: &[u16],
+        total: &mut [u16],
+        p1: u16,
+        steps: usize,
+    ) -> [u16; N] {
+        let n = steps * LANES;
+        // Every access below is within lanes 0..n (the padded cells: 0..n + 2), checked once here.
+        assert!(cost.len() >= n && base.len() >= n && total.len() >= n);
+        assert!(prev.iter().all(|c| c.len() >= n + 2) && out.iter().all(|c| c.len() >= n + 2));
+        let splat = |v: u16| _mm256_set1_epi16(v as i16);
+        let (p1, jump, prev_least) = (splat(p1), jump.map(splat), prev_least.map(splat));
+        let mut least = [splat(u16::MAX); N];
+        // SAFETY (all loads and stores): k + LANES ≤ n, and + 2 within the padded cells, as asserted.
+        let load = |s: &[u16], at: usize| unsafe { _mm256_loadu_si256(s.as_ptr().add(at).cast()) };
+        for k in (0..n).step_by(LANES) {
+            let c = load(cost, k);
+            let mut sum = load(base, k);
+            for j in 0..N {
+                let (lo, mid, hi) = (load(prev[j], k), load(prev[j], k + 1), load(prev[j], k + 2));
+                let best = _mm256_min_epu16(
+                    _mm256_min_epu16(mid, _mm256_adds_epu16(_mm256_min_epu16(lo, hi), p1)),
+                    jump[j],
+                );
+                // best ≥ min L', so the difference never underflows.
+                let v = _mm256_adds_epu16(c, _mm256_sub_epi16(best, prev_least[j]));
+                unsafe { _mm256_storeu_si256(out[j].as_mut_ptr().add(k + 1).cast(), v) };
+                least[j] = _mm256_min_epu16(least[j], v);
+                sum = _mm256_adds_epu16(sum, v);
+            }
+            unsafe { _mm256_storeu_si256(total.as_mut_ptr().add(k).cast(), sum) };
+        }
+        least.map(|v| {
+            let half = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v));
+            _mm_extract_epi16::<0>(_mm_minpos_epu16(half)) as u16
+        })
+    }
 }
 
 /// Where a row's summed path costs go: into the buffer a later pass adds to, or straight to the
@@ -211,7 +332,9 @@ fn row_paths<const N: usize>(
         total,
         path,
         next,
+        avx2,
     } = rows;
+    let avx2 = *avx2;
     let (prev, cur, offsets) = (&vertical.prev, &mut vertical.cur, vertical.offsets);
     let mut least_in_row = 0u16;
     for x in 0..w {
@@ -253,6 +376,7 @@ fn row_paths<const N: usize>(
             base,
             &mut sums[span],
             penalties,
+            avx2,
         );
         for (j, l) in least.into_iter().enumerate() {
             if j < in_row {
@@ -287,6 +411,7 @@ fn row_paths<const N: usize>(
             &sums[span],
             total,
             penalties,
+            avx2,
         )[0];
         std::mem::swap(path, next);
         sink.take(x, total, params);
@@ -302,6 +427,8 @@ struct RowBuffers {
     total: Vec<u16>,
     path: Vec<u16>,
     next: Vec<u16>,
+    /// Whether the CPU has AVX2, for the path kernel.
+    avx2: bool,
 }
 
 impl RowBuffers {
@@ -313,6 +440,7 @@ impl RowBuffers {
             total: vec![0; nd],
             path: start_cell(nd),
             next: start_cell(nd),
+            avx2: CostInputs::has_avx2(),
         }
     }
 }
