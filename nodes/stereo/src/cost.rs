@@ -16,14 +16,26 @@ pub fn prefilter(image: &RgbImage, cap: i32) -> Vec<[u8; 3]> {
     out.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, out)| {
         let row = |y: usize| &raw[y * w * 3..(y + 1) * w * 3];
         let (above, at, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
-        for (x, v) in out.iter_mut().enumerate() {
+        // The vertical [1 2 1] of every sample, then its difference two pixels (six samples) apart.
+        let column: Vec<i16> = above
+            .iter()
+            .zip(at)
+            .zip(below)
+            .map(|((&a, &b), &c)| a as i16 + 2 * b as i16 + c as i16)
+            .collect();
+        let flat: &mut [u8] = out.as_flattened_mut();
+        let clip = |d: i16| (d.clamp(-cap as i16, cap as i16) + cap as i16) as u8;
+        if w >= 3 {
+            let inner = flat[3..3 * (w - 1)].iter_mut();
+            for ((v, &right), &left) in inner.zip(&column[6..]).zip(&column[..3 * (w - 2)]) {
+                *v = clip(right - left);
+            }
+        }
+        // The borders, where the missing neighbour is the pixel itself.
+        for x in [0, w - 1] {
             let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            for (c, v) in v.iter_mut().enumerate() {
-                let column = |x: usize| {
-                    let i = x * 3 + c;
-                    above[i] as i32 + 2 * at[i] as i32 + below[i] as i32
-                };
-                *v = ((column(xp) - column(xm)).clamp(-cap, cap) + cap) as u8;
+            for c in 0..3 {
+                flat[3 * x + c] = clip(column[3 * xp + c] - column[3 * xm + c]);
             }
         }
     });
@@ -128,12 +140,13 @@ mod avx2 {
     /// # Safety
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
+    #[inline]
     pub unsafe fn cost_steps(left: &LeftChannels, right: &RightChannels, cell: &mut [u16], steps: usize) {
         let splat = |v: u8| _mm256_set1_epi8(v as i8);
-        let l: [[__m256i; 3]; 6] = std::array::from_fn(|ch| {
-            let (v, lo, hi) = left[ch];
-            [splat(v), splat(lo), splat(hi)]
-        });
+        let mut l = [[_mm256_setzero_si256(); 3]; 6];
+        for (l, &(v, lo, hi)) in l.iter_mut().zip(left) {
+            *l = [splat(v), splat(lo), splat(hi)];
+        }
         let quarter_mask = splat(0x3f);
         for step in 0..steps {
             let i = step * STEP;

@@ -8,7 +8,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use crate::cost::{prefilter, raw, CostInputs, CostStream};
-use crate::simd::{min_of, U16s, LANES};
+use crate::simd::{pick, Pick, U16s, LANES};
 use crate::{DisparityMap, StereoError, Window};
 
 /// Which aggregation paths are summed.
@@ -122,7 +122,10 @@ fn update<const N: usize>(
     avx2: bool,
 ) -> [u16; N] {
     let nd = cost.len();
-    let jump: [u16; N] = std::array::from_fn(|j| prev_least[j].saturating_add(p2));
+    let mut jump = prev_least;
+    for j in jump.iter_mut() {
+        *j = j.saturating_add(p2);
+    }
     // Whole vectors first (AVX2 intrinsics where the CPU has them, else portable lanes), then the
     // disparities left over one at a time, by the same formula.
     let vectors = nd / LANES * LANES;
@@ -231,6 +234,7 @@ fn scalar_tail<const N: usize>(
 mod path_avx2 {
     use std::arch::x86_64::*;
 
+    use crate::simd::avx2::lane_min;
     use crate::simd::LANES;
 
     /// The vector part of `update` with AVX2 intrinsics: `steps` vectors of 16 disparities. Returns
@@ -240,6 +244,7 @@ mod path_avx2 {
     /// The CPU must support AVX2.
     #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2")]
+    #[inline]
     pub unsafe fn steps<const N: usize>(
         cost: &[u16],
         prev: &[&[u16]; N],
@@ -277,10 +282,7 @@ mod path_avx2 {
             }
             unsafe { _mm256_storeu_si256(total.as_mut_ptr().add(k).cast(), sum) };
         }
-        least.map(|v| {
-            let half = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v));
-            _mm_extract_epi16::<0>(_mm_minpos_epu16(half)) as u16
-        })
+        least.map(|v| lane_min(v))
     }
 }
 
@@ -338,25 +340,23 @@ fn row_paths<const N: usize>(
     let (prev, cur, offsets) = (&vertical.prev, &mut vertical.cur, vertical.offsets);
     let mut least_in_row = 0u16;
     for x in 0..w {
-        // Path j's predecessor: x − 1 on this row for the in-row path, else on the previous row.
-        let from: [Option<usize>; N] = std::array::from_fn(|j| {
-            if j < in_row {
-                (x > 0).then(|| x - 1)
-            } else {
-                let f = x as i64 + offsets[j - in_row];
-                (!first && (0..w as i64).contains(&f)).then_some(f as usize)
+        // Path j's predecessor: x − 1 on this row for the in-row path, else on the previous row; a
+        // path that has not started takes the start cell and minimum 0.
+        let mut prev_cells: [&[u16]; N] = [start.as_slice(); N];
+        let mut prev_least = [0u16; N];
+        if horizontal && x > 0 {
+            (prev_cells[0], prev_least[0]) = (path.as_slice(), least_in_row);
+        }
+        if !first {
+            for (j, (&offset, row)) in offsets.iter().zip(prev).enumerate() {
+                let f = x as i64 + offset;
+                if (0..w as i64).contains(&f) {
+                    let f = f as usize;
+                    prev_cells[in_row + j] = &row.values[f * cell..(f + 1) * cell];
+                    prev_least[in_row + j] = row.least[f];
+                }
             }
-        });
-        let prev_cells: [&[u16]; N] = std::array::from_fn(|j| match from[j] {
-            Some(_) if j < in_row => path.as_slice(),
-            Some(f) => &prev[j - in_row].values[f * cell..(f + 1) * cell],
-            None => start.as_slice(),
-        });
-        let prev_least: [u16; N] = std::array::from_fn(|j| match from[j] {
-            Some(_) if j < in_row => least_in_row,
-            Some(f) => prev[j - in_row].least[f],
-            None => 0,
-        });
+        }
         let mut next_in_row = Some(next.as_mut_slice());
         let mut cur_cells = cur.iter_mut().map(|r| &mut r.values[x * cell..(x + 1) * cell]);
         let out: [&mut [u16]; N] = std::array::from_fn(|j| {
@@ -615,41 +615,12 @@ fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &
 }
 
 /// The winner of one pixel's aggregated costs: its index and cost, or `None` when another disparity
-/// (not a neighbour) comes within the uniqueness ratio. One vector pass finds the least cost and its
-/// first index, a second the least of the others.
+/// (not a neighbour) comes within the uniqueness ratio.
 #[inline(always)]
-fn winner(s: &[u16], uniqueness_ratio: u32) -> Option<(usize, u16)> {
-    let nd = s.len();
-    let vectors = nd / LANES * LANES;
-    let (mut least, mut at) = (U16s::splat(u16::MAX), U16s::splat(0));
-    let lane = U16s(std::array::from_fn(|i| i as u16));
-    for k in (0..vectors).step_by(LANES) {
-        let v = U16s::load(&s[k..]);
-        // Strictly less: each lane keeps the first index of its minimum.
-        at = v.where_less(least, lane.wrapping_add(U16s::splat(k as u16)), at);
-        least = least.min(v);
-    }
-    // The least lane, and the first index among the lanes that hold it.
-    let (mut best, mut k) = (u16::MAX, 0usize);
-    if vectors > 0 {
-        best = least.reduce_min();
-        k = U16s(std::array::from_fn(|i| {
-            if least.0[i] == best {
-                at.0[i]
-            } else {
-                u16::MAX
-            }
-        }))
-        .reduce_min() as usize;
-    }
-    for (i, &v) in s.iter().enumerate().skip(vectors) {
-        if v < best || (vectors == 0 && i == 0) {
-            (best, k) = (v, i);
-        }
-    }
-    let others = min_of(&s[..k.saturating_sub(1)]).min(min_of(s.get(k + 2..).unwrap_or(&[])));
+fn winner(s: &[u16], uniqueness_ratio: u32, avx2: bool) -> Option<(usize, u16)> {
+    let Pick { best, index, rival } = pick(s, avx2);
     let factor = 100 - uniqueness_ratio.min(100);
-    (others as u32 * factor >= best as u32 * 100).then_some((k, best))
+    (rival as u32 * factor >= best as u32 * 100).then_some((index, best))
 }
 
 /// One row's winner-take-all: per pixel the winning disparity index (−1: none), its cost, and the
@@ -666,6 +637,8 @@ struct RowWinners {
     /// The right image's winners, for the left-right check.
     right_cost: Vec<u16>,
     right_index: Vec<i64>,
+    /// Whether the CPU has AVX2, for the winner kernel.
+    avx2: bool,
 }
 
 impl RowWinners {
@@ -680,6 +653,7 @@ impl RowWinners {
             fixed: vec![0; w],
             right_cost: vec![u16::MAX; w],
             right_index: vec![-1; w],
+            avx2: CostInputs::has_avx2(),
         }
     }
 
@@ -693,7 +667,7 @@ impl RowWinners {
         if x < self.first {
             return;
         }
-        let Some((k, best)) = winner(s, p.uniqueness_ratio) else {
+        let Some((k, best)) = winner(s, p.uniqueness_ratio, self.avx2) else {
             return;
         };
         let min_d = self.window.min_disparity as i64;
@@ -966,5 +940,58 @@ mod tests {
         };
         median_3x3(&mut lone, 5);
         assert!(lone.data.iter().all(|d| d.is_nan()), "{:?}", lone.data);
+    }
+
+    #[test]
+    fn the_path_kernel_agrees_with_the_portable_lanes() {
+        let mut state = 3u64;
+        let mut next = |range: u64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) % range) as u16
+        };
+        let avx2 = CostInputs::has_avx2();
+        for nd in [16usize, 45, 96, 256] {
+            for _ in 0..50 {
+                let cost: Vec<u16> = (0..nd).map(|_| next(3000)).collect();
+                let base: Vec<u16> = (0..nd).map(|_| next(60000)).collect();
+                let cells: Vec<Vec<u16>> = (0..4)
+                    .map(|_| {
+                        let mut c = start_cell(nd);
+                        for v in &mut c[1..=nd] {
+                            *v = next(5000);
+                        }
+                        c
+                    })
+                    .collect();
+                let least: [u16; 4] = std::array::from_fn(|j| *cells[j][1..=nd].iter().min().unwrap());
+                let prev: [&[u16]; 4] = std::array::from_fn(|j| cells[j].as_slice());
+                let run = |vector: bool| {
+                    let mut out: Vec<Vec<u16>> = (0..4).map(|_| start_cell(nd)).collect();
+                    let mut total = vec![0u16; nd];
+                    let [a, b, c, d] = &mut out[..] else {
+                        unreachable!()
+                    };
+                    let minima = update::<4>(
+                        &cost,
+                        prev,
+                        least,
+                        [a, b, c, d],
+                        &base,
+                        &mut total,
+                        (216, 864),
+                        vector,
+                    );
+                    (out, total, minima)
+                };
+                let (scalar, lanes) = (run(false), run(avx2));
+                assert_eq!(scalar, lanes, "nd {nd}");
+                assert!(
+                    scalar.1.contains(&u16::MAX) || scalar.1.iter().any(|&t| t > 10000),
+                    "sums are exercised"
+                );
+            }
+        }
     }
 }
