@@ -1,10 +1,12 @@
 //! Block matching with OpenCV StereoBM's semantics: grey input prefiltered by a horizontal Sobel capped
 //! at ±31, sum of absolute differences over a square block, a texture threshold, a uniqueness ratio and
-//! OpenCV's sub-pixel interpolation. Vertical sums slide down the image, so memory is two rows of costs.
+//! OpenCV's sub-pixel interpolation. Column sums slide down the image (the entering and leaving rows'
+//! differences made on the fly, as OpenCV), so memory is a row of sums per thread.
 
 use image::RgbImage;
+use rayon::prelude::*;
 
-use crate::simd::{min_of, U16s, LANES};
+use crate::simd::{pick, U16s, LANES};
 use crate::{DisparityMap, StereoError, Window};
 
 /// BM parameters; defaults are OpenCV's with the paper's block of 15.
@@ -32,23 +34,37 @@ impl Default for BmParams {
 /// OpenCV's grey conversion (BT.601 weights in fixed point).
 fn grey(image: &RgbImage) -> Vec<i32> {
     image
-        .pixels()
+        .as_raw()
+        .par_chunks_exact(3)
         .map(|p| (p[0] as i32 * 4899 + p[1] as i32 * 9617 + p[2] as i32 * 1868 + (1 << 13)) >> 14)
         .collect()
 }
 
-/// x-Sobel of a grey image clipped to ±cap and shifted by cap, replicated borders.
+/// x-Sobel of a grey image clipped to ±cap and shifted by cap, replicated borders; rows in parallel.
 fn prefilter(g: &[i32], w: usize, h: usize, cap: i32) -> Vec<u8> {
     let mut out = vec![0u8; w * h];
-    for y in 0..h {
-        let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        for x in 0..w {
-            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let at = |xx: usize, yy: usize| g[yy * w + xx];
-            let sobel = (at(xp, ym) + 2 * at(xp, y) + at(xp, yp)) - (at(xm, ym) + 2 * at(xm, y) + at(xm, yp));
-            out[y * w + x] = (sobel.clamp(-cap, cap) + cap) as u8;
+    out.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, out)| {
+        let row = |y: usize| &g[y * w..(y + 1) * w];
+        let (above, at, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+        // The vertical [1 2 1] of every pixel, then its difference two pixels apart.
+        let column: Vec<i32> = above
+            .iter()
+            .zip(at)
+            .zip(below)
+            .map(|((a, b), c)| a + 2 * b + c)
+            .collect();
+        let clip = |d: i32| (d.clamp(-cap, cap) + cap) as u8;
+        if w >= 3 {
+            for ((v, &right), &left) in out[1..w - 1].iter_mut().zip(&column[2..]).zip(&column[..w - 2]) {
+                *v = clip(right - left);
+            }
         }
-    }
+        // The borders, where the missing neighbour is the pixel itself.
+        for x in [0, w - 1] {
+            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            out[x] = clip(column[xp] - column[xm]);
+        }
+    });
     out
 }
 
@@ -99,6 +115,11 @@ pub fn compute(
         y0 += take / w;
         rest = tail;
     }
+    // The right image with each row reversed, so that walking disparities up walks memory forwards.
+    let r: Vec<u8> = r
+        .chunks_exact(w)
+        .flat_map(|row| row.iter().rev().copied())
+        .collect();
     let strip = Strip {
         l: &l,
         r: &r,
@@ -106,8 +127,8 @@ pub fn compute(
         window,
         params,
         x_range: (x0, x1),
+        avx2: crate::cost::CostInputs::has_avx2(),
     };
-    use rayon::prelude::*;
     parts
         .into_par_iter()
         .for_each(|(y0, out)| match_rows(&strip, y0, out));
@@ -118,29 +139,121 @@ pub fn compute(
     })
 }
 
-/// Moves the block sums one column on (`sad` + `add` − `sub`) and returns their minimum, in one pass.
+/// Moves the block sums one column on: `sad` + `add` − `sub`.
 #[inline(always)]
-fn slide(sad: &mut [u16], add: &[u16], sub: &[u16]) -> u16 {
+fn slide(sad: &mut [u16], add: &[u16], sub: &[u16]) {
     let nd = sad.len();
     let (add, sub) = (&add[..nd], &sub[..nd]);
     let vectors = nd / LANES * LANES;
-    let mut least = U16s::splat(u16::MAX);
     for k in (0..vectors).step_by(LANES) {
         let s = U16s::load(&sad[k..])
             .wrapping_add(U16s::load(&add[k..]))
             .wrapping_sub(U16s::load(&sub[k..]));
         s.store(&mut sad[k..]);
-        least = least.min(s);
     }
-    let mut least = least.reduce_min();
     for k in vectors..nd {
         sad[k] = sad[k].wrapping_add(add[k]).wrapping_sub(sub[k]);
-        least = least.min(sad[k]);
     }
-    least
 }
 
-/// What every strip of rows shares: the prefiltered images, the window and the matchable columns.
+/// Adds row `add`'s absolute differences to the column sums (`w·D`, layout `[x·D + k]`) and, when
+/// given, takes row `sub`'s away: the block's column sums one row further down.
+#[inline(always)]
+fn shift_columns(strip: &Strip, column: &mut [u16], add: usize, sub: Option<usize>) {
+    let Strip { l, r, w, window, .. } = *strip;
+    let nd = window.num_disparities;
+    let rows = |y: usize| (&l[y * w..(y + 1) * w], &r[y * w..(y + 1) * w]);
+    let (l_add, r_add) = rows(add);
+    let (l_sub, r_sub) = rows(sub.unwrap_or(add));
+    for (x, cell) in column.chunks_exact_mut(nd).enumerate() {
+        // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi); the
+        // others stay 0.
+        let base = x as i64 - window.min_disparity as i64;
+        let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
+        let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
+        if k_lo == k_hi {
+            continue;
+        }
+        // In a reversed right row, right pixel base − k sits at index (w − 1 − base) + k.
+        let span = (w as i64 - 1 - base) as usize + k_lo..(w as i64 - 1 - base) as usize + k_hi;
+        let cell = &mut cell[k_lo..k_hi];
+        let lv = l_add[x];
+        if sub.is_none() {
+            for (c, &rv) in cell.iter_mut().zip(&r_add[span]) {
+                *c = c.wrapping_add(lv.abs_diff(rv) as u16);
+            }
+            continue;
+        }
+        let (entering, leaving) = ((lv, &r_add[span.clone()]), (l_sub[x], &r_sub[span]));
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if strip.avx2 {
+            // SAFETY: `avx2` is set only when the CPU supports AVX2.
+            done = unsafe { avx2::shift_cell(cell, entering, leaving) };
+        }
+        let (lv_sub, r_sub) = leaving;
+        for ((c, &rv), &rv_sub) in cell.iter_mut().zip(entering.1).zip(r_sub).skip(done) {
+            // The entering difference is added before the leaving one is taken: no underflow.
+            *c = c
+                .wrapping_add(lv.abs_diff(rv) as u16)
+                .wrapping_sub(lv_sub.abs_diff(rv_sub) as u16);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    /// Disparities per step: one 256-bit vector of bytes.
+    const STEP: usize = 32;
+
+    /// `cell` + |entering left value − right values| − |leaving ones|, 32 disparities a step on bytes
+    /// (|a − b| = (a ⊖ b) | (b ⊖ a) with saturating ⊖), widened to the 16-bit sums. Returns how many
+    /// disparities it did (whole steps).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn shift_cell(cell: &mut [u16], (lv, add): (u8, &[u8]), (lv_sub, sub): (u8, &[u8])) -> usize {
+        let n = cell.len() / STEP * STEP;
+        assert!(add.len() >= n && sub.len() >= n);
+        let (lv, lv_sub) = (_mm256_set1_epi8(lv as i8), _mm256_set1_epi8(lv_sub as i8));
+        let abs_diff =
+            |a: __m256i, b: __m256i| _mm256_or_si256(_mm256_subs_epu8(a, b), _mm256_subs_epu8(b, a));
+        for i in (0..n).step_by(STEP) {
+            // SAFETY (loads and stores): i + STEP ≤ n ≤ every length, as asserted.
+            let (a, s) = unsafe {
+                (
+                    _mm256_loadu_si256(add.as_ptr().add(i).cast()),
+                    _mm256_loadu_si256(sub.as_ptr().add(i).cast()),
+                )
+            };
+            let (da, ds) = (abs_diff(lv, a), abs_diff(lv_sub, s));
+            let halves = [
+                (_mm256_castsi256_si128(da), _mm256_castsi256_si128(ds)),
+                (
+                    _mm256_extracti128_si256::<1>(da),
+                    _mm256_extracti128_si256::<1>(ds),
+                ),
+            ];
+            for (h, (da, ds)) in halves.into_iter().enumerate() {
+                let at = unsafe { cell.as_mut_ptr().add(i + 16 * h) };
+                let c = unsafe { _mm256_loadu_si256(at.cast()) };
+                let c = _mm256_sub_epi16(
+                    _mm256_add_epi16(c, _mm256_cvtepu8_epi16(da)),
+                    _mm256_cvtepu8_epi16(ds),
+                );
+                unsafe { _mm256_storeu_si256(at.cast(), c) };
+            }
+        }
+        n
+    }
+}
+
+/// What every strip of rows shares: the prefiltered images (the right one with its rows reversed), the
+/// window and the matchable columns.
 struct Strip<'a> {
     l: &'a [u8],
     r: &'a [u8],
@@ -148,50 +261,25 @@ struct Strip<'a> {
     window: Window,
     params: &'a BmParams,
     x_range: (usize, usize),
+    /// Whether the CPU has AVX2, for the vector kernels.
+    avx2: bool,
 }
 
 crate::simd::multiversion! {
     /// Matches centre rows `y0 .. y0 + out.len() / w` into `out`. Per column and disparity: |L − R|
-    /// summed over the block's rows, slid down the strip. The last `block` rows of differences are
-    /// kept, so leaving rows are subtracted without recomputing them. Sums fit u16 (checked).
+    /// summed over the block's rows, slid down the strip, then over the block's columns, slid along
+    /// the row. Sums fit u16 (checked).
     fn match_rows(strip: &Strip, y0: usize, out: &mut [f32]) {
-        let Strip { l, r, w, window, params, x_range: (x0, x1) } = *strip;
+        let Strip { l, w, window, params, x_range: (x0, x1), avx2, .. } = *strip;
         let nd = window.num_disparities;
         let half = params.block_size / 2;
         let cap = params.pre_filter_cap;
         let y1 = y0 + out.len() / w;
-        let diff_row = |y: usize, out: &mut [u16]| {
-            let reversed: Vec<u16> = (0..w).rev().map(|x| r[y * w + x] as u16).collect();
-            for x in 0..w {
-                let cell = &mut out[x * nd..(x + 1) * nd];
-                let base = x as i64 - window.min_disparity as i64;
-                let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
-                let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
-                cell[..k_lo].fill(0);
-                cell[k_hi..].fill(0);
-                if k_lo == k_hi {
-                    continue;
-                }
-                let lv = l[y * w + x] as u16;
-                let start = (w as i64 - 1 - base) as usize + k_lo;
-                for (c, &rv) in cell[k_lo..k_hi]
-                    .iter_mut()
-                    .zip(&reversed[start..start + (k_hi - k_lo)])
-                {
-                    *c = lv.abs_diff(rv);
-                }
-            }
-        };
         let mut column = vec![0u16; w * nd];
-        let mut ring: Vec<Vec<u16>> = (0..params.block_size).map(|_| vec![0u16; w * nd]).collect();
         let mut texture_column = vec![0u32; w];
         let texture = |y: usize, x: usize| (l[y * w + x] as i32 - cap).unsigned_abs();
-        for (i, slot) in ring.iter_mut().enumerate() {
-            let y = y0 - half + i;
-            diff_row(y, slot);
-            for (c, v) in column.iter_mut().zip(slot.iter()) {
-                *c += *v;
-            }
+        for y in y0 - half..=y0 + half {
+            shift_columns(strip, &mut column, y, None);
             for (x, t) in texture_column.iter_mut().enumerate() {
                 *t += texture(y, x);
             }
@@ -201,14 +289,7 @@ crate::simd::multiversion! {
             if yc > y0 {
                 // Slide the block one row down: add the new bottom row, remove the old top row.
                 let (add, sub) = (yc + half, yc - half - 1);
-                let slot = &mut ring[(sub + half - y0) % params.block_size];
-                for (c, v) in column.iter_mut().zip(slot.iter()) {
-                    *c -= *v;
-                }
-                diff_row(add, slot);
-                for (c, v) in column.iter_mut().zip(slot.iter()) {
-                    *c += *v;
-                }
+                shift_columns(strip, &mut column, add, Some(sub));
                 for (x, t) in texture_column.iter_mut().enumerate() {
                     *t = *t + texture(add, x) - texture(sub, x);
                 }
@@ -223,23 +304,19 @@ crate::simd::multiversion! {
                 }
                 tex += texture_column[x];
             }
-            let mut best = min_of(&sad);
             for (xc, slot) in row.iter_mut().enumerate().take(x1).skip(x0) {
                 if xc > x0 {
                     let (add, sub) = (xc + half, xc - half - 1);
-                    best = slide(&mut sad, &column[add * nd..(add + 1) * nd], &column[sub * nd..(sub + 1) * nd]);
+                    slide(&mut sad, &column[add * nd..(add + 1) * nd], &column[sub * nd..(sub + 1) * nd]);
                     tex = tex + texture_column[add] - texture_column[sub];
                 }
                 if tex < params.texture_threshold {
                     continue;
                 }
-                let k = sad.iter().position(|&v| v == best).unwrap_or(0);
+                let crate::simd::Pick { best, index: k, rival } = pick(&sad, avx2);
                 let threshold = best as u32 + best as u32 * params.uniqueness_ratio / 100;
-                if params.uniqueness_ratio > 0 {
-                    let others = min_of(&sad[..k.saturating_sub(1)]).min(min_of(sad.get(k + 2..).unwrap_or(&[])));
-                    if others as u32 <= threshold {
-                        continue;
-                    }
+                if params.uniqueness_ratio > 0 && rival as u32 <= threshold {
+                    continue;
                 }
                 let mut d = window.min_disparity as f32 + k as f32;
                 if k > 0 && k + 1 < nd {
@@ -252,6 +329,56 @@ crate::simd::multiversion! {
                 }
                 *slot = d;
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_column_kernel_computes_what_the_scalar_one_does() {
+        if !crate::cost::CostInputs::has_avx2() {
+            eprintln!("no AVX2 on this CPU: only the scalar kernel runs");
+            return;
+        }
+        let mut state = 5u64;
+        let mut noise = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as u8 % 63
+        };
+        let (w, h) = (90usize, 4usize);
+        let l: Vec<u8> = (0..w * h).map(|_| noise()).collect();
+        let r: Vec<u8> = (0..w * h).map(|_| noise()).collect();
+        let params = BmParams::default();
+        for (min_disparity, num_disparities) in [(0, 64), (-5, 45), (10, 33)] {
+            let window = Window {
+                min_disparity,
+                num_disparities,
+            };
+            let columns = |avx2: bool| {
+                let strip = Strip {
+                    l: &l,
+                    r: &r,
+                    w,
+                    window,
+                    params: &params,
+                    x_range: (0, w),
+                    avx2,
+                };
+                let mut column = vec![0u16; w * num_disparities];
+                shift_columns(&strip, &mut column, 0, None);
+                shift_columns(&strip, &mut column, 1, None);
+                shift_columns(&strip, &mut column, 2, Some(0));
+                shift_columns(&strip, &mut column, 3, Some(1));
+                column
+            };
+            let (vector, scalar) = (columns(true), columns(false));
+            assert_eq!(vector, scalar, "window {window:?}");
+            assert!(scalar.iter().filter(|&&c| c > 0).count() > w * num_disparities / 2);
         }
     }
 }
