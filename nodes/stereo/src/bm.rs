@@ -31,17 +31,8 @@ impl Default for BmParams {
     }
 }
 
-/// OpenCV's grey conversion (BT.601 weights in fixed point).
-fn grey(image: &RgbImage) -> Vec<i32> {
-    image
-        .as_raw()
-        .par_chunks_exact(3)
-        .map(|p| (p[0] as i32 * 4899 + p[1] as i32 * 9617 + p[2] as i32 * 1868 + (1 << 13)) >> 14)
-        .collect()
-}
-
 /// x-Sobel of a grey image clipped to ±cap and shifted by cap, replicated borders; rows in parallel.
-fn prefilter(g: &[i32], w: usize, h: usize, cap: i32) -> Vec<u8> {
+fn prefilter(g: &[u8], w: usize, h: usize, cap: i32) -> Vec<u8> {
     let mut out = vec![0u8; w * h];
     out.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, out)| {
         let row = |y: usize| &g[y * w..(y + 1) * w];
@@ -51,7 +42,7 @@ fn prefilter(g: &[i32], w: usize, h: usize, cap: i32) -> Vec<u8> {
             .iter()
             .zip(at)
             .zip(below)
-            .map(|((a, b), c)| a + 2 * b + c)
+            .map(|((&a, &b), &c)| a as i32 + 2 * b as i32 + c as i32)
             .collect();
         let clip = |d: i32| (d.clamp(-cap, cap) + cap) as u8;
         if w >= 3 {
@@ -80,8 +71,8 @@ pub fn compute(
     if !(1..=63).contains(&cap) {
         return Err(StereoError::PreFilterCap(cap));
     }
-    let l = prefilter(&grey(left), w, h, cap);
-    let r = prefilter(&grey(right), w, h, cap);
+    let l = prefilter(&crate::cost::grey(left), w, h, cap);
+    let r = prefilter(&crate::cost::grey(right), w, h, cap);
     let half = params.block_size / 2;
     let mut data = vec![f32::NAN; w * h];
     // Columns that can be matched for every disparity with the whole block inside the image.

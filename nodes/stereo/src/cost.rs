@@ -1,6 +1,6 @@
-//! The matching cost of OpenCV's SGBM family: per colour channel, the Birchfield–Tomasi (sampling-
-//! insensitive) dissimilarity of the horizontal Sobel clipped to ±cap, plus a quarter of that of the raw
-//! intensities; the per-pixel costs are summed over a square block.
+//! SGM matching costs, summed over a square block: OpenCV SGBM's (per colour channel, the Birchfield–
+//! Tomasi dissimilarity of the x-Sobel clipped to ±cap plus a quarter of that of the raw intensities),
+//! or the Hamming distance of census descriptors (robust to gain and offset between the cameras).
 
 use image::RgbImage;
 use rayon::prelude::*;
@@ -50,6 +50,48 @@ pub fn outside_cost(cap: i32) -> u16 {
 /// The raw pixels, in the layout `cost_volume` takes.
 pub fn raw(image: &RgbImage) -> Vec<[u8; 3]> {
     image.pixels().map(|p| p.0).collect()
+}
+
+/// OpenCV's grey conversion (BT.601 weights in fixed point).
+pub fn grey(image: &RgbImage) -> Vec<u8> {
+    image
+        .as_raw()
+        .par_chunks_exact(3)
+        .map(|p| ((p[0] as u32 * 4899 + p[1] as u32 * 9617 + p[2] as u32 * 1868 + (1 << 13)) >> 14) as u8)
+        .collect()
+}
+
+/// Half the census window: 5×5 pixels, 24 comparisons.
+const CENSUS_HALF: i64 = 2;
+
+/// Census cost of a disparity whose right pixel falls outside the image: every bit differs.
+pub const CENSUS_OUTSIDE: u16 = 24;
+
+/// Census descriptors of the grey image: bit i is set where the i-th pixel of the 5×5 window (centre
+/// left out, row-major) is darker than the centre; replicated borders. `reversed` stores each row
+/// right-to-left (the right image's layout).
+pub fn census(image: &RgbImage, reversed: bool) -> Vec<u32> {
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    let g = grey(image);
+    let mut out = vec![0u32; w * h];
+    out.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, out)| {
+        let at =
+            |x: i64, y: i64| g[y.clamp(0, h as i64 - 1) as usize * w + x.clamp(0, w as i64 - 1) as usize];
+        for (i, d) in out.iter_mut().enumerate() {
+            let x = if reversed { w - 1 - i } else { i } as i64;
+            let centre = at(x, y as i64);
+            let mut bits = 0u32;
+            for dy in -CENSUS_HALF..=CENSUS_HALF {
+                for dx in -CENSUS_HALF..=CENSUS_HALF {
+                    if (dx, dy) != (0, 0) {
+                        bits = bits << 1 | (at(x + dx, y as i64 + dy) < centre) as u32;
+                    }
+                }
+            }
+            *d = bits;
+        }
+    });
+    out
 }
 
 /// Birchfield–Tomasi inputs of one image row, per channel (0–2 prefiltered, 3–5 raw): the value and the
@@ -195,8 +237,8 @@ mod avx2 {
 /// dissimilarities plus a quarter of the raw ones', 32 disparities a step with AVX2, the rest one at a
 /// time.
 #[inline(always)]
-fn pixel_cell(inputs: &CostInputs, l: &RowSpans, r: &RowSpans, x: usize, cell: &mut [u16]) {
-    let CostInputs { w, window, cap, .. } = *inputs;
+fn pixel_cell(inputs: &CostInputs, cap: i32, (l, r): (&RowSpans, &RowSpans), x: usize, cell: &mut [u16]) {
+    let CostInputs { w, window, .. } = *inputs;
     let nd = window.num_disparities;
     // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
     let base = x as i64 - window.min_disparity as i64;
@@ -253,23 +295,60 @@ fn pixel_cell(inputs: &CostInputs, l: &RowSpans, r: &RowSpans, x: usize, cell: &
     }
 }
 
-/// The per-pixel costs of the row whose spans are `left` and `right`, summed horizontally over the
-/// block, for the columns from `x0` on into `out` (a whole number of `D`-value cells): each column's
-/// pixel costs are made once into a ring of a block of columns.
+/// The census costs of left column `x` into `cell` (`D` values): the Hamming distance to the right
+/// pixels of the row (`right` reversed), `CENSUS_OUTSIDE` where they fall outside the image.
 #[inline(always)]
-fn block_columns(
-    inputs: &CostInputs,
-    (left, right): (&RowSpans, &RowSpans),
-    x0: usize,
-    out: &mut [u16],
-    ring: &mut ColumnRing,
-) {
+fn census_cell(inputs: &CostInputs, (left, right): (&[u32], &[u32]), x: usize, cell: &mut [u16]) {
+    let CostInputs { w, window, .. } = *inputs;
+    let nd = window.num_disparities;
+    let base = x as i64 - window.min_disparity as i64;
+    let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
+    let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
+    cell[..k_lo].fill(CENSUS_OUTSIDE);
+    cell[k_hi..].fill(CENSUS_OUTSIDE);
+    if k_lo == k_hi {
+        return;
+    }
+    let start = (w as i64 - 1 - base) as usize + k_lo;
+    let descriptor = left[x];
+    for (c, &r) in cell[k_lo..k_hi]
+        .iter_mut()
+        .zip(&right[start..start + (k_hi - k_lo)])
+    {
+        *c = (descriptor ^ r).count_ones() as u16;
+    }
+}
+
+/// What one row's pixel costs are made from.
+#[derive(Clone, Copy)]
+enum RowSource<'a> {
+    /// Both rows' Birchfield–Tomasi spans, and the prefilter cap.
+    Spans(&'a RowSpans, &'a RowSpans, i32),
+    /// Both rows' census descriptors (the right row reversed).
+    Census(&'a [u32], &'a [u32]),
+}
+
+impl RowSource<'_> {
+    #[inline(always)]
+    fn cell(self, inputs: &CostInputs, x: usize, cell: &mut [u16]) {
+        match self {
+            RowSource::Spans(l, r, cap) => pixel_cell(inputs, cap, (l, r), x, cell),
+            RowSource::Census(l, r) => census_cell(inputs, (l, r), x, cell),
+        }
+    }
+}
+
+/// The pixel costs of the row `source` describes, summed horizontally over the block, for the columns
+/// from `x0` on into `out` (a whole number of `D`-value cells): each column's pixel costs are made
+/// once into a ring of a block of columns.
+#[inline(always)]
+fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u16], ring: &mut ColumnRing) {
     let CostInputs { w, window, .. } = *inputs;
     let nd = window.num_disparities;
     let block = inputs.block.max(1);
     if block == 1 {
         for (i, cell) in out.chunks_exact_mut(nd).enumerate() {
-            pixel_cell(inputs, left, right, x0 + i, cell);
+            source.cell(inputs, x0 + i, cell);
         }
         return;
     }
@@ -287,13 +366,7 @@ fn block_columns(
         for column in columns.clone() {
             let slot = column & mask;
             if ring.column[slot] != column {
-                pixel_cell(
-                    inputs,
-                    left,
-                    right,
-                    column,
-                    &mut ring.cells[slot * nd..(slot + 1) * nd],
-                );
+                source.cell(inputs, column, &mut ring.cells[slot * nd..(slot + 1) * nd]);
                 ring.column[slot] = column;
             }
         }
@@ -322,17 +395,26 @@ const COLUMNS_PER_TASK: usize = 128;
 fn block_row(inputs: &CostInputs, y: usize, spans: &mut (RowSpans, RowSpans), out: &mut [u16]) {
     let (w, nd) = (inputs.w, inputs.window.num_disparities);
     let row = y * w..(y + 1) * w;
-    spans
-        .0
-        .fill(&inputs.left[row.clone()], &inputs.left_raw[row.clone()], false);
-    spans
-        .1
-        .fill(&inputs.right[row.clone()], &inputs.right_raw[row], true);
-    let spans = (&spans.0, &spans.1);
+    let source = match inputs.images {
+        CostImages::BirchfieldTomasi {
+            left,
+            right,
+            left_raw,
+            right_raw,
+            cap,
+        } => {
+            spans.0.fill(&left[row.clone()], &left_raw[row.clone()], false);
+            spans.1.fill(&right[row.clone()], &right_raw[row], true);
+            RowSource::Spans(&spans.0, &spans.1, cap)
+        }
+        CostImages::Census { left, right_reversed } => {
+            RowSource::Census(&left[row.clone()], &right_reversed[row])
+        }
+    };
     out.par_chunks_mut(COLUMNS_PER_TASK * nd)
         .enumerate()
         .for_each_init(ColumnRing::default, |ring, (task, out)| {
-            block_columns_fast(inputs, spans, task * COLUMNS_PER_TASK, out, ring)
+            block_columns_fast(inputs, source, task * COLUMNS_PER_TASK, out, ring)
         });
 }
 
@@ -349,18 +431,32 @@ fn sum_into(sources: &[&[u16]], out: &mut [u16]) {
     }
 }
 
-/// What the cost of a pair depends on: the prefiltered (`left`, `right`) and raw images of size `w`×`h`,
-/// the disparity window, the block size and the prefilter cap.
+/// The images a cost is made from.
+#[derive(Clone, Copy)]
+pub enum CostImages<'a> {
+    /// Birchfield–Tomasi: the prefiltered (`prefilter`) and raw (`raw`) images, and the prefilter cap.
+    BirchfieldTomasi {
+        left: &'a [[u8; 3]],
+        right: &'a [[u8; 3]],
+        left_raw: &'a [[u8; 3]],
+        right_raw: &'a [[u8; 3]],
+        cap: i32,
+    },
+    /// Census: both images' descriptors (`census`), the right one with its rows reversed.
+    Census {
+        left: &'a [u32],
+        right_reversed: &'a [u32],
+    },
+}
+
+/// What the cost of a pair depends on: the images of size `w`×`h`, the disparity window and the block
+/// size.
 pub struct CostInputs<'a> {
-    pub left: &'a [[u8; 3]],
-    pub right: &'a [[u8; 3]],
-    pub left_raw: &'a [[u8; 3]],
-    pub right_raw: &'a [[u8; 3]],
+    pub images: CostImages<'a>,
     pub w: usize,
     pub h: usize,
     pub window: Window,
     pub block: usize,
-    pub cap: i32,
     /// Whether the CPU has AVX2 (`CostInputs::has_avx2`), for the byte-wide cost kernel.
     pub avx2: bool,
 }
@@ -376,8 +472,8 @@ impl CostInputs<'_> {
 }
 
 crate::simd::multiversion! {
-    fn block_columns_fast(inputs: &CostInputs, spans: (&RowSpans, &RowSpans), x0: usize, out: &mut [u16], ring: &mut ColumnRing) {
-        block_columns(inputs, spans, x0, out, ring)
+    fn block_columns_fast(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u16], ring: &mut ColumnRing) {
+        block_columns(inputs, source, x0, out, ring)
     }
 }
 
@@ -478,15 +574,17 @@ mod tests {
         };
         let (rl, rr) = (raw(&left), raw(&right));
         let inputs = CostInputs {
-            left: &pl,
-            right: &pr,
-            left_raw: &rl,
-            right_raw: &rr,
+            images: CostImages::BirchfieldTomasi {
+                left: &pl,
+                right: &pr,
+                left_raw: &rl,
+                right_raw: &rr,
+                cap: 63,
+            },
             w,
             h,
             window,
             block: 3,
-            cap: 63,
             avx2: CostInputs::has_avx2(),
         };
         let mut volume = vec![0u16; w * h * 8];
@@ -523,15 +621,17 @@ mod tests {
         let (w, h) = (left.width() as usize, left.height() as usize);
         let (pl, pr, rl, rr) = (prefilter(left, cap), prefilter(right, cap), raw(left), raw(right));
         let inputs = CostInputs {
-            left: &pl,
-            right: &pr,
-            left_raw: &rl,
-            right_raw: &rr,
+            images: CostImages::BirchfieldTomasi {
+                left: &pl,
+                right: &pr,
+                left_raw: &rl,
+                right_raw: &rr,
+                cap,
+            },
             w,
             h,
             window,
             block,
-            cap,
             avx2,
         };
         let stride = w * window.num_disparities;
@@ -582,5 +682,50 @@ mod tests {
                 "sums beyond a byte are exercised"
             );
         }
+    }
+
+    #[test]
+    fn census_descriptors_match_shifted_texture_exactly() {
+        // A textured pair shifted by 4 px: the census cost of disparity 4 is 0 away from the borders,
+        // every other disparity costs bits; outside the image every bit differs.
+        let (w, h) = (40usize, 7usize);
+        let texture = |x: usize, y: usize| {
+            (100.0 + 60.0 * ((x as f64 * 0.9).sin() * (y as f64 * 1.7 + 0.3).cos())) as u8
+        };
+        let left = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            image::Rgb([texture(x as usize + 4, y as usize); 3])
+        });
+        let right = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            image::Rgb([texture(x as usize + 8, y as usize); 3])
+        });
+        let (cl, cr) = (census(&left, false), census(&right, true));
+        // Reversed storage: right pixel x of row y sits at y·w + (w − 1 − x).
+        assert_eq!(cr[3 * w + (w - 1 - 10)], census(&right, false)[3 * w + 10]);
+        let window = Window {
+            min_disparity: 0,
+            num_disparities: 8,
+        };
+        let inputs = CostInputs {
+            images: CostImages::Census {
+                left: &cl,
+                right_reversed: &cr,
+            },
+            w,
+            h,
+            window,
+            block: 1,
+            avx2: CostInputs::has_avx2(),
+        };
+        let mut volume = vec![0u16; w * h * 8];
+        let mut stream = CostStream::new(&inputs);
+        for (y, row) in volume.chunks_exact_mut(w * 8).enumerate() {
+            stream.row(y, row);
+        }
+        let at = |x: usize, k: usize| volume[(3 * w + x) * 8 + k];
+        for x in 10..30 {
+            assert_eq!(at(x, 4), 0, "x={x}");
+            assert!((0..8).filter(|&k| k != 4).all(|k| at(x, k) > 0), "x={x}");
+        }
+        assert_eq!(at(2, 5), CENSUS_OUTSIDE, "right pixel outside the image");
     }
 }

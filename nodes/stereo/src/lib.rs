@@ -44,6 +44,8 @@ pub enum StereoError {
     BlockTooLarge { block_size: usize, pre_filter_cap: i32 },
     #[error("pre_filter_cap must be in 1..=63 (OpenCV's range), got {0}")]
     PreFilterCap(i32),
+    #[error("cost '{0}' is not a matching cost: expected bt (Birchfield–Tomasi, OpenCV's) or census")]
+    Cost(String),
     #[error("SGM aggregates over 3, 4, 5 or 8 paths, not {0}")]
     Paths(u8),
 }

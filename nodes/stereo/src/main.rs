@@ -10,7 +10,7 @@ use anyhow::Context as _;
 use clap::Parser;
 use plantstereo_stereo::bm::BmParams;
 use plantstereo_stereo::gwcnet::{GwcNet, Runtime};
-use plantstereo_stereo::sgm::{compute, Paths, SgmParams};
+use plantstereo_stereo::sgm::{compute, MatchingCost, Paths, SgmParams};
 use plantstereo_stereo::{DisparityMap, Window};
 
 mod node;
@@ -36,10 +36,12 @@ struct Cli {
     /// Block size (default: 3 for SGM, 15 for BM).
     #[arg(long)]
     block_size: Option<usize>,
-    #[arg(long, default_value_t = 216)]
-    p1: u16,
-    #[arg(long, default_value_t = 864)]
-    p2: u16,
+    /// SGM penalty for ±1 px steps (default: the cost's, 216 for bt and 72 for census at block 3).
+    #[arg(long)]
+    p1: Option<u16>,
+    /// SGM penalty for larger steps (default: the cost's, 864 for bt and 288 for census at block 3).
+    #[arg(long)]
+    p2: Option<u16>,
     /// Uniqueness ratio in percent (default: 10 for SGM, 15 for BM).
     #[arg(long)]
     uniqueness_ratio: Option<u32>,
@@ -55,6 +57,9 @@ struct Cli {
     /// SGM aggregation paths: 3 or 5 (one pass; 5 is OpenCV's default), 4 or 8 (two passes).
     #[arg(long, default_value_t = 5, value_parser = parse_paths)]
     paths: u8,
+    /// SGM matching cost: bt (Birchfield–Tomasi, OpenCV's) or census (5×5, Hamming distance).
+    #[arg(long, default_value = "bt", value_parser = ["bt", "census"])]
+    cost: String,
     /// Worker threads; 0 uses every core.
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -176,16 +181,19 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
             uniqueness_ratio: cli.uniqueness_ratio.unwrap_or(15),
         })
     } else {
+        let (block_size, cost) = (cli.block_size.unwrap_or(3), cli.cost.parse::<MatchingCost>()?);
+        let (p1, p2) = cost.penalties(block_size);
         Matcher::Sgm(SgmParams {
-            block_size: cli.block_size.unwrap_or(3),
-            p1: cli.p1,
-            p2: cli.p2,
+            block_size,
+            p1: cli.p1.unwrap_or(p1),
+            p2: cli.p2.unwrap_or(p2),
             uniqueness_ratio: cli.uniqueness_ratio.unwrap_or(10),
             disp12_max_diff: cli.disp12_max_diff,
             speckle_window_size: cli.speckle_window_size,
             speckle_range: cli.speckle_range,
             pre_filter_cap: cli.pre_filter_cap,
             paths: Paths::try_from(cli.paths)?,
+            cost,
         })
     };
     let window = Window {

@@ -10,7 +10,7 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 use plantstereo_stereo::bm::BmParams;
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
-use plantstereo_stereo::sgm::{Paths, SgmParams};
+use plantstereo_stereo::sgm::{MatchingCost, Paths, SgmParams};
 use plantstereo_stereo::window::{value_range, window_for};
 use plantstereo_stereo::{DisparityMap, Window};
 use serde::Deserialize;
@@ -37,6 +37,7 @@ struct Params {
     auto_margin: f64,
     /// Block size; 0 takes the method's default (SGM 3, BM 15).
     block_size: usize,
+    /// SGM penalties; 0 takes the cost's (bt 216 / 864, census 72 / 288 at block 3).
     p1: u16,
     p2: u16,
     /// Percent; negative takes the method's default (SGM 10, BM 15).
@@ -47,6 +48,8 @@ struct Params {
     texture_threshold: u32,
     /// SGM aggregation paths: 3, 4, 5 (OpenCV's default) or 8.
     paths: u8,
+    /// SGM matching cost: bt (Birchfield–Tomasi, OpenCV's) or census (set p1/p2 to its scale).
+    cost: String,
     /// Worker threads for matching; 0 uses every core.
     threads: usize,
     /// Left/right stamps closer than this (s) form a pair.
@@ -67,14 +70,15 @@ impl Default for Params {
             num_disparities: 256,
             auto_margin: 8.0,
             block_size: 0,
-            p1: 216,
-            p2: 864,
+            p1: 0,
+            p2: 0,
             uniqueness_ratio: -1,
             disp12_max_diff: 1,
             speckle_window_size: 100,
             speckle_range: 32,
             texture_threshold: 10,
             paths: 5,
+            cost: "bt".into(),
             threads: 0,
             slop: 0.005,
             invalid_value: -1.0,
@@ -99,17 +103,27 @@ impl Params {
             }
         };
         match self.method.as_str() {
-            "sgm" => Ok(Matcher::Sgm(SgmParams {
-                block_size: block(3),
-                p1: self.p1,
-                p2: self.p2,
-                uniqueness_ratio: uniqueness(10),
-                disp12_max_diff: self.disp12_max_diff,
-                speckle_window_size: self.speckle_window_size,
-                speckle_range: self.speckle_range,
-                pre_filter_cap: 15,
-                paths: Paths::try_from(self.paths).map_err(|e| anyhow::anyhow!("parameter paths: {e}"))?,
-            })),
+            "sgm" => {
+                let cost: MatchingCost = self
+                    .cost
+                    .parse()
+                    .map_err(|e| anyhow::anyhow!("parameter cost: {e}"))?;
+                let (p1, p2) = cost.penalties(block(3));
+                let or = |given: u16, default: u16| if given == 0 { default } else { given };
+                Ok(Matcher::Sgm(SgmParams {
+                    block_size: block(3),
+                    p1: or(self.p1, p1),
+                    p2: or(self.p2, p2),
+                    uniqueness_ratio: uniqueness(10),
+                    disp12_max_diff: self.disp12_max_diff,
+                    speckle_window_size: self.speckle_window_size,
+                    speckle_range: self.speckle_range,
+                    pre_filter_cap: 15,
+                    paths: Paths::try_from(self.paths)
+                        .map_err(|e| anyhow::anyhow!("parameter paths: {e}"))?,
+                    cost,
+                }))
+            }
             "bm" => Ok(Matcher::Bm(BmParams {
                 block_size: block(15),
                 pre_filter_cap: 31,

@@ -7,7 +7,7 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
-use crate::cost::{prefilter, raw, CostInputs, CostStream};
+use crate::cost::{census, prefilter, raw, CostImages, CostInputs, CostStream};
 use crate::simd::{pick, Pick, U16s, LANES};
 use crate::{DisparityMap, StereoError, Window};
 
@@ -38,6 +38,41 @@ impl TryFrom<u8> for Paths {
     }
 }
 
+/// The per-pixel matching cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MatchingCost {
+    /// OpenCV SGBM's (the paper's): Birchfield–Tomasi on the x-Sobel and the raw colours.
+    BirchfieldTomasi,
+    /// Hamming distance of 5×5 census descriptors of the grey images (0–24 per pixel): insensitive
+    /// to gain and offset between the cameras. P1 and P2 should suit its scale (`penalties`).
+    Census,
+}
+
+impl MatchingCost {
+    /// The usual P1 and P2 for a block: OpenCV's 8·cn·block² and 32·cn·block² with cn = 3 for
+    /// Birchfield–Tomasi (216 and 864 for block 3, the paper's), the same with cn = 1 for census.
+    pub fn penalties(self, block_size: usize) -> (u16, u16) {
+        let channels = match self {
+            MatchingCost::BirchfieldTomasi => 3,
+            MatchingCost::Census => 1,
+        };
+        let area = (block_size * block_size).min(u16::MAX as usize / 96) as u16;
+        (8 * channels * area, 32 * channels * area)
+    }
+}
+
+impl std::str::FromStr for MatchingCost {
+    type Err = StereoError;
+
+    fn from_str(name: &str) -> Result<Self, StereoError> {
+        match name {
+            "bt" => Ok(MatchingCost::BirchfieldTomasi),
+            "census" => Ok(MatchingCost::Census),
+            other => Err(StereoError::Cost(other.to_string())),
+        }
+    }
+}
+
 /// SGM parameters; defaults are the PlantStereo paper's (block 3, P1 216, P2 864, disp12MaxDiff 1) and
 /// OpenCV's sample values for the rest (uniqueness 10, speckle 100 / 32).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +92,7 @@ pub struct SgmParams {
     /// Clip of the Sobel prefilter (OpenCV uses 15 when given 0).
     pub pre_filter_cap: i32,
     pub paths: Paths,
+    pub cost: MatchingCost,
 }
 
 impl Default for SgmParams {
@@ -71,6 +107,7 @@ impl Default for SgmParams {
             speckle_range: 32,
             pre_filter_cap: 15,
             paths: Paths::Five,
+            cost: MatchingCost::BirchfieldTomasi,
         }
     }
 }
@@ -745,26 +782,42 @@ pub fn compute(
     if cap > 63 {
         return Err(StereoError::PreFilterCap(cap));
     }
-    let ((pl, rl), (pr, rr)) = rayon::join(
-        || (prefilter(left, cap), raw(left)),
-        || (prefilter(right, cap), raw(right)),
-    );
-    let inputs = CostInputs {
-        left: &pl,
-        right: &pr,
-        left_raw: &rl,
-        right_raw: &rr,
+    let avx2 = CostInputs::has_avx2();
+    let mut data = vec![f32::NAN; w * h];
+    let mut finish =
+        |y: usize, winners: &mut RowWinners| winners.write(params, &mut data[y * w..(y + 1) * w]);
+    let inputs = |images| CostInputs {
+        images,
         w,
         h,
         window,
         block: params.block_size,
-        cap,
-        avx2: CostInputs::has_avx2(),
+        avx2,
     };
-    let mut data = vec![f32::NAN; w * h];
-    aggregate(&inputs, params, |y, winners| {
-        winners.write(params, &mut data[y * w..(y + 1) * w])
-    });
+    match params.cost {
+        MatchingCost::BirchfieldTomasi => {
+            let ((pl, rl), (pr, rr)) = rayon::join(
+                || (prefilter(left, cap), raw(left)),
+                || (prefilter(right, cap), raw(right)),
+            );
+            let images = CostImages::BirchfieldTomasi {
+                left: &pl,
+                right: &pr,
+                left_raw: &rl,
+                right_raw: &rr,
+                cap,
+            };
+            aggregate(&inputs(images), params, &mut finish);
+        }
+        MatchingCost::Census => {
+            let (cl, cr) = rayon::join(|| census(left, false), || census(right, true));
+            let images = CostImages::Census {
+                left: &cl,
+                right_reversed: &cr,
+            };
+            aggregate(&inputs(images), params, &mut finish);
+        }
+    }
     let mut map = DisparityMap {
         width: w,
         height: h,

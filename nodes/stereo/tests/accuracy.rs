@@ -176,3 +176,79 @@ fn block_matching_on_the_slanted_plane() {
     assert!(epe <= 0.1, "EPE {epe}");
     assert!(errors.len() as f64 > 0.95 * searchable as f64);
 }
+
+/// bad-3 (%) and density (share) of `map` against the truth, valid estimates only.
+fn bad3_and_density(map: &plantstereo_stereo::DisparityMap, truth: &[f32]) -> (f64, f64) {
+    let (mut bad, mut n) = (0usize, 0usize);
+    for (d, g) in map.data.iter().zip(truth) {
+        if d.is_finite() && *g > 0.0 {
+            bad += ((d - g).abs() > 3.0) as usize;
+            n += 1;
+        }
+    }
+    (100.0 * bad as f64 / n as f64, map.density())
+}
+
+#[test]
+fn census_cost_matches_plants_through_a_gain_and_offset_change() {
+    use plantstereo_sim::{render, Scene, SceneConfig};
+    use plantstereo_stereo::sgm::MatchingCost;
+    let frames = render(&Scene::build(&SceneConfig::default()), 0);
+    let truth = &frames.truth.disparity;
+    // The right camera 30 % brighter with an offset of 25 levels: exposure differences between the
+    // ZED's two sensors, which census descriptors ignore.
+    let mut brighter = frames.right.clone();
+    for p in brighter.pixels_mut() {
+        for c in p.0.iter_mut() {
+            *c = (*c as f32 * 1.3 + 25.0).min(255.0) as u8;
+        }
+    }
+    let window = Window {
+        min_disparity: 176,
+        num_disparities: 96,
+    };
+    let (p1, p2) = MatchingCost::Census.penalties(3);
+    assert_eq!((p1, p2), (72, 288));
+    assert_eq!(MatchingCost::BirchfieldTomasi.penalties(3), (216, 864));
+    let census = SgmParams {
+        cost: MatchingCost::Census,
+        p1,
+        p2,
+        ..Default::default()
+    };
+    let run = |right: &RgbImage, params: &SgmParams| {
+        bad3_and_density(&compute(&frames.left, right, window, params).unwrap(), truth)
+    };
+    let (census_bad3, census_density) = run(&frames.right, &census);
+    let (census_bright_bad3, census_bright_density) = run(&brighter, &census);
+    let (bt_bad3, bt_density) = run(&frames.right, &SgmParams::default());
+    let (bt_bright_bad3, bt_bright_density) = run(&brighter, &SgmParams::default());
+    eprintln!(
+        "census: bad-3 {census_bad3:.2} % density {:.1} %, brighter right {census_bright_bad3:.2} % / {:.1} %; \
+         bt: {bt_bad3:.2} % / {:.1} %, brighter right {bt_bright_bad3:.2} % / {:.1} %",
+        100.0 * census_density,
+        100.0 * census_bright_density,
+        100.0 * bt_density,
+        100.0 * bt_bright_density
+    );
+    assert!(census_bad3 < 2.0 && census_density > 0.65, "census on the pair");
+    // Census sees the same descriptors after the change; Birchfield–Tomasi's raw term does not.
+    assert!(
+        (census_bright_bad3 - census_bad3).abs() < 0.2,
+        "census bad-3 moved"
+    );
+    assert!(
+        (census_bright_density - census_density).abs() < 0.01,
+        "census density moved"
+    );
+    assert!(
+        bt_bright_density < bt_density - 0.02,
+        "BT keeps its density: the test pair is too easy"
+    );
+    assert!(census_bright_density > bt_bright_density + 0.02);
+    let err = "sobel".parse::<MatchingCost>().unwrap_err();
+    assert!(
+        err.to_string().contains("'sobel' is not a matching cost"),
+        "{err}"
+    );
+}
