@@ -36,10 +36,10 @@ struct Cli {
     /// Block size (default: 3 for SGM, 15 for BM).
     #[arg(long)]
     block_size: Option<usize>,
-    /// SGM penalty for ±1 px steps (default: the cost's, 216 for bt and 72 for census at block 3).
+    /// SGM penalty for ±1 px steps (default: the cost's, 216 for bt and 72 for census).
     #[arg(long)]
     p1: Option<u16>,
-    /// SGM penalty for larger steps (default: the cost's, 864 for bt and 288 for census at block 3).
+    /// SGM penalty for larger steps (default: the cost's, 864 for bt and 288 for census).
     #[arg(long)]
     p2: Option<u16>,
     /// Uniqueness ratio in percent (default: 10 for SGM, 15 for BM).
@@ -182,7 +182,7 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
         })
     } else {
         let (block_size, cost) = (cli.block_size.unwrap_or(3), cli.cost.parse::<MatchingCost>()?);
-        let (p1, p2) = cost.penalties(block_size);
+        let (p1, p2) = cost.penalties();
         Matcher::Sgm(SgmParams {
             block_size,
             p1: cli.p1.unwrap_or(p1),

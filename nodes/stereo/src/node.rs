@@ -37,7 +37,7 @@ struct Params {
     auto_margin: f64,
     /// Block size; 0 takes the method's default (SGM 3, BM 15).
     block_size: usize,
-    /// SGM penalties; 0 takes the cost's (bt 216 / 864, census 72 / 288 at block 3).
+    /// SGM penalties; 0 takes the cost's (bt 216 / 864, census 72 / 288).
     p1: u16,
     p2: u16,
     /// Percent; negative takes the method's default (SGM 10, BM 15).
@@ -108,7 +108,7 @@ impl Params {
                     .cost
                     .parse()
                     .map_err(|e| anyhow::anyhow!("parameter cost: {e}"))?;
-                let (p1, p2) = cost.penalties(block(3));
+                let (p1, p2) = cost.penalties();
                 let or = |given: u16, default: u16| if given == 0 { default } else { given };
                 Ok(Matcher::Sgm(SgmParams {
                     block_size: block(3),

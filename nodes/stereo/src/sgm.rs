@@ -49,15 +49,13 @@ pub enum MatchingCost {
 }
 
 impl MatchingCost {
-    /// The usual P1 and P2 for a block: OpenCV's 8·cn·block² and 32·cn·block² with cn = 3 for
-    /// Birchfield–Tomasi (216 and 864 for block 3, the paper's), the same with cn = 1 for census.
-    pub fn penalties(self, block_size: usize) -> (u16, u16) {
-        let channels = match self {
-            MatchingCost::BirchfieldTomasi => 3,
-            MatchingCost::Census => 1,
-        };
-        let area = (block_size * block_size).min(u16::MAX as usize / 96) as u16;
-        (8 * channels * area, 32 * channels * area)
+    /// The default P1 and P2: the paper's 216 and 864 for Birchfield–Tomasi (OpenCV's 8·cn·block² and
+    /// 32·cn·block² with cn = 3, block 3), the same formula with cn = 1 for census (72 and 288).
+    pub fn penalties(self) -> (u16, u16) {
+        match self {
+            MatchingCost::BirchfieldTomasi => (216, 864),
+            MatchingCost::Census => (72, 288),
+        }
     }
 }
 

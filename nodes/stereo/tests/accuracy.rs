@@ -207,9 +207,9 @@ fn census_cost_matches_plants_through_a_gain_and_offset_change() {
         min_disparity: 176,
         num_disparities: 96,
     };
-    let (p1, p2) = MatchingCost::Census.penalties(3);
+    let (p1, p2) = MatchingCost::Census.penalties();
     assert_eq!((p1, p2), (72, 288));
-    assert_eq!(MatchingCost::BirchfieldTomasi.penalties(3), (216, 864));
+    assert_eq!(MatchingCost::BirchfieldTomasi.penalties(), (216, 864));
     let census = SgmParams {
         cost: MatchingCost::Census,
         p1,
