@@ -591,60 +591,141 @@ impl Batch {
     }
 }
 
-/// Aggregates all paths and picks each pixel's winner, calling `finish(y, winners)` for each row once
-/// its winners are known. The costs of the next rows are made on another worker while a row is
-/// aggregated (the two halves of the work are about equal, so two threads take about half the time of
-/// one). Two-pass modes keep the first pass's sums (`w·h·D` u16), the only full-size buffer.
-fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &mut RowWinners) + Send) {
+/// One pass over the image: the rows in the pass's order, each one's costs made on another worker
+/// while the rows before it are aggregated (the two halves of the work are about equal, so two threads
+/// take about half the time of one). `step(y, cost, rows, paths, first)` advances the paths over a row.
+fn run_pass(
+    inputs: &CostInputs,
+    pass: &Pass,
+    mut step: impl FnMut(usize, &[u16], &mut RowBuffers, &mut VerticalPaths, bool) + Send,
+) {
     let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
     let stride = w * nd;
-    let passes = p.paths.passes();
-    let mut first_sums = if passes.len() > 1 {
-        vec![0u16; h * stride]
-    } else {
-        Vec::new()
-    };
     let mut rows = RowBuffers::new(w, nd);
-    let mut winners = RowWinners::new(w, inputs.window);
+    let mut vertical = VerticalPaths::new(w, nd, pass.offsets);
+    let mut stream = CostStream::new(inputs);
     let (mut ready, mut spare) = (Batch::new(stride), Batch::new(stride));
-    for (pass_index, pass) in passes.iter().enumerate() {
-        let last = pass_index + 1 == passes.len();
-        let mut vertical = VerticalPaths::new(w, nd, pass.offsets);
-        let mut stream = CostStream::new(inputs);
-        let order: Vec<usize> = if pass.downwards {
-            (0..h).collect()
-        } else {
-            (0..h).rev().collect()
-        };
-        let batches: Vec<&[usize]> = order.chunks(BATCH_ROWS).collect();
-        ready.prepare(&mut stream, batches[0]);
-        for b in 0..batches.len() {
-            rayon::join(
-                || {
-                    if let Some(next) = batches.get(b + 1) {
-                        spare.prepare(&mut stream, next);
+    let order: Vec<usize> = if pass.downwards {
+        (0..h).collect()
+    } else {
+        (0..h).rev().collect()
+    };
+    let batches: Vec<&[usize]> = order.chunks(BATCH_ROWS).collect();
+    ready.prepare(&mut stream, batches[0]);
+    for b in 0..batches.len() {
+        rayon::join(
+            || {
+                if let Some(next) = batches.get(b + 1) {
+                    spare.prepare(&mut stream, next);
+                }
+            },
+            || {
+                for (i, &y) in ready.rows.iter().enumerate() {
+                    let cost = &ready.cost[i * stride..(i + 1) * stride];
+                    step(y, cost, &mut rows, &mut vertical, y == order[0]);
+                }
+            },
+        );
+        std::mem::swap(&mut ready, &mut spare);
+    }
+}
+
+/// Aggregates all paths and picks each pixel's winner, calling `finish(y, winners)` for each row once
+/// its winners are known.
+fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &mut RowWinners) + Send) {
+    let window = inputs.window;
+    match p.paths.passes() {
+        [pass] => {
+            let mut winners = RowWinners::new(inputs.w, window);
+            run_pass(inputs, pass, |y, cost, rows, vertical, first| {
+                winners.clear();
+                let mut sink = Sink::Winners(&mut winners);
+                advance(cost, rows, vertical, pass.horizontal, first, None, &mut sink, p);
+                finish(y, &mut winners);
+            });
+        }
+        [down, up] => aggregate_two_way(inputs, p, (down, up), finish),
+        passes => unreachable!("{} passes: modes have one or two", passes.len()),
+    }
+}
+
+/// The two-pass modes: the downward and the upward pass run side by side, each with its own costs and
+/// paths. Of each row, the pass that gets there first keeps its sums (`w·D` u16; at most the whole
+/// image's, when the passes meet or on one thread) and the second adds its own and picks the winners.
+/// Saturating sums do not depend on the order, so the result is the same either way.
+fn aggregate_two_way(
+    inputs: &CostInputs,
+    p: &SgmParams,
+    passes: (&Pass, &Pass),
+    finish: impl FnMut(usize, &mut RowWinners) + Send,
+) {
+    let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
+    let kept: Vec<std::sync::Mutex<Option<Vec<u16>>>> = (0..h).map(|_| Default::default()).collect();
+    // Rows of sums already used, for the next rows to keep.
+    let free: std::sync::Mutex<Vec<Vec<u16>>> = Default::default();
+    let fresh = || {
+        free.lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .pop()
+            .unwrap_or_else(|| vec![0u16; w * nd])
+    };
+    let finish = std::sync::Mutex::new(finish);
+    let run = |pass: &Pass| {
+        let mut winners = RowWinners::new(w, inputs.window);
+        let mut own = vec![0u16; w * nd];
+        let lock = |y: usize| kept[y].lock().unwrap_or_else(|e| e.into_inner());
+        run_pass(inputs, pass, |y, cost, rows, vertical, first| {
+            let horizontal = pass.horizontal;
+            winners.clear();
+            let other = lock(y).take();
+            if let Some(other) = other {
+                // Second here: the other pass's sums are the base.
+                let mut sink = Sink::Winners(&mut winners);
+                advance(
+                    cost,
+                    rows,
+                    vertical,
+                    horizontal,
+                    first,
+                    Some(&other),
+                    &mut sink,
+                    p,
+                );
+                free.lock().unwrap_or_else(|e| e.into_inner()).push(other);
+            } else {
+                let mut sink = Sink::Sums(&mut own);
+                advance(cost, rows, vertical, horizontal, first, None, &mut sink, p);
+                let mut slot = lock(y);
+                match slot.take() {
+                    None => {
+                        // First here: keep the sums for the other pass.
+                        *slot = Some(std::mem::replace(&mut own, fresh()));
+                        return;
                     }
-                },
-                || {
-                    for (i, &y) in ready.rows.iter().enumerate() {
-                        let cost = &ready.cost[i * stride..(i + 1) * stride];
-                        let first = y == order[0];
-                        let row = y * stride..(y + 1) * stride;
-                        let h_paths = pass.horizontal;
-                        if last {
-                            let base = (pass_index > 0).then(|| &first_sums[row]);
-                            winners.clear();
-                            let mut sink = Sink::Winners(&mut winners);
-                            advance(cost, &mut rows, &mut vertical, h_paths, first, base, &mut sink, p);
-                            finish(y, &mut winners);
-                        } else {
-                            let mut sink = Sink::Sums(&mut first_sums[row]);
-                            advance(cost, &mut rows, &mut vertical, h_paths, first, None, &mut sink, p);
+                    Some(other) => {
+                        // Both passes made this row at once: add them here.
+                        drop(slot);
+                        for (o, v) in own.iter_mut().zip(&other) {
+                            *o = o.saturating_add(*v);
                         }
+                        pick_row(&own, &mut winners, p);
+                        free.lock().unwrap_or_else(|e| e.into_inner()).push(other);
                     }
-                },
-            );
-            std::mem::swap(&mut ready, &mut spare);
+                }
+            }
+            let mut finish = finish.lock().unwrap_or_else(|e| e.into_inner());
+            (*finish)(y, &mut winners);
+        });
+    };
+    rayon::join(|| run(passes.0), || run(passes.1));
+}
+
+crate::simd::multiversion! {
+    /// The winners of one row of path totals (`w·D`).
+    fn pick_row(totals: &[u16], winners: &mut RowWinners, params: &SgmParams) {
+        let nd = winners.window.num_disparities;
+        for (x, cell) in totals.chunks_exact(nd).enumerate().skip(winners.first) {
+            winners.take(x, cell, params);
         }
     }
 }
