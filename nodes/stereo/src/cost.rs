@@ -42,11 +42,6 @@ pub fn prefilter(image: &RgbImage, cap: i32) -> Vec<[u8; 3]> {
     out
 }
 
-/// Cost of a disparity whose right pixel falls outside the image.
-pub fn outside_cost(cap: i32) -> u16 {
-    (3 * 2 * cap + 3 * 255 / 4) as u16
-}
-
 /// The raw pixels, in the layout `cost_volume` takes.
 pub fn raw(image: &RgbImage) -> Vec<[u8; 3]> {
     image.pixels().map(|p| p.0).collect()
@@ -63,9 +58,6 @@ pub fn grey(image: &RgbImage) -> Vec<u8> {
 
 /// Half the census window: 5×5 pixels, 24 comparisons.
 const CENSUS_HALF: i64 = 2;
-
-/// Census cost of a disparity whose right pixel falls outside the image: every bit differs.
-pub const CENSUS_OUTSIDE: u16 = 24;
 
 /// Census descriptors of the grey image: bit i is set where the i-th pixel of the 5×5 window (centre
 /// left out, row-major) is darker than the centre; replicated borders. `reversed` stores each row
@@ -107,8 +99,11 @@ struct RowSpans {
 impl RowSpans {
     /// Fills the spans of one row; `reversed` stores it right-to-left, so that walking disparities up
     /// walks memory forwards. The buffers are reused from row to row.
-    fn fill(&mut self, filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool) {
+    fn fill(&mut self, filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool, cap: u8) {
         let w = filtered.len();
+        if w == 0 {
+            return;
+        }
         for ch in 0..6 {
             let (value, low, high) = (&mut self.value[ch], &mut self.low[ch], &mut self.high[ch]);
             value.clear();
@@ -137,6 +132,14 @@ impl RowSpans {
                 }
             }
             for i in [0, w - 1] {
+                let (a, b) = (value[i.saturating_sub(1)], value[(i + 1).min(w - 1)]);
+                (low[i], high[i]) = span(a, value[i], b);
+            }
+            // As OpenCV: the first and last pixels hold the cap in every channel (a flat Sobel),
+            // which their neighbours' half-samples see.
+            value[0] = cap;
+            value[w - 1] = cap;
+            for i in [0, 1, w.saturating_sub(2), w - 1] {
                 let (a, b) = (value[i.saturating_sub(1)], value[(i + 1).min(w - 1)]);
                 (low[i], high[i]) = span(a, value[i], b);
             }
@@ -233,26 +236,18 @@ mod avx2 {
     }
 }
 
-/// The per-pixel costs of left column `x` into `cell` (`D` values): the Sobel channels'
+/// The per-pixel costs of matched left column `x` into `cell` (`D` values): the Sobel channels'
 /// dissimilarities plus a quarter of the raw ones', 32 disparities a step with AVX2, the rest one at a
 /// time.
 #[inline(always)]
-fn pixel_cell(inputs: &CostInputs, cap: i32, (l, r): (&RowSpans, &RowSpans), x: usize, cell: &mut [u16]) {
+fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cell: &mut [u16]) {
     let CostInputs { w, window, .. } = *inputs;
     let nd = window.num_disparities;
-    // Disparities whose right pixel x − min − k lies inside the image: k in [k_lo, k_hi).
-    let base = x as i64 - window.min_disparity as i64;
-    let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
-    let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
-    let outside = outside_cost(cap);
-    cell[..k_lo].fill(outside);
-    cell[k_hi..].fill(outside);
-    if k_lo == k_hi {
-        return;
-    }
-    // In the reversed right row, right pixel base − k sits at index (w − 1 − base) + k.
-    let start = (w as i64 - 1 - base) as usize + k_lo;
-    let len = k_hi - k_lo;
+    // In the matched columns every right pixel x − min − k is inside the image; in the reversed right
+    // row it sits at index (w − 1 − x + min) + k.
+    debug_assert!(inputs.columns().contains(&x));
+    let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
+    let len = nd;
     let mut left: LeftChannels = [(0, 0, 0); 6];
     let mut right: RightChannels = [[&[]; 3]; 6];
     for ch in 0..6 {
@@ -264,7 +259,7 @@ fn pixel_cell(inputs: &CostInputs, cap: i32, (l, r): (&RowSpans, &RowSpans), x: 
             &r.high[ch][span],
         ];
     }
-    let cell = &mut cell[k_lo..k_hi];
+    let cell = &mut cell[..nd];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if inputs.avx2 && len >= avx2::STEP {
@@ -295,26 +290,16 @@ fn pixel_cell(inputs: &CostInputs, cap: i32, (l, r): (&RowSpans, &RowSpans), x: 
     }
 }
 
-/// The census costs of left column `x` into `cell` (`D` values): the Hamming distance to the right
-/// pixels of the row (`right` reversed), `CENSUS_OUTSIDE` where they fall outside the image.
+/// The census costs of matched left column `x` into `cell` (`D` values): the Hamming distance to the
+/// right pixels of the row (`right` reversed).
 #[inline(always)]
 fn census_cell(inputs: &CostInputs, (left, right): (&[u32], &[u32]), x: usize, cell: &mut [u16]) {
     let CostInputs { w, window, .. } = *inputs;
     let nd = window.num_disparities;
-    let base = x as i64 - window.min_disparity as i64;
-    let k_lo = (base - (w as i64 - 1)).clamp(0, nd as i64) as usize;
-    let k_hi = (base + 1).clamp(k_lo as i64, nd as i64) as usize;
-    cell[..k_lo].fill(CENSUS_OUTSIDE);
-    cell[k_hi..].fill(CENSUS_OUTSIDE);
-    if k_lo == k_hi {
-        return;
-    }
-    let start = (w as i64 - 1 - base) as usize + k_lo;
+    debug_assert!(inputs.columns().contains(&x));
+    let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
     let descriptor = left[x];
-    for (c, &r) in cell[k_lo..k_hi]
-        .iter_mut()
-        .zip(&right[start..start + (k_hi - k_lo)])
-    {
+    for (c, &r) in cell[..nd].iter_mut().zip(&right[start..start + nd]) {
         *c = (descriptor ^ r).count_ones() as u16;
     }
 }
@@ -322,8 +307,8 @@ fn census_cell(inputs: &CostInputs, (left, right): (&[u32], &[u32]), x: usize, c
 /// What one row's pixel costs are made from.
 #[derive(Clone, Copy)]
 enum RowSource<'a> {
-    /// Both rows' Birchfield–Tomasi spans, and the prefilter cap.
-    Spans(&'a RowSpans, &'a RowSpans, i32),
+    /// Both rows' Birchfield–Tomasi spans.
+    Spans(&'a RowSpans, &'a RowSpans),
     /// Both rows' census descriptors (the right row reversed).
     Census(&'a [u32], &'a [u32]),
 }
@@ -332,7 +317,7 @@ impl RowSource<'_> {
     #[inline(always)]
     fn cell(self, inputs: &CostInputs, x: usize, cell: &mut [u16]) {
         match self {
-            RowSource::Spans(l, r, cap) => pixel_cell(inputs, cap, (l, r), x, cell),
+            RowSource::Spans(l, r) => pixel_cell(inputs, (l, r), x, cell),
             RowSource::Census(l, r) => census_cell(inputs, (l, r), x, cell),
         }
     }
@@ -343,8 +328,8 @@ impl RowSource<'_> {
 /// once into a ring of a block of columns.
 #[inline(always)]
 fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u16], ring: &mut ColumnRing) {
-    let CostInputs { w, window, .. } = *inputs;
-    let nd = window.num_disparities;
+    let nd = inputs.window.num_disparities;
+    let columns = inputs.columns();
     let block = inputs.block.max(1);
     if block == 1 {
         for (i, cell) in out.chunks_exact_mut(nd).enumerate() {
@@ -362,7 +347,9 @@ fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u
     let half = (block / 2) as i64;
     for (i, cell) in out.chunks_exact_mut(nd).enumerate() {
         let x = x0 + i;
-        let columns = (-half..=half).map(|dx| (x as i64 + dx).clamp(0, w as i64 - 1) as usize);
+        // The block's columns, the matched range's border ones repeated (as OpenCV).
+        let (first, last) = (columns.start as i64, columns.end as i64 - 1);
+        let columns = (-half..=half).map(|dx| (x as i64 + dx).clamp(first, last) as usize);
         for column in columns.clone() {
             let slot = column & mask;
             if ring.column[slot] != column {
@@ -403,18 +390,24 @@ fn block_row(inputs: &CostInputs, y: usize, spans: &mut (RowSpans, RowSpans), ou
             right_raw,
             cap,
         } => {
-            spans.0.fill(&left[row.clone()], &left_raw[row.clone()], false);
-            spans.1.fill(&right[row.clone()], &right_raw[row], true);
-            RowSource::Spans(&spans.0, &spans.1, cap)
+            spans
+                .0
+                .fill(&left[row.clone()], &left_raw[row.clone()], false, cap as u8);
+            spans
+                .1
+                .fill(&right[row.clone()], &right_raw[row], true, cap as u8);
+            RowSource::Spans(&spans.0, &spans.1)
         }
         CostImages::Census { left, right_reversed } => {
             RowSource::Census(&left[row.clone()], &right_reversed[row])
         }
     };
-    out.par_chunks_mut(COLUMNS_PER_TASK * nd)
+    let columns = inputs.columns();
+    out[columns.start * nd..columns.end * nd]
+        .par_chunks_mut(COLUMNS_PER_TASK * nd)
         .enumerate()
         .for_each_init(ColumnRing::default, |ring, (task, out)| {
-            block_columns_fast(inputs, source, task * COLUMNS_PER_TASK, out, ring)
+            block_columns_fast(inputs, source, columns.start + task * COLUMNS_PER_TASK, out, ring)
         });
 }
 
@@ -462,6 +455,19 @@ pub struct CostInputs<'a> {
 }
 
 impl CostInputs<'_> {
+    /// The columns SGM matches and aggregates over, as OpenCV's StereoSGBM: those whose every
+    /// disparity of the window has a right pixel (x ≥ min + D, x < w + min(min, 0)); empty when the
+    /// window is too wide for the image. Paths start at the first and end at the last.
+    pub fn columns(&self) -> std::ops::Range<usize> {
+        let (min, nd) = (
+            self.window.min_disparity as i64,
+            self.window.num_disparities as i64,
+        );
+        let start = (min + nd).clamp(0, self.w as i64) as usize;
+        let end = (self.w as i64 + min.min(0)).clamp(start as i64, self.w as i64) as usize;
+        start..end
+    }
+
     /// Whether the running CPU has AVX2.
     pub fn has_avx2() -> bool {
         #[cfg(target_arch = "x86_64")]
@@ -542,12 +548,17 @@ impl<'a> CostStream<'a> {
                     .expect("made above")
             })
             .collect();
-        let chunk = COLUMNS_PER_TASK * self.inputs.window.num_disparities;
-        out.par_chunks_mut(chunk).enumerate().for_each(|(task, out)| {
-            let span = task * chunk..task * chunk + out.len();
-            let parts: Vec<&[u16]> = sources.iter().map(|s| &s[span.clone()]).collect();
-            vertical_sum(&parts, out);
-        });
+        let nd = self.inputs.window.num_disparities;
+        let (chunk, columns) = (COLUMNS_PER_TASK * nd, self.inputs.columns());
+        let offset = columns.start * nd;
+        out[offset..columns.end * nd]
+            .par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(task, out)| {
+                let span = offset + task * chunk..offset + task * chunk + out.len();
+                let parts: Vec<&[u16]> = sources.iter().map(|s| &s[span.clone()]).collect();
+                vertical_sum(&parts, out);
+            });
     }
 }
 
@@ -602,11 +613,8 @@ mod tests {
                 "x={x}: {all:?}"
             );
         }
-        assert_eq!(
-            at(1, 5),
-            9 * outside_cost(63),
-            "right pixels outside the image, over the 3×3 block"
-        );
+        // Columns left of the matched ones (x < min + D) are not made.
+        assert!((0..8).all(|k| at(7, k) == 0));
     }
 
     /// The whole cost volume of a pair through the stream, with or without the AVX2 kernel.
@@ -662,9 +670,10 @@ mod tests {
                 _ => (state >> 41) as u8,
             }
         };
-        let (w, h) = (97u32, 5u32);
+        let (w, h) = (161u32, 5u32);
         let left = RgbImage::from_fn(w, h, |_, _| image::Rgb([noise(), noise(), noise()]));
         let right = RgbImage::from_fn(w, h, |_, _| image::Rgb([noise(), noise(), noise()]));
+        let mut largest = 0;
         for (min_disparity, num_disparities, cap, block) in
             [(0, 64, 63, 3), (-7, 45, 15, 1), (20, 33, 1, 5), (3, 96, 40, 3)]
         {
@@ -677,17 +686,15 @@ mod tests {
             assert_eq!(vector.len(), (w * h) as usize * num_disparities);
             let first_diff = vector.iter().zip(&scalar).position(|(a, b)| a != b);
             assert_eq!(first_diff, None, "window {window:?}, cap {cap}, block {block}");
-            assert!(
-                vector.iter().any(|&c| c > 255),
-                "sums beyond a byte are exercised"
-            );
+            largest = largest.max(*vector.iter().max().unwrap());
         }
+        assert!(largest > 255, "sums beyond a byte are exercised");
     }
 
     #[test]
     fn census_descriptors_match_shifted_texture_exactly() {
         // A textured pair shifted by 4 px: the census cost of disparity 4 is 0 away from the borders,
-        // every other disparity costs bits; outside the image every bit differs.
+        // every other disparity costs bits.
         let (w, h) = (40usize, 7usize);
         let texture = |x: usize, y: usize| {
             (100.0 + 60.0 * ((x as f64 * 0.9).sin() * (y as f64 * 1.7 + 0.3).cos())) as u8
@@ -726,6 +733,5 @@ mod tests {
             assert_eq!(at(x, 4), 0, "x={x}");
             assert!((0..8).filter(|&k| k != 4).all(|k| at(x, k) > 0), "x={x}");
         }
-        assert_eq!(at(2, 5), CENSUS_OUTSIDE, "right pixel outside the image");
     }
 }

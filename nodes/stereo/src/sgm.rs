@@ -358,7 +358,7 @@ fn row_paths<const N: usize>(
     params: &SgmParams,
 ) {
     let nd = rows.total.len();
-    let w = cost.len() / nd;
+    let (x_lo, x_hi) = (rows.columns.start, rows.columns.end);
     let cell = nd + 2;
     let in_row = horizontal as usize;
     let penalties = (params.p1, params.p2);
@@ -370,22 +370,24 @@ fn row_paths<const N: usize>(
         path,
         next,
         avx2,
+        ..
     } = rows;
     let avx2 = *avx2;
     let (prev, cur, offsets) = (&vertical.prev, &mut vertical.cur, vertical.offsets);
     let mut least_in_row = 0u16;
-    for x in 0..w {
+    for x in x_lo..x_hi {
         // Path j's predecessor: x − 1 on this row for the in-row path, else on the previous row; a
-        // path that has not started takes the start cell and minimum 0.
+        // path that has not started (at the matched columns' borders) takes the start cell and
+        // minimum 0.
         let mut prev_cells: [&[u16]; N] = [start.as_slice(); N];
         let mut prev_least = [0u16; N];
-        if horizontal && x > 0 {
+        if horizontal && x > x_lo {
             (prev_cells[0], prev_least[0]) = (path.as_slice(), least_in_row);
         }
         if !first {
             for (j, (&offset, row)) in offsets.iter().zip(prev).enumerate() {
                 let f = x as i64 + offset;
-                if (0..w as i64).contains(&f) {
+                if (x_lo as i64..x_hi as i64).contains(&f) {
                     let f = f as usize;
                     prev_cells[in_row + j] = &row.values[f * cell..(f + 1) * cell];
                     prev_least[in_row + j] = row.least[f];
@@ -426,13 +428,13 @@ fn row_paths<const N: usize>(
     }
     std::mem::swap(&mut vertical.prev, &mut vertical.cur);
     if !horizontal {
-        for (x, s) in sums.chunks_exact(nd).enumerate() {
-            sink.take(x, s, params);
+        for x in x_lo..x_hi {
+            sink.take(x, &sums[x * nd..(x + 1) * nd], params);
         }
         return;
     }
-    for x in (0..w).rev() {
-        let (from, from_least) = if x + 1 == w {
+    for x in (x_lo..x_hi).rev() {
+        let (from, from_least) = if x + 1 == x_hi {
             (start.as_slice(), 0)
         } else {
             (path.as_slice(), least_in_row)
@@ -464,10 +466,12 @@ struct RowBuffers {
     next: Vec<u16>,
     /// Whether the CPU has AVX2, for the path kernel.
     avx2: bool,
+    /// The columns the paths run over (`CostInputs::columns`).
+    columns: std::ops::Range<usize>,
 }
 
 impl RowBuffers {
-    fn new(w: usize, nd: usize) -> Self {
+    fn new(w: usize, nd: usize, columns: std::ops::Range<usize>) -> Self {
         RowBuffers {
             start: start_cell(nd),
             zeros: vec![0; nd],
@@ -476,6 +480,7 @@ impl RowBuffers {
             path: start_cell(nd),
             next: start_cell(nd),
             avx2: CostInputs::has_avx2(),
+            columns,
         }
     }
 }
@@ -601,7 +606,7 @@ fn run_pass(
 ) {
     let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
     let stride = w * nd;
-    let mut rows = RowBuffers::new(w, nd);
+    let mut rows = RowBuffers::new(w, nd, inputs.columns());
     let mut vertical = VerticalPaths::new(w, nd, pass.offsets);
     let mut stream = CostStream::new(inputs);
     let (mut ready, mut spare) = (Batch::new(stride), Batch::new(stride));
@@ -636,7 +641,7 @@ fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &
     let window = inputs.window;
     match p.paths.passes() {
         [pass] => {
-            let mut winners = RowWinners::new(inputs.w, window);
+            let mut winners = RowWinners::new(inputs.w, window, inputs.columns());
             run_pass(inputs, pass, |y, cost, rows, vertical, first| {
                 winners.clear();
                 let mut sink = Sink::Winners(&mut winners);
@@ -671,7 +676,7 @@ fn aggregate_two_way(
     };
     let finish = std::sync::Mutex::new(finish);
     let run = |pass: &Pass| {
-        let mut winners = RowWinners::new(w, inputs.window);
+        let mut winners = RowWinners::new(w, inputs.window, inputs.columns());
         let mut own = vec![0u16; w * nd];
         let lock = |y: usize| kept[y].lock().unwrap_or_else(|e| e.into_inner());
         run_pass(inputs, pass, |y, cost, rows, vertical, first| {
@@ -724,8 +729,8 @@ crate::simd::multiversion! {
     /// The winners of one row of path totals (`w·D`).
     fn pick_row(totals: &[u16], winners: &mut RowWinners, params: &SgmParams) {
         let nd = winners.window.num_disparities;
-        for (x, cell) in totals.chunks_exact(nd).enumerate().skip(winners.first) {
-            winners.take(x, cell, params);
+        for x in winners.first..winners.end {
+            winners.take(x, &totals[x * nd..(x + 1) * nd], params);
         }
     }
 }
@@ -743,9 +748,10 @@ fn winner(s: &[u16], uniqueness_ratio: u32, avx2: bool) -> Option<(usize, u16)> 
 /// sub-pixel disparity in pixels and in OpenCV's 1/16 px (for the left-right check to round as it does).
 struct RowWinners {
     window: Window,
-    /// As OpenCV: only columns where every disparity of the window has a right pixel are matched
-    /// (nearer ones would pick among the few disparities left, usually wrongly).
+    /// The matched columns (`CostInputs::columns`): as OpenCV, only those where every disparity of
+    /// the window has a right pixel.
     first: usize,
+    end: usize,
     index: Vec<i64>,
     cost: Vec<u16>,
     disparity: Vec<f32>,
@@ -758,11 +764,11 @@ struct RowWinners {
 }
 
 impl RowWinners {
-    fn new(w: usize, window: Window) -> Self {
-        let first = ((window.min_disparity as i64 + window.num_disparities as i64).max(0) as usize).min(w);
+    fn new(w: usize, window: Window, columns: std::ops::Range<usize>) -> Self {
         RowWinners {
             window,
-            first,
+            first: columns.start,
+            end: columns.end,
             index: vec![-1; w],
             cost: vec![0; w],
             disparity: vec![f32::NAN; w],
@@ -787,17 +793,15 @@ impl RowWinners {
             return;
         };
         let min_d = self.window.min_disparity as i64;
-        let mut d = (min_d + k as i64) as f32;
+        // OpenCV's parabola in its 1/16 px fixed point (integer division truncating): the output
+        // and the left-right check both use it.
         let mut fixed = (min_d + k as i64) * 16;
         if k > 0 && k + 1 < s.len() {
-            let (a, b, c) = (s[k - 1] as f32, best as f32, s[k + 1] as f32);
-            let denom = a + c - 2.0 * b;
-            if denom > 0.0 {
-                d += (a - c) / (2.0 * denom);
-            }
-            let (a, c, denom) = (a as i64, c as i64, (denom as i64).max(1));
+            let (a, b, c) = (s[k - 1] as i64, best as i64, s[k + 1] as i64);
+            let denom = (a + c - 2 * b).max(1);
             fixed += ((a - c) * 16 + denom) / (denom * 2);
         }
+        let d = fixed as f32 / 16.0;
         (self.index[x], self.cost[x], self.disparity[x], self.fixed[x]) = (k as i64, best, d, fixed);
     }
 
