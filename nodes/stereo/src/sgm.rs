@@ -832,6 +832,14 @@ impl RowWinners {
         // Left-right check with the 1/16-px disparity rounded down and up (OpenCV's rule): the pixel is
         // dropped only if the right image disagrees with both.
         let max_diff = p.disp12_max_diff as i64;
+        // A right pixel without a winner holds, as in OpenCV's buffer, its scaled invalid value
+        // 16·(min − 1), which its check takes for a disparity when it is ≥ min (min ≥ 2): such right
+        // pixels then disagree with left disparities far from it.
+        let unmatched = Some(16 * (min_d - 1)).filter(|&d| d >= min_d);
+        let right_disparity = |xr: usize| match self.right_index[xr] {
+            k if k >= 0 => Some(min_d + k),
+            _ => unmatched,
+        };
         for (x, slot) in out.iter_mut().enumerate().skip(self.first) {
             if self.index[x] < 0 {
                 continue;
@@ -839,8 +847,7 @@ impl RowWinners {
             let disagrees = |di: i64| {
                 let xr = x as i64 - di;
                 (0..w as i64).contains(&xr)
-                    && self.right_index[xr as usize] >= 0
-                    && (min_d + self.right_index[xr as usize] - di).abs() > max_diff
+                    && right_disparity(xr as usize).is_some_and(|d| (d - di).abs() > max_diff)
             };
             let fixed = self.fixed[x];
             if disagrees(fixed >> 4) && disagrees((fixed + 15) >> 4) {
