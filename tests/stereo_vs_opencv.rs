@@ -1,6 +1,6 @@
 //! Our matchers against OpenCV (the reference harness in ../shared/bench) on the same simulated pairs,
-//! window and parameters: BM must agree with StereoBM and SGM with StereoSGBM, on two pairs and on a
-//! 20-pair dataset of all four plants (printed side by side).
+//! window and parameters: BM must agree with StereoBM and SGM must give StereoSGBM's disparities pixel
+//! for pixel, on two pairs and on a 20-pair dataset of all four plants (printed side by side).
 
 use std::path::Path;
 use std::process::Command;
@@ -22,6 +22,19 @@ fn score(estimate: &Path, truth: &Path) -> (f64, f64, f64) {
         v["epe"].as_f64().unwrap(),
         json["density"].as_f64().unwrap(),
     )
+}
+
+/// Pixels where two disparity tiffs (0 = none) differ: in having a disparity, or by more than 1e-4 px.
+fn differing_pixels(a: &Path, b: &Path) -> usize {
+    let (a, b) = (
+        plantstereo_msgs::float_tiff::read(a).unwrap(),
+        plantstereo_msgs::float_tiff::read(b).unwrap(),
+    );
+    assert_eq!((a.0, a.1), (b.0, b.1), "sizes");
+    a.2.iter()
+        .zip(&b.2)
+        .filter(|(x, y)| (**x > 0.0) != (**y > 0.0) || (*x - *y).abs() > 1e-4)
+        .count()
 }
 
 #[test]
@@ -63,16 +76,14 @@ fn bm_and_sgm_agree_with_opencv() {
                 );
                 assert!(ours_epe <= cv_epe + 0.02);
             } else {
-                // Same cost, paths, checks, median and speckle filter as StereoSGBM: the same result up
-                // to sub-pixel rounding (ours is continuous, OpenCV's 1/16 px).
-                assert!(
-                    (ours_bad3 - cv_bad3).abs() < 0.1 && ours_epe <= cv_epe + 0.02,
+                // Same cost, columns, paths, checks, 1/16 px sub-pixel, median and speckle filter as
+                // StereoSGBM: the same disparities.
+                assert_eq!(
+                    differing_pixels(&ours, &reference),
+                    0,
                     "SGM departs from StereoSGBM"
                 );
-                assert!(
-                    (ours_density - cv_density).abs() < 0.3,
-                    "SGM density {ours_density} vs {cv_density}"
-                );
+                assert_eq!((ours_bad3, ours_epe, ours_density), (cv_bad3, cv_epe, cv_density));
             }
         }
     }
@@ -131,6 +142,7 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
         .success());
     // Per plant and overall: (bad-3, EPE, density) sums for ours and OpenCV, and the pair count.
     let mut rows: Vec<(String, [f64; 6], usize)> = Vec::new();
+    let mut differing = 0;
     for plant in ["spinach", "tomato", "pepper", "pumpkin"] {
         let split = dir.join(plant).join("testing");
         let mut sums = [0.0f64; 6];
@@ -148,6 +160,10 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
                 sums[k + 1] += epe;
                 sums[k + 2] += density;
             }
+            differing += differing_pixels(
+                &split.join(format!("{name}_ours.tiff")),
+                &split.join(format!("{name}_cv.tiff")),
+            );
             pairs += 1;
         }
         rows.push((plant.to_string(), sums, pairs));
@@ -169,16 +185,12 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
     }
     let (s, n) = (total.0, total.1 as f64);
     assert!(n >= 20.0, "{n} pairs");
-    // StereoSGBM's result up to sub-pixel rounding: density at least OpenCV's, bad-3 and EPE within a
-    // hair (strictly below is open in the stereo issue).
+    // StereoSGBM's disparities pixel for pixel, so bad-3, EPE and density are OpenCV's.
+    eprintln!("pixels differing from OpenCV over the {n} pairs: {differing}");
+    assert_eq!(differing, 0, "SGM departs from StereoSGBM");
     let (bad3, cv_bad3) = (s[0] / n, s[3] / n);
-    assert!(bad3 <= cv_bad3 + 0.05, "bad-3 {bad3} vs OpenCV {cv_bad3}");
-    assert!(
-        s[1] / n <= s[4] / n + 0.01,
-        "EPE {} vs OpenCV {}",
-        s[1] / n,
-        s[4] / n
-    );
+    assert!(bad3 <= cv_bad3, "bad-3 {bad3} vs OpenCV {cv_bad3}");
+    assert!(s[1] / n <= s[4] / n, "EPE {} vs OpenCV {}", s[1] / n, s[4] / n);
     assert!(
         s[2] / n >= s[5] / n,
         "density {} vs OpenCV {}",
