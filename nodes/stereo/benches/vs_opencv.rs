@@ -162,6 +162,8 @@ fn main() {
                     .args(["--threads", &threads.to_string(), "--repeat", "3"])
                     .args(["--min-disp", &window.min_disparity.to_string()])
                     .args(["--num-disp", &window.num_disparities.to_string()])
+                    .args(["--invalid-value", "0", "--out"])
+                    .arg(dir.join("cv.tiff"))
                     .output()
                     .expect("run ../shared/bench/opencv_baseline.py (scripts/setup-python installs OpenCV)");
                 let text = String::from_utf8_lossy(&out.stdout);
@@ -177,7 +179,17 @@ fn main() {
                     });
                 let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
                 let cv_time = number(&json["time_s_median"]);
-                let valid = &json["metrics"]["valid_only"];
+                // OpenCV's disparities scored as ours (0 = none).
+                let (w, h, data) = plantstereo_msgs::float_tiff::read(&dir.join("cv.tiff")).unwrap();
+                let cv_map = DisparityMap {
+                    width: w,
+                    height: h,
+                    data: data
+                        .into_iter()
+                        .map(|d| if d > 0.0 { d } else { f32::NAN })
+                        .collect(),
+                };
+                let (cv_bad3, cv_epe, cv_density) = score(&cv_map, truth);
                 println!(
                     "{:<12} {:<8} {:>3} {:>8.3} {:>8.3} {:>6.2} {:>8.1} | {:>5.2}% {:>6.3} {:>5.1}% | {:>5.2}% {:>6.3} {:>5.1}%",
                     matcher.name(),
@@ -194,9 +206,9 @@ fn main() {
                     bad3,
                     epe,
                     density,
-                    number(&valid["bad3"]),
-                    number(&valid["epe"]),
-                    number(&json["metrics"]["density"]),
+                    cv_bad3,
+                    cv_epe,
+                    cv_density,
                 );
             }
         }
