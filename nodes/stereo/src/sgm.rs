@@ -296,7 +296,12 @@ mod path_avx2 {
         assert!(cost.len() >= n && base.len() >= n && total.len() >= n);
         assert!(prev.iter().all(|c| c.len() >= n + 2) && out.iter().all(|c| c.len() >= n + 2));
         let splat = |v: u16| _mm256_set1_epi16(v as i16);
-        let (p1, jump, prev_least) = (splat(p1), jump.map(splat), prev_least.map(splat));
+        let p1 = splat(p1);
+        let (mut jumps, mut leasts) = ([splat(0); N], [splat(0); N]);
+        for j in 0..N {
+            (jumps[j], leasts[j]) = (splat(jump[j]), splat(prev_least[j]));
+        }
+        let (jump, prev_least) = (jumps, leasts);
         let mut least = [splat(u16::MAX); N];
         // SAFETY (all loads and stores): k + LANES ≤ n, and + 2 within the padded cells, as asserted.
         let load = |s: &[u16], at: usize| unsafe { _mm256_loadu_si256(s.as_ptr().add(at).cast()) };
@@ -317,7 +322,11 @@ mod path_avx2 {
             }
             unsafe { _mm256_storeu_si256(total.as_mut_ptr().add(k).cast(), sum) };
         }
-        least.map(|v| lane_min(v))
+        let mut minima = [0u16; N];
+        for (m, &v) in minima.iter_mut().zip(&least) {
+            *m = lane_min(v);
+        }
+        minima
     }
 }
 
