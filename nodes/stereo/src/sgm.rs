@@ -1,8 +1,8 @@
-//! Semi-global matching (Hirschmüller 2008) with OpenCV StereoSGBM's parameters: path costs with
+//! Semi-global matching (Hirschmüller 2008) computing what OpenCV StereoSGBM computes: path costs with
 //! penalties P1/P2 summed over 3 or 5 directions (one pass; 5 is OpenCV's default mode) or 4 or 8
-//! (two passes), streamed row by row with the costs of the next rows made on another thread,
-//! winner-take-all with a uniqueness ratio, parabola sub-pixel refinement, a left-right consistency
-//! check (disp12MaxDiff) and a speckle filter.
+//! (two passes, run side by side), streamed row by row with the costs of the next rows made beside,
+//! winner-take-all with a uniqueness ratio, 1/16 px parabola sub-pixel refinement, a left-right
+//! consistency check (disp12MaxDiff), a 3×3 median and a speckle filter.
 
 use image::RgbImage;
 use rayon::prelude::*;
@@ -867,8 +867,8 @@ impl RowWinners {
 }
 
 /// Disparity of the left image by SGM, on the current rayon pool (run it inside `ThreadPool::install`
-/// to choose the number of threads). Memory: a few batches of cost rows, plus one `w·h·D` u16 buffer
-/// for the two-pass modes.
+/// to choose the number of threads). Memory: a few batches of cost rows, plus in the two-pass modes the
+/// sums of the rows one pass has reached and the other not yet (at most `w·h·D` u16).
 pub fn compute(
     left: &RgbImage,
     right: &RgbImage,

@@ -1,6 +1,6 @@
-//! Runtime CPU dispatch for the hot loops: a function is compiled twice, once for AVX2 and once for the
-//! portable baseline, and the AVX2 build runs when the CPU has it. The bodies are plain iterator code
-//! that the compiler vectorises on 16-bit lanes.
+//! Runtime CPU dispatch and lane helpers for the hot loops: `multiversion!` compiles a function for AVX2
+//! and for the portable baseline (the AVX2 build runs when the CPU has it), `U16s` are portable 16-bit
+//! lanes, and `pick` is the winner-take-all shared by SGM and BM (AVX2 intrinsics or portable lanes).
 
 /// Defines `fn name(args) -> ret { body }` that runs an AVX2 build of `body` when the CPU supports it.
 /// Everything the body calls must be `#[inline(always)]` to be compiled for AVX2 too.
