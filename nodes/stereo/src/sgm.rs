@@ -164,12 +164,11 @@ fn update<const N: usize>(
     // Whole vectors first (AVX2 intrinsics where the CPU has them, else portable lanes), then the
     // disparities left over one at a time, by the same formula.
     let vectors = nd / LANES * LANES;
-    let mut least = [u16::MAX; N];
+    let mut out = out;
     #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        let mut out = out;
+    let least = if avx2 {
         // SAFETY: `avx2` is set only when the CPU supports AVX2.
-        least = unsafe {
+        unsafe {
             path_avx2::steps(
                 cost,
                 &prev,
@@ -181,24 +180,66 @@ fn update<const N: usize>(
                 p1,
                 nd / LANES,
             )
-        };
-        return scalar_tail(
+        }
+    } else {
+        portable_steps(
             cost,
-            prev,
-            prev_least,
-            out,
+            &prev,
+            &jump,
+            &prev_least,
+            &mut out,
             base,
             total,
-            (p1, jump),
-            vectors,
-            least,
-        );
-    }
+            p1,
+            nd / LANES,
+        )
+    };
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = avx2;
+    let least = {
+        let _ = avx2;
+        portable_steps(
+            cost,
+            &prev,
+            &jump,
+            &prev_least,
+            &mut out,
+            base,
+            total,
+            p1,
+            nd / LANES,
+        )
+    };
+    scalar_tail(
+        cost,
+        prev,
+        prev_least,
+        out,
+        base,
+        total,
+        (p1, jump),
+        vectors,
+        least,
+    )
+}
+
+/// The vector part of `update` in portable lanes: `steps` vectors of 16 disparities. Returns each
+/// path's minimum over them.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn portable_steps<const N: usize>(
+    cost: &[u16],
+    prev: &[&[u16]; N],
+    jump: &[u16; N],
+    prev_least: &[u16; N],
+    out: &mut [&mut [u16]; N],
+    base: &[u16],
+    total: &mut [u16],
+    p1: u16,
+    steps: usize,
+) -> [u16; N] {
     let mut least_lanes = [U16s::splat(u16::MAX); N];
     let p1_lanes = U16s::splat(p1);
-    for k in (0..vectors).step_by(LANES) {
+    for k in (0..steps * LANES).step_by(LANES) {
         let c = U16s::load(&cost[k..]);
         let mut sum = U16s::load(&base[k..]);
         for j in 0..N {
@@ -219,20 +260,11 @@ fn update<const N: usize>(
         }
         sum.store(&mut total[k..]);
     }
+    let mut least = [u16::MAX; N];
     for (l, lanes) in least.iter_mut().zip(least_lanes) {
         *l = lanes.reduce_min();
     }
-    scalar_tail(
-        cost,
-        prev,
-        prev_least,
-        out,
-        base,
-        total,
-        (p1, jump),
-        vectors,
-        least,
-    )
+    least
 }
 
 /// `update` for the disparities from `from` on, one at a time, folding their minima into `least`.
@@ -480,7 +512,8 @@ struct RowBuffers {
 }
 
 impl RowBuffers {
-    fn new(w: usize, nd: usize, columns: std::ops::Range<usize>) -> Self {
+    fn new(inputs: &CostInputs) -> Self {
+        let (w, nd) = (inputs.w, inputs.window.num_disparities);
         RowBuffers {
             start: start_cell(nd),
             zeros: vec![0; nd],
@@ -488,8 +521,8 @@ impl RowBuffers {
             total: vec![0; nd],
             path: start_cell(nd),
             next: start_cell(nd),
-            avx2: CostInputs::has_avx2(),
-            columns,
+            avx2: inputs.avx2,
+            columns: inputs.columns(),
         }
     }
 }
@@ -615,7 +648,7 @@ fn run_pass(
 ) {
     let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
     let stride = w * nd;
-    let mut rows = RowBuffers::new(w, nd, inputs.columns());
+    let mut rows = RowBuffers::new(inputs);
     let mut vertical = VerticalPaths::new(w, nd, pass.offsets);
     let mut stream = CostStream::new(inputs);
     let (mut ready, mut spare) = (Batch::new(stride), Batch::new(stride));
@@ -647,10 +680,9 @@ fn run_pass(
 /// Aggregates all paths and picks each pixel's winner, calling `finish(y, winners)` for each row once
 /// its winners are known.
 fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &mut RowWinners) + Send) {
-    let window = inputs.window;
     match p.paths.passes() {
         [pass] => {
-            let mut winners = RowWinners::new(inputs.w, window, inputs.columns());
+            let mut winners = RowWinners::new(inputs);
             run_pass(inputs, pass, |y, cost, rows, vertical, first| {
                 winners.clear();
                 let mut sink = Sink::Winners(&mut winners);
@@ -685,7 +717,7 @@ fn aggregate_two_way(
     };
     let finish = std::sync::Mutex::new(finish);
     let run = |pass: &Pass| {
-        let mut winners = RowWinners::new(w, inputs.window, inputs.columns());
+        let mut winners = RowWinners::new(inputs);
         let mut own = vec![0u16; w * nd];
         let lock = |y: usize| kept[y].lock().unwrap_or_else(|e| e.into_inner());
         run_pass(inputs, pass, |y, cost, rows, vertical, first| {
@@ -773,9 +805,10 @@ struct RowWinners {
 }
 
 impl RowWinners {
-    fn new(w: usize, window: Window, columns: std::ops::Range<usize>) -> Self {
+    fn new(inputs: &CostInputs) -> Self {
+        let (w, columns) = (inputs.w, inputs.columns());
         RowWinners {
-            window,
+            window: inputs.window,
             first: columns.start,
             end: columns.end,
             index: vec![-1; w],
@@ -784,7 +817,7 @@ impl RowWinners {
             fixed: vec![0; w],
             right_cost: vec![u16::MAX; w],
             right_index: vec![-1; w],
-            avx2: CostInputs::has_avx2(),
+            avx2: inputs.avx2,
         }
     }
 
