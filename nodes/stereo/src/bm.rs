@@ -34,28 +34,7 @@ impl Default for BmParams {
 /// x-Sobel of a grey image clipped to ±cap and shifted by cap, replicated borders; rows in parallel.
 fn prefilter(g: &[u8], w: usize, h: usize, cap: i32) -> Vec<u8> {
     let mut out = vec![0u8; w * h];
-    out.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, out)| {
-        let row = |y: usize| &g[y * w..(y + 1) * w];
-        let (above, at, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
-        // The vertical [1 2 1] of every pixel, then its difference two pixels apart.
-        let column: Vec<i32> = above
-            .iter()
-            .zip(at)
-            .zip(below)
-            .map(|((&a, &b), &c)| a as i32 + 2 * b as i32 + c as i32)
-            .collect();
-        let clip = |d: i32| (d.clamp(-cap, cap) + cap) as u8;
-        if w >= 3 {
-            for ((v, &right), &left) in out[1..w - 1].iter_mut().zip(&column[2..]).zip(&column[..w - 2]) {
-                *v = clip(right - left);
-            }
-        }
-        // The borders, where the missing neighbour is the pixel itself.
-        for x in [0, w - 1] {
-            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            out[x] = clip(column[xp] - column[xm]);
-        }
-    });
+    crate::cost::clipped_sobel(g, w, h, 1, cap, &mut out);
     out
 }
 

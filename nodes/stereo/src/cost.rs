@@ -11,35 +11,46 @@ use crate::Window;
 /// rows in parallel on the current rayon pool.
 pub fn prefilter(image: &RgbImage, cap: i32) -> Vec<[u8; 3]> {
     let (w, h) = (image.width() as usize, image.height() as usize);
-    let raw = image.as_raw();
     let mut out = vec![[0u8; 3]; w * h];
-    out.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, out)| {
-        let row = |y: usize| &raw[y * w * 3..(y + 1) * w * 3];
-        let (above, at, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
-        // The vertical [1 2 1] of every sample, then its difference two pixels (six samples) apart.
-        let column: Vec<i16> = above
-            .iter()
-            .zip(at)
-            .zip(below)
-            .map(|((&a, &b), &c)| a as i16 + 2 * b as i16 + c as i16)
-            .collect();
-        let flat: &mut [u8] = out.as_flattened_mut();
-        let clip = |d: i16| (d.clamp(-cap as i16, cap as i16) + cap as i16) as u8;
-        if w >= 3 {
-            let inner = flat[3..3 * (w - 1)].iter_mut();
-            for ((v, &right), &left) in inner.zip(&column[6..]).zip(&column[..3 * (w - 2)]) {
-                *v = clip(right - left);
-            }
-        }
-        // The borders, where the missing neighbour is the pixel itself.
-        for x in [0, w - 1] {
-            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            for c in 0..3 {
-                flat[3 * x + c] = clip(column[3 * xp + c] - column[3 * xm + c]);
-            }
-        }
-    });
+    clipped_sobel(image.as_raw(), w, h, 3, cap, out.as_flattened_mut());
     out
+}
+
+/// The x-Sobel of `channels`-interleaved samples (`w`×`h` pixels), clipped to [−cap, cap] and shifted by
+/// cap, replicated borders, into `out` (same layout); rows in parallel on the current rayon pool. SGM's
+/// colour prefilter and BM's grey one.
+pub(crate) fn clipped_sobel(samples: &[u8], w: usize, h: usize, channels: usize, cap: i32, out: &mut [u8]) {
+    let stride = w * channels;
+    out.par_chunks_mut(stride.max(1))
+        .enumerate()
+        .for_each(|(y, out)| {
+            let row = |y: usize| &samples[y * stride..(y + 1) * stride];
+            let (above, at, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+            // The vertical [1 2 1] of every sample, then its difference two pixels apart.
+            let column: Vec<i16> = above
+                .iter()
+                .zip(at)
+                .zip(below)
+                .map(|((&a, &b), &c)| a as i16 + 2 * b as i16 + c as i16)
+                .collect();
+            let clip = |d: i16| (d.clamp(-cap as i16, cap as i16) + cap as i16) as u8;
+            if w >= 3 {
+                let inner = out[channels..channels * (w - 1)].iter_mut();
+                for ((v, &right), &left) in inner
+                    .zip(&column[2 * channels..])
+                    .zip(&column[..channels * (w - 2)])
+                {
+                    *v = clip(right - left);
+                }
+            }
+            // The borders, where the missing neighbour is the pixel itself.
+            for x in [0, w - 1] {
+                let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                for c in 0..channels {
+                    out[channels * x + c] = clip(column[channels * xp + c] - column[channels * xm + c]);
+                }
+            }
+        });
 }
 
 /// The raw pixels, in the layout `cost_volume` takes.
