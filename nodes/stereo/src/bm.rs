@@ -313,13 +313,8 @@ mod tests {
             eprintln!("no AVX2 on this CPU: only the scalar kernel runs");
             return;
         }
-        let mut state = 5u64;
-        let mut noise = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 40) as u8 % 63
-        };
+        let mut rng = crate::TestRng(5);
+        let mut noise = || (rng.next() >> 40) as u8 % 63;
         let (w, h) = (90usize, 4usize);
         let l: Vec<u8> = (0..w * h).map(|_| noise()).collect();
         let r: Vec<u8> = (0..w * h).map(|_| noise()).collect();

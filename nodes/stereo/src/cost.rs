@@ -526,10 +526,6 @@ impl<'a> CostStream<'a> {
         }
     }
 
-    pub fn width(&self) -> usize {
-        self.inputs.w
-    }
-
     /// The block-summed costs of row `y` into `out` (`w·D`, layout `[x·D + k]` for disparity `min + k`),
     /// replicating the border rows.
     pub fn row(&mut self, y: usize, out: &mut [u16]) {
@@ -589,31 +585,11 @@ mod tests {
         let right = RgbImage::from_fn(w as u32, h as u32, |x, _| {
             image::Rgb([texture(x as usize + 6); 3])
         });
-        let (pl, pr) = (prefilter(&left, 63), prefilter(&right, 63));
         let window = Window {
             min_disparity: 0,
             num_disparities: 8,
         };
-        let (rl, rr) = (raw(&left), raw(&right));
-        let inputs = CostInputs {
-            images: CostImages::BirchfieldTomasi {
-                left: &pl,
-                right: &pr,
-                left_raw: &rl,
-                right_raw: &rr,
-                cap: 63,
-            },
-            w,
-            h,
-            window,
-            block: 3,
-            avx2: CostInputs::has_avx2(),
-        };
-        let mut volume = vec![0u16; w * h * 8];
-        let mut stream = CostStream::new(&inputs);
-        for (y, row) in volume.chunks_exact_mut(w * 8).enumerate() {
-            stream.row(y, row);
-        }
+        let volume = volume(&left, &right, window, 63, 3, CostInputs::has_avx2());
         let at = |x: usize, k: usize| volume[(w + x) * 8 + k];
         for x in 8..24 {
             assert_eq!(at(x, 3), 0, "x={x}");
@@ -639,14 +615,26 @@ mod tests {
     ) -> Vec<u16> {
         let (w, h) = (left.width() as usize, left.height() as usize);
         let (pl, pr, rl, rr) = (prefilter(left, cap), prefilter(right, cap), raw(left), raw(right));
+        let images = CostImages::BirchfieldTomasi {
+            left: &pl,
+            right: &pr,
+            left_raw: &rl,
+            right_raw: &rr,
+            cap,
+        };
+        streamed(images, (w, h), window, block, avx2)
+    }
+
+    /// Every row of `images` (`w`×`h`) through a cost stream, top to bottom.
+    fn streamed(
+        images: CostImages,
+        (w, h): (usize, usize),
+        window: Window,
+        block: usize,
+        avx2: bool,
+    ) -> Vec<u16> {
         let inputs = CostInputs {
-            images: CostImages::BirchfieldTomasi {
-                left: &pl,
-                right: &pr,
-                left_raw: &rl,
-                right_raw: &rr,
-                cap,
-            },
+            images,
             w,
             h,
             window,
@@ -670,11 +658,9 @@ mod tests {
         }
         // Noise over the full byte range (saturation at 0 and 255, the largest raw sums) and the
         // largest cap (the largest Sobel sums), with windows whose sizes leave a scalar tail.
-        let mut state = 99u64;
+        let mut rng = crate::TestRng(99);
         let mut noise = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            let state = rng.next();
             match (state >> 33) % 4 {
                 0 => 0,
                 1 => 255,
@@ -723,22 +709,11 @@ mod tests {
             min_disparity: 0,
             num_disparities: 8,
         };
-        let inputs = CostInputs {
-            images: CostImages::Census {
-                left: &cl,
-                right_reversed: &cr,
-            },
-            w,
-            h,
-            window,
-            block: 1,
-            avx2: CostInputs::has_avx2(),
+        let images = CostImages::Census {
+            left: &cl,
+            right_reversed: &cr,
         };
-        let mut volume = vec![0u16; w * h * 8];
-        let mut stream = CostStream::new(&inputs);
-        for (y, row) in volume.chunks_exact_mut(w * 8).enumerate() {
-            stream.row(y, row);
-        }
+        let volume = streamed(images, (w, h), window, 1, CostInputs::has_avx2());
         let at = |x: usize, k: usize| volume[(3 * w + x) * 8 + k];
         for x in 10..30 {
             assert_eq!(at(x, 4), 0, "x={x}");

@@ -50,6 +50,21 @@ pub enum StereoError {
     Paths(u8),
 }
 
+/// A linear congruential generator for test inputs: `next` steps it and returns its state.
+#[cfg(test)]
+pub(crate) struct TestRng(pub u64);
+
+#[cfg(test)]
+impl TestRng {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0
+    }
+}
+
 /// Checks a pair and matcher settings; returns width, height and the number of disparities.
 pub(crate) fn check_inputs(
     left: &image::RgbImage,

@@ -1097,14 +1097,9 @@ mod tests {
 
     #[test]
     fn median_network_and_map_median_follow_opencv() {
-        let mut state = 12345u64;
+        let mut rng = crate::TestRng(12345);
         for _ in 0..2000 {
-            let v: [f32; 9] = std::array::from_fn(|_| {
-                state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((state >> 40) % 7) as f32
-            });
+            let v: [f32; 9] = std::array::from_fn(|_| ((rng.next() >> 40) % 7) as f32);
             let mut sorted = v;
             sorted.sort_by(f32::total_cmp);
             assert_eq!(median9(v.map(|x| [x]))[0], sorted[4], "{v:?}");
@@ -1129,13 +1124,8 @@ mod tests {
 
     #[test]
     fn the_path_kernel_agrees_with_the_portable_lanes() {
-        let mut state = 3u64;
-        let mut next = |range: u64| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 33) % range) as u16
-        };
+        let mut rng = crate::TestRng(3);
+        let mut next = |range: u64| ((rng.next() >> 33) % range) as u16;
         let avx2 = CostInputs::has_avx2();
         for nd in [16usize, 45, 96, 256] {
             for _ in 0..50 {

@@ -245,13 +245,8 @@ mod tests {
 
     #[test]
     fn the_pick_kernel_agrees_with_the_portable_one() {
-        let mut state = 7u64;
-        let mut next = |range: u64| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 33) % range
-        };
+        let mut rng = crate::TestRng(7);
+        let mut next = |range: u64| (rng.next() >> 33) % range;
         let avx2 = crate::cost::CostInputs::has_avx2();
         let mut checked = 0;
         for len in [1usize, 2, 15, 16, 17, 31, 45, 96, 256] {
