@@ -5,6 +5,7 @@ launch:
 - arg: {name: out, default: out}
 - arg: {name: frames, default: "30", description: "Frame sets the simulator publishes"}
 - arg: {name: rate, default: "2", description: "ZED frames per second"}
+- arg: {name: pace, default: "", description: "Topic to wait for after each frame (e.g. /plantstereo/stereo/disparity): every frame is processed however slow the machine; empty: the rate alone"}
 - include:
     file: nodes.yaml
     arg:
@@ -12,5 +13,5 @@ launch:
     - {name: rerun, value: "--save $(var out)/demo.rrd"}
 - executable:
     name: sim
-    cmd: sim --scene $(dirname)/demo_scene.yaml live --count $(var frames) --rate $(var rate)
+    cmd: sim --scene $(dirname)/demo_scene.yaml live --count $(var frames) --rate $(var rate) --pace=$(var pace)
     on_exit: shutdown

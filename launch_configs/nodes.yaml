@@ -4,6 +4,7 @@ launch:
 - arg: {name: out, default: out, description: "Folder for recordings and PLY clouds"}
 - arg: {name: rerun, default: "--connect", description: "rerun_node sink arguments (--connect URL, --save FILE)"}
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use /tf_static"}
+- arg: {name: drivers, default: "zed5,mecheye2.3", description: "Driver releases whose topics to read: zed5 (zed-ros2-wrapper 5.1+) or zed4 (4.x–5.0), mecheye2.3 (Mech-Eye SDK 2.3.4+) or mecheye2.0"}
 - node:
     pkg: plantstereo
     exec: register
@@ -11,12 +12,14 @@ launch:
     param:
     - from: $(dirname)/params/nodes.yaml
     - {name: calibration_file, value: $(var calibration)}
+    - {name: drivers, value: $(var drivers)}
 - node:
     pkg: plantstereo
     exec: stereo
     name: stereo
     param:
     - from: $(dirname)/params/nodes.yaml
+    - {name: drivers, value: $(var drivers)}
 - node:
     pkg: plantstereo
     exec: cloud
@@ -24,6 +27,7 @@ launch:
     param:
     - from: $(dirname)/params/nodes.yaml
     - {name: ply_dir, value: $(var out)/clouds}
+    - {name: drivers, value: $(var drivers)}
 - node:
     pkg: plantstereo
     exec: eval
@@ -35,3 +39,5 @@ launch:
     exec: rerun_node
     name: rerun_node
     args: $(var rerun)
+    param:
+    - {name: drivers, value: $(var drivers)}

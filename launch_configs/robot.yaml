@@ -1,8 +1,12 @@
-# On the robot: the ZED (zed-ros2-wrapper, namespace /zed/zed_node) and Mech-Eye drivers are running;
-# this starts every plantstereo node on their topics and streams to a Rerun viewer.
-#   launch launch_configs/robot.yaml [calibration:=mech_to_zed.yaml] [rerun:="--connect rerun+http://HOST:9876/proxy"]
+# On the robot: the ZED (zed-ros2-wrapper, node /zed/zed_node) and Mech-Eye drivers are running; this
+# starts every plantstereo node on their topics and streams to a Rerun viewer. Defaults follow the current
+# releases (zed-ros2-wrapper 5.1+ with video.publish_left_right:=true, Mech-Eye ROS 2 interface for SDK
+# 2.3.4+); drivers:=zed4,mecheye2.0 selects the legacy topic names. README "On the robot".
+#   launch launch_configs/robot.yaml [drivers:=zed4,mecheye2.0] [calibration:=mech_to_zed.yaml]
+#                                    [rerun:="--connect rerun+http://HOST:9876/proxy"]
 launch:
-- arg: {name: calibration, default: ""}
+- arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use the tf tree"}
+- arg: {name: drivers, default: "zed5,mecheye2.3", description: "zed5 | zed4, mecheye2.3 | mecheye2.0"}
 - arg: {name: out, default: out}
 - arg: {name: rerun, default: "--connect"}
 - include:
@@ -11,3 +15,4 @@ launch:
     - {name: out, value: $(var out)}
     - {name: rerun, value: $(var rerun)}
     - {name: calibration, value: $(var calibration)}
+    - {name: drivers, value: $(var drivers)}

@@ -29,7 +29,7 @@ fn rosbags_and_mcap_ros2_read_our_bags() {
         .unwrap();
         for seq in 0..12u32 {
             let t = 1_700_000_000_000_000_000u64 + seq as u64 * 66_666_667;
-            let header = Header::new(Time::from_nanos(t as i64), "zed_left_camera_optical_frame");
+            let header = Header::new(Time::from_nanos(t as i64), "zed_left_camera_frame_optical");
             let image = Image {
                 header: header.clone(),
                 height: 3,
@@ -39,7 +39,7 @@ fn rosbags_and_mcap_ros2_read_our_bags() {
                 step: 21,
                 data: (0..63).map(|i| (i + seq) as u8).collect(),
             };
-            bag.write("/zed/zed_node/left/image_rect_color", t, &image)
+            bag.write("/zed/zed_node/left/color/rect/image", t, &image)
                 .unwrap();
             let disparity = DisparityImage {
                 header: header.clone(),
@@ -76,7 +76,7 @@ fn rosbags_and_mcap_ros2_read_our_bags() {
             bag.write("/plantstereo/cloud", t, &cloud).unwrap();
             if seq == 0 {
                 bag.write(
-                    "/zed/zed_node/left/camera_info",
+                    "/zed/zed_node/left/color/rect/camera_info",
                     t,
                     &CameraInfo {
                         header: header.clone(),
@@ -106,12 +106,12 @@ fn rosbags_and_mcap_ros2_read_our_bags() {
         for reader in ["rosbags", "mcap_ros2"] {
             let counts = &summary[reader];
             assert_eq!(
-                counts["/zed/zed_node/left/image_rect_color"], 12,
+                counts["/zed/zed_node/left/color/rect/image"], 12,
                 "{reader}: {summary}"
             );
             assert_eq!(counts["/plantstereo/registered/disparity"], 12, "{reader}");
             assert_eq!(counts["/plantstereo/cloud"], 12, "{reader}");
-            assert_eq!(counts["/zed/zed_node/left/camera_info"], 1, "{reader}");
+            assert_eq!(counts["/zed/zed_node/left/color/rect/camera_info"], 1, "{reader}");
             assert_eq!(counts["/tf_static"], 1, "{reader}");
         }
         assert_eq!(

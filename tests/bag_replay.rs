@@ -28,7 +28,7 @@ fn write_recording(dir: &Path, frames: u32, hz: f64, width: u32, height: u32) {
     for i in 0..frames {
         let t = start + (i as f64 * 1e9 / hz) as u64;
         let image = Image {
-            header: Header::new(Time::from_nanos(t as i64), "zed_left_camera_optical_frame"),
+            header: Header::new(Time::from_nanos(t as i64), "zed_left_camera_frame_optical"),
             height,
             width,
             encoding: "rgb8".into(),
@@ -38,7 +38,7 @@ fn write_recording(dir: &Path, frames: u32, hz: f64, width: u32, height: u32) {
                 .map(|p| (p.wrapping_mul(31) ^ i.wrapping_mul(97)) as u8)
                 .collect(),
         };
-        bag.write("/zed/zed_node/left/image_rect_color", t, &image)
+        bag.write("/zed/zed_node/left/color/rect/image", t, &image)
             .unwrap();
     }
     bag.finish().unwrap();
@@ -63,7 +63,7 @@ fn start_recorder(domain: u16, out: &Path, extra: &[&str]) -> std::process::Chil
     loopback(bin("bag"), domain)
         .args(["record", "-o"])
         .arg(out)
-        .arg("/zed/zed_node/left/image_rect_color")
+        .arg("/zed/zed_node/left/color/rect/image")
         .args(extra)
         .stdout(Stdio::piped())
         .spawn()
@@ -170,13 +170,13 @@ fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
     // Every surviving frame is one of the source's, in order, without gaps.
     let source_frames: Vec<Image> = BagReader::open(&source)
         .unwrap()
-        .decoded::<Image>("/zed/zed_node/left/image_rect_color")
+        .decoded::<Image>("/zed/zed_node/left/color/rect/image")
         .unwrap()
         .into_iter()
         .map(|(_, img)| img)
         .collect();
     let got = repaired
-        .decoded::<Image>("/zed/zed_node/left/image_rect_color")
+        .decoded::<Image>("/zed/zed_node/left/color/rect/image")
         .unwrap();
     let first = source_frames
         .iter()

@@ -149,7 +149,7 @@ fn cloud_node_over_dds_publishes_what_numpy_recomputes() {
         format!("{{header: {stamp}, f: 1000, t: 0.12, image: {{header: {stamp}, encoding: 32FC1, width: 2, height: 2, step: 8, data: [{}]}}}}", vec!["0"; 16].join(",")),
     );
     let mut b = publish(
-        "/zed/zed_node/left/image_rect_color",
+        "/zed/zed_node/left/color/rect/image",
         "sensor_msgs/msg/Image",
         format!(
             "{{header: {stamp}, encoding: mono8, width: 4, height: 4, step: 4, data: [{}]}}",

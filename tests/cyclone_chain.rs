@@ -58,10 +58,7 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
         String::from_utf8_lossy(&out.stderr)
     );
     let log = stop_node(&mut register);
-    assert!(
-        log.contains("no Mech-Mind depth on /mechmind/depth_image for"),
-        "{log}"
-    );
+    assert!(log.contains("no depth image on /mechmind/depth_map for"), "{log}");
     // The first bad image is logged; the rate limit holds back the second (short data) one.
     assert!(
         log.contains("depth image rejected: depth image encoding rgb8 is not a depth encoding"),

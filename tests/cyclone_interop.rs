@@ -110,7 +110,7 @@ fn rust_to_cyclone<M: serde::Serialize + DeserializeOwned + PartialEq + std::fmt
 fn cyclone_image_reaches_rust() {
     cyclone_to_rust::<Image>(
         51,
-        "/zed/zed_node/left/image_rect_color",
+        "/zed/zed_node/left/color/rect/image",
         "image",
         "sensor_msgs/msg/Image",
     );
@@ -134,7 +134,7 @@ fn rust_image_reaches_cyclone() {
                 sec: 1_700_000_001,
                 nanosec: 999,
             },
-            "zed_left_camera_optical_frame",
+            "zed_left_camera_frame_optical",
         ),
         height: 6,
         width: 10,
@@ -155,7 +155,7 @@ fn rust_image_reaches_cyclone() {
 #[test]
 fn rust_camera_info_reaches_cyclone() {
     let info = CameraInfo {
-        header: Header::new(Time { sec: 7, nanosec: 8 }, "zed_right_camera_optical_frame"),
+        header: Header::new(Time { sec: 7, nanosec: 8 }, "zed_right_camera_frame_optical"),
         height: 606,
         width: 1046,
         distortion_model: "plumb_bob".into(),
@@ -177,7 +177,7 @@ fn rust_camera_info_reaches_cyclone() {
     };
     rust_to_cyclone(
         54,
-        "/zed/zed_node/right/camera_info",
+        "/zed/zed_node/right/color/rect/camera_info",
         "camera_info",
         "sensor_msgs/msg/CameraInfo",
         &info,

@@ -62,7 +62,7 @@ fn image_crosses_processes_intact() {
                 sec: 1_700_000_123,
                 nanosec: 456_789,
             },
-            "zed_left_camera_optical_frame",
+            "zed_left_camera_frame_optical",
         ),
         height,
         width,
@@ -75,7 +75,7 @@ fn image_crosses_processes_intact() {
     std::fs::write(&file, serde_json::to_string(&sent).unwrap()).unwrap();
     let lines = exchange(
         31,
-        "/zed/zed_node/left/image_rect_color",
+        "/zed/zed_node/left/color/rect/image",
         "sensor_msgs/msg/Image",
         &format!("@{}", file.display()),
         "sensor",
@@ -106,7 +106,7 @@ fn camera_info_crosses_processes_intact() {
                  roi: {x_offset: 3, y_offset: 4, height: 600, width: 1040, do_rectify: true}}";
     let lines = exchange(
         32,
-        "/zed/zed_node/right/camera_info",
+        "/zed/zed_node/right/color/rect/camera_info",
         "sensor_msgs/msg/CameraInfo",
         value,
         "reliable",

@@ -253,8 +253,8 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
             "/plantstereo/eval/metrics",
             "/plantstereo/stereo/disparity",
             "/plantstereo/registered/disparity",
-            "/zed/zed_node/left/image_rect_color",
-            "/zed/zed_node/right/image_rect_color",
+            "/zed/zed_node/left/color/rect/image",
+            "/zed/zed_node/right/color/rect/image",
         ])
         .spawn()
         .unwrap();

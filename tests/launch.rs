@@ -168,7 +168,8 @@ fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
     let out = loopback(bin("launch"), 87)
         .arg(workspace().join("launch_configs/demo.yaml"))
         .arg(format!("out:={}", out_dir.display()))
-        .args(["frames:=12", "rate:=2"])
+        // Paced by the stereo output, so the counts below hold however fast this machine matches.
+        .args(["frames:=12", "rate:=2", "pace:=/plantstereo/stereo/disparity"])
         .env("NO_COLOR", "1")
         .output()
         .unwrap();
@@ -219,7 +220,9 @@ fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
         heights.iter().filter(|h| (**h - 0.17).abs() < 0.01).count() * 2 > heights.len(),
         "{heights:?}"
     );
-    let plys = std::fs::read_dir(out_dir.join("clouds")).unwrap().count();
-    assert!(plys >= 1, "no PLY written");
+    // A missing folder means no PLY was written: the same failure, said as such.
+    let clouds = out_dir.join("clouds");
+    let plys = std::fs::read_dir(&clouds).map(|d| d.count()).unwrap_or(0);
+    assert!(plys >= 1, "no PLY written in {}", clouds.display());
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -43,7 +43,7 @@ fn registered_disparity_over_dds_matches_the_library() {
         .success());
     // Bad input after the good: an RGB image on the depth topic is rejected, the node goes on.
     let bad = loopback(bin("topic"), 82)
-        .args(["pub", "/mechmind/depth_image", "sensor_msgs/msg/Image"])
+        .args(["pub", "/mechmind/depth_map", "sensor_msgs/msg/Image"])
         .arg("{encoding: rgb8, width: 2, height: 1, step: 6, data: [1, 2, 3, 4, 5, 6]}")
         .args(["--times", "3", "--rate", "5"])
         .status()
@@ -59,15 +59,24 @@ fn registered_disparity_over_dds_matches_the_library() {
 
     // The library on the same inputs.
     let input = BagReader::open(&sim_bag).unwrap();
-    let depths: Vec<(u64, Image)> = input.decoded("/mechmind/depth_image").unwrap();
+    let depths: Vec<(u64, Image)> = input.decoded("/mechmind/depth_map").unwrap();
     let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
     let (depth_info, left, right) = (
         info("/mechmind/camera_info"),
-        info("/zed/zed_node/left/camera_info"),
-        info("/zed/zed_node/right/camera_info"),
+        info("/zed/zed_node/left/color/rect/camera_info"),
+        info("/zed/zed_node/right/color/rect/camera_info"),
     );
-    let tf = input.decoded::<TFMessage>("/tf_static").unwrap().remove(0).1;
-    let mech_to_zed = tf.transforms[0].transform.to_isometry();
+    let mut tf = plantstereo_runtime::TfBuffer::new();
+    for (_, m) in input.decoded::<TFMessage>("/tf_static").unwrap() {
+        tf.insert_static(&m);
+    }
+    let mech_to_zed = tf
+        .lookup(
+            &left.header.frame_id,
+            &depths[0].1.header.frame_id,
+            Default::default(),
+        )
+        .unwrap();
     let reg = registration_from_infos(&depth_info, &left, &right, mech_to_zed, 0.03).unwrap();
     let got: Vec<(u64, DisparityImage)> = BagReader::open(&recorded)
         .unwrap()
@@ -82,7 +91,7 @@ fn registered_disparity_over_dds_matches_the_library() {
     );
     for ((_, depth), (_, msg)) in depths.iter().zip(&got) {
         assert_eq!(msg.header.stamp, depth.header.stamp);
-        assert_eq!(msg.header.frame_id, "zed_left_camera_optical_frame");
+        assert_eq!(msg.header.frame_id, "zed_left_camera_frame_optical");
         let out = reg
             .register(
                 &depth_in_metres(depth, DepthUnit::Mm, 0.3, 1.5).unwrap(),

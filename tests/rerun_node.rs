@@ -96,10 +96,21 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    assert!(play_bag(domain, &sim_bag, &["--delay", "4", "--rate", "0.15"])
-        .wait()
-        .unwrap()
-        .success());
+    // Paced by the stereo output: every pair is matched however fast this machine is.
+    let pace = [
+        "--pace-after",
+        "/zed/zed_node/right/color/rect/image",
+        "--pace-by",
+        "/plantstereo/stereo/disparity",
+    ];
+    assert!(play_bag(
+        domain,
+        &sim_bag,
+        &[&["--delay", "4", "--rate", "0.15"][..], &pace].concat()
+    )
+    .wait()
+    .unwrap()
+    .success());
     std::thread::sleep(Duration::from_millis(3000));
     // --serve: our gRPC server accepts connections on loopback while the node runs.
     assert!(
@@ -207,7 +218,7 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         "/traits/plant_height_m",
         traits.iter().map(|(_, t)| t.plant_height).collect(),
     );
-    assert!(logged("/nodes/rate_hz/zed_zed_node_left_image_rect_color")
+    assert!(logged("/nodes/rate_hz/zed_zed_node_left_color_rect_image")
         .iter()
         .any(|r| *r > 0.0));
 

@@ -86,14 +86,14 @@ fn live_simulator_serves_the_driver_topics() {
             .unwrap()
     };
     let info = echo(
-        "/zed/zed_node/right/camera_info",
+        "/zed/zed_node/right/color/rect/camera_info",
         "sensor_msgs/msg/CameraInfo",
         "sensor",
     );
     let mech_info = echo("/mechmind/camera_info", "sensor_msgs/msg/CameraInfo", "sensor");
     let infos = json_lines(&info.wait_with_output().unwrap().stdout);
     assert_eq!(infos.len(), 2);
-    assert_eq!(infos[0]["header"]["frame_id"], "zed_right_camera_optical_frame");
+    assert_eq!(infos[0]["header"]["frame_id"], "zed_right_camera_frame_optical");
     assert_eq!(
         (infos[0]["width"].as_u64(), infos[0]["height"].as_u64()),
         (Some(1046), Some(606))
@@ -106,7 +106,8 @@ fn live_simulator_serves_the_driver_topics() {
     let mech = json_lines(&mech_info.wait_with_output().unwrap().stdout);
     assert_eq!(mech[0]["width"].as_u64(), Some(1920));
     assert!((mech[0]["k"][0].as_f64().unwrap() - 2734.9911).abs() < 1e-9);
-    // /tf_static is latched: a late subscriber still gets it.
+    // /tf_static is latched by two publishers (the ZED's tree, the calibration): a late subscriber
+    // gets both, and the depth camera's pose in ZED-left follows through the chain.
     std::thread::sleep(Duration::from_millis(500));
     let tf = loopback(bin("topic"), 81)
         .args([
@@ -114,7 +115,7 @@ fn live_simulator_serves_the_driver_topics() {
             "/tf_static",
             "tf2_msgs/msg/TFMessage",
             "--count",
-            "1",
+            "2",
             "--timeout",
             "30",
             "--qos",
@@ -122,13 +123,20 @@ fn live_simulator_serves_the_driver_topics() {
         ])
         .output()
         .unwrap();
-    let tf = json_lines(&tf.stdout);
-    assert_eq!(
-        tf[0]["transforms"][0]["child_frame_id"],
-        "mechmind_camera_optical_frame"
-    );
-    let x = tf[0]["transforms"][0]["transform"]["translation"]["x"]
-        .as_f64()
+    let mut buffer = plantstereo_runtime::TfBuffer::new();
+    let messages = json_lines(&tf.stdout);
+    assert_eq!(messages.len(), 2, "{messages:?}");
+    for m in messages {
+        let msg: plantstereo_msgs::tf2_msgs::TFMessage = serde_json::from_value(m).unwrap();
+        buffer.insert_static(&msg);
+    }
+    let pose = buffer
+        .lookup(
+            "zed_left_camera_frame_optical",
+            "mechmind_camera/depth_map",
+            Default::default(),
+        )
         .unwrap();
+    let x = pose.translation.vector.x;
     assert!((x - 0.03682).abs() < 1e-9, "{x}");
 }

@@ -59,11 +59,11 @@ impl Played {
         let input = BagReader::open(bag).unwrap();
         let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
         Played {
-            lefts: input.decoded("/zed/zed_node/left/image_rect_color").unwrap(),
-            rights: input.decoded("/zed/zed_node/right/image_rect_color").unwrap(),
+            lefts: input.decoded("/zed/zed_node/left/color/rect/image").unwrap(),
+            rights: input.decoded("/zed/zed_node/right/color/rect/image").unwrap(),
             infos: (
-                info("/zed/zed_node/left/camera_info"),
-                info("/zed/zed_node/right/camera_info"),
+                info("/zed/zed_node/left/color/rect/camera_info"),
+                info("/zed/zed_node/right/color/rect/camera_info"),
             ),
         }
     }
@@ -108,8 +108,8 @@ fn stereo_disparity_over_dds_matches_the_library() {
             .unwrap()
     };
     let (mut a, mut b) = (
-        bad("/zed/zed_node/left/image_rect_color", 2),
-        bad("/zed/zed_node/right/image_rect_color", 4),
+        bad("/zed/zed_node/left/color/rect/image", 2),
+        bad("/zed/zed_node/right/color/rect/image", 4),
     );
     a.wait().unwrap();
     b.wait().unwrap();

@@ -276,6 +276,16 @@ pub fn from_rgb8(header: Header, img: &RgbImage) -> Image {
     )
 }
 
+/// A bgra8 Image message (alpha 255) from an RGB buffer: what the ZED wrapper publishes by default.
+pub fn bgra8_from_rgb(header: Header, img: &RgbImage) -> Image {
+    let data = img
+        .as_raw()
+        .chunks_exact(3)
+        .flat_map(|p| [p[2], p[1], p[0], 255])
+        .collect();
+    packed(header, img.width(), img.height(), Encoding::Bgra8, data)
+}
+
 /// A mono8 Image message from a grey buffer.
 pub fn from_luma8(header: Header, img: &GrayImage) -> Image {
     packed(

@@ -68,12 +68,12 @@ def compare(mask, xyz, rgb, got_xyz, got_rgb):
 
 def ros(cloud_bag, sim_bag):
     clouds = read(cloud_bag, ["/plantstereo/cloud", "/plantstereo/cloud/plant", "/plantstereo/cloud/ground"])
-    sim = read(sim_bag, ["/sim/disparity", "/zed/zed_node/left/image_rect_color", "/zed/zed_node/left/camera_info"])
-    info = next(iter(sim["/zed/zed_node/left/camera_info"].values()))
+    sim = read(sim_bag, ["/sim/disparity", "/zed/zed_node/left/color/rect/image", "/zed/zed_node/left/color/rect/camera_info"])
+    info = next(iter(sim["/zed/zed_node/left/color/rect/camera_info"].values()))
     frames = []
     for stamp, msg in sorted(clouds["/plantstereo/cloud"].items()):
         d = sim["/sim/disparity"][stamp]
-        image = sim["/zed/zed_node/left/image_rect_color"][stamp]
+        image = sim["/zed/zed_node/left/color/rect/image"][stamp]
         assert image.encoding == "rgb8", image.encoding
         disp = np.frombuffer(bytes(d.image.data), dtype="<f4").reshape(d.image.height, d.image.width)
         rgb = np.frombuffer(bytes(image.data), dtype=np.uint8).reshape(image.height, image.width, 3)

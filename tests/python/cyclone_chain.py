@@ -52,11 +52,11 @@ def tf_message(m):
 
 
 DRIVER_TOPICS = {
-    "/zed/zed_node/left/image_rect_color": (Image, image),
-    "/zed/zed_node/right/image_rect_color": (Image, image),
-    "/zed/zed_node/left/camera_info": (CameraInfo, camera_info),
-    "/zed/zed_node/right/camera_info": (CameraInfo, camera_info),
-    "/mechmind/depth_image": (Image, image),
+    "/zed/zed_node/left/color/rect/image": (Image, image),
+    "/zed/zed_node/right/color/rect/image": (Image, image),
+    "/zed/zed_node/left/color/rect/camera_info": (CameraInfo, camera_info),
+    "/zed/zed_node/right/color/rect/camera_info": (CameraInfo, camera_info),
+    "/mechmind/depth_map": (Image, image),
     "/mechmind/camera_info": (CameraInfo, camera_info),
     "/tf_static": (TFMessage, tf_message),
 }
@@ -96,8 +96,9 @@ def main():
     ts = get_typestore(Stores.ROS2_JAZZY)
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
     reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    # /tf_static carries two messages (the ZED's tree, the calibration): keep both for late joiners.
     latched = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
-                  Policy.History.KeepLast(1))
+                  Policy.History.KeepLast(10))
     readers = {
         "disparity": DataReader(dp, Topic(dp, "rt/plantstereo/registered/disparity", DisparityImage), qos=reliable),
         "cloud": DataReader(dp, Topic(dp, "rt/plantstereo/cloud", PointCloud2), qos=reliable),
@@ -111,7 +112,7 @@ def main():
             if conn.topic not in DRIVER_TOPICS:
                 continue
             msg = ts.deserialize_cdr(raw, conn.msgtype)
-            if conn.topic == "/zed/zed_node/left/image_rect_color" and current:
+            if conn.topic == "/zed/zed_node/left/color/rect/image" and current:
                 frames.append(current)
                 current = []
             current.append((conn.topic, DRIVER_TOPICS[conn.topic][1](msg)))
@@ -130,7 +131,7 @@ def main():
     depth_sent = 0
     for frame in frames:
         for topic, msg in frame:
-            if topic == "/mechmind/depth_image":
+            if topic == "/mechmind/depth_map":
                 if 0 <= args.depth_frames <= depth_sent:
                     continue
                 depth_sent += 1
@@ -140,9 +141,9 @@ def main():
             drain()
             time.sleep(0.02)
     if args.malformed:
-        stamp = Header(Time(5, 0), "mechmind_camera_optical_frame")
-        writers["/mechmind/depth_image"].write(Image(stamp, 1, 2, "rgb8", 0, 6, [1, 2, 3, 4, 5, 6]))
-        writers["/mechmind/depth_image"].write(Image(stamp, 2, 2, "32FC1", 0, 8, [0] * 12))
+        stamp = Header(Time(5, 0), "mechmind_camera/depth_map")
+        writers["/mechmind/depth_map"].write(Image(stamp, 1, 2, "rgb8", 0, 6, [1, 2, 3, 4, 5, 6]))
+        writers["/mechmind/depth_map"].write(Image(stamp, 2, 2, "32FC1", 0, 8, [0] * 12))
         time.sleep(1.0)
     deadline = time.time() + args.timeout
     while any(counts[k] < wanted[k] for k in counts):

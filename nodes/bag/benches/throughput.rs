@@ -127,6 +127,7 @@ fn main() -> anyhow::Result<()> {
             clock_hz: None,
             qos_override: None,
             delay: Duration::from_secs(2),
+            pace: None,
         };
         let playing = async {
             let (wall, cpu) = (Instant::now(), cpu_seconds());

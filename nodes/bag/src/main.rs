@@ -45,6 +45,16 @@ enum Command {
         /// Seconds between advertising the topics and the first message.
         #[arg(long, default_value_t = 0.5)]
         delay: f64,
+        /// Pace playback by a consumer: after each message of the bag topic given by --pace-after,
+        /// wait for one message on this topic (e.g. /plantstereo/stereo/disparity).
+        #[arg(long, requires = "pace_after")]
+        pace_by: Option<String>,
+        /// The bag topic after whose messages playback waits for --pace-by.
+        #[arg(long, requires = "pace_by")]
+        pace_after: Option<String>,
+        /// Seconds to wait for --pace-by before playing on.
+        #[arg(long, default_value_t = 30.0)]
+        pace_timeout: f64,
     },
     /// Record topics into a new bag until SIGINT/SIGTERM.
     Record {
@@ -127,6 +137,9 @@ async fn main() -> anyhow::Result<()> {
             clock_rate,
             qos,
             delay,
+            pace_by,
+            pace_after,
+            pace_timeout,
         } => {
             let remaps = remap
                 .iter()
@@ -147,6 +160,11 @@ async fn main() -> anyhow::Result<()> {
                 clock_hz: clock.then_some(clock_rate),
                 qos_override: qos.map(QosChoice::profile),
                 delay: std::time::Duration::from_secs_f64(delay.max(0.0)),
+                pace: pace_by.zip(pace_after).map(|(by, after)| play::Pace {
+                    after,
+                    by,
+                    timeout: std::time::Duration::from_secs_f64(pace_timeout.max(0.1)),
+                }),
             };
             tokio::select! {
                 result = play::play(&node, &options) => {

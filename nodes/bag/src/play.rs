@@ -35,6 +35,18 @@ pub struct PlayOptions {
     pub qos_override: Option<QosProfile>,
     /// Wait this long after advertising the topics before the first message (lets subscribers match).
     pub delay: Duration,
+    /// Consumer pacing: after each message of a bag topic, wait for the chain's output.
+    pub pace: Option<Pace>,
+}
+
+/// Playback paced by a consumer: after each message on `after` (a topic of the bag, before remapping),
+/// wait until `by` delivers a message (or `timeout` passes); the rest of the bag's timing shifts by
+/// the wait, so every frame is processed however fast the consumer is.
+#[derive(Debug, Clone)]
+pub struct Pace {
+    pub after: String,
+    pub by: String,
+    pub timeout: Duration,
 }
 
 /// When, after playback start, a message logged at `log_ns` is due (bag starting at `first_ns`).
@@ -80,6 +92,10 @@ pub async fn play(node: &RosNode, options: &PlayOptions) -> anyhow::Result<u64> 
             }
         }
     }
+    let mut pacer = match &options.pace {
+        Some(p) => Some(plantstereo_runtime::Pacer::connect(node, &p.by, p.timeout).await?),
+        None => None,
+    };
     tokio::time::sleep(options.delay).await;
     let mut published = 0u64;
     loop {
@@ -135,6 +151,12 @@ pub async fn play(node: &RosNode, options: &PlayOptions) -> anyhow::Result<u64> 
                     node.raw_writer(&topic, &channel.type_name, qos_for(&channel.offered_qos_profiles))?;
                 writers.insert(topic.clone(), writer);
             }
+            let mut paced = pacer
+                .as_mut()
+                .filter(|_| options.pace.as_ref().is_some_and(|p| p.after == channel.topic));
+            if let Some(pacer) = &mut paced {
+                pacer.arm();
+            }
             writers[&topic]
                 .async_write(
                     RawCdr {
@@ -145,6 +167,12 @@ pub async fn play(node: &RosNode, options: &PlayOptions) -> anyhow::Result<u64> 
                 .await
                 .map_err(|e| anyhow::anyhow!("publish on {topic}: {e:?}"))?;
             published += 1;
+            if let Some(pacer) = paced {
+                let waited = Instant::now();
+                pacer.wait().await;
+                start += waited.elapsed();
+                next_clock += waited.elapsed();
+            }
         }
         read.await.context("bag reader thread")??;
         if !options.looped {

@@ -10,13 +10,16 @@ use plantstereo_cloud::{CloudParams, SegmentParams};
 use plantstereo_msgs::plantstereo::PlantTraits;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
+use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, Throttle};
 use serde::Deserialize;
 
 /// Node parameters (`-p name:=value`, `--params-file`).
 #[derive(Debug, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct Params {
+    /// Which ZED driver release's topics to read (`drivers.zed`).
+    drivers: Drivers,
     /// Depth range kept (m).
     min_depth: f64,
     max_depth: f64,
@@ -41,6 +44,7 @@ impl Default for Params {
         let segment = SegmentParams::default();
         let cloud = CloudParams::default();
         Params {
+            drivers: Drivers::default(),
             min_depth: cloud.min_depth,
             max_depth: cloud.max_depth,
             organised: false,
@@ -80,14 +84,14 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         outlier_std_ratio: params.outlier_std_ratio,
         voxel_size: params.voxel_size,
     };
-    let disparity_sub =
-        node.subscribe::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
-    let image_sub = node.subscribe::<Image>("/zed/zed_node/left/image_rect_color", qos::sensor_data())?;
-    let info_subs = node.subscribe_streamed_or_latched::<CameraInfo>("/zed/zed_node/left/camera_info")?;
-    let all_pub = node.publisher::<PointCloud2>("/plantstereo/cloud", qos::reliable(5))?;
-    let plant_pub = node.publisher::<PointCloud2>("/plantstereo/cloud/plant", qos::reliable(5))?;
-    let ground_pub = node.publisher::<PointCloud2>("/plantstereo/cloud/ground", qos::reliable(5))?;
-    let traits_pub = node.publisher::<PlantTraits>("/plantstereo/traits", qos::reliable(10))?;
+    let zed = params.drivers.zed.topics();
+    let disparity_sub = node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
+    let image_sub = node.subscribe::<Image>(zed.left_image, qos::sensor_data())?;
+    let info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
+    let all_pub = node.publisher::<PointCloud2>(ours::CLOUD, qos::reliable(5))?;
+    let plant_pub = node.publisher::<PointCloud2>(ours::CLOUD_PLANT, qos::reliable(5))?;
+    let ground_pub = node.publisher::<PointCloud2>(ours::CLOUD_GROUND, qos::reliable(5))?;
+    let traits_pub = node.publisher::<PlantTraits>(ours::TRAITS, qos::reliable(10))?;
 
     let mut inputs = futures::stream::select(
         disparity_sub

@@ -85,14 +85,16 @@ enum Command {
         /// Frames whose registered disparity covers less than this share of pixels are skipped.
         #[arg(long, default_value_t = 0.5)]
         min_density: f64,
-        #[arg(long, default_value = "/zed/zed_node/left/image_rect_color")]
+        #[arg(long, default_value = ZedDriver::Zed5.topics().left_image)]
         left: String,
-        #[arg(long, default_value = "/zed/zed_node/right/image_rect_color")]
+        #[arg(long, default_value = ZedDriver::Zed5.topics().right_image)]
         right: String,
-        #[arg(long, default_value = "/plantstereo/registered/disparity")]
+        #[arg(long, default_value = ours::REGISTERED_DISPARITY)]
         disparity: String,
     },
 }
+
+use plantstereo_runtime::drivers::{ours, ZedDriver};
 
 fn main() -> anyhow::Result<()> {
     let (cli, ros) = plantstereo_runtime::init::<Cli>("eval");

@@ -6,9 +6,11 @@ use std::time::Duration;
 use futures::StreamExt;
 use plantstereo_eval::metrics::{evaluate, Aggregate, Metrics, Protocol};
 use plantstereo_eval::record::disparity_values;
+use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::plantstereo::EvalMetrics;
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 use serde::Deserialize;
 
@@ -21,8 +23,11 @@ struct Params {
     thresholds: Vec<f64>,
     /// Warn (rate-limited) when a frame's valid-only bad-3 exceeds this (%).
     warn_bad3: f64,
-    /// Stereo and registered stamps closer than this (s) are one frame (the depth camera lags a little).
+    /// Stereo and registered stamps closer than this (s) are one frame.
     slop: f64,
+    /// Seconds the depth camera's stamps lag the exposure (the Mech-Eye interface stamps at publish
+    /// time): subtracted from registered stamps before pairing them with stereo frames.
+    depth_delay: f64,
     /// Log the running summary every this many frames.
     summary_every: u64,
 }
@@ -34,6 +39,7 @@ impl Default for Params {
             thresholds: vec![1.0, 3.0, 5.0],
             warn_bad3: 10.0,
             slop: 0.03,
+            depth_delay: 0.0,
             summary_every: 20,
         }
     }
@@ -81,10 +87,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         max_disparity: params.max_disparity,
         thresholds: params.thresholds.clone(),
     };
-    let stereo = node.subscribe::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
-    let registered =
-        node.subscribe::<DisparityImage>("/plantstereo/registered/disparity", qos::reliable(5))?;
-    let publisher = node.publisher::<EvalMetrics>("/plantstereo/eval/metrics", qos::reliable(10))?;
+    let stereo = node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
+    let registered = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::reliable(5))?;
+    let publisher = node.publisher::<EvalMetrics>(ours::EVAL_METRICS, qos::reliable(10))?;
+    let depth_delay_ns = (params.depth_delay * 1e9).round() as i64;
     let mut inputs = futures::stream::select(
         stereo.async_stream().map(|m| (0, m)).boxed(),
         registered.async_stream().map(|m| (1, m)).boxed(),
@@ -102,7 +108,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     Ok((m, _)) => m,
                     Err(e) => { throttle.warn("decode", format!("dropped a disparity that does not decode: {e:?}")); continue; }
                 };
-                let stamp = msg.header.stamp;
+                let stamp = match index {
+                    1 => Time::from_nanos(msg.header.stamp.as_nanos() - depth_delay_ns),
+                    _ => msg.header.stamp,
+                };
                 let Some(pair) = sync.push(index, stamp, msg) else { continue };
                 score(&pair, &protocol, &params, &mut all, &mut throttle, &publisher);
             },

@@ -21,10 +21,46 @@ pub enum Mode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DepthUnit {
-    /// Millimetres, as the Mech-Eye driver publishes.
+    /// Decided from the values ([`detect_unit`]): Mech-Eye interfaces have published both.
+    Auto,
+    /// Millimetres (the Mech-Eye SDK's default unit).
     Mm,
-    /// Metres (REP 118).
+    /// Metres (REP 118; the Mech-Eye ROS 2 interface sets the SDK's unit to metres).
     M,
+}
+
+/// Median valid depth above which a 32FC1 image is taken as millimetres: no structured-light camera
+/// measures 20 m, and none measures closer than 20 mm, so the two units cannot be confused.
+pub const MM_THRESHOLD: f32 = 20.0;
+
+/// The unit of a depth image's values: 16UC1 is millimetres; 32FC1 is millimetres when the median of
+/// its finite positive values exceeds [`MM_THRESHOLD`], else metres. `None`: no valid value to decide by.
+pub fn detect_unit(image: &Image) -> Result<Option<DepthUnit>, RegisterError> {
+    let view = ImageView::new(image)?;
+    match view.encoding {
+        Encoding::U16 => Ok(Some(DepthUnit::Mm)),
+        Encoding::F32 => {
+            // Every 16th value is plenty for a median and keeps this cheap on 2.3 M pixels.
+            let mut sample: Vec<f32> = view
+                .to_f32()?
+                .into_raw()
+                .into_iter()
+                .step_by(16)
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .collect();
+            if sample.is_empty() {
+                return Ok(None);
+            }
+            let mid = sample.len() / 2;
+            let (_, median, _) = sample.select_nth_unstable_by(mid, f32::total_cmp);
+            Ok(Some(if *median > MM_THRESHOLD {
+                DepthUnit::Mm
+            } else {
+                DepthUnit::M
+            }))
+        }
+        other => Err(RegisterError::NotDepth(other.as_str())),
+    }
 }
 
 /// A pinhole camera (no distortion: the images are rectified or the driver undistorts).
@@ -72,6 +108,10 @@ pub fn depth_in_metres(
     let view = ImageView::new(image)?;
     let data: Vec<f32> = match view.encoding {
         Encoding::F32 => {
+            let unit = match unit {
+                DepthUnit::Auto => detect_unit(image)?.unwrap_or(DepthUnit::M),
+                unit => unit,
+            };
             let scale = if unit == DepthUnit::Mm { 1e-3 } else { 1.0 };
             view.to_f32()?.into_raw().into_iter().map(|v| v * scale).collect()
         }
@@ -489,7 +529,20 @@ mod tests {
         let a = depth_in_metres(&mm, DepthUnit::Mm, 0.3, 1.0).unwrap();
         let b = depth_in_metres(&m, DepthUnit::M, 0.3, 1.0).unwrap();
         let c = depth_in_metres(&u16mm, DepthUnit::Mm, 0.3, 1.0).unwrap();
-        for d in [&a, &b, &c] {
+        // auto decides by the values: the same metres from mm and m images.
+        assert_eq!(detect_unit(&mm).unwrap(), Some(DepthUnit::Mm));
+        assert_eq!(detect_unit(&m).unwrap(), Some(DepthUnit::M));
+        assert_eq!(detect_unit(&u16mm).unwrap(), Some(DepthUnit::Mm));
+        let empty = from_f32(
+            header.clone(),
+            &FloatImage::from_raw(1, 1, vec![f32::NAN]).unwrap(),
+        );
+        assert_eq!(detect_unit(&empty).unwrap(), None, "nothing to decide by");
+        let auto_mm = depth_in_metres(&mm, DepthUnit::Auto, 0.3, 1.0).unwrap();
+        let auto_m = depth_in_metres(&m, DepthUnit::Auto, 0.3, 1.0).unwrap();
+        assert_eq!(auto_mm.data[0].to_bits(), a.data[0].to_bits());
+        assert_eq!(auto_m.data[0].to_bits(), b.data[0].to_bits());
+        for d in [&a, &b, &c, &auto_mm, &auto_m] {
             assert!((d.data[0] - 0.65).abs() < 1e-6);
             assert!(d.data[1].is_nan() && d.data[2].is_nan(), "0 and NaN are invalid");
             assert!(d.data[3].is_nan(), "beyond max range");

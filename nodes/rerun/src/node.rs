@@ -9,12 +9,20 @@ use futures::StreamExt;
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_msgs::tf2_msgs::TFMessage;
 use plantstereo_rerun::scene::{CloudKind, DisparitySource};
 use plantstereo_rerun::{Scene, SceneOptions};
-use plantstereo_runtime::{qos, RosNode, Throttle};
+use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::{qos, Drivers, RosNode, TfBuffer, TfListener, Throttle};
 
 use crate::Cli;
+
+/// Node parameters (`-p name:=value`, `--params-file`); the sinks are flags (see `Cli`).
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Params {
+    /// Which driver releases' topics to show (`drivers.zed`, `drivers.depth`).
+    drivers: Drivers,
+}
 
 /// A message to show.
 enum Input {
@@ -26,17 +34,17 @@ enum Input {
 }
 
 impl Input {
-    /// The slot (topic) it waits in.
-    fn topic(&self) -> &'static str {
+    /// The slot (topic) it waits in; `left` is the ZED-left image topic of the driver release.
+    fn topic(&self, left: &'static str) -> &'static str {
         match self {
-            Input::Left(_) => LEFT,
-            Input::Disparity(DisparitySource::Stereo, _) => "/plantstereo/stereo/disparity",
-            Input::Disparity(DisparitySource::Registered, _) => "/plantstereo/registered/disparity",
-            Input::Cloud(CloudKind::All, _) => "/plantstereo/cloud",
-            Input::Cloud(CloudKind::Plant, _) => "/plantstereo/cloud/plant",
-            Input::Cloud(CloudKind::Ground, _) => "/plantstereo/cloud/ground",
-            Input::Traits(_) => "/plantstereo/traits",
-            Input::Metrics(_) => "/plantstereo/eval/metrics",
+            Input::Left(_) => left,
+            Input::Disparity(DisparitySource::Stereo, _) => ours::STEREO_DISPARITY,
+            Input::Disparity(DisparitySource::Registered, _) => ours::REGISTERED_DISPARITY,
+            Input::Cloud(CloudKind::All, _) => ours::CLOUD,
+            Input::Cloud(CloudKind::Plant, _) => ours::CLOUD_PLANT,
+            Input::Cloud(CloudKind::Ground, _) => ours::CLOUD_GROUND,
+            Input::Traits(_) => ours::TRAITS,
+            Input::Metrics(_) => ours::EVAL_METRICS,
         }
     }
 
@@ -50,8 +58,6 @@ impl Input {
         }
     }
 }
-
-const LEFT: &str = "/zed/zed_node/left/image_rect_color";
 
 /// Per topic: messages received this second and in all, dropped, and the latest latency.
 #[derive(Default)]
@@ -67,10 +73,10 @@ struct Job {
     health: Vec<(String, f64, Option<f64>, u64)>,
 }
 
-fn log_job(scene: &mut Scene, job: Job) -> Vec<String> {
+fn log_job(scene: &mut Scene, job: Job, left: &'static str) -> Vec<String> {
     let mut errors = Vec::new();
     for input in job.inputs {
-        let topic = input.topic();
+        let topic = input.topic(left);
         let result = match &input {
             Input::Left(m) => scene.left_image(m),
             Input::Disparity(source, m) => scene.disparity(*source, m),
@@ -90,21 +96,10 @@ fn log_job(scene: &mut Scene, job: Job) -> Vec<String> {
     errors
 }
 
-/// The pose of the Mech-Mind camera in the ZED-left frame from /tf_static, either direction.
-fn mech_pose(tf: &TFMessage, zed: &str, mech: &str) -> Option<nalgebra::Isometry3<f64>> {
-    tf.transforms.iter().find_map(|t| {
-        if t.header.frame_id == zed && t.child_frame_id == mech {
-            Some(t.transform.to_isometry())
-        } else if t.header.frame_id == mech && t.child_frame_id == zed {
-            Some(t.transform.to_isometry().inverse())
-        } else {
-            None
-        }
-    })
-}
-
 pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result<()> {
     let mut node = RosNode::new("rerun_node", &ros)?;
+    let params: Params = node.params.deserialize()?;
+    let (zed, depth_topics) = (params.drivers.zed.topics(), params.drivers.depth.topics());
     let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
     if let Some(path) = &cli.save {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -146,21 +141,21 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         },
     )?);
 
-    let left = node.subscribe::<Image>(LEFT, qos::sensor_data())?;
+    let left = node.subscribe::<Image>(zed.left_image, qos::sensor_data())?;
     let disparity = |n: &mut RosNode, topic| n.subscribe::<DisparityImage>(topic, qos::reliable(5));
-    let stereo = disparity(&mut node, "/plantstereo/stereo/disparity")?;
-    let registered = disparity(&mut node, "/plantstereo/registered/disparity")?;
+    let stereo = disparity(&mut node, ours::STEREO_DISPARITY)?;
+    let registered = disparity(&mut node, ours::REGISTERED_DISPARITY)?;
     let cloud = |n: &mut RosNode, topic| n.subscribe::<PointCloud2>(topic, qos::reliable(5));
     let (all, plant, ground) = (
-        cloud(&mut node, "/plantstereo/cloud")?,
-        cloud(&mut node, "/plantstereo/cloud/plant")?,
-        cloud(&mut node, "/plantstereo/cloud/ground")?,
+        cloud(&mut node, ours::CLOUD)?,
+        cloud(&mut node, ours::CLOUD_PLANT)?,
+        cloud(&mut node, ours::CLOUD_GROUND)?,
     );
-    let traits = node.subscribe::<PlantTraits>("/plantstereo/traits", qos::reliable(10))?;
-    let metrics = node.subscribe::<EvalMetrics>("/plantstereo/eval/metrics", qos::reliable(10))?;
-    let left_infos = node.subscribe_streamed_or_latched::<CameraInfo>("/zed/zed_node/left/camera_info")?;
-    let mech_infos = node.subscribe_streamed_or_latched::<CameraInfo>("/mechmind/camera_info")?;
-    let tf_subs = node.subscribe_streamed_or_latched::<TFMessage>("/tf_static")?;
+    let traits = node.subscribe::<PlantTraits>(ours::TRAITS, qos::reliable(10))?;
+    let metrics = node.subscribe::<EvalMetrics>(ours::EVAL_METRICS, qos::reliable(10))?;
+    let left_infos = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
+    let mech_infos = node.subscribe_streamed_or_latched::<CameraInfo>(depth_topics.info)?;
+    let tf_listener = TfListener::new(&mut node)?;
 
     let mut inputs = futures::stream::select_all([
         left.async_stream()
@@ -196,9 +191,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     ]);
     let mut left_infos = plantstereo_runtime::dds::merged(&left_infos);
     let mut mech_infos = plantstereo_runtime::dds::merged(&mech_infos);
-    let mut tfs = plantstereo_runtime::dds::merged(&tf_subs);
-    let (mut left_info, mut mech_info, mut tf): (Option<CameraInfo>, Option<CameraInfo>, Option<TFMessage>) =
-        (None, None, None);
+    let mut tf_updates = tf_listener.updates();
+    let mut tf = TfBuffer::new();
+    let (mut left_info, mut mech_info): (Option<CameraInfo>, Option<CameraInfo>) = (None, None);
     let mut cameras_logged = (false, false);
 
     let mut slots: Vec<Input> = Vec::new();
@@ -225,15 +220,16 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                 i.header.stamp = Default::default();
                 if mech_info.as_ref() != Some(&i) { mech_info = Some(i); cameras_logged.1 = false }
             },
-            Some(msg) = tfs.next() => if let Ok((t, _)) = msg {
-                if tf.as_ref() != Some(&t) { tf = Some(t); cameras_logged.1 = false }
+            Some(update) = tf_updates.next() => match tf.apply(update) {
+                Ok(()) => cameras_logged.1 = false,
+                Err(e) => throttle.warn("decode", e),
             },
             Some(msg) = inputs.next() => {
                 let input = match msg {
                     Ok(i) => i,
                     Err(e) => { throttle.warn("decode", format!("dropped a message that does not decode: {e:?}")); continue; }
                 };
-                let topic = input.topic();
+                let topic = input.topic(zed.left_image);
                 let now = Instant::now();
                 let h = health.entry(topic).or_default();
                 h.this_second += 1;
@@ -244,7 +240,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                     h.latency_ms = Some(now.duration_since(*at).as_secs_f64() * 1e3);
                 }
                 // Newest only: a message still waiting for the logger is replaced, and counted as dropped.
-                if let Some(k) = slots.iter().position(|s| s.topic() == topic) {
+                if let Some(k) = slots.iter().position(|s| s.topic(zed.left_image) == topic) {
                     slots[k] = input;
                     h.dropped += 1;
                 } else {
@@ -271,9 +267,12 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                 cameras_logged.0 = true;
             }
         }
-        if !cameras_logged.1 && (mech_info.is_some() || tf.is_some()) {
-            let pose = match (&tf, &left_info, &mech_info) {
-                (Some(tf), Some(l), Some(m)) => mech_pose(tf, &l.header.frame_id, &m.header.frame_id),
+        if !cameras_logged.1 && mech_info.is_some() {
+            // The depth camera's pose in ZED-left, through whatever chain the tf tree holds.
+            let pose = match (&left_info, &mech_info) {
+                (Some(l), Some(m)) => tf
+                    .lookup(&l.header.frame_id, &m.header.frame_id, Default::default())
+                    .ok(),
                 _ => None,
             };
             if let Err(e) = s.mech_camera(mech_info.as_ref(), pose.as_ref()) {
@@ -299,8 +298,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                 health: figures,
             };
             let mut s = scene.take().expect("checked above");
+            let left_topic = zed.left_image;
             job = Some(tokio::task::spawn_blocking(move || {
-                let errors = log_job(&mut s, work);
+                let errors = log_job(&mut s, work, left_topic);
                 (s, errors)
             }));
         }
@@ -319,6 +319,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                     inputs: slots,
                     health: Vec::new(),
                 },
+                zed.left_image,
             );
             drop(s);
             errors

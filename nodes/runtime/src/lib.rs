@@ -3,20 +3,26 @@
 
 pub mod args;
 pub mod dds;
+pub mod drivers;
 pub mod job;
 pub mod logging;
 pub mod names;
+pub mod pace;
 pub mod params;
 pub mod qos;
 pub mod raw;
 pub mod shutdown;
 pub mod sync;
+pub mod tf;
 pub mod throttle;
 
 pub use args::{parse_command_line, CommandLine, RosArgs};
 pub use dds::{DdsEnvironment, Publish, RosNode};
+pub use drivers::Drivers;
+pub use pace::Pacer;
 pub use params::Parameters;
 pub use sync::ApproximateTimeSync;
+pub use tf::{TfBuffer, TfListener};
 pub use throttle::Throttle;
 
 /// Parses the process command line: the node's own flags with clap (`C`), ROS arguments with rcl's rules,

@@ -39,3 +39,6 @@ frames:
   rate_hz: 15
   mech_delay_ms: 4            # Mech-Mind stamps lag the ZED's
   mech_every: 5               # the Mech-Mind captures every 5th ZED frame (3 Hz)
+drivers:                      # topic and frame names of these driver releases (legacy: zed4, mecheye2.0)
+  zed: zed5                   # zed-ros2-wrapper 5.1+: /zed/zed_node/left/color/rect/image, bgra8
+  depth: mecheye2.3           # Mech-Eye ROS 2 interface, SDK 2.3.4+: /mechmind/depth_map

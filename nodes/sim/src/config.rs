@@ -227,6 +227,8 @@ pub struct SceneConfig {
     pub scene: SceneLayout,
     pub imaging: ImagingConfig,
     pub frames: FramesConfig,
+    /// Which driver releases' topics and frames the messages follow.
+    pub drivers: plantstereo_runtime::Drivers,
 }
 
 impl SceneConfig {

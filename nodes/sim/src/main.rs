@@ -15,6 +15,10 @@ struct Cli {
     /// Scene file (YAML); defaults are the PlantStereo rig with a spinach plant.
     #[arg(long, global = true)]
     scene: Option<PathBuf>,
+    /// Driver releases whose topics and frames to follow, overriding the scene file's (e.g.
+    /// `zed4,mecheye2.0` for zed-ros2-wrapper 4.x–5.0 and Mech-Eye SDK 2.0).
+    #[arg(long, global = true)]
+    drivers: Option<plantstereo_runtime::Drivers>,
     #[command(subcommand)]
     command: Command,
 }
@@ -64,6 +68,13 @@ enum Command {
         /// Stop after publishing this many frame sets.
         #[arg(long)]
         count: Option<u64>,
+        /// Pace by a consumer: after each frame set, wait for one message on this topic (e.g.
+        /// /plantstereo/stereo/disparity) before the next; empty: publish at the rate alone.
+        #[arg(long, default_value = "")]
+        pace: String,
+        /// Seconds to wait for --pace before publishing the next frame set anyway.
+        #[arg(long, default_value_t = 30.0)]
+        pace_timeout: f64,
     },
 }
 
@@ -81,6 +92,9 @@ fn load(path: &Option<PathBuf>) -> anyhow::Result<SceneConfig> {
 fn main() -> anyhow::Result<()> {
     let (cli, ros) = plantstereo_runtime::init::<Cli>("sim");
     let mut config = load(&cli.scene)?;
+    if let Some(drivers) = cli.drivers {
+        config.drivers = drivers;
+    }
     match cli.command {
         Command::Render { out, frames } => {
             let started = Instant::now();
@@ -132,11 +146,19 @@ fn main() -> anyhow::Result<()> {
             let n = produce::write_dataset(&config, &out, &plants, [train, validation, test])?;
             println!("wrote {n} pairs to {}", out.display());
         }
-        Command::Live { frames, rate, count } => {
+        Command::Live {
+            frames,
+            rate,
+            count,
+            pace,
+            pace_timeout,
+        } => {
             config.frames.count = frames.unwrap_or(config.frames.count).max(1);
             let rate = rate.unwrap_or(config.frames.rate_hz);
             anyhow::ensure!(rate > 0.0, "--rate must be > 0");
-            tokio::runtime::Runtime::new()?.block_on(live(config, rate, count, ros))?;
+            let pace =
+                (!pace.is_empty()).then(|| (pace, std::time::Duration::from_secs_f64(pace_timeout.max(0.1))));
+            tokio::runtime::Runtime::new()?.block_on(live(config, rate, count, pace, ros))?;
         }
     }
     Ok(())
@@ -147,6 +169,7 @@ async fn live(
     config: SceneConfig,
     rate: f64,
     count: Option<u64>,
+    pace: Option<(String, std::time::Duration)>,
     ros: plantstereo_runtime::RosArgs,
 ) -> anyhow::Result<()> {
     use output::topics;
@@ -159,24 +182,40 @@ async fn live(
     let bar = indicatif::ProgressBar::new(indices.len() as u64);
     let frames = tokio::task::block_in_place(|| produce::render_frames(&scene, &indices, &bar));
     bar.finish_and_clear();
-    let stream = qos::reliable(2);
-    let left = node.publisher(topics::LEFT_IMAGE, stream.clone())?;
-    let right = node.publisher(topics::RIGHT_IMAGE, stream.clone())?;
-    let left_info = node.publisher(topics::LEFT_INFO, stream.clone())?;
-    let right_info = node.publisher(topics::RIGHT_INFO, stream.clone())?;
-    let depth = node.publisher(topics::MECH_DEPTH, stream.clone())?;
-    let depth_info = node.publisher(topics::MECH_INFO, stream.clone())?;
+    // The drivers' QoS: the ZED wrapper's rclcpp::QoS(10), the Mech-Eye interface's depth 1 (reliable).
+    let (stream, driver) = (qos::reliable(10), output::DriverTopics::of(scene.config.drivers));
+    let left = node.publisher(driver.left_image, stream.clone())?;
+    let right = node.publisher(driver.right_image, stream.clone())?;
+    let left_info = node.publisher(driver.left_info, stream.clone())?;
+    let right_info = node.publisher(driver.right_info, stream.clone())?;
+    let depth = node.publisher(driver.depth, qos::reliable(1))?;
+    let depth_info = node.publisher(driver.depth_info, qos::reliable(1))?;
     let gt_disparity = node.publisher(topics::GT_DISPARITY, stream.clone())?;
     let gt_depth = node.publisher(topics::GT_DEPTH, stream.clone())?;
     let gt_labels = node.publisher(topics::GT_LABELS, stream.clone())?;
-    let tf = node.publisher(topics::TF_STATIC, qos::latched())?;
-    tf.send(output::tf_static(&scene, Time::now()))?;
+    // Two latched /tf_static publishers, as on a robot: the ZED's tree and the calibration.
+    let tf_publishers = output::tf_static(&scene, Time::now())
+        .into_iter()
+        .map(|tf| {
+            let publisher = node.publisher(topics::TF_STATIC, qos::latched())?;
+            publisher.send(tf)?;
+            Ok(publisher)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut pacer = match &pace {
+        Some((topic, timeout)) => Some(plantstereo_runtime::Pacer::connect(&node, topic, *timeout).await?),
+        None => None,
+    };
     tracing::info!(frames = frames.len(), rate, "publishing");
     let mut ticker = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut sent = 0u64;
     let publish_loop = async {
         while count.is_none_or(|n| sent < n) {
             ticker.tick().await;
+            if let Some(pacer) = &mut pacer {
+                pacer.arm();
+            }
             let set = &frames[(sent % frames.len() as u64) as usize];
             let m = output::FrameMessages::new(&scene, set, Time::now());
             let result = (|| {
@@ -196,12 +235,16 @@ async fn live(
                 tracing::warn!("a subscriber is not keeping up: {e}");
             }
             sent += 1;
+            if let Some(pacer) = &mut pacer {
+                pacer.wait().await;
+            }
         }
     };
     tokio::select! {
         _ = publish_loop => {}
         _ = plantstereo_runtime::shutdown::signal() => {}
     }
+    drop(tf_publishers);
     tracing::info!(sent, "stopped");
     Ok(())
 }

@@ -19,23 +19,37 @@ use crate::raster::Camera;
 use crate::render::FrameSet;
 use crate::scene::Scene;
 
-/// Frame ids of the published messages.
-pub const ZED_LEFT_FRAME: &str = "zed_left_camera_optical_frame";
-pub const ZED_RIGHT_FRAME: &str = "zed_right_camera_optical_frame";
-pub const MECH_FRAME: &str = "mechmind_camera_optical_frame";
-
-/// The topics, as the real drivers name them, and the simulator's ground truth.
+/// The simulator's own topics (ground truth) and tf; the driver topics come from
+/// [`plantstereo_runtime::drivers`] for the scene's `drivers`.
 pub mod topics {
-    pub const LEFT_IMAGE: &str = "/zed/zed_node/left/image_rect_color";
-    pub const RIGHT_IMAGE: &str = "/zed/zed_node/right/image_rect_color";
-    pub const LEFT_INFO: &str = "/zed/zed_node/left/camera_info";
-    pub const RIGHT_INFO: &str = "/zed/zed_node/right/camera_info";
-    pub const MECH_DEPTH: &str = "/mechmind/depth_image";
-    pub const MECH_INFO: &str = "/mechmind/camera_info";
-    pub const TF_STATIC: &str = "/tf_static";
+    pub use plantstereo_runtime::drivers::ours::TF_STATIC;
     pub const GT_DISPARITY: &str = "/sim/disparity";
     pub const GT_DEPTH: &str = "/sim/depth";
     pub const GT_LABELS: &str = "/sim/labels";
+}
+
+/// The driver topics of a scene, in one place for the bag writer and the live publisher.
+pub struct DriverTopics {
+    pub left_image: &'static str,
+    pub right_image: &'static str,
+    pub left_info: &'static str,
+    pub right_info: &'static str,
+    pub depth: &'static str,
+    pub depth_info: &'static str,
+}
+
+impl DriverTopics {
+    pub fn of(drivers: plantstereo_runtime::Drivers) -> Self {
+        let (zed, depth) = (drivers.zed.topics(), drivers.depth.topics());
+        DriverTopics {
+            left_image: zed.left_image,
+            right_image: zed.right_image,
+            left_info: zed.left_info,
+            right_info: zed.right_info,
+            depth: depth.depth,
+            depth_info: depth.info,
+        }
+    }
 }
 
 /// All messages of one frame set, stamped `zed_stamp` (the Mech-Mind's later by the configured delay).
@@ -68,9 +82,11 @@ fn camera_info(camera: &Camera, frame: &str, tx: f64, stamp: Time) -> CameraInfo
 impl FrameMessages {
     pub fn new(scene: &Scene, frames: &FrameSet, zed_stamp: Time) -> Self {
         let rig = &scene.rig;
+        let (zed_left_frame, zed_right_frame) = scene.config.drivers.zed.optical_frames();
+        let mech_frame = scene.config.drivers.depth.depth_frame();
         let mech_stamp =
             Time::from_nanos(zed_stamp.as_nanos() + (scene.config.frames.mech_delay_ms * 1e6) as i64);
-        let left_header = Header::new(zed_stamp, ZED_LEFT_FRAME);
+        let left_header = Header::new(zed_stamp, zed_left_frame);
         let truth = &frames.truth;
         let (w, h) = (truth.width as u32, truth.height as u32);
         let disparity = FloatImage::from_raw(w, h, truth.disparity.clone()).expect("size");
@@ -86,7 +102,7 @@ impl FrameMessages {
         let min_d = valid.iter().copied().fold(f32::INFINITY, f32::min);
         let max_d = valid.iter().copied().fold(0.0, f32::max);
         let mut mech_info = PinholeCamera::rectified(
-            MECH_FRAME,
+            mech_frame,
             rig.mech.width as u32,
             rig.mech.height as u32,
             rig.mech.fx,
@@ -95,14 +111,15 @@ impl FrameMessages {
             rig.mech.cy,
             0.0,
         )
-        .to_camera_info(Header::new(mech_stamp, MECH_FRAME));
+        .to_camera_info(Header::new(mech_stamp, mech_frame));
         mech_info.distortion_model = "plumb_bob".into();
         FrameMessages {
-            left: image_view::from_rgb8(left_header.clone(), &frames.left),
-            right: image_view::from_rgb8(Header::new(zed_stamp, ZED_RIGHT_FRAME), &frames.right),
-            left_info: camera_info(&rig.left, ZED_LEFT_FRAME, 0.0, zed_stamp),
-            right_info: camera_info(&rig.right, ZED_RIGHT_FRAME, -rig.focal * rig.baseline, zed_stamp),
-            mech_depth: image_view::from_f32(Header::new(mech_stamp, MECH_FRAME), &mech_depth),
+            // bgra8, as the ZED wrapper publishes by default (video.enable_24bit_output: false).
+            left: image_view::bgra8_from_rgb(left_header.clone(), &frames.left),
+            right: image_view::bgra8_from_rgb(Header::new(zed_stamp, zed_right_frame), &frames.right),
+            left_info: camera_info(&rig.left, zed_left_frame, 0.0, zed_stamp),
+            right_info: camera_info(&rig.right, zed_right_frame, -rig.focal * rig.baseline, zed_stamp),
+            mech_depth: image_view::from_f32(Header::new(mech_stamp, mech_frame), &mech_depth),
             mech_info,
             gt_disparity: DisparityImage {
                 header: left_header.clone(),
@@ -126,15 +143,46 @@ impl FrameMessages {
     }
 }
 
-/// `/tf_static`: the Mech-Mind camera's pose in the ZED-left optical frame.
-pub fn tf_static(scene: &Scene, stamp: Time) -> TFMessage {
-    TFMessage {
-        transforms: vec![TransformStamped {
-            header: Header::new(stamp, ZED_LEFT_FRAME),
-            child_frame_id: MECH_FRAME.into(),
-            transform: Transform::from_isometry(&scene.rig.mech_to_zed),
-        }],
-    }
+/// The two `/tf_static` messages of a robot, as two publishers send them: the ZED's own tree (what
+/// robot_state_publisher sends from the wrapper's URDF: camera link → left/right camera frame → optical)
+/// and the calibration (camera link → depth camera), so the depth camera is three edges from ZED-left.
+pub fn tf_static(scene: &Scene, stamp: Time) -> [TFMessage; 2] {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use plantstereo_runtime::drivers;
+    let releases = scene.config.drivers;
+    let (left_optical, right_optical) = releases.zed.optical_frames();
+    // zed_macro.urdf.xacro: left/right camera frames at ±baseline/2 along the link's y axis; optical
+    // frames rotated rpy = (−π/2, 0, −π/2) (z forward, x right, y down).
+    let half = scene.rig.baseline / 2.0;
+    let to_optical = Isometry3::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2),
+    );
+    let edge = |parent: &str, child: &str, pose: &Isometry3<f64>| TransformStamped {
+        header: Header::new(stamp, parent),
+        child_frame_id: child.into(),
+        transform: Transform::from_isometry(pose),
+    };
+    let (left_frame, right_frame) = (drivers::ZED_LEFT_CAMERA_FRAME, drivers::ZED_RIGHT_CAMERA_FRAME);
+    let link_to_left = Isometry3::translation(0.0, half, 0.0);
+    let link_to_right = Isometry3::translation(0.0, -half, 0.0);
+    let zed_tree = TFMessage {
+        transforms: vec![
+            edge(drivers::ZED_CAMERA_LINK, left_frame, &link_to_left),
+            edge(left_frame, left_optical, &to_optical),
+            edge(drivers::ZED_CAMERA_LINK, right_frame, &link_to_right),
+            edge(right_frame, right_optical, &to_optical),
+        ],
+    };
+    let link_to_depth = link_to_left * to_optical * scene.rig.mech_to_zed;
+    let calibration = TFMessage {
+        transforms: vec![edge(
+            drivers::ZED_CAMERA_LINK,
+            releases.depth.depth_frame(),
+            &link_to_depth,
+        )],
+    };
+    [zed_tree, calibration]
 }
 
 /// Writes the integer disparity PNG: 8-bit when every value fits, else 16-bit (disparities reach ~260).

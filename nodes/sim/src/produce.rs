@@ -65,13 +65,16 @@ pub fn write_bag(config: &SceneConfig, dir: &Path, compression: Compression) -> 
     let latched = plantstereo_bag::qos::offered_from_profile(&qos::latched());
     let bar = progress(count as u64, "bag");
     let start = Time::from_nanos(BAG_START_NS);
-    let tf = output::tf_static(&scene, start);
     bag.add_topic(
         topics::TF_STATIC,
         <plantstereo_msgs::tf2_msgs::TFMessage as plantstereo_msgs::RosMessage>::DEF,
         &latched,
     )?;
-    bag.write(topics::TF_STATIC, BAG_START_NS as u64, &tf)?;
+    // Two latched messages, as two publishers leave them: the ZED's tree and the calibration.
+    for tf in output::tf_static(&scene, start) {
+        bag.write(topics::TF_STATIC, BAG_START_NS as u64, &tf)?;
+    }
+    let driver = output::DriverTopics::of(config.drivers);
     // Render in batches of one frame per core, so memory stays bounded for long bags.
     let batch = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as u32;
     let mut next = 0;
@@ -89,13 +92,13 @@ pub fn write_bag(config: &SceneConfig, dir: &Path, compression: Compression) -> 
                     bag.write($topic, $time, msg)?;
                 }};
             }
-            put!(topics::LEFT_INFO, t, m.left_info);
-            put!(topics::RIGHT_INFO, t, m.right_info);
-            put!(topics::LEFT_IMAGE, t, m.left);
-            put!(topics::RIGHT_IMAGE, t, m.right);
+            put!(driver.left_info, t, m.left_info);
+            put!(driver.right_info, t, m.right_info);
+            put!(driver.left_image, t, m.left);
+            put!(driver.right_image, t, m.right);
             if frames.index % config.frames.mech_every == 0 {
-                put!(topics::MECH_INFO, mech_ns, m.mech_info);
-                put!(topics::MECH_DEPTH, mech_ns, m.mech_depth);
+                put!(driver.depth_info, mech_ns, m.mech_info);
+                put!(driver.depth, mech_ns, m.mech_depth);
             }
             put!(topics::GT_DISPARITY, t, m.gt_disparity);
             put!(topics::GT_DEPTH, t, m.gt_depth);

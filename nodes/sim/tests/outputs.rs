@@ -9,7 +9,7 @@ use plantstereo_msgs::image_view::ImageView;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_msgs::tf2_msgs::TFMessage;
-use plantstereo_sim::output::topics;
+use plantstereo_sim::output::{self, topics};
 use plantstereo_sim::{produce, render, PlantKind, Scene, SceneConfig};
 
 fn scratch(name: &str) -> PathBuf {
@@ -115,12 +115,17 @@ fn bag_carries_driver_topics_and_truth() {
     produce::write_bag(&config, &dir, Compression::Zstd).unwrap();
     let bag = BagReader::open(&dir).unwrap();
     let info = bag.info.clone().unwrap();
-    assert_eq!(info.message_count, 1 + 3 * 9);
+    // Two /tf_static messages (the ZED's tree, the calibration), then 9 messages per frame.
+    assert_eq!(info.message_count, 2 + 3 * 9);
+    let topics_of = output::DriverTopics::of(config.drivers);
+    assert_eq!(topics_of.left_image, "/zed/zed_node/left/color/rect/image");
     let scene = Scene::build(&config);
     let frame1 = render(&scene, 1);
 
-    let left: Vec<(u64, Image)> = bag.decoded(topics::LEFT_IMAGE).unwrap();
+    let left: Vec<(u64, Image)> = bag.decoded(topics_of.left_image).unwrap();
     assert_eq!(left.len(), 3);
+    assert_eq!(left[0].1.encoding, "bgra8", "as the ZED wrapper publishes");
+    assert_eq!(left[0].1.header.frame_id, "zed_left_camera_frame_optical");
     assert_eq!(left[1].0 - left[0].0, 66_666_666, "15 Hz stamps");
     assert_eq!(
         ImageView::new(&left[1].1).unwrap().to_rgb8().unwrap(),
@@ -133,11 +138,13 @@ fn bag_carries_driver_topics_and_truth() {
     assert!(disparity[1].1.min_disparity > 150.0 && disparity[1].1.max_disparity < 270.0);
 
     let infos = |topic| bag.decoded::<CameraInfo>(topic).unwrap();
-    let rig =
-        StereoCamera::from_camera_infos(&infos(topics::LEFT_INFO)[0].1, &infos(topics::RIGHT_INFO)[0].1)
-            .unwrap();
+    let rig = StereoCamera::from_camera_infos(
+        &infos(topics_of.left_info)[0].1,
+        &infos(topics_of.right_info)[0].1,
+    )
+    .unwrap();
     assert!((rig.baseline() - 0.1216).abs() < 1e-9 && (rig.focal() - 1384.4).abs() < 1e-9);
-    let depth: Vec<(u64, Image)> = bag.decoded(topics::MECH_DEPTH).unwrap();
+    let depth: Vec<(u64, Image)> = bag.decoded(topics_of.depth).unwrap();
     assert_eq!(depth[0].1.encoding, "32FC1");
     assert_eq!((depth[0].1.width, depth[0].1.height), (1920, 1200));
     assert_eq!(
@@ -157,13 +164,26 @@ fn bag_carries_driver_topics_and_truth() {
         valid.iter().all(|v| (500.0..=1000.0).contains(v)),
         "millimetres within the working range"
     );
+    assert_eq!(depth[0].1.header.frame_id, "mechmind_camera/depth_map");
     let tf: Vec<(u64, TFMessage)> = bag.decoded(topics::TF_STATIC).unwrap();
-    let iso = tf[0].1.transforms[0].transform.to_isometry();
+    assert_eq!(tf.len(), 2, "the ZED's tree and the calibration");
+    let mut buffer = plantstereo_runtime::TfBuffer::new();
+    for (_, m) in &tf {
+        buffer.insert_static(m);
+    }
+    // Through the chain depth camera → zed_camera_link → zed_left_camera_frame → optical.
+    let iso = buffer
+        .lookup(
+            "zed_left_camera_frame_optical",
+            "mechmind_camera/depth_map",
+            Default::default(),
+        )
+        .unwrap();
     assert!(
         (iso.to_homogeneous() - scene.rig.mech_to_zed.to_homogeneous())
             .abs()
             .max()
-            < 1e-12
+            < 1e-9
     );
     let offered = &info
         .topics_with_message_count

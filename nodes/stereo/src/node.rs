@@ -7,7 +7,8 @@ use futures::StreamExt;
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
+use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, Throttle};
 use plantstereo_stereo::bm::BmParams;
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
 use plantstereo_stereo::sgm::{MatchingCost, Paths, SgmParams};
@@ -21,6 +22,8 @@ use crate::Matcher;
 #[derive(Debug, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct Params {
+    /// Which ZED driver release's topics to read (`drivers.zed`).
+    drivers: Drivers,
     /// sgm, bm or gwcnet.
     method: String,
     /// gwcnet: the exported ONNX model (sidecar .json beside it).
@@ -61,6 +64,7 @@ struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
+            drivers: Drivers::default(),
             method: "sgm".into(),
             model: String::new(),
             runtime: "tract".into(),
@@ -170,15 +174,13 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         min_disparity: params.min_disparity,
         num_disparities: params.num_disparities,
     };
-    let left_sub = node.subscribe::<Image>("/zed/zed_node/left/image_rect_color", qos::sensor_data())?;
-    let right_sub = node.subscribe::<Image>("/zed/zed_node/right/image_rect_color", qos::sensor_data())?;
-    let left_info_subs =
-        node.subscribe_streamed_or_latched::<CameraInfo>("/zed/zed_node/left/camera_info")?;
-    let right_info_subs =
-        node.subscribe_streamed_or_latched::<CameraInfo>("/zed/zed_node/right/camera_info")?;
-    let registered_sub =
-        node.subscribe::<DisparityImage>("/plantstereo/registered/disparity", qos::sensor_data())?;
-    let publisher = node.publisher::<DisparityImage>("/plantstereo/stereo/disparity", qos::reliable(5))?;
+    let zed = params.drivers.zed.topics();
+    let left_sub = node.subscribe::<Image>(zed.left_image, qos::sensor_data())?;
+    let right_sub = node.subscribe::<Image>(zed.right_image, qos::sensor_data())?;
+    let left_info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
+    let right_info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.right_info)?;
+    let registered_sub = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::sensor_data())?;
+    let publisher = node.publisher::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
 
     let mut images = futures::stream::select(
         left_sub

@@ -1,0 +1,301 @@
+#!/usr/bin/env python3
+"""ROS 2 Jazzy itself (rclpy on rmw_fastrtps_cpp) playing today's camera drivers into our node chain.
+
+  ros2_drivers.py BAG --zed zed5|zed4 --depth mecheye2.3|mecheye2.0 [--depth-unit mm|m] [--frames N]
+                  [--tf-order zed-first|calibration-first] [--late-calibration S] [--move-calibration]
+
+As the drivers do (names and QoS from their source, see nodes/runtime/src/drivers.rs):
+- node /zed/zed_node publishes ~/left/color/rect/image, ~/right/color/rect/image (bgra8, from the simulator
+  bag) and their camera_infos, beside the image and at <image>/camera_info, reliable keep-last 10 (4.x–5.0:
+  ~/left/image_rect_color, ~/left/camera_info); frames zed_left_camera_frame_optical (or ..._optical_frame);
+- node /mechmind_camera_publisher_service publishes /mechmind/depth_map (or /mechmind/depth_image), 32FC1,
+  reliable keep-last 1, stamped at publish time, every 5th ZED frame, each after a 2D capture's
+  camera_info of another size on the shared /mechmind/camera_info (which must never reach registration);
+- /tf_static from two latched publishers (Eclipse Cyclone DDS writers: the Jazzy wheels carry no
+  tf2_msgs): the ZED's tree (zed_camera_link → zed_left_camera_frame → optical) and the calibration
+  (zed_camera_link → mechmind_camera/depth_map), in either order, optionally late or moved at run time.
+The depth image is analytic: a tilted plane, so the registered disparity must equal f·B/Z of that plane at
+every ZED-left pixel. rclpy subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2
+with ROS 2's own type support; one JSON line per result, and the ROS graph as rclpy sees it.
+"""
+import argparse
+import array
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import rclpy
+import rclpy.executors
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from stereo_msgs.msg import DisparityImage
+
+TOPICS = {
+    "zed5": {"left": "left/color/rect/image", "right": "right/color/rect/image",
+             "left_info": "left/color/rect/camera_info", "right_info": "right/color/rect/camera_info",
+             "optical": ("zed_left_camera_frame_optical", "zed_right_camera_frame_optical")},
+    "zed4": {"left": "left/image_rect_color", "right": "right/image_rect_color",
+             "left_info": "left/camera_info", "right_info": "right/camera_info",
+             "optical": ("zed_left_camera_optical_frame", "zed_right_camera_optical_frame")},
+}
+DEPTH_TOPIC = {"mecheye2.3": "/mechmind/depth_map", "mecheye2.0": "/mechmind/depth_image"}
+DEPTH_FRAME = "mechmind_camera/depth_map"
+# The calibration of the simulated rig: the depth camera's pose in ZED-left optical (rotation vector, m).
+CALIB_ROTVEC = np.array([0.02, -0.139, 0.019])
+CALIB_T = np.array([0.03682, -0.05459, -0.02353])
+# The analytic scene in ZED-left optical coordinates: the plane Z = Z0 + A·X + B·Y.
+Z0, A, B = 0.62, 0.15, -0.10
+
+
+def rotation(rotvec):
+    theta = np.linalg.norm(rotvec)
+    if theta == 0:
+        return np.eye(3)
+    k = rotvec / theta
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(theta) * kx + (1 - np.cos(theta)) * kx @ kx
+
+
+def quaternion(r):
+    w = np.sqrt(max(0.0, 1 + r[0, 0] + r[1, 1] + r[2, 2])) / 2
+    x = np.copysign(np.sqrt(max(0.0, 1 + r[0, 0] - r[1, 1] - r[2, 2])) / 2, r[2, 1] - r[1, 2])
+    y = np.copysign(np.sqrt(max(0.0, 1 - r[0, 0] + r[1, 1] - r[2, 2])) / 2, r[0, 2] - r[2, 0])
+    z = np.copysign(np.sqrt(max(0.0, 1 - r[0, 0] - r[1, 1] + r[2, 2])) / 2, r[1, 0] - r[0, 1])
+    return x, y, z, w
+
+
+def pose(r, t):
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = r, t
+    return m
+
+
+# zed_macro.urdf.xacro: camera frames at ±baseline/2 along the link's y, optical rpy (−π/2, 0, −π/2).
+LINK_TO_OPTICAL_R = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float)
+
+
+def analytic_depth(k_depth, width, height, depth_to_zed, unit):
+    """Depth image of the plane seen from the depth camera (32FC1 in `unit`)."""
+    r, t = depth_to_zed[:3, :3], depth_to_zed[:3, 3]
+    n = np.array([-A, -B, 1.0])  # n·P = Z0 in ZED-left
+    n_d, d_d = r.T @ n, Z0 - n @ t
+    u, v = np.meshgrid(np.arange(width) + 0.0, np.arange(height) + 0.0)
+    rays = np.stack([(u - k_depth[2]) / k_depth[0], (v - k_depth[5]) / k_depth[4], np.ones_like(u)], -1)
+    z = d_d / (rays @ n_d)
+    return (z * (1000.0 if unit == "mm" else 1.0)).astype("<f4")
+
+
+def expected_disparity(left_info, right_info, width, height):
+    k = left_info.k
+    f, tx = right_info.p[0], right_info.p[3]
+    baseline = -tx / f
+    u, v = np.meshgrid(np.arange(width) + 0.0, np.arange(height) + 0.0)
+    x, y = (u - k[2]) / k[0], (v - k[5]) / k[4]
+    z = Z0 / (1 - A * x - B * y)
+    return f * baseline / z
+
+
+def tf_writers(domain, tf_order):
+    """Two latched /tf_static writers on Cyclone DDS, as two static publishers on a robot."""
+    from cyclonedds.domain import DomainParticipant
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.qos import Policy, Qos
+    from cyclonedds.topic import Topic
+    from cyclonedds.util import duration
+    sys.path.insert(0, os.path.dirname(__file__))
+    from ros_idl import TFMessage
+    dp = DomainParticipant(domain)
+    topic = Topic(dp, "rt/tf_static", TFMessage)
+    latched = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.TransientLocal,
+                  Policy.History.KeepLast(1))
+    return dp, {name: DataWriter(dp, topic, qos=latched) for name in tf_order}
+
+
+def tf_message(edges, stamp):
+    from ros_idl import Header, Quaternion, TFMessage, Time, Transform, TransformStamped, Vector3
+    out = []
+    for parent, child, m in edges:
+        q = quaternion(m[:3, :3])
+        out.append(TransformStamped(Header(Time(stamp[0], stamp[1]), parent), child,
+                                    Transform(Vector3(*map(float, m[:3, 3])), Quaternion(*map(float, q)))))
+    return TFMessage(out)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("bag")
+    ap.add_argument("--zed", choices=TOPICS, default="zed5")
+    ap.add_argument("--depth", choices=DEPTH_TOPIC, default="mecheye2.3")
+    ap.add_argument("--depth-unit", choices=["mm", "m"], default="mm")
+    ap.add_argument("--frames", type=int, default=20, help="ZED frame sets to publish")
+    ap.add_argument("--rate", type=float, default=3.0, help="ZED frames per second")
+    ap.add_argument("--depth-every", type=int, default=5)
+    ap.add_argument("--tf-order", choices=["zed-first", "calibration-first"], default="zed-first")
+    ap.add_argument("--late-calibration", type=float, default=0.0,
+                    help="publish the calibration this many seconds after the drivers started")
+    ap.add_argument("--move-calibration", action="store_true",
+                    help="halfway, republish the calibration 1 cm off (the registration must follow)")
+    ap.add_argument("--timeout", type=float, default=120.0)
+    args = ap.parse_args()
+    names = TOPICS[args.zed]
+
+    # The simulator's ZED pair and camera_infos, decoded by ROS 2's own type support.
+    frames, infos = [], {}
+    with Reader(args.bag) as reader:
+        for conn, _t, raw in reader.messages():
+            leaf = conn.topic.removeprefix("/zed/zed_node/")
+            if leaf in (names["left"], names["right"]):
+                msg = deserialize_message(raw, Image)
+                if leaf == names["left"]:
+                    frames.append({"left": msg})
+                elif frames:
+                    frames[-1]["right"] = msg
+            elif leaf in (names["left_info"], names["right_info"]):
+                infos[leaf] = deserialize_message(raw, CameraInfo)
+            elif conn.topic == "/mechmind/camera_info":
+                infos["depth"] = deserialize_message(raw, CameraInfo)
+    frames = [f for f in frames if "right" in f]
+    assert frames and len(infos) == 3, f"bag lacks the {args.zed} topics: {sorted(infos)}"
+    left_info, right_info, depth_info = infos[names["left_info"]], infos[names["right_info"]], infos["depth"]
+    assert frames[0]["left"].encoding == "bgra8", frames[0]["left"].encoding
+    assert left_info.header.frame_id == names["optical"][0], left_info.header.frame_id
+
+    rclpy.init()
+    zed = rclpy.create_node("zed_node", namespace="/zed")
+    mech = rclpy.create_node("mechmind_camera_publisher_service")
+    listener = rclpy.create_node("plantstereo_check")
+    zed_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    mech_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+    pubs = {k: zed.create_publisher(Image, "~/" + names[k], zed_qos) for k in ("left", "right")}
+    info_pubs = {k: [zed.create_publisher(CameraInfo, "~/" + names[k + "_info"], zed_qos)] for k in ("left", "right")}
+    if args.zed == "zed5":  # 5.1+ also publishes camera_info in the image's transport namespace
+        for k in ("left", "right"):
+            info_pubs[k].append(zed.create_publisher(CameraInfo, "~/" + names[k] + "/camera_info", zed_qos))
+    depth_pub = mech.create_publisher(Image, DEPTH_TOPIC[args.depth], mech_qos)
+    mech_info_pub = mech.create_publisher(CameraInfo, "/mechmind/camera_info", mech_qos)
+
+    got = {"registered": [], "stereo": [], "cloud": []}
+    reliable5 = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+    listener.create_subscription(DisparityImage, "/plantstereo/registered/disparity",
+                                 lambda m: got["registered"].append(m), reliable5)
+    listener.create_subscription(DisparityImage, "/plantstereo/stereo/disparity",
+                                 lambda m: got["stereo"].append(m), reliable5)
+    listener.create_subscription(PointCloud2, "/plantstereo/cloud", lambda m: got["cloud"].append(m), reliable5)
+    executor = rclpy.executors.SingleThreadedExecutor()
+    for n in (zed, mech, listener):
+        executor.add_node(n)
+
+    def spin(seconds):
+        end = time.time() + seconds
+        while time.time() < end:
+            executor.spin_once(timeout_sec=0.02)
+
+    # The tf tree, through the chain the depth camera is really attached by.
+    half = -right_info.p[3] / right_info.p[0] / 2
+    link_to_left_optical = pose(np.eye(3), [0, half, 0]) @ pose(LINK_TO_OPTICAL_R, [0, 0, 0])
+    depth_to_zed = pose(rotation(CALIB_ROTVEC), CALIB_T)
+    zed_tree = [("zed_camera_link", "zed_left_camera_frame", pose(np.eye(3), [0, half, 0])),
+                ("zed_left_camera_frame", names["optical"][0], pose(LINK_TO_OPTICAL_R, [0, 0, 0])),
+                ("zed_camera_link", "zed_right_camera_frame", pose(np.eye(3), [0, -half, 0])),
+                ("zed_right_camera_frame", names["optical"][1], pose(LINK_TO_OPTICAL_R, [0, 0, 0]))]
+    order = ["zed", "calibration"] if args.tf_order == "zed-first" else ["calibration", "zed"]
+    _tf_dp, tf_pubs = tf_writers(int(os.environ.get("ROS_DOMAIN_ID", "0")), order)
+    now = time.time()
+    stamp = (int(now), int((now % 1) * 1e9))
+
+    def publish_calibration(depth_pose):
+        tf_pubs["calibration"].write(tf_message([("zed_camera_link", DEPTH_FRAME, link_to_left_optical @ depth_pose)], stamp))
+
+    spin(3.0)  # discovery
+    calibration_due = time.time() + args.late_calibration
+    calibration_sent = False
+    for name in order:
+        if name == "zed":
+            tf_pubs["zed"].write(tf_message(zed_tree, stamp))
+        elif args.late_calibration <= 0:
+            publish_calibration(depth_to_zed)
+            calibration_sent = True
+        spin(0.3)
+    # A 2D capture's camera_info (another camera, another size) on the shared topic, before any depth.
+    two_d = CameraInfo()
+    two_d.header.frame_id, two_d.width, two_d.height = "mechmind_camera/color_map", 2048, 1536
+    two_d.k = [2400.0, 0, 1024, 0, 2400.0, 768, 0, 0, 1]
+    two_d.p = [2400.0, 0, 1024, 0, 0, 2400.0, 768, 0, 0, 0, 1, 0]
+    mech_info_pub.publish(two_d)
+    depth_values = analytic_depth(depth_info.k, depth_info.width, depth_info.height, depth_to_zed, args.depth_unit)
+    moved = depth_to_zed @ pose(np.eye(3), [0.01, 0, 0])
+    # depth_with_tf: depth images sent once the calibration was out (earlier ones cannot be registered).
+    depth_sent, depth_with_tf, moved_at = 0, 0, None
+    for i in range(args.frames):
+        if not calibration_sent and time.time() >= calibration_due:
+            publish_calibration(depth_to_zed)
+            calibration_sent = True
+        if args.move_calibration and i == args.frames // 2:
+            publish_calibration(moved)
+            depth_values = analytic_depth(depth_info.k, depth_info.width, depth_info.height, moved, args.depth_unit)
+            moved_at = time.time()
+        f = frames[i % len(frames)]
+        t = zed.get_clock().now().to_msg()
+        for k in ("left", "right"):
+            img, info = f[k], (left_info if k == "left" else right_info)
+            img.header.stamp, info.header.stamp = t, t
+            for p in info_pubs[k]:
+                p.publish(info)
+            pubs[k].publish(img)
+        if i % args.depth_every == 0:
+            # A capture: the depth camera's camera_info then its depth map, stamped at publish time.
+            depth = Image()
+            depth.header.stamp = mech.get_clock().now().to_msg()
+            depth.header.frame_id = DEPTH_FRAME
+            depth.height, depth.width, depth.encoding = depth_info.height, depth_info.width, "32FC1"
+            depth.step = depth.width * 4
+            depth.data = array.array("B", depth_values.tobytes())
+            depth_info.header = depth.header
+            mech_info_pub.publish(depth_info)
+            depth_pub.publish(depth)
+            depth_sent += 1
+            depth_with_tf += calibration_sent
+            mech_info_pub.publish(two_d)  # and a 2D capture right after
+        spin(1.0 / args.rate)
+    deadline = time.time() + args.timeout
+    while time.time() < deadline and (len(got["registered"]) < depth_with_tf or not got["stereo"] or not got["cloud"]):
+        spin(0.2)
+    spin(2.0)
+    graph = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in listener.get_node_names_and_namespaces())
+    print(json.dumps({"kind": "graph", "nodes": graph}), flush=True)
+    # The plane is fixed in ZED-left; after a move the depth is rendered through the moved calibration,
+    # so the expectation stays the same only if the registration follows the new transform.
+    expected = expected_disparity(left_info, right_info, left_info.width, left_info.height)
+    for m in got["registered"]:
+        d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
+        valid = np.isfinite(d) & (d >= m.min_disparity)
+        err = np.abs(d - expected)[valid]
+        stamp_s = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        print(json.dumps({"kind": "registered", "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
+                          "after_move": moved_at is not None and stamp_s > moved_at,
+                          "frame": m.header.frame_id, "f": float(m.f), "t": float(m.t),
+                          "density": float(valid.mean()),
+                          "mean_error": float(err.mean()) if err.size else None,
+                          "p99_error": float(np.percentile(err, 99)) if err.size else None,
+                          "max_error": float(err.max()) if err.size else None}), flush=True)
+    for m in got["stereo"]:
+        d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
+        print(json.dumps({"kind": "stereo", "frame": m.header.frame_id, "width": int(m.image.width),
+                          "valid": float((np.isfinite(d) & (d >= m.min_disparity)).mean())}), flush=True)
+    for m in got["cloud"]:
+        print(json.dumps({"kind": "cloud", "frame": m.header.frame_id, "points": int(m.width * m.height),
+                          "fields": [f.name for f in m.fields]}), flush=True)
+    print(json.dumps({"kind": "sent", "depth": depth_sent, "depth_with_tf": depth_with_tf, "zed": args.frames,
+                      "rmw": rclpy.get_rmw_implementation_identifier()}), flush=True)
+    for n in (zed, mech, listener):
+        n.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,255 @@
+//! Our nodes among ROS 2 Jazzy itself: rclpy on rmw_fastrtps_cpp (the PyPI wheels) plays today's ZED and
+//! Mech-Eye drivers — names, QoS, frames, bgra8, 32FC1 depth at a lower rate with publish-time stamps, a
+//! 2D camera_info on the shared topic, `/tf_static` from two publishers through a chain — into
+//! `launch_configs/robot.yaml` as it is, and decodes what comes out with ROS 2's own type support.
+
+use std::process::Stdio;
+use std::time::Duration;
+
+use plantstereo_e2e::{
+    bin, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir, simulated_bag, workspace,
+    Guard,
+};
+
+/// The launcher running `launch_configs/robot.yaml` with `args`, in `dir` (PLY files land there).
+fn robot_launch(dir: &std::path::Path, domain: u16, args: &[&str]) -> Guard {
+    Guard(
+        loopback(bin("launch"), domain)
+            .current_dir(dir)
+            .arg(workspace().join("launch_configs/robot.yaml"))
+            .args(args)
+            .env("NO_COLOR", "1")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+/// Runs the rclpy driver peer over `bag` and returns its JSON lines.
+fn drivers_peer(domain: u16, bag: &std::path::Path, args: &[&str]) -> Vec<serde_json::Value> {
+    let out = loopback(python(), domain)
+        .arg(workspace().join("tests/python/ros2_drivers.py"))
+        .arg(bag)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "rclpy peer: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    json_lines(&out.stdout)
+}
+
+fn stop(mut launch: Guard) -> String {
+    interrupt(&launch.0);
+    let _ = launch.0.wait();
+    let mut log = String::new();
+    if let Some(mut stderr) = launch.0.stderr.take() {
+        std::io::Read::read_to_string(&mut stderr, &mut log).unwrap();
+    }
+    log
+}
+
+fn of_kind<'a>(lines: &'a [serde_json::Value], kind: &str) -> Vec<&'a serde_json::Value> {
+    lines.iter().filter(|l| l["kind"] == kind).collect()
+}
+
+/// What every run must show: registered disparity of the analytic plane at f·B/Z, stereo disparity,
+/// clouds, and our nodes in rclpy's graph.
+fn assert_chain(lines: &[serde_json::Value], optical: &str, log: &str) {
+    let sent = of_kind(lines, "sent")[0];
+    assert_eq!(
+        sent["rmw"], "rmw_fastrtps_cpp",
+        "the peer is ROS 2's default middleware"
+    );
+    let registered = of_kind(lines, "registered");
+    let with_tf = sent["depth_with_tf"].as_u64().unwrap() as usize;
+    assert!(with_tf >= 2, "{sent}");
+    assert!(
+        registered.len() >= with_tf,
+        "one registered disparity per depth image with a calibration: {registered:?} for {sent}\n{log}"
+    );
+    for r in &registered {
+        assert_eq!(r["frame"], optical);
+        assert!(r["density"].as_f64().unwrap() >= 0.95, "{r}");
+        assert!(r["max_error"].as_f64().unwrap() <= 0.05, "f·B/Z to 0.05 px: {r}");
+    }
+    let stereo = of_kind(lines, "stereo");
+    assert!(!stereo.is_empty(), "stereo disparity arrives\n{log}");
+    assert!(stereo.iter().all(|s| s["frame"] == optical && s["width"] == 1046));
+    let clouds = of_kind(lines, "cloud");
+    assert!(!clouds.is_empty(), "clouds arrive\n{log}");
+    assert!(
+        clouds.iter().all(|c| c["points"].as_u64().unwrap() > 10_000),
+        "{clouds:?}"
+    );
+    let graph: Vec<&str> = of_kind(lines, "graph")[0]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    for node in [
+        "/register",
+        "/stereo",
+        "/cloud",
+        "/eval",
+        "/rerun_node",
+        "/field/judge",
+    ] {
+        assert!(graph.contains(&node), "{node} in rclpy's graph: {graph:?}");
+    }
+    // The 2D camera's camera_info on the shared topic was set aside, never applied to depth.
+    assert!(log.contains("ignoring a depth camera_info of 2048×1536"), "{log}");
+}
+
+#[test]
+fn current_drivers_into_the_robot_launch_file() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("ros2-current");
+    let bag = simulated_bag(&dir, "frames: {count: 4}\n");
+    let domain = 91;
+    let launch = robot_launch(&dir, domain, &[]);
+    // A node renamed and moved by remapping shows so in ROS 2's graph.
+    let _judge = Guard(
+        loopback(bin("eval"), domain)
+            .args(["--ros-args", "-r", "__node:=judge", "-r", "__ns:=/field"])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    // The calibration comes first and late (depth images before it are not registered), and moves
+    // by 1 cm halfway: the registration follows it.
+    let lines = drivers_peer(
+        domain,
+        &bag,
+        &[
+            "--frames",
+            "24",
+            "--tf-order",
+            "calibration-first",
+            "--late-calibration",
+            "2",
+            "--move-calibration",
+        ],
+    );
+    let log = stop(launch);
+    assert_chain(&lines, "zed_left_camera_frame_optical", &log);
+    let registered = of_kind(&lines, "registered");
+    assert!(
+        registered.iter().any(|r| r["after_move"] == true),
+        "a frame registered after the calibration moved: {registered:?}"
+    );
+    assert!(
+        log.contains("depth_unit auto: the depth image's values are in Mm"),
+        "{log}"
+    );
+    assert!(log.contains("no depth → ZED-left transform"), "{log}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn legacy_drivers_with_the_one_switch() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("ros2-legacy");
+    let bag = simulated_bag(
+        &dir,
+        "frames: {count: 4}\ndrivers: {zed: zed4, depth: mecheye2.0}\n",
+    );
+    let domain = 92;
+    let launch = robot_launch(&dir, domain, &["drivers:=zed4,mecheye2.0"]);
+    let _judge = Guard(
+        loopback(bin("eval"), domain)
+            .args(["--ros-args", "-r", "__node:=judge", "-r", "__ns:=/field"])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    // Depth in metres this time: auto decides, and the registration is the same.
+    let lines = drivers_peer(
+        domain,
+        &bag,
+        &[
+            "--zed",
+            "zed4",
+            "--depth",
+            "mecheye2.0",
+            "--depth-unit",
+            "m",
+            "--frames",
+            "12",
+        ],
+    );
+    let log = stop(launch);
+    assert_chain(&lines, "zed_left_camera_optical_frame", &log);
+    assert!(
+        log.contains("depth_unit auto: the depth image's values are in M"),
+        "{log}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn rclpy_messages_round_trip_through_bag_record_and_play() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("ros2-bag");
+    let domain = 93;
+    let bag = dir.join("recorded");
+    let recorder = loopback(bin("bag"), domain)
+        .args(["record", "-o"])
+        .arg(&bag)
+        .args([
+            "/zed/zed_node/left/color/rect/image",
+            "/zed/zed_node/left/color/rect/camera_info",
+        ])
+        .spawn()
+        .unwrap();
+    let script = workspace().join("tests/python/ros2_roundtrip.py");
+    let published = loopback(python(), domain)
+        .arg(&script)
+        .args(["publish", "--count", "5"])
+        .output()
+        .unwrap();
+    assert!(
+        published.status.success(),
+        "{}",
+        String::from_utf8_lossy(&published.stderr)
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    interrupt(&recorder);
+    assert!(recorder.wait_with_output().unwrap().status.success());
+    // rclpy listens while our player plays the recording back.
+    let receiver = loopback(python(), domain)
+        .arg(&script)
+        .args(["receive", "--count", "5"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let played = loopback(bin("bag"), domain)
+        .arg("play")
+        .arg(&bag)
+        .args(["--delay", "2"])
+        .status()
+        .unwrap();
+    assert!(played.success());
+    let received = receiver.wait_with_output().unwrap();
+    assert!(
+        received.status.success(),
+        "{}",
+        String::from_utf8_lossy(&received.stderr)
+    );
+    let sent = json_lines(&published.stdout);
+    let got = json_lines(&received.stdout);
+    assert_eq!(sent.len(), 10, "{sent:?}");
+    assert_eq!(
+        got, sent,
+        "the same messages, field for field, after record and play"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
