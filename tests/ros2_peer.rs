@@ -65,6 +65,7 @@ fn assert_chain(lines: &[serde_json::Value], optical: &str, log: &str) {
         "the peer is ROS 2's default middleware"
     );
     let registered = of_kind(lines, "registered");
+    eprintln!("registered: {registered:?}");
     let with_tf = sent["depth_with_tf"].as_u64().unwrap() as usize;
     assert!(with_tf >= 2, "{sent}");
     assert!(

@@ -74,9 +74,10 @@ def ros(cloud_bag, sim_bag):
     for stamp, msg in sorted(clouds["/plantstereo/cloud"].items()):
         d = sim["/sim/disparity"][stamp]
         image = sim["/zed/zed_node/left/color/rect/image"][stamp]
-        assert image.encoding == "rgb8", image.encoding
+        assert image.encoding == "bgra8", image.encoding  # as the ZED wrapper publishes
         disp = np.frombuffer(bytes(d.image.data), dtype="<f4").reshape(d.image.height, d.image.width)
-        rgb = np.frombuffer(bytes(image.data), dtype=np.uint8).reshape(image.height, image.width, 3)
+        bgra = np.frombuffer(bytes(image.data), dtype=np.uint8).reshape(image.height, image.width, 4)
+        rgb = np.ascontiguousarray(bgra[..., 2::-1])
         k = info.k
         fx = float(d.f)
         mask, xyz, rgb = expected_points(disp, rgb, fx, k[4] * fx / k[0], k[2], k[5], float(d.t), d.min_disparity)

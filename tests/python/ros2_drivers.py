@@ -44,20 +44,18 @@ TOPICS = {
 }
 DEPTH_TOPIC = {"mecheye2.3": "/mechmind/depth_map", "mecheye2.0": "/mechmind/depth_image"}
 DEPTH_FRAME = "mechmind_camera/depth_map"
-# The calibration of the simulated rig: the depth camera's pose in ZED-left optical (rotation vector, m).
-CALIB_ROTVEC = np.array([0.02, -0.139, 0.019])
+# The calibration of the simulated rig (nodes/sim/scenes/paper_rig.yaml): the depth camera's pose in
+# ZED-left optical, P_zed = R·P_depth + t (m).
+CALIB_R = np.array([[0.99022184, 0.01741097, -0.13840878], [-0.02072163, 0.99953165, -0.0225139],
+                    [0.13795202, 0.02516189, 0.990118958]])
 CALIB_T = np.array([0.03682, -0.05459, -0.02353])
 # The analytic scene in ZED-left optical coordinates: the plane Z = Z0 + A·X + B·Y.
 Z0, A, B = 0.62, 0.15, -0.10
 
 
-def rotation(rotvec):
-    theta = np.linalg.norm(rotvec)
-    if theta == 0:
-        return np.eye(3)
-    k = rotvec / theta
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(theta) * kx + (1 - np.cos(theta)) * kx @ kx
+def orthonormal(r):
+    u, _, vt = np.linalg.svd(r)
+    return u @ vt
 
 
 def quaternion(r):
@@ -89,14 +87,20 @@ def analytic_depth(k_depth, width, height, depth_to_zed, unit):
     return (z * (1000.0 if unit == "mm" else 1.0)).astype("<f4")
 
 
-def expected_disparity(left_info, right_info, width, height):
-    k = left_info.k
+def expected_disparity(left_info, right_info, depth_info, depth_to_zed):
+    """f·B/Z of the plane at every ZED-left pixel, and where the depth camera sees that point."""
+    k, kd = left_info.k, depth_info.k
     f, tx = right_info.p[0], right_info.p[3]
     baseline = -tx / f
-    u, v = np.meshgrid(np.arange(width) + 0.0, np.arange(height) + 0.0)
+    u, v = np.meshgrid(np.arange(left_info.width) + 0.0, np.arange(left_info.height) + 0.0)
     x, y = (u - k[2]) / k[0], (v - k[5]) / k[4]
     z = Z0 / (1 - A * x - B * y)
-    return f * baseline / z
+    points = np.stack([x * z, y * z, z], -1)
+    r, t = depth_to_zed[:3, :3], depth_to_zed[:3, 3]
+    p = (points - t) @ r  # Rᵀ(P − t) for each row
+    ud, vd = kd[0] * p[..., 0] / p[..., 2] + kd[2], kd[4] * p[..., 1] / p[..., 2] + kd[5]
+    seen = (ud >= 0) & (ud <= depth_info.width - 1) & (vd >= 0) & (vd <= depth_info.height - 1)
+    return f * baseline / z, seen
 
 
 def tf_writers(domain, tf_order):
@@ -197,7 +201,7 @@ def main():
     # The tf tree, through the chain the depth camera is really attached by.
     half = -right_info.p[3] / right_info.p[0] / 2
     link_to_left_optical = pose(np.eye(3), [0, half, 0]) @ pose(LINK_TO_OPTICAL_R, [0, 0, 0])
-    depth_to_zed = pose(rotation(CALIB_ROTVEC), CALIB_T)
+    depth_to_zed = pose(orthonormal(CALIB_R), CALIB_T)
     zed_tree = [("zed_camera_link", "zed_left_camera_frame", pose(np.eye(3), [0, half, 0])),
                 ("zed_left_camera_frame", names["optical"][0], pose(LINK_TO_OPTICAL_R, [0, 0, 0])),
                 ("zed_camera_link", "zed_right_camera_frame", pose(np.eye(3), [0, -half, 0])),
@@ -269,7 +273,7 @@ def main():
     print(json.dumps({"kind": "graph", "nodes": graph}), flush=True)
     # The plane is fixed in ZED-left; after a move the depth is rendered through the moved calibration,
     # so the expectation stays the same only if the registration follows the new transform.
-    expected = expected_disparity(left_info, right_info, left_info.width, left_info.height)
+    expected, seen = expected_disparity(left_info, right_info, depth_info, depth_to_zed)
     for m in got["registered"]:
         d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
         valid = np.isfinite(d) & (d >= m.min_disparity)
@@ -278,7 +282,8 @@ def main():
         print(json.dumps({"kind": "registered", "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
                           "after_move": moved_at is not None and stamp_s > moved_at,
                           "frame": m.header.frame_id, "f": float(m.f), "t": float(m.t),
-                          "density": float(valid.mean()),
+                          # Over the ZED-left pixels the depth camera sees (nothing else can register).
+                          "density": float(valid[seen].mean()), "seen": float(seen.mean()),
                           "mean_error": float(err.mean()) if err.size else None,
                           "p99_error": float(np.percentile(err, 99)) if err.size else None,
                           "max_error": float(err.max()) if err.size else None}), flush=True)

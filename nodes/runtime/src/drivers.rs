@@ -93,9 +93,11 @@ impl std::str::FromStr for Drivers {
                 "zed4" => drivers.zed = ZedDriver::Zed4,
                 "mecheye2.3" => drivers.depth = DepthDriver::MechEye2_3,
                 "mecheye2.0" => drivers.depth = DepthDriver::MechEye2_0,
-                other => return Err(format!(
+                other => {
+                    return Err(format!(
                     "driver release '{other}' is not known: expected zed5 or zed4, mecheye2.3 or mecheye2.0"
-                )),
+                ))
+                }
             }
         }
         Ok(drivers)

@@ -131,6 +131,63 @@ impl Parameters {
     }
 }
 
+impl Parameters {
+    /// Reads the parameters into two config structs: names whose first part is a field of `A` go to `A`,
+    /// the rest to `B`, so both can deny unknown fields (a typo is an error from `B`). For a node whose
+    /// settings are partly its own and partly a library's (the matcher's).
+    pub fn deserialize_split<A: DeserializeOwned, B: DeserializeOwned>(&self) -> Result<(A, B), ParamsError> {
+        let fields = struct_fields::<A>();
+        let (own, rest): (BTreeMap<String, Value>, BTreeMap<String, Value>) = self
+            .values
+            .clone()
+            .into_iter()
+            .partition(|(name, _)| fields.contains(&name.split('.').next().unwrap_or_default()));
+        let own = Parameters { values: own };
+        let rest = Parameters { values: rest };
+        Ok((own.deserialize()?, rest.deserialize()?))
+    }
+}
+
+/// The field names of struct `T` as serde derives them (what its `deserialize_struct` asks for).
+pub fn struct_fields<T: DeserializeOwned>() -> &'static [&'static str] {
+    #[derive(Debug)]
+    struct Fields(&'static [&'static str]);
+    impl std::fmt::Display for Fields {
+        fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            write!(f, "fields {:?}", self.0)
+        }
+    }
+    impl std::error::Error for Fields {}
+    impl serde::de::Error for Fields {
+        fn custom<M: std::fmt::Display>(_: M) -> Self {
+            Fields(&[])
+        }
+    }
+    struct Probe;
+    impl<'de> serde::Deserializer<'de> for Probe {
+        type Error = Fields;
+        fn deserialize_any<V: serde::de::Visitor<'de>>(self, _: V) -> Result<V::Value, Fields> {
+            Err(Fields(&[]))
+        }
+        fn deserialize_struct<V: serde::de::Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Fields> {
+            Err(Fields(fields))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf option unit
+            unit_struct newtype_struct seq tuple tuple_struct map enum identifier ignored_any
+        }
+    }
+    match T::deserialize(Probe) {
+        Err(Fields(fields)) => fields,
+        Ok(_) => &[],
+    }
+}
+
 /// Finds every `ros__parameters` mapping; the keys above it joined with '/' form the node pattern.
 fn collect_sections(map: &Mapping, prefix: &str, out: &mut Vec<(String, Mapping)>) -> Result<(), String> {
     for (key, value) in map {
@@ -230,6 +287,27 @@ mod tests {
         fn default() -> Self {
             Sgm { p1: 216, p2: 864 }
         }
+    }
+
+    #[test]
+    fn split_between_two_configs_keeps_typos_errors() {
+        #[derive(Debug, Default, Deserialize, PartialEq)]
+        #[serde(default, deny_unknown_fields)]
+        struct Own {
+            window: String,
+        }
+        assert_eq!(struct_fields::<Config>(), ["method", "block_size", "sgm"]);
+        let p = file(
+            "/**:\n  ros__parameters:\n    window: auto\n    block_size: 5\n    sgm: {p1: 100}\n",
+            "/x",
+        )
+        .unwrap();
+        let (own, config): (Own, Config) = p.deserialize_split().unwrap();
+        assert_eq!(own.window, "auto");
+        assert_eq!((config.block_size, config.sgm.p1, config.sgm.p2), (5, 100, 864));
+        let typo = file("/**:\n  ros__parameters:\n    windw: auto\n", "/x").unwrap();
+        let err = typo.deserialize_split::<Own, Config>().unwrap_err().to_string();
+        assert!(err.contains("windw"), "{err}");
     }
 
     fn file(text: &str, node: &str) -> Result<Parameters, ParamsError> {

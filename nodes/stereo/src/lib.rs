@@ -1,9 +1,11 @@
 //! Stereo matching for rectified pairs: block matching (BM) and semi-global matching (SGM) with
-//! OpenCV's costs and parameters — plain functions over images.
+//! OpenCV's costs and parameters, and GwcNet from ONNX — plain functions over images, and the matcher
+//! settings shared by the node and the CLI (`matcher`).
 
 pub mod bm;
 pub mod cost;
 pub mod gwcnet;
+pub mod matcher;
 pub mod messages;
 pub mod sgm;
 mod simd;
