@@ -13,10 +13,17 @@ use plantstereo_e2e::{
 };
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
 
-/// The `rerun` CLI of the venv, with its config and data kept in `dir` and analytics off.
+/// The `rerun` CLI of the venv, with its config and data kept in `dir` and analytics off. Started through
+/// Python with SIGINT at its default, so the interrupt below stops it (and it finishes its file) even
+/// when this test runs under a shell that ignores SIGINT for background jobs (which children inherit).
 fn rerun_cli(dir: &Path) -> Command {
-    let exe = python().with_file_name("rerun");
-    let mut cmd = Command::new(exe);
+    let mut cmd = Command::new(python());
+    cmd.args([
+        "-c",
+        "import os, signal, sys; from rerun_cli.__main__ import add_exe_suffix; \
+         exe = add_exe_suffix(os.path.join(os.path.dirname(__import__('rerun_cli').__file__), 'rerun')); \
+         signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(exe, [exe] + sys.argv[1:])",
+    ]);
     cmd.env("XDG_CONFIG_HOME", dir.join("config"))
         .env("XDG_DATA_HOME", dir.join("data"))
         .env("XDG_CACHE_HOME", dir.join("cache"))

@@ -24,6 +24,38 @@ pub enum CameraError {
     },
 }
 
+/// The intrinsics alone of an undistorted (rectified) pinhole camera, in pixels: what projection and
+/// registration use. The one plain pinhole type of the workspace.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pinhole {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl Pinhole {
+    /// Pixel coordinates of a point in the camera frame (z forward), with its depth; `None` behind it.
+    pub fn project(&self, p: &nalgebra::Point3<f64>) -> Option<(f64, f64, f64)> {
+        (p.z > 1e-9).then(|| (self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy, p.z))
+    }
+}
+
+impl From<&PinholeCamera> for Pinhole {
+    fn from(camera: &PinholeCamera) -> Self {
+        Pinhole {
+            fx: camera.fx(),
+            fy: camera.fy(),
+            cx: camera.cx(),
+            cy: camera.cy(),
+            width: camera.width as usize,
+            height: camera.height as usize,
+        }
+    }
+}
+
 /// A pinhole camera: intrinsics K, rectified projection P, distortion.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PinholeCamera {

@@ -7,6 +7,7 @@ pub mod cdr;
 pub mod float_tiff;
 pub mod geometry_msgs;
 pub mod image_view;
+pub mod integer_png;
 pub mod plantstereo;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;

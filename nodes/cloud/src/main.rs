@@ -1,5 +1,5 @@
 //! `cloud`: the cloud node (disparity + ZED-left image + camera_info → PointCloud2s and traits), or
-//! on files: a disparity TIFF + image + camera file → PLY.
+//! on files: a disparity TIFF + image + camera file → PLY, through the node's own `frame::process`.
 
 mod node;
 
@@ -8,7 +8,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::Parser;
 use plantstereo_cloud::encode::write_ply;
-use plantstereo_cloud::{plant_traits, points_from_disparity, segment, CloudParams, StereoGeometry};
+use plantstereo_cloud::frame::{process, Settings};
+use plantstereo_cloud::{CloudParams, StereoGeometry};
+use plantstereo_msgs::image_view::{from_f32, from_rgb8, FloatImage};
+use plantstereo_msgs::sensor_msgs::CameraInfo;
+use plantstereo_msgs::std_msgs::Header;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
 
 /// Plant point clouds from disparity: a ROS 2 node, or a converter from files to PLY.
 #[derive(Parser, Debug)]
@@ -30,6 +35,14 @@ struct Cli {
     min_depth: f64,
     #[arg(long, default_value_t = 1.0)]
     max_depth: f64,
+    /// Statistical outlier removal over a (2r + 1)² pixel window; 0 off (the node's `outlier_radius`).
+    #[arg(long, default_value_t = 0)]
+    outlier_radius: usize,
+    #[arg(long, default_value_t = 2.0)]
+    outlier_std_ratio: f64,
+    /// Voxel down-sampling cube side (m); 0 off (the node's `voxel_size`).
+    #[arg(long, default_value_t = 0.0)]
+    voxel_size: f64,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -40,6 +53,7 @@ fn main() -> anyhow::Result<()> {
     }
 }
 
+/// The files as the messages the node receives, then the node's own pipeline (`frame::process`).
 fn offline(cli: &Cli, disparity_path: &Path) -> anyhow::Result<()> {
     let (w, h, disparity) = plantstereo_msgs::float_tiff::read(disparity_path)?;
     let image_path = cli.image.as_ref().expect("clap requires it");
@@ -49,36 +63,61 @@ fn offline(cli: &Cli, disparity_path: &Path) -> anyhow::Result<()> {
     let camera_path = cli.camera.as_ref().expect("clap requires it");
     let text = std::fs::read_to_string(camera_path)
         .with_context(|| format!("cannot read camera file {}", camera_path.display()))?;
-    let geometry: StereoGeometry = serde_yaml::from_str(&text).with_context(|| {
+    let camera: StereoGeometry = serde_yaml::from_str(&text).with_context(|| {
         format!(
             "{}: expected fx, fy, cx, cy (px) and baseline (m)",
             camera_path.display()
         )
     })?;
-    let params = CloudParams {
-        min_depth: cli.min_depth,
-        max_depth: cli.max_depth,
+    let header = Header::default();
+    let values = FloatImage::from_raw(w as u32, h as u32, disparity)
+        .context("the disparity TIFF's size does not match its data")?;
+    let disparity = DisparityImage {
+        header: header.clone(),
+        image: from_f32(header.clone(), &values),
+        f: camera.fx as f32,
+        t: camera.baseline as f32,
+        // 0 (and NaN) mark pixels without disparity in the PlantStereo files.
+        min_disparity: f32::MIN_POSITIVE,
+        ..Default::default()
     };
-    let cloud = points_from_disparity(&disparity, w, h, &image, &geometry, &params)?;
-    if cloud.is_empty() {
+    let info = CameraInfo {
+        width: w as u32,
+        height: h as u32,
+        k: [
+            camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0,
+        ],
+        ..Default::default()
+    };
+    let settings = Settings {
+        cloud: CloudParams {
+            min_depth: cli.min_depth,
+            max_depth: cli.max_depth,
+        },
+        outlier_radius: cli.outlier_radius,
+        outlier_std_ratio: cli.outlier_std_ratio,
+        voxel_size: cli.voxel_size,
+        ..Default::default()
+    };
+    let frame = process(&disparity, &from_rgb8(header, &image), &info, &settings)?;
+    if frame.cloud.is_empty() {
         tracing::warn!("no valid disparity in the depth range: the PLY has no points");
     }
-    let (plane, labels) = segment(&cloud, &Default::default());
-    let traits = plant_traits(&cloud, &labels, plane.as_ref(), &Default::default());
     let out = cli.out.as_ref().expect("clap requires it");
     let mut file = std::io::BufWriter::new(
         std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?,
     );
-    write_ply(&mut file, &cloud, &labels)?;
+    write_ply(&mut file, &frame.cloud, &frame.labels)?;
     std::io::Write::flush(&mut file)?;
+    let t = &frame.traits;
     println!(
         "{{\"points\": {}, \"plant_points\": {}, \"plant_height_m\": {:.4}, \"canopy_area_m2\": {:.6}, \"footprint_area_m2\": {:.6}, \"ground_found\": {}}}",
-        cloud.len(),
-        traits.plant_points,
-        traits.plant_height,
-        traits.canopy_area,
-        traits.footprint_area,
-        plane.is_some()
+        frame.cloud.len(),
+        t.plant_points,
+        t.plant_height,
+        t.canopy_area,
+        t.footprint_area,
+        t.ground_found
     );
     Ok(())
 }

@@ -1,16 +1,20 @@
 //! The cloud node's wiring: a disparity (`/plantstereo/stereo/disparity`; remap it to the registered
-//! one) synced with the ZED-left image, plus the left camera_info, in; clouds and traits out.
+//! one) synced with the ZED-left image, plus the left camera_info, in; clouds and traits out. Each frame
+//! runs off the event loop, the newest first.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use futures::StreamExt;
-use plantstereo_cloud::frame::{process, Settings};
+use plantstereo_cloud::frame::{process, FrameOutput, Settings};
 use plantstereo_cloud::{CloudParams, SegmentParams};
+use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::plantstereo::PlantTraits;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::inputs;
+use plantstereo_runtime::job::NewestWins;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, Throttle};
 use serde::Deserialize;
 
@@ -93,75 +97,100 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let ground_pub = node.publisher::<PointCloud2>(ours::CLOUD_GROUND, qos::reliable(5))?;
     let traits_pub = node.publisher::<PlantTraits>(ours::TRAITS, qos::reliable(10))?;
 
-    let mut inputs = futures::stream::select(
-        disparity_sub
-            .async_stream()
-            .map(|m| m.map(|(d, _)| Input::Disparity(d)))
-            .boxed(),
-        image_sub
-            .async_stream()
-            .map(|m| m.map(|(i, _)| Input::Image(i)))
-            .boxed(),
-    );
+    let mut inputs = inputs::merge(vec![
+        inputs::tagged(&disparity_sub, Input::Disparity),
+        inputs::tagged(&image_sub, Input::Image),
+    ]);
     let mut infos = plantstereo_runtime::dds::merged(&info_subs);
     let mut info: Option<CameraInfo> = None;
     let mut sync = ApproximateTimeSync::new(2, params.slop, 5);
     let mut throttle = Throttle::new(Duration::from_secs(5));
+    let mut jobs: NewestWins<(anyhow::Result<FrameOutput>, Time)> = NewestWins::new();
     let mut frames = 0u64;
-    let shutdown = plantstereo_runtime::shutdown::signal();
-    tokio::pin!(shutdown);
+    let mut finish = |outcome: Result<(anyhow::Result<FrameOutput>, Time), tokio::task::JoinError>,
+                      throttle: &mut Throttle| {
+        let output = match outcome {
+            Ok((Ok(output), _)) => output,
+            Ok((Err(e), stamp)) => {
+                return throttle.warn(
+                    "bad frame",
+                    format!("frame stamped {}.{:09} rejected: {e:#}", stamp.sec, stamp.nanosec),
+                )
+            }
+            Err(e) => return throttle.warn("cloud", format!("cloud task failed: {e}")),
+        };
+        if output.cloud.is_empty() {
+            throttle.warn(
+                "empty",
+                "no valid disparity within the depth range: publishing empty clouds",
+            );
+        }
+        frames += 1;
+        tracing::debug!(
+            points = output.cloud.len(),
+            plant_height = output.traits.plant_height,
+            "frame"
+        );
+        let stamp = output.traits.header.stamp;
+        if params.ply_every > 0 && frames.is_multiple_of(params.ply_every) {
+            let path = PathBuf::from(&params.ply_dir)
+                .join(format!("cloud_{:010}_{:09}.ply", stamp.sec, stamp.nanosec));
+            match write_ply(&path, &output) {
+                Ok(()) => tracing::info!(path = %path.display(), "wrote PLY"),
+                Err(e) => throttle.warn("ply", format!("cannot write {}: {e}", path.display())),
+            }
+        }
+        for (publisher, msg) in [
+            (&all_pub, output.all),
+            (&plant_pub, output.plant),
+            (&ground_pub, output.ground),
+        ] {
+            if let Err(e) = publisher.send(msg) {
+                throttle.warn("publish", e);
+            }
+        }
+        if let Err(e) = traits_pub.send(output.traits) {
+            throttle.warn("publish", e);
+        }
+    };
+    let mut shutdown = inputs::shutdown();
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
             Some(msg) = infos.next() => if let Ok((i, _)) = msg { info = Some(i) },
             Some(msg) = inputs.next() => {
-                let input = match msg {
-                    Ok(input) => input,
-                    Err(e) => { throttle.warn("decode", format!("dropped a message that does not decode: {e:?}")); continue; }
-                };
+                let Some(input) = inputs::decoded(msg, &mut throttle, "a disparity or image") else { continue };
                 let (index, stamp) = match &input {
                     Input::Disparity(d) => (0, d.header.stamp),
                     Input::Image(i) => (1, i.header.stamp),
                 };
                 let Some(mut pair) = sync.push(index, stamp, input) else { continue };
-                let Some(info) = info.as_ref() else {
+                let Some(info) = info.clone() else {
                     throttle.warn("missing info", "disparity and image received but no ZED left camera_info yet: no cloud");
                     continue;
                 };
                 let (Some(Input::Image(image)), Some(Input::Disparity(disparity))) = (pair.pop(), pair.pop()) else {
                     unreachable!("the sync returns one message per topic, in topic order");
                 };
-                let output = tokio::task::block_in_place(|| process(&disparity, &image, info, &settings));
-                let output = match output {
-                    Ok(output) => output,
-                    Err(e) => { throttle.warn("bad frame", format!("frame stamped {}.{:09} rejected: {e:#}", stamp.sec, stamp.nanosec)); continue; }
-                };
-                if output.cloud.is_empty() {
-                    throttle.warn("empty", "no valid disparity within the depth range: publishing empty clouds");
-                }
-                frames += 1;
-                tracing::debug!(points = output.cloud.len(), plant_height = output.traits.plant_height, "frame");
-                for (publisher, msg) in [(&all_pub, output.all), (&plant_pub, output.plant), (&ground_pub, output.ground)] {
-                    if let Err(e) = publisher.send(msg) { throttle.warn("publish", e); }
-                }
-                if let Err(e) = traits_pub.send(output.traits) { throttle.warn("publish", e); }
-                if params.ply_every > 0 && frames.is_multiple_of(params.ply_every) {
-                    let path = PathBuf::from(&params.ply_dir).join(format!("cloud_{:010}_{:09}.ply", stamp.sec, stamp.nanosec));
-                    let written = std::fs::create_dir_all(&params.ply_dir)
-                        .and_then(|_| std::fs::File::create(&path))
-                        .and_then(|f| {
-                            let mut f = std::io::BufWriter::new(f);
-                            plantstereo_cloud::encode::write_ply(&mut f, &output.cloud, &output.labels)?;
-                            std::io::Write::flush(&mut f)
-                        });
-                    match written {
-                        Ok(()) => tracing::info!(path = %path.display(), "wrote PLY"),
-                        Err(e) => throttle.warn("ply", format!("cannot write {}: {e}", path.display())),
-                    }
-                }
+                jobs.submit(move || (process(&disparity, &image, &info, &settings), stamp));
             },
+            outcome = jobs.finished() => finish(outcome, &mut throttle),
         }
     }
-    tracing::info!(frames, "stopped");
+    let skipped = jobs.skipped();
+    for outcome in jobs.drain().await {
+        finish(outcome, &mut throttle);
+    }
+    tracing::info!(frames, skipped, "stopped");
     Ok(())
+}
+
+/// Writes a frame's labelled cloud as binary PLY.
+fn write_ply(path: &std::path::Path, output: &FrameOutput) -> std::io::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    plantstereo_cloud::encode::write_ply(&mut f, &output.cloud, &output.labels)?;
+    std::io::Write::flush(&mut f)
 }

@@ -21,13 +21,13 @@ fn registered(scene: &Scene, frames: &plantstereo_sim::FrameSet) -> Vec<f32> {
 fn score(scene: &Scene, frames: &plantstereo_sim::FrameSet, disparity: &[f32]) -> (f64, f64, f64, f64) {
     let rig = &scene.rig;
     let geometry = StereoGeometry {
-        fx: rig.left.fx,
-        fy: rig.left.fy,
-        cx: rig.left.cx,
-        cy: rig.left.cy,
+        fx: rig.left.intrinsics.fx,
+        fy: rig.left.intrinsics.fy,
+        cx: rig.left.intrinsics.cx,
+        cy: rig.left.intrinsics.cy,
         baseline: rig.baseline,
     };
-    let (w, h) = (rig.left.width, rig.left.height);
+    let (w, h) = (rig.left.intrinsics.width, rig.left.intrinsics.height);
     let cloud =
         points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap();
     let (plane, labels) = segment(&cloud, &SegmentParams::default());

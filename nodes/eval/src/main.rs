@@ -3,6 +3,7 @@
 //! `eval pair` scores one estimate file, `eval record` builds a dataset from a bag.
 
 mod node;
+mod record_node;
 
 use std::path::PathBuf;
 
@@ -221,7 +222,7 @@ fn main() -> anyhow::Result<()> {
                     }
                     frames.len() as u64
                 }
-                None => tokio::runtime::Runtime::new()?.block_on(node::record_live(
+                None => tokio::runtime::Runtime::new()?.block_on(record_node::record_live(
                     ros,
                     &mut writer,
                     [&left, &right, &disparity],

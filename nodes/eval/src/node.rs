@@ -11,6 +11,7 @@ use plantstereo_msgs::plantstereo::EvalMetrics;
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::inputs;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 use serde::Deserialize;
 
@@ -91,23 +92,19 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let registered = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::reliable(5))?;
     let publisher = node.publisher::<EvalMetrics>(ours::EVAL_METRICS, qos::reliable(10))?;
     let depth_delay_ns = (params.depth_delay * 1e9).round() as i64;
-    let mut inputs = futures::stream::select(
-        stereo.async_stream().map(|m| (0, m)).boxed(),
-        registered.async_stream().map(|m| (1, m)).boxed(),
-    );
+    let mut inputs = inputs::merge(vec![
+        inputs::tagged(&stereo, |m| (0, m)),
+        inputs::tagged(&registered, |m| (1, m)),
+    ]);
     let mut sync = ApproximateTimeSync::new(2, params.slop, 10);
     let mut throttle = Throttle::new(Duration::from_secs(5));
     let mut all = Aggregate::default();
-    let shutdown = plantstereo_runtime::shutdown::signal();
-    tokio::pin!(shutdown);
+    let mut shutdown = inputs::shutdown();
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            Some((index, msg)) = inputs.next() => {
-                let msg = match msg {
-                    Ok((m, _)) => m,
-                    Err(e) => { throttle.warn("decode", format!("dropped a disparity that does not decode: {e:?}")); continue; }
-                };
+            Some(msg) = inputs.next() => {
+                let Some((index, msg)) = inputs::decoded(msg, &mut throttle, "a disparity") else { continue };
                 let stamp = match index {
                     1 => Time::from_nanos(msg.header.stamp.as_nanos() - depth_delay_ns),
                     _ => msg.header.stamp,
@@ -170,97 +167,5 @@ fn score(
     }
     if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
         log_summary(all);
-    }
-}
-
-enum RecordInput {
-    Image(plantstereo_msgs::sensor_msgs::Image),
-    Disparity(DisparityImage),
-}
-
-/// The recorder on live topics: left, right and registered disparity, approximately synced (the
-/// depth camera lags the ZED a little), written until SIGINT/SIGTERM. Returns how many frames came.
-pub async fn record_live(
-    ros: plantstereo_runtime::RosArgs,
-    writer: &mut plantstereo_eval::record::DatasetWriter,
-    topics: [&str; 3],
-) -> anyhow::Result<u64> {
-    use plantstereo_msgs::sensor_msgs::Image;
-    let mut node = RosNode::new("dataset_recorder", &ros)?;
-    let left = node.subscribe::<Image>(topics[0], qos::sensor_data())?;
-    let right = node.subscribe::<Image>(topics[1], qos::sensor_data())?;
-    let disparity = node.subscribe::<DisparityImage>(topics[2], qos::reliable(5))?;
-    let mut inputs = futures::stream::select_all([
-        left.async_stream()
-            .map(|m| (0, m.map(|(i, _)| RecordInput::Image(i))))
-            .boxed(),
-        right
-            .async_stream()
-            .map(|m| (1, m.map(|(i, _)| RecordInput::Image(i))))
-            .boxed(),
-        disparity
-            .async_stream()
-            .map(|m| (2, m.map(|(d, _)| RecordInput::Disparity(d))))
-            .boxed(),
-    ]);
-    let mut sync = ApproximateTimeSync::new(3, 0.03, 10);
-    let mut throttle = Throttle::new(Duration::from_secs(5));
-    let mut frames = 0u64;
-    let shutdown = plantstereo_runtime::shutdown::signal();
-    tokio::pin!(shutdown);
-    loop {
-        tokio::select! {
-            _ = &mut shutdown => break,
-            Some((index, msg)) = inputs.next() => {
-                let msg = match msg {
-                    Ok(m) => m,
-                    Err(e) => { throttle.warn("decode", format!("dropped a message that does not decode: {e:?}")); continue; }
-                };
-                let stamp = match &msg { RecordInput::Image(i) => i.header.stamp, RecordInput::Disparity(d) => d.header.stamp };
-                let Some(set) = sync.push(index, stamp, msg) else { continue };
-                frames += 1;
-                write_set(&set, writer, &mut throttle);
-            },
-        }
-    }
-    // The last frame waits for a later message that will not come: write it now.
-    if let Some(set) = sync.flush() {
-        frames += 1;
-        write_set(&set, writer, &mut throttle);
-    }
-    Ok(frames)
-}
-
-/// Writes one synced (left, right, disparity) set as a dataset entry.
-fn write_set(
-    set: &[RecordInput],
-    writer: &mut plantstereo_eval::record::DatasetWriter,
-    throttle: &mut Throttle,
-) {
-    use plantstereo_msgs::image_view::ImageView;
-    use plantstereo_msgs::sensor_msgs::Image;
-    let [RecordInput::Image(l), RecordInput::Image(r), RecordInput::Disparity(d)] = set else {
-        unreachable!("the sync returns one message per topic, in topic order");
-    };
-    let stamp = d.header.stamp;
-    let rgb = |m: &Image| {
-        ImageView::new(m)
-            .and_then(|v| v.to_rgb8())
-            .map_err(|e| anyhow::anyhow!("{e}"))
-    };
-    let added = rgb(l).and_then(|l| Ok((l, rgb(r)?))).and_then(|(l, r)| {
-        let (_, _, values) = plantstereo_eval::record::disparity_values(d)?;
-        writer.add(&l, &r, &values)
-    });
-    match added {
-        Ok(Some(entry)) => tracing::info!(entry = %entry.display(), "recorded"),
-        Ok(None) => tracing::debug!("frame skipped: registered disparity too sparse"),
-        Err(e) => throttle.warn(
-            "bad frame",
-            format!(
-                "frame stamped {}.{:09} not recorded: {e:#}",
-                stamp.sec, stamp.nanosec
-            ),
-        ),
     }
 }

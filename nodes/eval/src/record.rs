@@ -124,12 +124,7 @@ impl DatasetWriter {
             h,
             &stored,
         )?;
-        plantstereo_sim::output::write_integer_disparity(
-            &dir.join("disp").join(format!("{name}.png")),
-            w,
-            h,
-            &stored,
-        )?;
+        plantstereo_msgs::integer_png::write(&dir.join("disp").join(format!("{name}.png")), w, h, &stored)?;
         self.next_number += 1;
         self.written += 1;
         Ok(Some(dir.join(name)))

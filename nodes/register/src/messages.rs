@@ -4,22 +4,11 @@
 use nalgebra::Isometry3;
 use plantstereo_msgs::camera_model::{CameraError, PinholeCamera, StereoCamera};
 use plantstereo_msgs::image_view::{from_f32, FloatImage};
-use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, RegionOfInterest};
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
-use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_msgs::stereo_msgs::{DisparityImage, DisparityMeta};
 
 use crate::register::{Pinhole, Registered, Registration};
-
-fn pinhole(camera: &PinholeCamera) -> Pinhole {
-    Pinhole {
-        fx: camera.fx(),
-        fy: camera.fy(),
-        cx: camera.cx(),
-        cy: camera.cy(),
-        width: camera.width as usize,
-        height: camera.height as usize,
-    }
-}
 
 /// A registration for these camera_infos: the depth camera's K (its P when rectified), the ZED-left
 /// rectified projection, and f, B from the right camera's P (Tx = −f·B).
@@ -33,8 +22,8 @@ pub fn registration_from_infos(
     let depth_camera = PinholeCamera::from_camera_info(depth)?;
     let stereo = StereoCamera::from_camera_infos(left, right)?;
     Ok(Registration::new(
-        pinhole(&depth_camera),
-        pinhole(&stereo.left),
+        Pinhole::from(&depth_camera),
+        Pinhole::from(&stereo.left),
         mech_to_zed,
         stereo.focal(),
         stereo.baseline(),
@@ -64,45 +53,25 @@ pub fn to_messages(
     let fb = reg.focal * reg.baseline;
     let min_disparity = (fb / depth_range.1) as f32;
     let max_disparity = (fb / depth_range.0) as f32;
-    let values: Vec<f32> = out
-        .disparity
-        .iter()
-        .map(|d| if d.is_finite() { *d } else { invalid })
-        .collect();
-    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
-    for (k, d) in out.disparity.iter().enumerate() {
-        if d.is_finite() {
-            let (x, y) = ((k % out.width) as u32, (k / out.width) as u32);
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
-        }
-    }
-    let valid_window = if x0 == u32::MAX {
-        RegionOfInterest::default()
-    } else {
-        RegionOfInterest {
-            x_offset: x0,
-            y_offset: y0,
-            width: x1 - x0 + 1,
-            height: y1 - y0 + 1,
-            do_rectify: false,
-        }
-    };
-    let image = FloatImage::from_raw(w, h, values).expect("size");
     let depth = FloatImage::from_raw(w, h, out.depth.clone()).expect("size");
     let mut camera_info = left_info.clone();
     camera_info.header = header.clone();
     RegisteredMessages {
-        disparity: DisparityImage {
-            header: header.clone(),
-            image: from_f32(header.clone(), &image),
-            f: reg.focal as f32,
-            t: reg.baseline as f32,
-            valid_window,
-            min_disparity,
-            max_disparity,
-            // Float output from depth with sub-millimetre noise: resolution well below a pixel.
-            delta_d: 1.0 / 64.0,
-        },
+        disparity: DisparityImage::from_map(
+            header.clone(),
+            out.width,
+            out.height,
+            &out.disparity,
+            invalid,
+            DisparityMeta {
+                f: reg.focal as f32,
+                t: reg.baseline as f32,
+                min_disparity,
+                max_disparity,
+                // Float output from depth with sub-millimetre noise: resolution well below a pixel.
+                delta_d: 1.0 / 64.0,
+            },
+        ),
         depth: from_f32(header, &depth),
         camera_info,
     }

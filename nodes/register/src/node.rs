@@ -10,6 +10,7 @@ use plantstereo_register::frame::{self, Extrinsics, Inputs, Settings};
 use plantstereo_register::messages::RegisteredMessages;
 use plantstereo_register::{DepthUnit, Mode};
 use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
 use plantstereo_runtime::{qos, Drivers, Publish, RosNode, TfListener, Throttle};
 use serde::Deserialize;
@@ -96,7 +97,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let depth_sub = node.subscribe_matching::<Image>(depth_topics.depth, 4).await?;
     let depth_name = node.resolve(depth_topics.depth)?;
 
-    let mut depth_stream = depth_sub.async_stream().boxed();
+    let mut depth_stream = inputs::tagged(&depth_sub, |d| d);
     let mut infos = futures::stream::select_all([
         plantstereo_runtime::dds::merged(&depth_infos)
             .map(|m| m.map(|(i, _)| Info::Depth(i)))
@@ -109,15 +110,14 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             .boxed(),
     ]);
     let mut tf_updates = tf.updates();
-    let mut inputs = Inputs::default();
+    let mut state = Inputs::default();
     let mut jobs: NewestWins<Outcome> = NewestWins::new();
     let mut throttle = Throttle::new(Duration::from_secs(5));
     let mut published = 0u64;
     // The depth camera can stop (or wait for a capture) while the ZED goes on: say so.
     let (mut last_depth, mut last_zed) = (Instant::now(), None::<Instant>);
     let mut watchdog = tokio::time::interval(Duration::from_secs(1));
-    let shutdown = plantstereo_runtime::shutdown::signal();
-    tokio::pin!(shutdown);
+    let mut shutdown = inputs::shutdown();
     let mut publish =
         |outcome: Result<Outcome, tokio::task::JoinError>, throttle: &mut Throttle| match outcome {
             Ok(Ok((m, density))) => {
@@ -148,20 +148,17 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     throttle.warn("no depth", format!("no depth image on {depth_name} for {quiet:.0} s while the ZED publishes (the Mech-Eye interface publishes only on a capture service call): no registered disparity until one comes"));
                 }
             },
-            Some(msg) = infos.next() => match msg {
-                Ok(Info::Depth(info)) => if let Some(warning) = inputs.depth_info(info) { throttle.warn("2D camera_info", warning) },
-                Ok(Info::Left(info)) => { last_zed = Some(Instant::now()); inputs.left_info(info) }
-                Ok(Info::Right(info)) => inputs.right_info(info),
-                Err(e) => throttle.warn("bad camera_info", format!("dropped a camera_info that does not decode: {e:?}")),
+            Some(msg) = infos.next() => match inputs::decoded(msg, &mut throttle, "a camera_info") {
+                Some(Info::Depth(info)) => if let Some(warning) = state.depth_info(info) { throttle.warn("2D camera_info", warning) },
+                Some(Info::Left(info)) => { last_zed = Some(Instant::now()); state.left_info(info) }
+                Some(Info::Right(info)) => state.right_info(info),
+                None => {}
             },
-            Some(update) = tf_updates.next() => if let Err(e) = inputs.tf.apply(update) { throttle.warn("bad tf", e) },
+            Some(update) = tf_updates.next() => if let Err(e) = state.tf.apply(update) { throttle.warn("bad tf", e) },
             Some(msg) = depth_stream.next() => {
                 last_depth = Instant::now();
-                let depth = match msg {
-                    Ok((depth, _)) => depth,
-                    Err(e) => { throttle.warn("bad depth", format!("dropped a depth image that does not decode: {e:?}")); continue; }
-                };
-                match inputs.prepare(depth, &settings, &extrinsics) {
+                let Some(depth) = inputs::decoded(msg, &mut throttle, "a depth image") else { continue };
+                match state.prepare(depth, &settings, &extrinsics) {
                     Ok(prepared) => {
                         if let Some(unit) = prepared.decided_unit {
                             tracing::info!(?unit, "depth_unit auto: the depth image's values are in {unit:?}");

@@ -63,16 +63,8 @@ pub fn detect_unit(image: &Image) -> Result<Option<DepthUnit>, RegisterError> {
     }
 }
 
-/// A pinhole camera (no distortion: the images are rectified or the driver undistorts).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pinhole {
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    pub width: usize,
-    pub height: usize,
-}
+/// The cameras are pinholes without distortion (the images are rectified or the driver undistorts).
+pub use plantstereo_msgs::camera_model::Pinhole;
 
 /// Why a depth image cannot be registered.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

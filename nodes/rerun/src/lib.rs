@@ -3,7 +3,9 @@
 //! Mech-Mind camera from the calibration, and time series of metrics, traits, rates and latencies.
 
 pub mod convert;
+pub mod feed;
 pub mod inspect;
 pub mod scene;
+pub mod sinks;
 
 pub use scene::{Scene, SceneOptions};

@@ -29,6 +29,9 @@ pub struct Cli {
     bind: String,
     #[arg(long, default_value_t = 9876)]
     port: u16,
+    /// --serve: megabytes of history kept for viewers that connect late (the oldest goes first).
+    #[arg(long, default_value_t = 256)]
+    serve_history_mb: u64,
     /// Clouds above this many points are evenly thinned to it.
     #[arg(long, default_value_t = 300_000)]
     point_budget: usize,
@@ -41,7 +44,7 @@ enum Command {
 }
 
 /// The viewer's standard local gRPC address.
-pub const DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+pub const DEFAULT_URL: &str = plantstereo_rerun::sinks::DEFAULT_URL;
 
 fn main() -> anyhow::Result<()> {
     let (cli, ros) = plantstereo_runtime::init::<Cli>("rerun_node");

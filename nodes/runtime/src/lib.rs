@@ -4,6 +4,7 @@
 pub mod args;
 pub mod dds;
 pub mod drivers;
+pub mod inputs;
 pub mod job;
 pub mod logging;
 pub mod names;

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::Context as _;
-use image::{GrayImage, ImageBuffer, Luma};
+use image::GrayImage;
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::camera_model::PinholeCamera;
 use plantstereo_msgs::float_tiff;
@@ -66,6 +66,7 @@ pub struct FrameMessages {
 }
 
 fn camera_info(camera: &Camera, frame: &str, tx: f64, stamp: Time) -> CameraInfo {
+    let camera = &camera.intrinsics;
     PinholeCamera::rectified(
         frame,
         camera.width as u32,
@@ -92,9 +93,10 @@ impl FrameMessages {
         let disparity = FloatImage::from_raw(w, h, truth.disparity.clone()).expect("size");
         let depth = FloatImage::from_raw(w, h, truth.depth.clone()).expect("size");
         let labels = GrayImage::from_raw(w, h, truth.labels.clone()).expect("size");
+        let mech = &rig.mech.intrinsics;
         let mech_depth = FloatImage::from_raw(
-            rig.mech.width as u32,
-            rig.mech.height as u32,
+            mech.width as u32,
+            mech.height as u32,
             frames.mech_depth_mm.clone(),
         )
         .expect("size");
@@ -103,12 +105,12 @@ impl FrameMessages {
         let max_d = valid.iter().copied().fold(0.0, f32::max);
         let mut mech_info = PinholeCamera::rectified(
             mech_frame,
-            rig.mech.width as u32,
-            rig.mech.height as u32,
-            rig.mech.fx,
-            rig.mech.fy,
-            rig.mech.cx,
-            rig.mech.cy,
+            mech.width as u32,
+            mech.height as u32,
+            mech.fx,
+            mech.fy,
+            mech.cx,
+            mech.cy,
             0.0,
         )
         .to_camera_info(Header::new(mech_stamp, mech_frame));
@@ -185,29 +187,6 @@ pub fn tf_static(scene: &Scene, stamp: Time) -> [TFMessage; 2] {
     [zed_tree, calibration]
 }
 
-/// Writes the integer disparity PNG: 8-bit when every value fits, else 16-bit (disparities reach ~260).
-pub fn write_integer_disparity(
-    path: &Path,
-    width: u32,
-    height: u32,
-    disparity: &[f32],
-) -> anyhow::Result<()> {
-    let rounded: Vec<u16> = disparity
-        .iter()
-        .map(|d| d.round().clamp(0.0, 65535.0) as u16)
-        .collect();
-    if rounded.iter().all(|&d| d <= 255) {
-        GrayImage::from_raw(width, height, rounded.iter().map(|&d| d as u8).collect())
-            .expect("size")
-            .save(path)?;
-    } else {
-        ImageBuffer::<Luma<u16>, _>::from_raw(width, height, rounded)
-            .expect("size")
-            .save(path)?;
-    }
-    Ok(())
-}
-
 /// Saves a frame set as image files: left.png, right.png, disparity.tiff, labels.png, mech_depth_mm.tiff,
 /// and camera.yaml (the rectified left pinhole and the baseline: fx, fy, cx, cy, baseline in m).
 pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Result<()> {
@@ -225,14 +204,14 @@ pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Resul
     GrayImage::from_raw(t.width as u32, t.height as u32, labels)
         .expect("size")
         .save(dir.join("labels.png"))?;
-    let m = &scene.rig.mech;
+    let m = &scene.rig.mech.intrinsics;
     float_tiff::write(
         &dir.join("mech_depth_mm.tiff"),
         m.width as u32,
         m.height as u32,
         &frames.mech_depth_mm,
     )?;
-    let l = &scene.rig.left;
+    let l = &scene.rig.left.intrinsics;
     std::fs::write(
         dir.join("camera.yaml"),
         format!(
@@ -284,7 +263,7 @@ pub fn write_dataset_entry(dir: &Path, number: u32, frames: &FrameSet) -> anyhow
         h,
         &t.disparity,
     )?;
-    write_integer_disparity(&dir.join("disp").join(format!("{name}.png")), w, h, &t.disparity)?;
+    plantstereo_msgs::integer_png::write(&dir.join("disp").join(format!("{name}.png")), w, h, &t.disparity)?;
     GrayImage::from_raw(w, h, t.labels.clone())
         .expect("size")
         .save(dir.join("labels").join(format!("{name}.png")))?;

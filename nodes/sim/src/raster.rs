@@ -3,16 +3,12 @@
 //! coordinates ((i + ½)/ss − ½, (j + ½)/ss − ½), so with ss = 1 samples are pixel centres.
 
 use nalgebra::{Isometry3, Point3, Vector3};
+pub use plantstereo_msgs::camera_model::Pinhole;
 
-/// A pinhole camera looking along +z of its frame (x right, y down).
+/// A pinhole camera looking along +z of its frame (x right, y down), placed in the world.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    pub width: usize,
-    pub height: usize,
+    pub intrinsics: Pinhole,
     /// Transform from world (ZED-left) coordinates into this camera's frame.
     pub world_to_cam: Isometry3<f64>,
 }
@@ -20,8 +16,8 @@ pub struct Camera {
 impl Camera {
     /// Pixel coordinates and depth of a world point; `None` behind the camera.
     pub fn project(&self, world: &Vector3<f64>) -> Option<(f64, f64, f64)> {
-        let p = self.world_to_cam * Point3::from(*world);
-        (p.z > 1e-9).then(|| (self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy, p.z))
+        self.intrinsics
+            .project(&(self.world_to_cam * Point3::from(*world)))
     }
 
     /// The camera centre in world coordinates.
@@ -60,7 +56,8 @@ impl ZBuffer {
 
 /// Rasterises `triangles` of `positions` (world coordinates) for `camera` on an `ss`× sample grid.
 pub fn rasterize(camera: &Camera, ss: usize, positions: &[Vector3<f64>], triangles: &[[u32; 3]]) -> ZBuffer {
-    let (w, h) = (camera.width * ss, camera.height * ss);
+    let k = &camera.intrinsics;
+    let (w, h) = (k.width * ss, k.height * ss);
     let mut depth = vec![f32::INFINITY; w * h];
     let mut hits = vec![
         Hit {
@@ -76,8 +73,8 @@ pub fn rasterize(camera: &Camera, ss: usize, positions: &[Vector3<f64>], triangl
         .iter()
         .map(|p| {
             let c = camera.world_to_cam * Point3::from(*p);
-            let x = ((camera.fx * c.x / c.z + camera.cx) + 0.5) * s - 0.5;
-            let y = ((camera.fy * c.y / c.z + camera.cy) + 0.5) * s - 0.5;
+            let x = ((k.fx * c.x / c.z + k.cx) + 0.5) * s - 0.5;
+            let y = ((k.fy * c.y / c.z + k.cy) + 0.5) * s - 0.5;
             [x as f32, y as f32, c.z as f32]
         })
         .collect();
@@ -139,12 +136,14 @@ mod tests {
 
     fn camera() -> Camera {
         Camera {
-            fx: 100.0,
-            fy: 100.0,
-            cx: 50.0,
-            cy: 40.0,
-            width: 100,
-            height: 80,
+            intrinsics: Pinhole {
+                fx: 100.0,
+                fy: 100.0,
+                cx: 50.0,
+                cy: 40.0,
+                width: 100,
+                height: 80,
+            },
             world_to_cam: Isometry3::identity(),
         }
     }

@@ -140,7 +140,7 @@ fn shade(
     let ambient = imaging.ambient;
     // Normals face the middle of the rig, so both ZED cameras see the same shading.
     let rig_centre = Vector3::new(scene.rig.baseline / 2.0, 0.0, 0.0);
-    let (w, h) = (camera.width, camera.height);
+    let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
     let mut out = RgbImage::new(w as u32, h as u32);
     let scale = gain as f32 * 255.0 / (ss * ss) as f32;
     for y in 0..h {
@@ -203,10 +203,10 @@ fn mech_depth(scene: &Scene, mesh: &Mesh, mech: &ZBuffer, projector: &ZBuffer, r
             continue;
         };
         let (pu, pv) = (u.round(), v.round());
-        if pu < 0.0 || pv < 0.0 || pu >= cam.width as f64 || pv >= cam.height as f64 {
+        if pu < 0.0 || pv < 0.0 || pu >= cam.intrinsics.width as f64 || pv >= cam.intrinsics.height as f64 {
             continue;
         }
-        let lit_depth = projector.depth[pv as usize * cam.width + pu as usize] as f64;
+        let lit_depth = projector.depth[pv as usize * cam.intrinsics.width + pu as usize] as f64;
         if zp > lit_depth + 0.002 + 0.003 * zp {
             continue; // in the projector's shadow
         }
@@ -220,7 +220,7 @@ fn ground_truth(scene: &Scene, mesh: &Mesh, mech_depth_mm: &[f32]) -> GroundTrut
     let rig = &scene.rig;
     let left = rasterize(&rig.left, 1, &mesh.positions, &mesh.triangles);
     let right = rasterize(&rig.right, 1, &mesh.positions, &mesh.triangles);
-    let (w, h) = (rig.left.width, rig.left.height);
+    let (w, h) = (rig.left.intrinsics.width, rig.left.intrinsics.height);
     let fb = (rig.focal * rig.baseline) as f32;
     let mut truth = GroundTruth {
         width: w,
@@ -249,9 +249,13 @@ fn ground_truth(scene: &Scene, mesh: &Mesh, mech_depth_mm: &[f32]) -> GroundTrut
             let p = world_point(mesh, hit);
             if let Some((u, v, zm)) = rig.mech.project(&p) {
                 let (mu, mv) = (u.round(), v.round());
-                if mu >= 0.0 && mv >= 0.0 && (mu as usize) < rig.mech.width && (mv as usize) < rig.mech.height
+                if mu >= 0.0
+                    && mv >= 0.0
+                    && (mu as usize) < rig.mech.intrinsics.width
+                    && (mv as usize) < rig.mech.intrinsics.height
                 {
-                    let m = mech_depth_mm[mv as usize * rig.mech.width + mu as usize] as f64 * 1e-3;
+                    let m =
+                        mech_depth_mm[mv as usize * rig.mech.intrinsics.width + mu as usize] as f64 * 1e-3;
                     truth.visible_mech[k] = m > 0.0 && (m - zm).abs() < 0.003 * zm;
                 }
             }

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaterni
 use crate::config::SceneConfig;
 use crate::mesh::{Material, Mesh};
 use crate::noise::{fbm, value_noise, Texture};
-use crate::raster::Camera;
+use crate::raster::{Camera, Pinhole};
 use crate::rng::{hash64, Rng};
 
 /// Full HD2K image size the ZED crop is taken from.
@@ -46,21 +46,25 @@ impl Rig {
         });
         let (cx, cy) = (z.cx_full - crop[0] as f64, z.cy_full - crop[1] as f64);
         let zed = |offset: f64| Camera {
-            fx: z.f,
-            fy: z.f,
-            cx,
-            cy,
-            width: z.width as usize,
-            height: z.height as usize,
+            intrinsics: Pinhole {
+                fx: z.f,
+                fy: z.f,
+                cx,
+                cy,
+                width: z.width as usize,
+                height: z.height as usize,
+            },
             world_to_cam: Isometry3::translation(-offset, 0.0, 0.0),
         };
         let mech = Camera {
-            fx: k[(0, 0)],
-            fy: k[(1, 1)],
-            cx: k[(0, 2)],
-            cy: k[(1, 2)],
-            width: config.mech.width as usize,
-            height: config.mech.height as usize,
+            intrinsics: Pinhole {
+                fx: k[(0, 0)],
+                fy: k[(1, 1)],
+                cx: k[(0, 2)],
+                cy: k[(1, 2)],
+                width: config.mech.width as usize,
+                height: config.mech.height as usize,
+            },
             world_to_cam: mech_to_zed.inverse(),
         };
         // The projector sits beside the Mech-Mind camera and aims at the same working distance.
@@ -75,12 +79,14 @@ impl Rig {
             UnitQuaternion::from_rotation_matrix(&rotation),
         );
         let projector = Camera {
-            fx: 1100.0,
-            fy: 1100.0,
-            cx: 640.0,
-            cy: 400.0,
-            width: 1280,
-            height: 800,
+            intrinsics: Pinhole {
+                fx: 1100.0,
+                fy: 1100.0,
+                cx: 640.0,
+                cy: 400.0,
+                width: 1280,
+                height: 800,
+            },
             world_to_cam: (mech_to_zed * projector_in_mech).inverse(),
         };
         Rig {
@@ -144,7 +150,7 @@ impl Scene {
         let rng = Rng::new(config.seed);
         let layout = &config.scene;
         // The ground meets the view centre at `ground_distance_m`, tilted so the top of the image is farther.
-        let c = &rig.left;
+        let c = &rig.left.intrinsics;
         let centre_ray = Vector3::new(
             (c.width as f64 / 2.0 - c.cx) / c.fx,
             (c.height as f64 / 2.0 - c.cy) / c.fy,

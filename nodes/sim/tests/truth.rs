@@ -61,7 +61,7 @@ fn warping_the_right_image_by_the_truth_reproduces_the_left() {
 fn mech_depth_agrees_with_zed_depth_through_the_true_transform() {
     let scene = Scene::build(&SceneConfig::default());
     let frames = render(&scene, 0);
-    let (mech, left) = (&scene.rig.mech, &scene.rig.left);
+    let (mech, left) = (&scene.rig.mech.intrinsics, &scene.rig.left.intrinsics);
     let iso = scene.rig.mech_to_zed;
     let t = &frames.truth;
     let mut errors: Vec<f64> = Vec::new();

@@ -6,7 +6,7 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
-use crate::simd::{pick, U16s, LANES};
+use crate::simd::{pick, Avx2, U16s, LANES};
 use crate::{DisparityMap, StereoError, Window};
 
 /// BM parameters; defaults are OpenCV's with the paper's block of 15.
@@ -97,7 +97,7 @@ pub fn compute(
         window,
         params,
         x_range: (x0, x1),
-        avx2: crate::cost::CostInputs::has_avx2(),
+        avx2: Avx2::detect(),
     };
     parts
         .into_par_iter()
@@ -157,8 +157,8 @@ fn shift_columns(strip: &Strip, column: &mut [u16], add: usize, sub: Option<usiz
         let (entering, leaving) = ((lv, &r_add[span.clone()]), (l_sub[x], &r_sub[span]));
         let mut done = 0;
         #[cfg(target_arch = "x86_64")]
-        if strip.avx2 {
-            // SAFETY: `avx2` is set only when the CPU supports AVX2.
+        if strip.avx2.is_some() {
+            // SAFETY: an `Avx2` exists only where the CPU supports AVX2.
             done = unsafe { avx2::shift_cell(cell, entering, leaving) };
         }
         let (lv_sub, r_sub) = leaving;
@@ -232,7 +232,7 @@ struct Strip<'a> {
     params: &'a BmParams,
     x_range: (usize, usize),
     /// Whether the CPU has AVX2, for the vector kernels.
-    avx2: bool,
+    avx2: Option<Avx2>,
 }
 
 crate::simd::multiversion! {
@@ -309,7 +309,7 @@ mod tests {
 
     #[test]
     fn the_column_kernel_computes_what_the_scalar_one_does() {
-        if !crate::cost::CostInputs::has_avx2() {
+        if Avx2::detect().is_none() {
             eprintln!("no AVX2 on this CPU: only the scalar kernel runs");
             return;
         }
@@ -324,7 +324,7 @@ mod tests {
                 min_disparity,
                 num_disparities,
             };
-            let columns = |avx2: bool| {
+            let columns = |avx2: Option<Avx2>| {
                 let strip = Strip {
                     l: &l,
                     r: &r,
@@ -341,7 +341,7 @@ mod tests {
                 shift_columns(&strip, &mut column, 3, Some(1));
                 column
             };
-            let (vector, scalar) = (columns(true), columns(false));
+            let (vector, scalar) = (columns(Avx2::detect()), columns(None));
             assert_eq!(vector, scalar, "window {window:?}");
             assert!(scalar.iter().filter(|&&c| c > 0).count() > w * num_disparities / 2);
         }

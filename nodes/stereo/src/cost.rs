@@ -5,6 +5,7 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
+use crate::simd::Avx2;
 use crate::Window;
 
 /// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders;
@@ -273,9 +274,9 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
     let cell = &mut cell[..nd];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if inputs.avx2 && len >= avx2::STEP {
+    if inputs.avx2.is_some() && len >= avx2::STEP {
         let steps = len / avx2::STEP;
-        // SAFETY: `avx2` is set only when the CPU supports AVX2.
+        // SAFETY: an `Avx2` exists only where the CPU supports AVX2.
         unsafe { avx2::cost_steps(&left, &right, cell, steps) };
         // The disparities left over: one more step ending at the last one (the overlap is rewritten
         // with the same values).
@@ -461,8 +462,8 @@ pub struct CostInputs<'a> {
     pub h: usize,
     pub window: Window,
     pub block: usize,
-    /// Whether the CPU has AVX2 (`CostInputs::has_avx2`), for the byte-wide cost kernel.
-    pub avx2: bool,
+    /// `Some` when the CPU has AVX2 (`Avx2::detect`), for the byte-wide cost kernel.
+    pub avx2: Option<Avx2>,
 }
 
 impl CostInputs<'_> {
@@ -477,14 +478,6 @@ impl CostInputs<'_> {
         let start = (min + nd).clamp(0, self.w as i64) as usize;
         let end = (self.w as i64 + min.min(0)).clamp(start as i64, self.w as i64) as usize;
         start..end
-    }
-
-    /// Whether the running CPU has AVX2.
-    pub fn has_avx2() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        return std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        false
     }
 }
 
@@ -589,7 +582,7 @@ mod tests {
             min_disparity: 0,
             num_disparities: 8,
         };
-        let volume = volume(&left, &right, window, 63, 3, CostInputs::has_avx2());
+        let volume = volume(&left, &right, window, 63, 3, Avx2::detect());
         let at = |x: usize, k: usize| volume[(w + x) * 8 + k];
         for x in 8..24 {
             assert_eq!(at(x, 3), 0, "x={x}");
@@ -611,7 +604,7 @@ mod tests {
         window: Window,
         cap: i32,
         block: usize,
-        avx2: bool,
+        avx2: Option<Avx2>,
     ) -> Vec<u16> {
         let (w, h) = (left.width() as usize, left.height() as usize);
         let (pl, pr, rl, rr) = (prefilter(left, cap), prefilter(right, cap), raw(left), raw(right));
@@ -631,7 +624,7 @@ mod tests {
         (w, h): (usize, usize),
         window: Window,
         block: usize,
-        avx2: bool,
+        avx2: Option<Avx2>,
     ) -> Vec<u16> {
         let inputs = CostInputs {
             images,
@@ -652,7 +645,7 @@ mod tests {
 
     #[test]
     fn the_vector_kernel_computes_what_the_scalar_one_does() {
-        if !CostInputs::has_avx2() {
+        if Avx2::detect().is_none() {
             eprintln!("no AVX2 on this CPU: only the scalar kernel runs");
             return;
         }
@@ -678,8 +671,8 @@ mod tests {
                 min_disparity,
                 num_disparities,
             };
-            let vector = volume(&left, &right, window, cap, block, true);
-            let scalar = volume(&left, &right, window, cap, block, false);
+            let vector = volume(&left, &right, window, cap, block, Avx2::detect());
+            let scalar = volume(&left, &right, window, cap, block, None);
             assert_eq!(vector.len(), (w * h) as usize * num_disparities);
             let first_diff = vector.iter().zip(&scalar).position(|(a, b)| a != b);
             assert_eq!(first_diff, None, "window {window:?}, cap {cap}, block {block}");
@@ -713,7 +706,7 @@ mod tests {
             left: &cl,
             right_reversed: &cr,
         };
-        let volume = streamed(images, (w, h), window, 1, CostInputs::has_avx2());
+        let volume = streamed(images, (w, h), window, 1, Avx2::detect());
         let at = |x: usize, k: usize| volume[(3 * w + x) * 8 + k];
         for x in 10..30 {
             assert_eq!(at(x, 4), 0, "x={x}");

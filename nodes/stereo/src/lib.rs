@@ -9,6 +9,7 @@ pub mod matcher;
 pub mod messages;
 pub mod sgm;
 mod simd;
+pub use simd::Avx2;
 pub mod window;
 
 /// A disparity map, row-major; NaN where no disparity was found.

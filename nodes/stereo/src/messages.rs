@@ -2,10 +2,10 @@
 //! checked against each other and their camera_infos, and the published DisparityImage.
 
 use plantstereo_msgs::camera_model::{CameraError, StereoCamera};
-use plantstereo_msgs::image_view::{from_f32, FloatImage, ImageError, ImageView};
-use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, RegionOfInterest};
+use plantstereo_msgs::image_view::{ImageError, ImageView};
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
-use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_msgs::stereo_msgs::{DisparityImage, DisparityMeta};
 
 use crate::{DisparityMap, Window};
 
@@ -71,38 +71,18 @@ pub fn to_message(
     window: Window,
     invalid: f32,
 ) -> DisparityImage {
-    let values: Vec<f32> = map
-        .data
-        .iter()
-        .map(|d| if d.is_finite() { *d } else { invalid })
-        .collect();
-    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-    for (k, d) in map.data.iter().enumerate() {
-        if d.is_finite() {
-            let (x, y) = (k % map.width, k / map.width);
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
-        }
-    }
-    let valid_window = if x0 == usize::MAX {
-        RegionOfInterest::default()
-    } else {
-        RegionOfInterest {
-            x_offset: x0 as u32,
-            y_offset: y0 as u32,
-            width: (x1 - x0 + 1) as u32,
-            height: (y1 - y0 + 1) as u32,
-            do_rectify: false,
-        }
-    };
-    let image = FloatImage::from_raw(map.width as u32, map.height as u32, values).expect("size");
-    DisparityImage {
-        header: header.clone(),
-        image: from_f32(header, &image),
-        f: rig.focal() as f32,
-        t: rig.baseline() as f32,
-        valid_window,
-        min_disparity: window.min_disparity as f32,
-        max_disparity: (window.min_disparity + window.num_disparities as i32 - 1) as f32,
-        delta_d: 1.0 / 16.0,
-    }
+    DisparityImage::from_map(
+        header,
+        map.width,
+        map.height,
+        &map.data,
+        invalid,
+        DisparityMeta {
+            f: rig.focal() as f32,
+            t: rig.baseline() as f32,
+            min_disparity: window.min_disparity as f32,
+            max_disparity: (window.min_disparity + window.num_disparities as i32 - 1) as f32,
+            delta_d: 1.0 / 16.0,
+        },
+    )
 }

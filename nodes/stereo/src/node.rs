@@ -8,6 +8,7 @@ use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, Throttle};
 use plantstereo_stereo::matcher::{thread_pool, Matcher, MatcherConfig};
@@ -78,16 +79,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let registered_sub = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::sensor_data())?;
     let publisher = node.publisher::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
 
-    let mut images = futures::stream::select(
-        left_sub
-            .async_stream()
-            .map(|m| m.map(|(i, _)| Input::Left(i)))
-            .boxed(),
-        right_sub
-            .async_stream()
-            .map(|m| m.map(|(i, _)| Input::Right(i)))
-            .boxed(),
-    );
+    let mut images = inputs::merge(vec![
+        inputs::tagged(&left_sub, Input::Left),
+        inputs::tagged(&right_sub, Input::Right),
+    ]);
     let mut left_infos = plantstereo_runtime::dds::merged(&left_info_subs);
     let mut right_infos = plantstereo_runtime::dds::merged(&right_info_subs);
     let mut registered = Box::pin(registered_sub.async_stream());
@@ -100,8 +95,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     // Matching off the event loop; when slower than the camera, the newest pair waits (older ones skipped).
     let mut jobs: NewestWins<Outcome> = NewestWins::new();
     let mut published = 0u64;
-    let shutdown = plantstereo_runtime::shutdown::signal();
-    tokio::pin!(shutdown);
+    let mut shutdown = inputs::shutdown();
     let mut finish = |outcome: Result<Outcome, tokio::task::JoinError>,
                       throttle: &mut Throttle,
                       last_range: &mut Option<(f32, f32)>| match outcome {
@@ -133,10 +127,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 }
             },
             Some(msg) = images.next() => {
-                let input = match msg {
-                    Ok(input) => input,
-                    Err(e) => { throttle.warn("decode", format!("dropped an image that does not decode: {e:?}")); continue; }
-                };
+                let Some(input) = inputs::decoded(msg, &mut throttle, "an image") else { continue };
                 let (index, image) = match input { Input::Left(i) => (0, i), Input::Right(i) => (1, i) };
                 let stamp = image.header.stamp;
                 let Some(pair) = sync.push(index, stamp, image) else { continue };

@@ -8,7 +8,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use crate::cost::{census, prefilter, raw, CostImages, CostInputs, CostStream};
-use crate::simd::{pick, Pick, U16s, LANES};
+use crate::simd::{pick, Avx2, Pick, U16s, LANES};
 use crate::{DisparityMap, StereoError, Window};
 
 /// Which aggregation paths are summed.
@@ -154,7 +154,7 @@ fn update<const N: usize>(
     base: &[u16],
     total: &mut [u16],
     (p1, p2): (u16, u16),
-    avx2: bool,
+    avx2: Option<Avx2>,
 ) -> [u16; N] {
     let nd = cost.len();
     let mut jump = prev_least;
@@ -166,8 +166,8 @@ fn update<const N: usize>(
     let vectors = nd / LANES * LANES;
     let mut out = out;
     #[cfg(target_arch = "x86_64")]
-    let least = if avx2 {
-        // SAFETY: `avx2` is set only when the CPU supports AVX2.
+    let least = if avx2.is_some() {
+        // SAFETY: an `Avx2` exists only where the CPU supports AVX2.
         unsafe {
             path_avx2::steps(
                 cost,
@@ -506,7 +506,7 @@ struct RowBuffers {
     path: Vec<u16>,
     next: Vec<u16>,
     /// Whether the CPU has AVX2, for the path kernel.
-    avx2: bool,
+    avx2: Option<Avx2>,
     /// The columns the paths run over (`CostInputs::columns`).
     columns: std::ops::Range<usize>,
 }
@@ -779,7 +779,7 @@ crate::simd::multiversion! {
 /// The winner of one pixel's aggregated costs: its index and cost, or `None` when another disparity
 /// (not a neighbour) comes within the uniqueness ratio.
 #[inline(always)]
-fn winner(s: &[u16], uniqueness_ratio: u32, avx2: bool) -> Option<(usize, u16)> {
+fn winner(s: &[u16], uniqueness_ratio: u32, avx2: Option<Avx2>) -> Option<(usize, u16)> {
     let Pick { best, index, rival } = pick(s, avx2);
     let factor = 100 - uniqueness_ratio.min(100);
     (rival as u32 * factor >= best as u32 * 100).then_some((index, best))
@@ -801,7 +801,7 @@ struct RowWinners {
     right_cost: Vec<u16>,
     right_index: Vec<i64>,
     /// Whether the CPU has AVX2, for the winner kernel.
-    avx2: bool,
+    avx2: Option<Avx2>,
 }
 
 impl RowWinners {
@@ -914,7 +914,7 @@ pub fn compute(
     if cap > 63 {
         return Err(StereoError::PreFilterCap(cap));
     }
-    let avx2 = CostInputs::has_avx2();
+    let avx2 = Avx2::detect();
     let mut data = vec![f32::NAN; w * h];
     let mut finish =
         |y: usize, winners: &mut RowWinners| winners.write(params, &mut data[y * w..(y + 1) * w]);
@@ -1126,7 +1126,7 @@ mod tests {
     fn the_path_kernel_agrees_with_the_portable_lanes() {
         let mut rng = crate::TestRng(3);
         let mut next = |range: u64| ((rng.next() >> 33) % range) as u16;
-        let avx2 = CostInputs::has_avx2();
+        let avx2 = Avx2::detect();
         for nd in [16usize, 45, 96, 256] {
             for _ in 0..50 {
                 let cost: Vec<u16> = (0..nd).map(|_| next(3000)).collect();
@@ -1142,7 +1142,7 @@ mod tests {
                     .collect();
                 let least: [u16; 4] = std::array::from_fn(|j| *cells[j][1..=nd].iter().min().unwrap());
                 let prev: [&[u16]; 4] = std::array::from_fn(|j| cells[j].as_slice());
-                let run = |vector: bool| {
+                let run = |vector: Option<Avx2>| {
                     let mut out: Vec<Vec<u16>> = (0..4).map(|_| start_cell(nd)).collect();
                     let mut total = vec![0u16; nd];
                     let [a, b, c, d] = &mut out[..] else {
@@ -1160,7 +1160,7 @@ mod tests {
                     );
                     (out, total, minima)
                 };
-                let (scalar, lanes) = (run(false), run(avx2));
+                let (scalar, lanes) = (run(None), run(avx2));
                 assert_eq!(scalar, lanes, "nd {nd}");
                 assert!(
                     scalar.1.contains(&u16::MAX) || scalar.1.iter().any(|&t| t > 10000),

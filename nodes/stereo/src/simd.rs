@@ -29,6 +29,24 @@ macro_rules! multiversion {
 }
 pub(crate) use multiversion;
 
+/// Proof that the running CPU has AVX2. Only [`Avx2::detect`] makes one, so a kernel handed
+/// `Some(Avx2)` may run AVX2 instructions: safe code cannot reach them on a CPU without AVX2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Avx2 {
+    _detected: (),
+}
+
+impl Avx2 {
+    /// `Some` when the running CPU supports AVX2.
+    pub fn detect() -> Option<Avx2> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Some(Avx2 { _detected: () });
+        }
+        None
+    }
+}
+
 /// Lanes of one 256-bit vector of u16.
 pub const LANES: usize = 16;
 
@@ -125,10 +143,10 @@ pub struct Pick {
 /// The pick of `s` (not empty), with the AVX2 kernel when `avx2` (the CPU has it) and `s` holds a
 /// vector to 32767 values, else in portable lanes.
 #[inline(always)]
-pub fn pick(s: &[u16], avx2: bool) -> Pick {
+pub fn pick(s: &[u16], avx2: Option<Avx2>) -> Pick {
     #[cfg(target_arch = "x86_64")]
-    if avx2 && (LANES..=i16::MAX as usize).contains(&s.len()) {
-        // SAFETY: `avx2` is set only when the CPU supports AVX2; the length is checked.
+    if avx2.is_some() && (LANES..=i16::MAX as usize).contains(&s.len()) {
+        // SAFETY: an `Avx2` exists only where the CPU supports AVX2; the length is checked.
         return unsafe { avx2::pick(s) };
     }
     let _ = avx2;
@@ -247,7 +265,7 @@ mod tests {
     fn the_pick_kernel_agrees_with_the_portable_one() {
         let mut rng = crate::TestRng(7);
         let mut next = |range: u64| (rng.next() >> 33) % range;
-        let avx2 = crate::cost::CostInputs::has_avx2();
+        let avx2 = Avx2::detect();
         let mut checked = 0;
         for len in [1usize, 2, 15, 16, 17, 31, 45, 96, 256] {
             for _ in 0..300 {

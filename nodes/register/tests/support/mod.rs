@@ -1,34 +1,22 @@
 //! Shared by the accuracy test and the benchmark: a registration and a depth image for a simulated scene.
 
-use plantstereo_register::{DepthMetres, Pinhole, Registration};
-use plantstereo_sim::raster::Camera;
+use plantstereo_register::{DepthMetres, Registration};
 use plantstereo_sim::{FrameSet, Scene};
-
-pub fn pinhole(c: &Camera) -> Pinhole {
-    Pinhole {
-        fx: c.fx,
-        fy: c.fy,
-        cx: c.cx,
-        cy: c.cy,
-        width: c.width,
-        height: c.height,
-    }
-}
 
 /// The registration of the scene's rig (its true transform) and the frame's Mech-Mind depth in metres.
 pub fn registration_and_depth(scene: &Scene, frames: &FrameSet) -> (Registration, DepthMetres) {
     let rig = &scene.rig;
     let reg = Registration::new(
-        pinhole(&rig.mech),
-        pinhole(&rig.left),
+        rig.mech.intrinsics,
+        rig.left.intrinsics,
         rig.mech_to_zed,
         rig.focal,
         rig.baseline,
         0.03,
     );
     let depth = DepthMetres {
-        width: rig.mech.width,
-        height: rig.mech.height,
+        width: rig.mech.intrinsics.width,
+        height: rig.mech.intrinsics.height,
         data: frames
             .mech_depth_mm
             .iter()

@@ -1,0 +1,83 @@
+//! The dataset recorder's wiring on live topics (`eval record` without `--bag`): ZED left, right and the
+//! registered disparity, approximately synced, each set written as a PlantStereo entry until SIGINT.
+
+use std::time::Duration;
+
+use futures::StreamExt;
+use plantstereo_eval::record::{disparity_values, DatasetWriter};
+use plantstereo_msgs::image_view::ImageView;
+use plantstereo_msgs::sensor_msgs::Image;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::{inputs, qos, ApproximateTimeSync, RosNode, Throttle};
+
+enum RecordInput {
+    Image(Image),
+    Disparity(DisparityImage),
+}
+
+/// Records until SIGINT/SIGTERM; returns how many frames came.
+pub async fn record_live(
+    ros: plantstereo_runtime::RosArgs,
+    writer: &mut DatasetWriter,
+    topics: [&str; 3],
+) -> anyhow::Result<u64> {
+    let mut node = RosNode::new("dataset_recorder", &ros)?;
+    let left = node.subscribe::<Image>(topics[0], qos::sensor_data())?;
+    let right = node.subscribe::<Image>(topics[1], qos::sensor_data())?;
+    let disparity = node.subscribe::<DisparityImage>(topics[2], qos::reliable(5))?;
+    let mut inputs = inputs::merge(vec![
+        inputs::tagged(&left, |i| (0, RecordInput::Image(i))),
+        inputs::tagged(&right, |i| (1, RecordInput::Image(i))),
+        inputs::tagged(&disparity, |d| (2, RecordInput::Disparity(d))),
+    ]);
+    let mut sync = ApproximateTimeSync::new(3, 0.03, 10);
+    let mut throttle = Throttle::new(Duration::from_secs(5));
+    let mut frames = 0u64;
+    let mut shutdown = inputs::shutdown();
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            Some(msg) = inputs.next() => {
+                let Some((index, msg)) = inputs::decoded(msg, &mut throttle, "an image or disparity") else { continue };
+                let stamp = match &msg { RecordInput::Image(i) => i.header.stamp, RecordInput::Disparity(d) => d.header.stamp };
+                let Some(set) = sync.push(index, stamp, msg) else { continue };
+                frames += 1;
+                write_set(&set, writer, &mut throttle);
+            },
+        }
+    }
+    // The last frame waits for a later message that will not come: write it now.
+    if let Some(set) = sync.flush() {
+        frames += 1;
+        write_set(&set, writer, &mut throttle);
+    }
+    Ok(frames)
+}
+
+/// Writes one synced (left, right, disparity) set as a dataset entry.
+fn write_set(set: &[RecordInput], writer: &mut DatasetWriter, throttle: &mut Throttle) {
+    let [RecordInput::Image(l), RecordInput::Image(r), RecordInput::Disparity(d)] = set else {
+        unreachable!("the sync returns one message per topic, in topic order");
+    };
+    let stamp = d.header.stamp;
+    let rgb = |m: &Image| {
+        ImageView::new(m)
+            .and_then(|v| v.to_rgb8())
+            .map_err(|e| anyhow::anyhow!("{e}"))
+    };
+    let added = rgb(l).and_then(|l| Ok((l, rgb(r)?))).and_then(|(l, r)| {
+        let (_, _, values) = disparity_values(d)?;
+        writer.add(&l, &r, &values)
+    });
+    match added {
+        Ok(Some(entry)) => tracing::info!(entry = %entry.display(), "recorded"),
+        Ok(None) => tracing::debug!("frame skipped: registered disparity too sparse"),
+        Err(e) => throttle.warn(
+            "bad frame",
+            format!(
+                "frame stamped {}.{:09} not recorded: {e:#}",
+                stamp.sec, stamp.nanosec
+            ),
+        ),
+    }
+}
