@@ -5,7 +5,8 @@ node, a CSV and a PNG plot.
 
   scripts/soak MINUTES [--rate HZ] [--warmup S] [--every S] [--out DIR] [--max-growth MB]
 
-Exits 1 when a node grows by more than --max-growth MB after the warm-up (when given).
+Growth is the least-squares trend after the warm-up (slope × duration). Exits 1 when a node's exceeds
+--max-growth MB (when given).
 Build first (scripts/build); runs on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """
 import argparse
@@ -140,17 +141,21 @@ def main():
             out.writerows([name, f"{t:.1f}", f"{v:.1f}"] for t, v in s)
     cpu_model = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
     print(f"\nsoak: {duration:.0f} s at {args.rate} Hz ({frames} frame sets), {os.cpu_count()} cores, {cpu_model}")
-    print("| node | RSS after warm-up (MB) | RSS at end (MB) | growth after warm-up (MB) | slope (MB/min) | CPU (%) |")
-    print("|---|---|---|---|---|---|")
+    print("| node | RSS after warm-up (MB) | RSS at end (MB) | min–max after warm-up (MB) | growth, fitted (MB) | slope (MB/min) | CPU (%) |")
+    print("|---|---|---|---|---|---|---|")
     failed, summary = [], {}
     for name, s in sorted(series.items()):
         after = [(t, v) for t, v in s if t >= args.warmup] or s[-1:]
-        growth = max(v for _, v in after) - after[0][1]
+        # The trend over the time after warm-up (allocator pages for megabyte images come and go, so a
+        # single sample's difference is noise): slope × duration.
+        growth = slope(after) * (after[-1][0] - after[0][0]) / 60.0
+        low, high = min(v for _, v in after), max(v for _, v in after)
         (t0, c0), (t1, c1) = cpu_first[name], cpu_last[name]
         cpu = 100.0 * (c1 - c0) / max(t1 - t0, 1e-9)
         summary[name] = {"start_mb": after[0][1], "end_mb": s[-1][1], "growth_mb": growth,
+                         "min_mb": low, "max_mb": high,
                          "slope_mb_per_min": slope(after), "cpu_percent": cpu}
-        print(f"| {name} | {after[0][1]:.0f} | {s[-1][1]:.0f} | {growth:.1f} | {slope(after):.2f} | {cpu:.0f} |")
+        print(f"| {name} | {after[0][1]:.0f} | {s[-1][1]:.0f} | {low:.0f}–{high:.0f} | {growth:+.1f} | {slope(after):+.2f} | {cpu:.0f} |")
         if args.max_growth is not None and name != "sim" and growth > args.max_growth:
             failed.append(f"{name} grew {growth:.1f} MB")
     with open(os.path.join(args.out, "summary.json"), "w") as f:

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, stop_node,
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, scratch_with_bag, stop_node,
     stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::PlantTraits;
@@ -99,8 +99,7 @@ fn cli_writes_a_ply_that_plyfile_reads_back() {
 #[test]
 fn cloud_node_over_dds_publishes_what_numpy_recomputes() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("cloud-node");
-    let sim_bag = simulated_bag(&dir, "frames: {count: 3, rate_hz: 2}\n");
+    let (dir, sim_bag) = scratch_with_bag("cloud-node", "frames: {count: 3, rate_hz: 2}\n");
     let plys = dir.join("plys");
     let mut node = Guard(
         loopback(bin("cloud"), 84)

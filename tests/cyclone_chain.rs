@@ -6,15 +6,14 @@
 use std::process::Stdio;
 
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, python, scratch_dir, simulated_bag, spawn_node, stop_node,
-    workspace, Guard,
+    bin, heavy_dds_test, json_lines, loopback, python, scratch_with_bag, spawn_node, stop_node, workspace,
+    Guard,
 };
 
 #[test]
 fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("cyclone-chain");
-    let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
+    let (dir, sim_bag) = scratch_with_bag("cyclone-chain", "frames: {count: 11, mech_every: 5}\n");
     let domain = 88;
     let mut register = Guard(
         loopback(bin("register"), domain)

@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, simulated_bag, spawn_node,
-    stop_recorder, workspace, Guard,
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, register_and_stereo, scratch_dir,
+    scratch_with_bag, stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::EvalMetrics;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -209,22 +209,10 @@ fn disparity_tiff(msg: &DisparityImage, path: &Path) {
 #[test]
 fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("eval-online");
     // Three Mech-Mind frames (every 5th ZED frame), played slowly so the stereo node matches every pair.
-    let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
+    let (dir, sim_bag) = scratch_with_bag("eval-online", "frames: {count: 11, mech_every: 5}\n");
     let domain = 85;
-    let spawn = |name: &str, args: &[&str]| spawn_node(name, domain, args);
-    let _register = spawn("register", &[]);
-    let _stereo = spawn(
-        "stereo",
-        &[
-            "--ros-args",
-            "-p",
-            "min_disparity:=176",
-            "-p",
-            "num_disparities:=96",
-        ],
-    );
+    let _register_and_stereo = register_and_stereo(domain);
     let mut eval_node = Guard(
         loopback(bin("eval"), domain)
             .stderr(Stdio::piped())

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, loopback, play_bag, scratch_dir, simulated_bag, stop_node, stop_recorder, Guard,
+    bin, heavy_dds_test, loopback, play_bag, scratch_with_bag, stop_node, stop_recorder, Guard,
 };
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -18,9 +18,8 @@ use plantstereo_register::{depth_in_metres, DepthUnit, Mode};
 #[test]
 fn registered_disparity_over_dds_matches_the_library() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("register");
     // The Mech-Mind at 3 Hz (every 5th ZED frame), as the real camera: three depth images.
-    let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
+    let (dir, sim_bag) = scratch_with_bag("register", "frames: {count: 11, mech_every: 5}\n");
 
     let mut node = Guard(
         loopback(bin("register"), 82)

@@ -9,7 +9,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, interrupt, loopback, play_bag, python, scratch_dir, simulated_bag, spawn_node, Guard,
+    bin, heavy_dds_test, interrupt, loopback, play_bag, python, register_and_stereo, scratch_with_bag,
+    spawn_node, Guard,
 };
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
 
@@ -50,8 +51,7 @@ fn inspect(file: &Path) -> serde_json::Value {
 #[test]
 fn recording_of_the_whole_chain_holds_what_was_published() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("rerun-node");
-    let sim_bag = simulated_bag(&dir, "frames: {count: 11, mech_every: 5}\n");
+    let (dir, sim_bag) = scratch_with_bag("rerun-node", "frames: {count: 11, mech_every: 5}\n");
     let domain = 86;
     let _ = rerun_cli(&dir).args(["analytics", "disable"]).output();
     let server_file = dir.join("server.rrd");
@@ -64,20 +64,9 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
             .spawn()
             .unwrap(),
     );
-    let spawn = |name: &str, args: &[&str]| spawn_node(name, domain, args);
-    let _register = spawn("register", &[]);
-    let _stereo = spawn(
-        "stereo",
-        &[
-            "--ros-args",
-            "-p",
-            "min_disparity:=176",
-            "-p",
-            "num_disparities:=96",
-        ],
-    );
-    let _cloud = spawn("cloud", &[]);
-    let _eval = spawn("eval", &[]);
+    let _register_and_stereo = register_and_stereo(domain);
+    let _cloud = spawn_node("cloud", domain, &[]);
+    let _eval = spawn_node("eval", domain, &[]);
     let recording = dir.join("chain.rrd");
     std::thread::sleep(Duration::from_millis(1500)); // the server listens
     let mut viewer_node = Guard(

@@ -7,7 +7,7 @@ use std::process::Stdio;
 use std::time::Duration;
 
 use plantstereo_e2e::{
-    bin, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir, simulated_bag, workspace,
+    bin, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir, scratch_with_bag, workspace,
     Guard,
 };
 
@@ -109,8 +109,7 @@ fn assert_chain(lines: &[serde_json::Value], optical: &str, log: &str) {
 #[test]
 fn current_drivers_into_the_robot_launch_file() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("ros2-current");
-    let bag = simulated_bag(&dir, "frames: {count: 4}\n");
+    let (dir, bag) = scratch_with_bag("ros2-current", "frames: {count: 4}\n");
     let domain = 91;
     let launch = robot_launch(&dir, domain, &[]);
     // A node renamed and moved by remapping shows so in ROS 2's graph.
@@ -155,9 +154,8 @@ fn current_drivers_into_the_robot_launch_file() {
 #[test]
 fn legacy_drivers_with_the_one_switch() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("ros2-legacy");
-    let bag = simulated_bag(
-        &dir,
+    let (dir, bag) = scratch_with_bag(
+        "ros2-legacy",
         "frames: {count: 4}\ndrivers: {zed: zed4, depth: mecheye2.0}\n",
     );
     let domain = 92;

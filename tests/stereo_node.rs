@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, loopback, play_bag, scratch_dir, simulated_bag, stop_node, stop_recorder, Guard,
+    bin, heavy_dds_test, loopback, play_bag, scratch_with_bag, stop_node, stop_recorder, Guard,
 };
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -92,8 +92,7 @@ impl Played {
 #[test]
 fn stereo_disparity_over_dds_matches_the_library() {
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("stereo-node");
-    let sim_bag = simulated_bag(&dir, "frames: {count: 4, rate_hz: 2}\n");
+    let (dir, sim_bag) = scratch_with_bag("stereo-node", "frames: {count: 4, rate_hz: 2}\n");
 
     let (mut node, recorder, recorded) =
         stereo_over_bag(&dir, &sim_bag, &["min_disparity:=176", "num_disparities:=96"]);
@@ -148,8 +147,7 @@ fn stereo_disparity_over_dds_matches_the_library() {
 fn gwcnet_disparity_over_dds_matches_the_library_with_the_offset() {
     use plantstereo_stereo::gwcnet::{GwcNet, Runtime};
     let _serial = heavy_dds_test();
-    let dir = scratch_dir("stereo-node-gwcnet");
-    let sim_bag = simulated_bag(&dir, "frames: {count: 2, rate_hz: 1}\n");
+    let (dir, sim_bag) = scratch_with_bag("stereo-node-gwcnet", "frames: {count: 2, rate_hz: 1}\n");
     let model = plantstereo_e2e::workspace().join("nodes/stereo/tests/fixtures/gwcnet/tiny-gwcnet-gc.onnx");
     let model_param = format!("model:={}", model.display());
     let (mut node, recorder, recorded) = stereo_over_bag(

@@ -102,6 +102,32 @@ pub fn scratch_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// A fresh scratch folder `name` with a simulator bag of `scene_yaml` in it: (folder, bag).
+pub fn scratch_with_bag(name: &str, scene_yaml: &str) -> (PathBuf, PathBuf) {
+    let dir = scratch_dir(name);
+    let bag = simulated_bag(&dir, scene_yaml);
+    (dir, bag)
+}
+
+/// The registration node and a stereo node searching the simulator's disparities (176..=271), as the
+/// chain tests start them in `domain`; both killed when the guards drop.
+pub fn register_and_stereo(domain: u16) -> [Guard; 2] {
+    [
+        spawn_node("register", domain, &[]),
+        spawn_node(
+            "stereo",
+            domain,
+            &[
+                "--ros-args",
+                "-p",
+                "min_disparity:=176",
+                "-p",
+                "num_disparities:=96",
+            ],
+        ),
+    ]
+}
+
 /// Writes a simulator bag `dir/sim` of the scene described by `scene_yaml` (a scene file's text).
 pub fn simulated_bag(dir: &std::path::Path, scene_yaml: &str) -> PathBuf {
     std::fs::write(dir.join("scene.yaml"), scene_yaml).expect("write scene file");

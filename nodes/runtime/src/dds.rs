@@ -75,6 +75,7 @@ impl DdsEnvironment {
 /// A running ROS 2 node: DDS context, node, name resolution and parameters. Create inside tokio.
 pub struct RosNode {
     node: ros2_client::Node,
+    node_name: NodeName,
     pub resolver: NameResolver,
     pub params: Parameters,
     context: Context,
@@ -92,7 +93,7 @@ impl RosNode {
         let node_name = NodeName::new(&resolver.namespace, name)
             .map_err(|e| anyhow::anyhow!("node name '{}': {e:?}", resolver.node_fqn()))?;
         let mut node = context
-            .new_node(node_name, NodeOptions::new().enable_rosout(false))
+            .new_node(node_name.clone(), NodeOptions::new().enable_rosout(false))
             .map_err(|e| anyhow::anyhow!("cannot create node '{}': {e:?}", resolver.node_fqn()))?;
         let spinner = node
             .spinner()
@@ -110,6 +111,7 @@ impl RosNode {
         );
         Ok(RosNode {
             node,
+            node_name,
             resolver,
             params,
             context,
@@ -133,9 +135,17 @@ impl RosNode {
             [package, "msg", base] | [package, base] => (package, base),
             _ => bail!("message type '{type_name}' is malformed: expected pkg/msg/Type"),
         };
+        // Created on the participant (not through ros2-client) so that the topic carries resource limits:
+        // see `bounded_policies`.
         let topic = self
-            .node
-            .create_topic(&ros_name, MessageTypeName::new(package, type_base), qos)
+            .context
+            .domain_participant()
+            .create_topic(
+                ros_name.to_dds_name("rt", &self.node_name, ""),
+                MessageTypeName::new(package, type_base).dds_msg_type(),
+                &bounded_policies(qos),
+                rustdds::TopicKind::NoKey,
+            )
             .map_err(|e| anyhow::anyhow!("cannot create topic '{resolved}' of type {type_name}: {e:?}"))?;
         Ok((resolved, topic))
     }
@@ -290,6 +300,34 @@ impl RosNode {
         &self.node
     }
 }
+
+/// The DDS policies of `qos` with resource limits equal to its history depth.
+///
+/// Why: RustDDS keeps every received sample of a topic in the participant's topic cache until the
+/// topic's `ResourceLimits::max_samples` is exceeded, whatever the readers' history depth, and takes 64
+/// when the topic has none — which ros2-client's QoS profiles never set. For a 9 MB depth image that is
+/// 590 MB held per topic: the registration node grew ~8 MB/s until it reached it. A topic created with
+/// `max_samples` = depth keeps `depth` samples, as the history QoS means (RustDDS 0.15
+/// `TopicCache::update_keep_limits` / `remove_changes_before`; readers inherit the topic's limits through
+/// `QosPolicies::modify_by`). Reproduced by `tests/soak.rs`.
+pub fn bounded_policies(qos: &QosProfile) -> rustdds::QosPolicies {
+    let base: rustdds::QosPolicies = qos.into();
+    let depth = match qos.history {
+        ros2_client::qos::History::KeepLast { depth } => depth.max(1) as i32,
+        ros2_client::qos::History::KeepAll => KEEP_ALL_SAMPLES,
+    };
+    let limits = rustdds::QosPolicyBuilder::new()
+        .resource_limits(rustdds::policy::ResourceLimits {
+            max_samples: depth,
+            max_instances: 1,
+            max_samples_per_instance: depth,
+        })
+        .build();
+    base.modify_by(&limits)
+}
+
+/// Samples a keep-all topic may hold (RustDDS' own default limit).
+const KEEP_ALL_SAMPLES: i32 = 64;
 
 /// Publishing with errors that name the message type (ros2-client's carry the whole message back).
 pub trait Publish<M> {
