@@ -4,6 +4,8 @@ launch:
 - arg: {name: out, default: out, description: "Folder for recordings and PLY clouds"}
 - arg: {name: rerun, default: "--connect", description: "rerun_node sink arguments (--connect URL, --save FILE)"}
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use /tf_static"}
+- arg: {name: eval_slop, default: "0.03", description: "Seconds between a stereo and a registered stamp that eval still pairs"}
+- arg: {name: depth_delay, default: "0.0", description: "Seconds the depth camera's stamps lag its exposure (eval subtracts it before pairing)"}
 - arg: {name: drivers, default: "zed5,mecheye2.3", description: "Driver releases whose topics to read: zed5 (zed-ros2-wrapper 5.1+) or zed4 (4.x–5.0), mecheye2.3 (Mech-Eye SDK 2.3.4+) or mecheye2.0"}
 - node:
     pkg: plantstereo
@@ -34,6 +36,8 @@ launch:
     name: eval
     param:
     - from: $(dirname)/params/nodes.yaml
+    - {name: slop, value: $(var eval_slop)}
+    - {name: depth_delay, value: $(var depth_delay)}
 - node:
     pkg: plantstereo
     exec: rerun_node

@@ -7,6 +7,10 @@
 launch:
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use the tf tree"}
 - arg: {name: drivers, default: "zed5,mecheye2.3", description: "zed5 | zed4, mecheye2.3 | mecheye2.0"}
+# The Mech-Eye interface stamps depth at publish time, after capture and processing: eval pairs each
+# registered frame with the stereo frame nearest its stamp minus depth_delay, within eval_slop.
+- arg: {name: depth_delay, default: "0.5"}
+- arg: {name: eval_slop, default: "1.0"}
 - arg: {name: out, default: out}
 - arg: {name: rerun, default: "--connect"}
 - include:
@@ -16,3 +20,5 @@ launch:
     - {name: rerun, value: $(var rerun)}
     - {name: calibration, value: $(var calibration)}
     - {name: drivers, value: $(var drivers)}
+    - {name: depth_delay, value: $(var depth_delay)}
+    - {name: eval_slop, value: $(var eval_slop)}

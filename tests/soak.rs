@@ -1,15 +1,23 @@
 //! Memory that stays flat: the demo chain for 300 frame sets at 3 Hz (100 s), every node's resident memory
-//! sampled every 2 s by `scripts/soak.py`, and the least-squares slope over the second half bounded.
+//! sampled every 2 s by `scripts/soak.py`, and no node may hold more at the end than in the middle.
 //!
-//! The bound, 12 MB/min (0.2 MB/s) per node, is 40× below the growth `register` showed before (8 MB/s)
-//! and far above the noise of a flat node (allocator pages for 2–9 MB images come and go: a few MB either
-//! way over 50 s). It holds on a 2-core VM of any speed: the chain drops frames it cannot keep up with
-//! (newest wins), so a slower machine holds less, not more.
+//! Measure: the median RSS over 80–100 s minus the median over 40–60 s (medians, because freed frames
+//! make RSS swing by a few hundred MB in the cloud node), at most 80 MB per node. Before the topic-cache
+//! fix `register` showed +343 MB on this measure (8 MB/s); flat nodes show −40..+30 MB. It holds on a
+//! 2-core VM of any speed: the chain skips frames it cannot keep up with (newest wins), so a slower
+//! machine holds fewer, not more.
+
+use std::collections::BTreeMap;
 
 use plantstereo_e2e::{heavy_dds_test, loopback, python, scratch_dir, workspace};
 
-/// MB per minute a node may grow over the second half of the run.
-const MAX_SLOPE_MB_PER_MIN: f64 = 12.0;
+/// MB a node may hold at the end above what it held in the middle of the run.
+const MAX_GROWTH_MB: f64 = 80.0;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
 
 #[test]
 fn no_node_grows_over_300_frames() {
@@ -17,22 +25,43 @@ fn no_node_grows_over_300_frames() {
     let dir = scratch_dir("soak");
     let out = loopback(python(), 94)
         .arg(workspace().join("scripts/soak.py"))
-        .args(["1.667", "--rate", "3", "--warmup", "50", "--every", "2", "--out"])
+        .args(["1.667", "--rate", "3", "--warmup", "40", "--every", "2", "--out"])
         .arg(&dir)
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    eprintln!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    eprintln!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(out.status.success(), "the soak run failed");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    let nodes = summary["nodes"].as_object().unwrap();
+    let csv = std::fs::read_to_string(dir.join("rss.csv")).unwrap();
+    let mut samples: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for line in csv.lines().skip(1) {
+        let [node, t, mb] = line.split(',').collect::<Vec<_>>()[..] else {
+            panic!("bad CSV line {line}")
+        };
+        samples
+            .entry(node.to_owned())
+            .or_default()
+            .push((t.parse().unwrap(), mb.parse().unwrap()));
+    }
     for node in ["register", "stereo", "cloud", "eval", "rerun_node"] {
-        let slope = nodes[node]["slope_mb_per_min"].as_f64().unwrap();
+        let s = &samples[node];
+        let window = |a: f64, b: f64| {
+            median(
+                s.iter()
+                    .filter(|(t, _)| (a..=b).contains(t))
+                    .map(|(_, v)| *v)
+                    .collect(),
+            )
+        };
+        let (middle, end) = (window(40.0, 60.0), window(80.0, 100.0));
+        eprintln!("{node}: median {middle:.0} MB at 40–60 s, {end:.0} MB at 80–100 s");
         assert!(
-            slope < MAX_SLOPE_MB_PER_MIN,
-            "{node} grows {slope:.1} MB/min over the second half (bound {MAX_SLOPE_MB_PER_MIN}): {}",
-            nodes[node]
+            end - middle <= MAX_GROWTH_MB,
+            "{node} holds {:.0} MB more at the end than in the middle (bound {MAX_GROWTH_MB} MB): {s:?}",
+            end - middle
         );
     }
     // The recording was streamed to disk, not held: it exists and holds the run.

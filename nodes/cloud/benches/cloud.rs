@@ -24,7 +24,7 @@ fn median_ms(mut run: impl FnMut()) -> f64 {
 fn main() {
     let scene = Scene::build(&SceneConfig::default());
     let frames = render(&scene, 0);
-    let l = &scene.rig.left;
+    let l = &scene.rig.left.intrinsics;
     let geometry = StereoGeometry {
         fx: l.fx,
         fy: l.fy,

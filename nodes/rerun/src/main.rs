@@ -17,9 +17,13 @@ pub struct Cli {
     /// Stream to a running viewer (default when --save is not given: the standard local viewer).
     #[arg(long, num_args = 0..=1, default_missing_value = DEFAULT_URL)]
     connect: Option<String>,
-    /// Write the recording to this .rrd file.
+    /// Write the recording to this .rrd file, streamed to disk as it is logged.
     #[arg(long)]
     save: Option<PathBuf>,
+    /// End the --save file with rerun's chunk manifest (faster random access), which is held in memory
+    /// until the file closes: for short recordings; without it memory stays flat however long the run.
+    #[arg(long)]
+    save_footer: bool,
     /// Serve the stream over gRPC for viewers on the robot's network (`rerun --connect
     /// rerun+http://HOST:PORT/proxy`, or the web viewer pointed at it); late viewers get what was logged.
     #[arg(long)]

@@ -31,6 +31,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     let (zed, depth) = (params.drivers.zed.topics(), params.drivers.depth);
     let rec = recording(&Sinks {
         save: cli.save.as_deref(),
+        save_footer: cli.save_footer,
         serve: cli
             .serve
             .then_some((cli.bind.as_str(), cli.port, cli.serve_history_mb * 1_000_000)),

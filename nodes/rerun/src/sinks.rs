@@ -10,6 +10,11 @@ pub const DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sinks<'a> {
     pub save: Option<&'a Path>,
+    /// `--save` with the RRD footer (a manifest of every chunk, for fast random access). Off by
+    /// default: rerun's encoder keeps the manifest in memory until the file closes, so an hours-long
+    /// recording would grow the heap without bound (re_log_encoding `FileSinkOptions::write_footer`,
+    /// rerun #12623). `rerun rrd optimize` adds one afterwards.
+    pub save_footer: bool,
     /// Address and port to serve on, and the history kept for late viewers (bytes; older data goes first).
     pub serve: Option<(&'a str, u16, u64)>,
     pub connect: Option<&'a str>,
@@ -24,8 +29,11 @@ pub fn recording(sinks: &Sinks) -> anyhow::Result<rerun::RecordingStream> {
                 anyhow::anyhow!("--save {}: cannot create {}: {e}", path.display(), dir.display())
             })?;
         }
-        out.push(Box::new(rerun::sink::FileSink::new(path)?));
-        tracing::info!(path = %path.display(), "recording to file");
+        let options = rerun::sink::FileSinkOptions {
+            write_footer: sinks.save_footer,
+        };
+        out.push(Box::new(rerun::sink::FileSink::with_options(path, options)?));
+        tracing::info!(path = %path.display(), footer = sinks.save_footer, "recording to file");
     }
     if let Some((bind, port, history)) = sinks.serve {
         let options = rerun::ServerOptions {

@@ -9,6 +9,8 @@ use clap::{Parser, Subcommand};
 use plantstereo_bag::Compression;
 use plantstereo_sim::{output, produce, render, PlantKind, Scene, SceneConfig};
 
+mod live;
+
 #[derive(Parser)]
 #[command(name = "sim", about = "Synthetic plant scenes with exact ground truth")]
 struct Cli {
@@ -158,93 +160,8 @@ fn main() -> anyhow::Result<()> {
             anyhow::ensure!(rate > 0.0, "--rate must be > 0");
             let pace =
                 (!pace.is_empty()).then(|| (pace, std::time::Duration::from_secs_f64(pace_timeout.max(0.1))));
-            tokio::runtime::Runtime::new()?.block_on(live(config, rate, count, pace, ros))?;
+            tokio::runtime::Runtime::new()?.block_on(live::run(config, rate, count, pace, ros))?;
         }
     }
-    Ok(())
-}
-
-/// The live camera simulator: pre-renders the frames, then publishes them in a loop with fresh stamps.
-async fn live(
-    config: SceneConfig,
-    rate: f64,
-    count: Option<u64>,
-    pace: Option<(String, std::time::Duration)>,
-    ros: plantstereo_runtime::RosArgs,
-) -> anyhow::Result<()> {
-    use output::topics;
-    use plantstereo_msgs::builtin_interfaces::Time;
-    use plantstereo_runtime::{qos, Publish};
-
-    let mut node = plantstereo_runtime::RosNode::new("sim", &ros)?;
-    let scene = Scene::build(&config);
-    let indices: Vec<u32> = (0..config.frames.count).collect();
-    let bar = indicatif::ProgressBar::new(indices.len() as u64);
-    let frames = tokio::task::block_in_place(|| produce::render_frames(&scene, &indices, &bar));
-    bar.finish_and_clear();
-    // The drivers' QoS: the ZED wrapper's rclcpp::QoS(10), the Mech-Eye interface's depth 1 (reliable).
-    let (stream, driver) = (qos::reliable(10), output::DriverTopics::of(scene.config.drivers));
-    let left = node.publisher(driver.left_image, stream.clone())?;
-    let right = node.publisher(driver.right_image, stream.clone())?;
-    let left_info = node.publisher(driver.left_info, stream.clone())?;
-    let right_info = node.publisher(driver.right_info, stream.clone())?;
-    let depth = node.publisher(driver.depth, qos::reliable(1))?;
-    let depth_info = node.publisher(driver.depth_info, qos::reliable(1))?;
-    let gt_disparity = node.publisher(topics::GT_DISPARITY, stream.clone())?;
-    let gt_depth = node.publisher(topics::GT_DEPTH, stream.clone())?;
-    let gt_labels = node.publisher(topics::GT_LABELS, stream.clone())?;
-    // Two latched /tf_static publishers, as on a robot: the ZED's tree and the calibration.
-    let tf_publishers = output::tf_static(&scene, Time::now())
-        .into_iter()
-        .map(|tf| {
-            let publisher = node.publisher(topics::TF_STATIC, qos::latched())?;
-            publisher.send(tf)?;
-            Ok(publisher)
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let mut pacer = match &pace {
-        Some((topic, timeout)) => Some(plantstereo_runtime::Pacer::connect(&node, topic, *timeout).await?),
-        None => None,
-    };
-    tracing::info!(frames = frames.len(), rate, "publishing");
-    let mut ticker = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
-    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-    let mut sent = 0u64;
-    let publish_loop = async {
-        while count.is_none_or(|n| sent < n) {
-            ticker.tick().await;
-            if let Some(pacer) = &mut pacer {
-                pacer.arm();
-            }
-            let set = &frames[(sent % frames.len() as u64) as usize];
-            let m = output::FrameMessages::new(&scene, set, Time::now());
-            let result = (|| {
-                left_info.send(m.left_info)?;
-                right_info.send(m.right_info)?;
-                left.send(m.left)?;
-                right.send(m.right)?;
-                if set.index % scene.config.frames.mech_every == 0 {
-                    depth_info.send(m.mech_info)?;
-                    depth.send(m.mech_depth)?;
-                }
-                gt_disparity.send(m.gt_disparity)?;
-                gt_depth.send(m.gt_depth)?;
-                gt_labels.send(m.gt_labels)
-            })();
-            if let Err(e) = result {
-                tracing::warn!("a subscriber is not keeping up: {e}");
-            }
-            sent += 1;
-            if let Some(pacer) = &mut pacer {
-                pacer.wait().await;
-            }
-        }
-    };
-    tokio::select! {
-        _ = publish_loop => {}
-        _ = plantstereo_runtime::shutdown::signal() => {}
-    }
-    drop(tf_publishers);
-    tracing::info!(sent, "stopped");
     Ok(())
 }

@@ -54,7 +54,7 @@ pub(crate) fn clipped_sobel(samples: &[u8], w: usize, h: usize, channels: usize,
         });
 }
 
-/// The raw pixels, in the layout `cost_volume` takes.
+/// The raw pixels, in the layout `CostImages::BirchfieldTomasi` takes (`left_raw`, `right_raw`).
 pub fn raw(image: &RgbImage) -> Vec<[u8; 3]> {
     image.pixels().map(|p| p.0).collect()
 }
