@@ -5,12 +5,13 @@ launch:
 - arg: {name: out, default: out}
 - arg: {name: frames, default: "30", description: "Frame sets the simulator publishes"}
 - arg: {name: rate, default: "2", description: "ZED frames per second"}
+- arg: {name: rrd_footer, default: "--save-footer", description: "End demo.rrd with rerun's chunk manifest (held in memory until the end: fine for short runs); empty for long runs"}
 - arg: {name: pace, default: "", description: "Topic to wait for after each frame (e.g. /plantstereo/stereo/disparity): every frame is processed however slow the machine; empty: the rate alone"}
 - include:
     file: nodes.yaml
     arg:
     - {name: out, value: $(var out)}
-    - {name: rerun, value: "--save $(var out)/demo.rrd"}
+    - {name: rerun, value: "--save $(var out)/demo.rrd $(var rrd_footer)"}
 - executable:
     name: sim
     cmd: sim --scene $(dirname)/demo_scene.yaml live --count $(var frames) --rate $(var rate) --pace=$(var pace)

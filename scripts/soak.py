@@ -112,7 +112,8 @@ def main():
     log = open(os.path.join(args.out, "soak.log"), "w")
     launcher = subprocess.Popen(
         [os.path.join(ROOT, "target/release/launch"), os.path.join(ROOT, "launch_configs/demo.yaml"),
-         f"out:={args.out}", f"frames:={frames}", f"rate:={args.rate}"],
+         f"out:={args.out}", f"frames:={frames}", f"rate:={args.rate}",
+         "rrd_footer:="],  # hours-long recordings: no manifest held in memory
         stdout=log, stderr=subprocess.STDOUT, env=env, cwd=args.out)
     series, cpu_first, cpu_last = {}, {}, {}
     start = time.time()

@@ -73,6 +73,8 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         loopback(bin("rerun_node"), domain)
             .arg("--save")
             .arg(&recording)
+            // A short recording: with rerun's chunk manifest, which `rerun rrd verify` requires.
+            .arg("--save-footer")
             .args([
                 "--connect",
                 "rerun+http://127.0.0.1:9881/proxy",
