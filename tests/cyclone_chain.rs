@@ -6,8 +6,8 @@
 use std::process::Stdio;
 
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, python, scratch_with_bag, spawn_node, stop_node, workspace,
-    Guard,
+    bin, heavy_dds_test, json_lines, loopback, python, scratch_with_bag, spawn_node,
+    stereo_on_the_sim_window, stop_node, workspace, Guard,
 };
 
 #[test]
@@ -21,17 +21,7 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
             .spawn()
             .unwrap(),
     );
-    let _stereo = spawn_node(
-        "stereo",
-        domain,
-        &[
-            "--ros-args",
-            "-p",
-            "min_disparity:=176",
-            "-p",
-            "num_disparities:=96",
-        ],
-    );
+    let _stereo = stereo_on_the_sim_window(domain);
     // 4 mm voxels keep the clouds small: the Python peer decodes every byte.
     let _cloud = spawn_node("cloud", domain, &["--ros-args", "-p", "voxel_size:=0.004"]);
     // The Mech-Mind sends one depth image and stops; then bad depth images arrive.

@@ -26,6 +26,20 @@ fn robot_launch(dir: &std::path::Path, domain: u16, args: &[&str]) -> Guard {
     )
 }
 
+/// An eval node renamed and moved by remapping (`/field/judge`): ROS 2's graph must show it so. Started
+/// beside the launch, which it gives two seconds to come up.
+fn renamed_node(domain: u16) -> Guard {
+    let node = Guard(
+        loopback(bin("eval"), domain)
+            .args(["--ros-args", "-r", "__node:=judge", "-r", "__ns:=/field"])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    node
+}
+
 /// Runs the rclpy driver peer over `bag` and returns its JSON lines.
 fn drivers_peer(domain: u16, bag: &std::path::Path, args: &[&str]) -> Vec<serde_json::Value> {
     let out = loopback(python(), domain)
@@ -111,16 +125,7 @@ fn current_drivers_into_the_robot_launch_file() {
     let _serial = heavy_dds_test();
     let (dir, bag) = scratch_with_bag("ros2-current", "frames: {count: 4}\n");
     let domain = 91;
-    let launch = robot_launch(&dir, domain, &[]);
-    // A node renamed and moved by remapping shows so in ROS 2's graph.
-    let _judge = Guard(
-        loopback(bin("eval"), domain)
-            .args(["--ros-args", "-r", "__node:=judge", "-r", "__ns:=/field"])
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    std::thread::sleep(Duration::from_secs(2));
+    let (launch, _judge) = (robot_launch(&dir, domain, &[]), renamed_node(domain));
     // The calibration comes first and late (depth images before it are not registered), and moves
     // by 1 cm halfway: the registration follows it.
     let lines = drivers_peer(
@@ -159,15 +164,10 @@ fn legacy_drivers_with_the_one_switch() {
         "frames: {count: 4}\ndrivers: {zed: zed4, depth: mecheye2.0}\n",
     );
     let domain = 92;
-    let launch = robot_launch(&dir, domain, &["drivers:=zed4,mecheye2.0"]);
-    let _judge = Guard(
-        loopback(bin("eval"), domain)
-            .args(["--ros-args", "-r", "__node:=judge", "-r", "__ns:=/field"])
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
+    let (launch, _judge) = (
+        robot_launch(&dir, domain, &["drivers:=zed4,mecheye2.0"]),
+        renamed_node(domain),
     );
-    std::thread::sleep(Duration::from_secs(2));
     // Depth in metres this time: auto decides, and the registration is the same.
     let lines = drivers_peer(
         domain,

@@ -109,22 +109,27 @@ pub fn scratch_with_bag(name: &str, scene_yaml: &str) -> (PathBuf, PathBuf) {
     (dir, bag)
 }
 
-/// The registration node and a stereo node searching the simulator's disparities (176..=271), as the
-/// chain tests start them in `domain`; both killed when the guards drop.
+/// A stereo node searching the simulator's disparities (176..=271) in `domain`.
+pub fn stereo_on_the_sim_window(domain: u16) -> Guard {
+    spawn_node(
+        "stereo",
+        domain,
+        &[
+            "--ros-args",
+            "-p",
+            "min_disparity:=176",
+            "-p",
+            "num_disparities:=96",
+        ],
+    )
+}
+
+/// The registration node and [`stereo_on_the_sim_window`], as the chain tests start them in `domain`;
+/// both killed when the guards drop.
 pub fn register_and_stereo(domain: u16) -> [Guard; 2] {
     [
         spawn_node("register", domain, &[]),
-        spawn_node(
-            "stereo",
-            domain,
-            &[
-                "--ros-args",
-                "-p",
-                "min_disparity:=176",
-                "-p",
-                "num_disparities:=96",
-            ],
-        ),
+        stereo_on_the_sim_window(domain),
     ]
 }
 
