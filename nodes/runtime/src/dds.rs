@@ -221,12 +221,8 @@ impl RosNode {
             waited += 1;
             tokio::time::sleep(std::time::Duration::from_millis(100)).await;
         };
-        let reliable = writers.iter().all(|w| w.reliable);
-        let qos = if reliable {
-            crate::qos::reliable(depth)
-        } else {
-            crate::qos::sensor_data().history(ros2_client::qos::History::KeepLast { depth })
-        };
+        let qos = matching_qos(&writers, depth);
+        let reliable = matches!(qos.reliability, ros2_client::qos::Reliability::Reliable { .. });
         tracing::info!(topic = %self.resolve(name)?, reliable, "subscribing");
         self.subscribe(name, qos)
     }
@@ -338,6 +334,17 @@ impl<M: RosMessage> Publish<M> for Publisher<M> {
     fn send(&self, msg: M) -> anyhow::Result<()> {
         self.publish(msg)
             .map_err(|e| anyhow::anyhow!("cannot publish a {}: {e}", M::DEF.type_name))
+    }
+}
+
+/// The subscription QoS that matches every one of `writers` best, keep last `depth`: reliable when all
+/// are reliable (large messages then arrive whole rather than lost to a dropped fragment), else best
+/// effort, which matches any writer.
+pub fn matching_qos(writers: &[OfferedQos], depth: usize) -> QosProfile {
+    if !writers.is_empty() && writers.iter().all(|w| w.reliable) {
+        crate::qos::reliable(depth)
+    } else {
+        crate::qos::sensor_data().history(ros2_client::qos::History::KeepLast { depth })
     }
 }
 

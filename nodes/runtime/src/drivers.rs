@@ -159,14 +159,6 @@ impl ZedDriver {
             ZedDriver::Zed4 => ("zed_left_camera_optical_frame", "zed_right_camera_optical_frame"),
         }
     }
-
-    /// The parameter value naming this release.
-    pub fn name(self) -> &'static str {
-        match self {
-            ZedDriver::Zed5 => "zed5",
-            ZedDriver::Zed4 => "zed4",
-        }
-    }
 }
 
 impl DepthDriver {
@@ -186,14 +178,6 @@ impl DepthDriver {
     /// The depth image's frame id (`depth_frame_id`, the same string in both releases).
     pub fn depth_frame(self) -> &'static str {
         "mechmind_camera/depth_map"
-    }
-
-    /// The parameter value naming this release.
-    pub fn name(self) -> &'static str {
-        match self {
-            DepthDriver::MechEye2_3 => "mecheye2.3",
-            DepthDriver::MechEye2_0 => "mecheye2.0",
-        }
     }
 }
 

@@ -46,12 +46,7 @@ impl Pacer {
             );
             tokio::time::sleep(Duration::from_millis(100)).await;
         };
-        let qos = if writers.iter().all(|w| w.reliable) {
-            crate::qos::reliable(4)
-        } else {
-            crate::qos::sensor_data()
-        };
-        let (_, reader) = node.raw_reader(topic, &type_name, qos)?;
+        let (_, reader) = node.raw_reader(topic, &type_name, crate::dds::matching_qos(&writers, 4))?;
         let (tx, arrivals) = mpsc::channel(64);
         let forward = tokio::spawn(async move {
             let mut stream = Box::pin(reader.as_async_stream());

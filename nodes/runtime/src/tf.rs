@@ -67,8 +67,7 @@ impl TfBuffer {
     /// Adds every transform of a `/tf_static` message; a child already known gets the new edge.
     pub fn insert_static(&mut self, msg: &TFMessage) {
         for t in &msg.transforms {
-            let child = t.child_frame_id.trim_start_matches('/').to_owned();
-            let parent = t.header.frame_id.trim_start_matches('/').to_owned();
+            let (child, parent) = edge_frames(t);
             self.edges
                 .insert(child, (parent, Edge::Static(t.transform.to_isometry())));
         }
@@ -77,8 +76,7 @@ impl TfBuffer {
     /// Adds every transform of a `/tf` message at its stamp.
     pub fn insert_dynamic(&mut self, msg: &TFMessage) {
         for t in &msg.transforms {
-            let child = t.child_frame_id.trim_start_matches('/').to_owned();
-            let parent = t.header.frame_id.trim_start_matches('/').to_owned();
+            let (child, parent) = edge_frames(t);
             let stamp = t.header.stamp.as_nanos();
             let pose = t.transform.to_isometry();
             let entry = self
@@ -124,9 +122,10 @@ impl TfBuffer {
         if target == source {
             return Ok(Isometry3::identity());
         }
-        let known = self.frames();
         for frame in [target, source] {
-            if !known.iter().any(|f| f == frame) {
+            let known_frame = self.edges.contains_key(frame) || self.edges.values().any(|(p, _)| p == frame);
+            if !known_frame {
+                let known = self.frames();
                 return Err(TfError::UnknownFrame {
                     frame: frame.to_owned(),
                     known: if known.is_empty() {
@@ -180,6 +179,14 @@ impl TfBuffer {
     }
 }
 
+/// (child, parent) of a transform, without tf1's leading slashes.
+fn edge_frames(t: &plantstereo_msgs::geometry_msgs::TransformStamped) -> (String, String) {
+    (
+        t.child_frame_id.trim_start_matches('/').to_owned(),
+        t.header.frame_id.trim_start_matches('/').to_owned(),
+    )
+}
+
 fn edge_pose(parent: &str, child: &str, edge: &Edge, stamp: Time) -> Result<Isometry3<f64>, TfError> {
     let samples = match edge {
         Edge::Static(pose) => return Ok(*pose),
@@ -230,10 +237,10 @@ impl TfListener {
     pub fn new(node: &mut RosNode) -> anyhow::Result<Self> {
         Ok(TfListener {
             static_sub: node.subscribe::<TFMessage>(
-                "/tf_static",
+                crate::drivers::ours::TF_STATIC,
                 crate::qos::latched().history(ros2_client::qos::History::KeepLast { depth: 100 }),
             )?,
-            dynamic_sub: node.subscribe::<TFMessage>("/tf", crate::qos::reliable(100))?,
+            dynamic_sub: node.subscribe::<TFMessage>(crate::drivers::ours::TF, crate::qos::reliable(100))?,
         })
     }
 

@@ -22,13 +22,17 @@ pub async fn run(
     let frames = tokio::task::block_in_place(|| produce::render_frames(&scene, &indices, &bar));
     bar.finish_and_clear();
     // The drivers' QoS: the ZED wrapper's rclcpp::QoS(10), the Mech-Eye interface's depth 1 (reliable).
-    let (stream, driver) = (qos::reliable(10), output::DriverTopics::of(scene.config.drivers));
-    let left = node.publisher(driver.left_image, stream.clone())?;
-    let right = node.publisher(driver.right_image, stream.clone())?;
-    let left_info = node.publisher(driver.left_info, stream.clone())?;
-    let right_info = node.publisher(driver.right_info, stream.clone())?;
-    let depth = node.publisher(driver.depth, qos::reliable(1))?;
-    let depth_info = node.publisher(driver.depth_info, qos::reliable(1))?;
+    let stream = qos::reliable(10);
+    let (zed, mech) = (
+        scene.config.drivers.zed.topics(),
+        scene.config.drivers.depth.topics(),
+    );
+    let left = node.publisher(zed.left_image, stream.clone())?;
+    let right = node.publisher(zed.right_image, stream.clone())?;
+    let left_info = node.publisher(zed.left_info, stream.clone())?;
+    let right_info = node.publisher(zed.right_info, stream.clone())?;
+    let depth = node.publisher(mech.depth, qos::reliable(1))?;
+    let depth_info = node.publisher(mech.info, qos::reliable(1))?;
     let gt_disparity = node.publisher(topics::GT_DISPARITY, stream.clone())?;
     let gt_depth = node.publisher(topics::GT_DEPTH, stream.clone())?;
     let gt_labels = node.publisher(topics::GT_LABELS, stream.clone())?;

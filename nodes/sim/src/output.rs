@@ -19,37 +19,13 @@ use crate::raster::Camera;
 use crate::render::FrameSet;
 use crate::scene::Scene;
 
-/// The simulator's own topics (ground truth) and tf; the driver topics come from
-/// [`plantstereo_runtime::drivers`] for the scene's `drivers`.
+/// The simulator's own topics (ground truth) and tf; the driver topics are the scene's `drivers`'
+/// (`drivers.zed.topics()`, `drivers.depth.topics()` of [`plantstereo_runtime::drivers`]).
 pub mod topics {
     pub use plantstereo_runtime::drivers::ours::TF_STATIC;
     pub const GT_DISPARITY: &str = "/sim/disparity";
     pub const GT_DEPTH: &str = "/sim/depth";
     pub const GT_LABELS: &str = "/sim/labels";
-}
-
-/// The driver topics of a scene, in one place for the bag writer and the live publisher.
-pub struct DriverTopics {
-    pub left_image: &'static str,
-    pub right_image: &'static str,
-    pub left_info: &'static str,
-    pub right_info: &'static str,
-    pub depth: &'static str,
-    pub depth_info: &'static str,
-}
-
-impl DriverTopics {
-    pub fn of(drivers: plantstereo_runtime::Drivers) -> Self {
-        let (zed, depth) = (drivers.zed.topics(), drivers.depth.topics());
-        DriverTopics {
-            left_image: zed.left_image,
-            right_image: zed.right_image,
-            left_info: zed.left_info,
-            right_info: zed.right_info,
-            depth: depth.depth,
-            depth_info: depth.info,
-        }
-    }
 }
 
 /// All messages of one frame set, stamped `zed_stamp` (the Mech-Mind's later by the configured delay).

@@ -74,7 +74,7 @@ pub fn write_bag(config: &SceneConfig, dir: &Path, compression: Compression) -> 
     for tf in output::tf_static(&scene, start) {
         bag.write(topics::TF_STATIC, BAG_START_NS as u64, &tf)?;
     }
-    let driver = output::DriverTopics::of(config.drivers);
+    let (zed, depth) = (config.drivers.zed.topics(), config.drivers.depth.topics());
     // Render in batches of one frame per core, so memory stays bounded for long bags.
     let batch = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as u32;
     let mut next = 0;
@@ -92,13 +92,13 @@ pub fn write_bag(config: &SceneConfig, dir: &Path, compression: Compression) -> 
                     bag.write($topic, $time, msg)?;
                 }};
             }
-            put!(driver.left_info, t, m.left_info);
-            put!(driver.right_info, t, m.right_info);
-            put!(driver.left_image, t, m.left);
-            put!(driver.right_image, t, m.right);
+            put!(zed.left_info, t, m.left_info);
+            put!(zed.right_info, t, m.right_info);
+            put!(zed.left_image, t, m.left);
+            put!(zed.right_image, t, m.right);
             if frames.index % config.frames.mech_every == 0 {
-                put!(driver.depth_info, mech_ns, m.mech_info);
-                put!(driver.depth, mech_ns, m.mech_depth);
+                put!(depth.info, mech_ns, m.mech_info);
+                put!(depth.depth, mech_ns, m.mech_depth);
             }
             put!(topics::GT_DISPARITY, t, m.gt_disparity);
             put!(topics::GT_DEPTH, t, m.gt_depth);

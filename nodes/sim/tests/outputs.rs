@@ -9,7 +9,7 @@ use plantstereo_msgs::image_view::ImageView;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_msgs::tf2_msgs::TFMessage;
-use plantstereo_sim::output::{self, topics};
+use plantstereo_sim::output::topics;
 use plantstereo_sim::{produce, render, PlantKind, Scene, SceneConfig};
 
 fn scratch(name: &str) -> PathBuf {
@@ -117,12 +117,12 @@ fn bag_carries_driver_topics_and_truth() {
     let info = bag.info.clone().unwrap();
     // Two /tf_static messages (the ZED's tree, the calibration), then 9 messages per frame.
     assert_eq!(info.message_count, 2 + 3 * 9);
-    let topics_of = output::DriverTopics::of(config.drivers);
-    assert_eq!(topics_of.left_image, "/zed/zed_node/left/color/rect/image");
+    let (zed, mech) = (config.drivers.zed.topics(), config.drivers.depth.topics());
+    assert_eq!(zed.left_image, "/zed/zed_node/left/color/rect/image");
     let scene = Scene::build(&config);
     let frame1 = render(&scene, 1);
 
-    let left: Vec<(u64, Image)> = bag.decoded(topics_of.left_image).unwrap();
+    let left: Vec<(u64, Image)> = bag.decoded(zed.left_image).unwrap();
     assert_eq!(left.len(), 3);
     assert_eq!(left[0].1.encoding, "bgra8", "as the ZED wrapper publishes");
     assert_eq!(left[0].1.header.frame_id, "zed_left_camera_frame_optical");
@@ -138,13 +138,10 @@ fn bag_carries_driver_topics_and_truth() {
     assert!(disparity[1].1.min_disparity > 150.0 && disparity[1].1.max_disparity < 270.0);
 
     let infos = |topic| bag.decoded::<CameraInfo>(topic).unwrap();
-    let rig = StereoCamera::from_camera_infos(
-        &infos(topics_of.left_info)[0].1,
-        &infos(topics_of.right_info)[0].1,
-    )
-    .unwrap();
+    let rig =
+        StereoCamera::from_camera_infos(&infos(zed.left_info)[0].1, &infos(zed.right_info)[0].1).unwrap();
     assert!((rig.baseline() - 0.1216).abs() < 1e-9 && (rig.focal() - 1384.4).abs() < 1e-9);
-    let depth: Vec<(u64, Image)> = bag.decoded(topics_of.depth).unwrap();
+    let depth: Vec<(u64, Image)> = bag.decoded(mech.depth).unwrap();
     assert_eq!(depth[0].1.encoding, "32FC1");
     assert_eq!((depth[0].1.width, depth[0].1.height), (1920, 1200));
     assert_eq!(
