@@ -111,7 +111,7 @@ def main():
     env.setdefault("ROS_DOMAIN_ID", "78")
     log = open(os.path.join(args.out, "soak.log"), "w")
     launcher = subprocess.Popen(
-        [os.path.join(ROOT, "target/release/launch"), os.path.join(ROOT, "launch_configs/demo.yaml"),
+        [os.path.join(ROOT, "target/release/launch"), os.path.join(ROOT, "launch_configs/demo.launch.yaml"),
          f"out:={args.out}", f"frames:={frames}", f"rate:={args.rate}",
          "rrd_footer:="],  # hours-long recordings: no manifest held in memory
         stdout=log, stderr=subprocess.STDOUT, env=env, cwd=args.out)

@@ -350,3 +350,91 @@ fn recorder_adapts_to_latched_publishers_and_keeps_their_qos() {
     );
     std::fs::remove_dir_all(out).unwrap();
 }
+
+#[test]
+fn recorded_bags_open_in_rosbag2s_own_reading_paths() {
+    // Both metadata versions `bag record` writes, decoded by rosbag2's rules (tests/python/
+    // rosbag2_decode.py: yaml.hpp, qos.cpp, metadata_io.cpp, mcap_storage.cpp), then by rosbags and
+    // mcap-ros2-support, and the `.mcap` on its own through `bag info`.
+    for (version, domain) in [("5", 76u16), ("9", 77)] {
+        let publisher = Guard(
+            loopback(bin("topic"), domain)
+                .args(["pub", "/tf_static", "tf2_msgs/msg/TFMessage"])
+                .arg("{transforms: [{header: {frame_id: zed_left}, child_frame_id: mechmind}]}")
+                .args(["--qos", "latched", "--rate", "0.1", "--times", "2"])
+                .spawn()
+                .unwrap(),
+        );
+        std::thread::sleep(Duration::from_millis(1500));
+        let out = scratch(&format!("rosbag2-v{version}"));
+        let recorder = loopback(bin("bag"), domain)
+            .args(["record", "--metadata-version", version, "-o"])
+            .arg(&out)
+            .arg("/tf_static")
+            .env("ROS_DISTRO", "jazzy")
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(2500));
+        stop_recorder(recorder);
+        drop(publisher);
+
+        let decoded = Command::new(python())
+            .arg(workspace().join("tests/python/rosbag2_decode.py"))
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            decoded.status.success(),
+            "v{version}: {}",
+            String::from_utf8_lossy(&decoded.stderr)
+        );
+        let report: serde_json::Value = serde_json::from_slice(&decoded.stdout).unwrap();
+        let v: u64 = version.parse().unwrap();
+        assert_eq!(report["metadata_yaml"]["version"], v);
+        assert_eq!(report["metadata_yaml"]["topics"]["/tf_static"]["count"], 1);
+        assert_eq!(report["metadata_yaml"]["topics"]["/tf_static"]["qos_profiles"], 1);
+        let file = &report["mcap"][format!("{}_0.mcap", out.file_name().unwrap().to_string_lossy())];
+        assert_eq!(file["keys"], serde_json::json!(["ROS_DISTRO", "serialized_metadata"]));
+        assert_eq!(file["ros_distro"], "jazzy");
+        assert_eq!(file["profile"], "ros2");
+        assert_eq!(file["metadata"]["version"], v);
+        assert_eq!(file["metadata"]["message_count"], 1);
+        assert_eq!(file["statistics_messages"], 1);
+        assert_eq!(file["channels"]["/tf_static"]["qos_profiles"], 1);
+        assert_eq!(file["channels"]["/tf_static"]["topic_type_hash"], "");
+        assert_eq!(file["channels"]["/tf_static"]["schema_encoding"], "ros2msg");
+        if v == 9 {
+            assert_eq!(file["metadata"]["ros_distro"], "jazzy");
+        }
+
+        let readers = Command::new(python())
+            .arg(workspace().join("tests/python/check_bag.py"))
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            readers.status.success(),
+            "v{version}: {}",
+            String::from_utf8_lossy(&readers.stderr)
+        );
+        let readers: serde_json::Value = serde_json::from_slice(&readers.stdout).unwrap();
+        assert_eq!(readers["rosbags"]["/tf_static"], 1, "{readers}");
+        assert_eq!(readers["mcap_ros2"]["/tf_static"], 1, "{readers}");
+
+        let mcap = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+            .unwrap();
+        let info = Command::new(bin("bag")).arg("info").arg(&mcap).output().unwrap();
+        let text = String::from_utf8_lossy(&info.stdout);
+        assert!(info.status.success(), "{}", String::from_utf8_lossy(&info.stderr));
+        assert!(text.contains("Messages:") && text.contains("/tf_static"), "{text}");
+        assert_eq!(
+            BagReader::open(&mcap).unwrap().messages().unwrap().len(),
+            1,
+            "the .mcap alone"
+        );
+        std::fs::remove_dir_all(out).unwrap();
+    }
+}

@@ -1,5 +1,5 @@
 //! The launcher on real processes: respawn, a failing required process, SIGINT forwarded to every child,
-//! and the main job — `launch_configs/demo.yaml` end to end (simulator → every node over DDS → .rrd,
+//! and the main job — `launch_configs/demo.launch.yaml` end to end (simulator → every node over DDS → .rrd,
 //! PLY clouds, evaluation summary).
 
 use std::process::{Command, Stdio};
@@ -166,7 +166,7 @@ fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
     let out_dir = dir.join("out");
     let started = Instant::now();
     let out = loopback(bin("launch"), 87)
-        .arg(workspace().join("launch_configs/demo.yaml"))
+        .arg(workspace().join("launch_configs/demo.launch.yaml"))
         .arg(format!("out:={}", out_dir.display()))
         // Paced by the stereo output, so the counts below hold however fast this machine matches.
         .args(["frames:=12", "rate:=2", "pace:=/plantstereo/stereo/disparity"])

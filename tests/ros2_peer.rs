@@ -1,7 +1,7 @@
 //! Our nodes among ROS 2 Jazzy itself: rclpy on rmw_fastrtps_cpp (the PyPI wheels) plays today's ZED and
 //! Mech-Eye drivers — names, QoS, frames, bgra8, 32FC1 depth at a lower rate with publish-time stamps, a
 //! 2D camera_info on the shared topic, `/tf_static` from two publishers through a chain — into
-//! `launch_configs/robot.yaml` as it is, and decodes what comes out with ROS 2's own type support.
+//! `launch_configs/robot.launch.yaml` as it is, and decodes what comes out with ROS 2's own type support.
 
 use std::process::Stdio;
 use std::time::Duration;
@@ -11,12 +11,12 @@ use plantstereo_e2e::{
     Guard,
 };
 
-/// The launcher running `launch_configs/robot.yaml` with `args`, in `dir` (PLY files land there).
+/// The launcher running `launch_configs/robot.launch.yaml` with `args`, in `dir` (PLY files land there).
 fn robot_launch(dir: &std::path::Path, domain: u16, args: &[&str]) -> Guard {
     Guard(
         loopback(bin("launch"), domain)
             .current_dir(dir)
-            .arg(workspace().join("launch_configs/robot.yaml"))
+            .arg(workspace().join("launch_configs/robot.launch.yaml"))
             .args(args)
             .env("NO_COLOR", "1")
             .stdout(Stdio::null())

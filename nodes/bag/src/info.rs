@@ -90,5 +90,9 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("Duration:          4.531 s"), "{text}");
+        // The .mcap on its own, as `ros2 bag info talker.mcap` opens it.
+        let single = describe(&BagReader::open(&dir.join("talker.mcap")).unwrap()).unwrap();
+        assert!(single.contains("Messages:          20"), "{single}");
+        assert!(single.contains("Files:             talker.mcap"), "{single}");
     }
 }

@@ -75,6 +75,10 @@ enum Command {
         /// Messages that may wait for the disk before new ones are dropped.
         #[arg(long, default_value_t = 64)]
         queue: usize,
+        /// rosbag2 metadata version: 5 (Humble's; every distro reads it) or 9 (Jazzy's: QoS as lists
+        /// of names, custom_data, ros_distro; Humble cannot read it).
+        #[arg(long, default_value_t = plantstereo_bag::metadata::WRITTEN_VERSION)]
+        metadata_version: u32,
     },
     /// Rebuild metadata.yaml from the MCAP files (and repair files a killed recorder cut short).
     Reindex { dir: PathBuf },
@@ -182,6 +186,7 @@ async fn main() -> anyhow::Result<()> {
             max_bag_size,
             qos,
             queue,
+            metadata_version,
         } => {
             anyhow::ensure!(
                 all || !topics.is_empty(),
@@ -202,6 +207,7 @@ async fn main() -> anyhow::Result<()> {
                         CompressionChoice::Zstd => Compression::Zstd,
                     },
                     max_file_size: max_bag_size,
+                    metadata_version,
                     ..Default::default()
                 },
                 qos: qos.map(QosChoice::profile),

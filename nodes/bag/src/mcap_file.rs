@@ -81,10 +81,15 @@ impl McapFile {
                         id
                     }
                 };
-                let metadata = BTreeMap::from([(
-                    "offered_qos_profiles".to_owned(),
-                    channel.offered_qos_profiles.clone(),
-                )]);
+                // The keys Jazzy's rosbag2_storage_mcap writes (`create_topic`); Humble reads only the
+                // first, Jazzy takes `topic_type_hash` as the type description hash (empty: unknown).
+                let metadata = BTreeMap::from([
+                    (
+                        "offered_qos_profiles".to_owned(),
+                        channel.offered_qos_profiles.clone(),
+                    ),
+                    ("topic_type_hash".to_owned(), String::new()),
+                ]);
                 let id = self
                     .mcap
                     .add_channel(schema_id, &channel.topic, "cdr", &metadata)?;
@@ -109,11 +114,17 @@ impl McapFile {
         Ok(())
     }
 
-    /// Adds a metadata record (rosbag2 writes the serialized metadata.yaml as `rosbag2`).
-    pub fn write_metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> anyhow::Result<()> {
+    /// Adds the Metadata record rosbag2 reads from a bare `.mcap` (`ros2 bag info file.mcap`): named
+    /// `rosbag2`, with `serialized_metadata` — the bag metadata map without metadata.yaml's wrapper, as
+    /// Jazzy's `MCAPStorage::update_metadata` writes it and `read_metadata` decodes the last one — and
+    /// `ROS_DISTRO`, the key Iron's reader requires and Jazzy's still reads. Humble ignores the record.
+    pub fn write_rosbag2_record(&mut self, info: &crate::metadata::BagInfo) -> anyhow::Result<()> {
         self.mcap.write_metadata(&mcap::records::Metadata {
-            name: name.to_owned(),
-            metadata: entries,
+            name: "rosbag2".to_owned(),
+            metadata: BTreeMap::from([
+                ("serialized_metadata".to_owned(), info.serialized_metadata()),
+                ("ROS_DISTRO".to_owned(), info.ros_distro.clone()),
+            ]),
         })?;
         Ok(())
     }

@@ -1,12 +1,23 @@
-//! rosbag2 `metadata.yaml`: written as version 5 (read by Humble and Jazzy alike), read leniently from
-//! versions 4–9, whose `offered_qos_profiles` may be a YAML string (≤ 8) or a list (9).
+//! rosbag2 bag metadata: `metadata.yaml` and the `serialized_metadata` of the MCAP `rosbag2` record,
+//! written as version 5 (every distro reads it) or 9 (Jazzy+), read leniently from versions 4–9.
+//!
+//! The shapes follow rosbag2's own code: `rosbag2_storage/include/rosbag2_storage/yaml.hpp`
+//! (`convert<BagMetadata>::encode`/`decode`: keys in this order, `files` from v5, `custom_data` v6,
+//! `type_description_hash` v7, `ros_distro` v8, QoS as a YAML *string* with numeric enums up to v8 and a
+//! *list* with rmw's names in v9), and `metadata_io.cpp` (`write_metadata` alone wraps the map under
+//! `rosbag2_bagfile_information`; `rosbag2_storage_mcap/src/mcap_storage.cpp` `update_metadata` stores
+//! the bare map, and Jazzy's `read_metadata` decodes it without a wrapper).
 
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-/// The metadata version this crate writes.
+/// The metadata version written by default: Humble's, which Iron, Jazzy and Kilted decode as well.
 pub const WRITTEN_VERSION: u32 = 5;
+
+/// The versions `bag record --metadata-version` writes: 5 (every distro) or 9 (Jazzy's own; Humble's
+/// reader rejects its QoS lists).
+pub const WRITABLE_VERSIONS: [u32; 2] = [5, 9];
 
 /// One topic of a bag.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -18,6 +29,9 @@ pub struct TopicMetadata {
     /// The QoS profiles of the recorded publishers, as rosbag2's YAML text.
     #[serde(default, deserialize_with = "qos_text")]
     pub offered_qos_profiles: String,
+    /// `RIHS01_…` (metadata v7+); empty when unknown.
+    #[serde(default, skip_serializing)]
+    pub type_description_hash: String,
 }
 
 fn qos_text<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error> {
@@ -81,6 +95,9 @@ pub struct BagInfo {
         skip_serializing_if = "BTreeMap::is_empty"
     )]
     pub custom_data: BTreeMap<String, String>,
+    /// The recording distro (metadata v8+).
+    #[serde(default, skip_serializing)]
+    pub ros_distro: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -114,15 +131,91 @@ impl BagInfo {
         Ok(info)
     }
 
-    /// The metadata.yaml text (version 5).
+    /// The metadata.yaml text at `self.version` (5 or 9): the map under `rosbag2_bagfile_information`.
     pub fn to_yaml(&self) -> String {
-        let doc = Document {
-            rosbag2_bagfile_information: BagInfo {
-                version: WRITTEN_VERSION,
-                ..self.clone()
-            },
-        };
+        let mut doc = serde_yaml::Mapping::new();
+        doc.insert("rosbag2_bagfile_information".into(), self.encode().into());
         serde_yaml::to_string(&doc).expect("metadata serialises")
+    }
+
+    /// The `serialized_metadata` of the MCAP `rosbag2` record: the same map, without the wrapper.
+    pub fn serialized_metadata(&self) -> String {
+        serde_yaml::to_string(&self.encode()).expect("metadata serialises")
+    }
+
+    /// `convert<BagMetadata>::encode` at `self.version`: every key the version has, in rosbag2's order.
+    fn encode(&self) -> serde_yaml::Mapping {
+        use serde_yaml::{Mapping, Value};
+        let v = self.version;
+        let nanos = |key: &str, n: u64| Value::from(Mapping::from_iter([(key.into(), n.into())]));
+        let mut m = Mapping::new();
+        m.insert("version".into(), v.into());
+        m.insert("storage_identifier".into(), self.storage_identifier.clone().into());
+        m.insert("duration".into(), nanos("nanoseconds", self.duration.nanoseconds));
+        m.insert(
+            "starting_time".into(),
+            nanos("nanoseconds_since_epoch", self.starting_time.nanoseconds_since_epoch),
+        );
+        m.insert("message_count".into(), self.message_count.into());
+        let topics = self
+            .topics_with_message_count
+            .iter()
+            .map(|t| {
+                let md = &t.topic_metadata;
+                let mut tm = Mapping::new();
+                tm.insert("name".into(), md.name.clone().into());
+                tm.insert("type".into(), md.type_name.clone().into());
+                tm.insert("serialization_format".into(), md.serialization_format.clone().into());
+                let qos = if v >= 9 {
+                    crate::qos::profiles_v9(&md.offered_qos_profiles)
+                } else {
+                    Value::String(md.offered_qos_profiles.clone())
+                };
+                tm.insert("offered_qos_profiles".into(), qos);
+                if v >= 7 {
+                    tm.insert("type_description_hash".into(), md.type_description_hash.clone().into());
+                }
+                let mut entry = Mapping::new();
+                entry.insert("topic_metadata".into(), tm.into());
+                entry.insert("message_count".into(), t.message_count.into());
+                Value::from(entry)
+            })
+            .collect::<Vec<_>>();
+        m.insert("topics_with_message_count".into(), topics.into());
+        m.insert("compression_format".into(), self.compression_format.clone().into());
+        m.insert("compression_mode".into(), self.compression_mode.clone().into());
+        m.insert(
+            "relative_file_paths".into(),
+            self.relative_file_paths.iter().cloned().map(Value::from).collect::<Vec<_>>().into(),
+        );
+        let files = self
+            .files
+            .iter()
+            .map(|f| {
+                Value::from(Mapping::from_iter([
+                    ("path".into(), f.path.clone().into()),
+                    (
+                        "starting_time".into(),
+                        nanos("nanoseconds_since_epoch", f.starting_time.nanoseconds_since_epoch),
+                    ),
+                    ("duration".into(), nanos("nanoseconds", f.duration.nanoseconds)),
+                    ("message_count".into(), f.message_count.into()),
+                ]))
+            })
+            .collect::<Vec<_>>();
+        m.insert("files".into(), files.into());
+        if v >= 6 {
+            let custom = Mapping::from_iter(
+                self.custom_data
+                    .iter()
+                    .map(|(k, v)| (k.clone().into(), v.clone().into())),
+            );
+            m.insert("custom_data".into(), custom.into());
+        }
+        if v >= 8 {
+            m.insert("ros_distro".into(), self.ros_distro.clone().into());
+        }
+        m
     }
 }
 
@@ -162,7 +255,7 @@ mod tests {
             .offered_qos_profiles
             .contains("keep_last"));
         let written = BagInfo::parse(&info.to_yaml(), "w.yaml").unwrap();
-        assert_eq!(written.version, 5);
+        assert_eq!(written.version, 9);
         assert_eq!(written.topics_with_message_count, info.topics_with_message_count);
         let err = BagInfo::parse("rosbag2_bagfile_information:\n  version: 3\n", "old.yaml").unwrap_err();
         assert!(err.to_string().starts_with("old.yaml"), "{err}");
@@ -172,5 +265,38 @@ mod tests {
                 .to_string()
                 .contains("version 12")
         );
+    }
+
+    #[test]
+    fn serialized_metadata_is_the_bare_map_at_its_version() {
+        let path = format!("{FIXTURES}/cdr_test/metadata.yaml");
+        let mut info = BagInfo::parse(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+        info.version = 5;
+        let v5: serde_yaml::Value = serde_yaml::from_str(&info.serialized_metadata()).unwrap();
+        assert!(v5.get("rosbag2_bagfile_information").is_none());
+        assert_eq!(v5["version"], 5);
+        assert!(v5["files"].is_sequence() && v5.get("custom_data").is_none() && v5.get("ros_distro").is_none());
+        let topic = &v5["topics_with_message_count"][0]["topic_metadata"];
+        assert!(topic["offered_qos_profiles"].as_str().unwrap().contains("history: 3"));
+        assert!(topic.get("type_description_hash").is_none());
+        // metadata.yaml wraps the same map.
+        let wrapped: serde_yaml::Value = serde_yaml::from_str(&info.to_yaml()).unwrap();
+        assert_eq!(wrapped["rosbag2_bagfile_information"], v5);
+
+        info.version = 9;
+        info.ros_distro = "jazzy".into();
+        let v9: serde_yaml::Value = serde_yaml::from_str(&info.serialized_metadata()).unwrap();
+        assert_eq!((v9["version"].as_u64(), v9["ros_distro"].as_str()), (Some(9), Some("jazzy")));
+        assert!(v9["custom_data"].is_mapping());
+        let topic = &v9["topics_with_message_count"][0]["topic_metadata"];
+        assert_eq!(topic["type_description_hash"], "");
+        let qos = &topic["offered_qos_profiles"][0];
+        assert_eq!(
+            (qos["history"].as_str(), qos["reliability"].as_str(), qos["durability"].as_str(), qos["depth"].as_u64()),
+            (Some("unknown"), Some("reliable"), Some("transient_local"), Some(4))
+        );
+        let back = BagInfo::parse(&info.to_yaml(), "v9.yaml").unwrap();
+        assert_eq!(back.version, 9);
+        assert_eq!(back.topics_with_message_count.len(), 2);
     }
 }

@@ -57,6 +57,65 @@ pub fn offered_from_profile(profile: &QosProfile) -> String {
     )
 }
 
+/// The metadata v9 form of rosbag2's QoS text: a YAML list whose policies are rmw's names
+/// (`rmw/src/qos_string_conversions.c`) instead of the numeric enums of v4–v8 (`rmw/types.h`:
+/// history 0 system default, 1 keep last, 2 keep all, 3 unknown; reliability 1 reliable, 2 best effort;
+/// durability 1 transient local, 2 volatile; liveliness 1 automatic, 2 manual by node, 3 manual by topic).
+/// Text that is already in names, or not YAML, passes through as parsed (an empty list when empty).
+pub fn profiles_v9(text: &str) -> Value {
+    let parsed = serde_yaml::from_str::<Value>(text).unwrap_or(Value::Null);
+    let Value::Sequence(profiles) = parsed else {
+        return Value::Sequence(Vec::new());
+    };
+    let name = |policy: &str, v: &Value| -> Value {
+        let Some(n) = v.as_u64() else { return v.clone() };
+        let names: &[&str] = match policy {
+            "history" => &["system_default", "keep_last", "keep_all", "unknown"],
+            "reliability" => &["system_default", "reliable", "best_effort", "unknown", "best_available"],
+            "durability" => &["system_default", "transient_local", "volatile", "unknown", "best_available"],
+            "liveliness" => &[
+                "system_default",
+                "automatic",
+                "manual_by_node",
+                "manual_by_topic",
+                "unknown",
+                "best_available",
+            ],
+            _ => return v.clone(),
+        };
+        Value::String(names.get(n as usize).copied().unwrap_or("unknown").to_owned())
+    };
+    Value::Sequence(
+        profiles
+            .into_iter()
+            .map(|p| match p {
+                Value::Mapping(m) => Value::Mapping(
+                    m.into_iter()
+                        .map(|(k, v)| {
+                            let v = k.as_str().map_or(v.clone(), |key| name(key, &v));
+                            (k, v)
+                        })
+                        .collect(),
+                ),
+                other => other,
+            })
+            .collect(),
+    )
+}
+
+/// The channel `offered_qos_profiles` text for a bag of metadata `version`: as recorded up to v8,
+/// `YAML::Dump` of the v9 list in v9 (what Jazzy's `serialize_rclcpp_qos_vector` writes).
+pub fn channel_text(text: &str, version: u32) -> String {
+    if version >= 9 {
+        serde_yaml::to_string(&profiles_v9(text))
+            .expect("QoS serialises")
+            .trim_end()
+            .to_owned()
+    } else {
+        text.to_owned()
+    }
+}
+
 /// rosbag2's text for the publishers discovery shows: one entry each, history "system default" depth 0
 /// (DDS discovery does not carry history), with their reliability and durability.
 pub fn offered_from_writers(writers: &[OfferedQos]) -> String {

@@ -55,9 +55,18 @@ pub struct BagReader {
 }
 
 impl BagReader {
+    /// Opens a bag folder, or one `.mcap` file of a bag on its own (as `ros2 bag info file.mcap` does:
+    /// its summary, not metadata.yaml, tells what it holds).
     pub fn open(dir: &Path) -> anyhow::Result<Self> {
+        if dir.is_file() && dir.extension().is_some_and(|x| x == "mcap") {
+            return Ok(BagReader {
+                dir: dir.parent().map(Path::to_path_buf).unwrap_or_default(),
+                info: None,
+                files: vec![dir.to_owned()],
+            });
+        }
         if !dir.is_dir() {
-            bail!("{} is not a bag folder", dir.display());
+            bail!("{} is neither a bag folder nor an .mcap file", dir.display());
         }
         let meta_path = dir.join("metadata.yaml");
         let info = match std::fs::read_to_string(&meta_path) {

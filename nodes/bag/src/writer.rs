@@ -1,5 +1,6 @@
 //! Writes rosbag2 bags: MCAP files (split by size when asked) with schemas from the message definitions
-//! and channel QoS metadata, and metadata.yaml (version 5) when finished.
+//! and channel QoS metadata, each file closed with rosbag2's `rosbag2` metadata record, and metadata.yaml
+//! (version 5, or 9 when asked) when finished.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -26,6 +27,10 @@ pub struct WriterOptions {
     pub chunk_size: u64,
     /// Start a new MCAP file once this many payload bytes are in the current one (`ros2 bag record -b`).
     pub max_file_size: Option<u64>,
+    /// metadata.yaml and `serialized_metadata` version: 5 (default, every distro) or 9 (Jazzy+).
+    pub metadata_version: u32,
+    /// `ROS_DISTRO` recorded in the `rosbag2` record (and `ros_distro` in v9); the environment's by default.
+    pub ros_distro: String,
 }
 
 impl Default for WriterOptions {
@@ -34,6 +39,8 @@ impl Default for WriterOptions {
             compression: Compression::None,
             chunk_size: 768 * 1024,
             max_file_size: None,
+            metadata_version: crate::metadata::WRITTEN_VERSION,
+            ros_distro: std::env::var("ROS_DISTRO").unwrap_or_default(),
         }
     }
 }
@@ -51,6 +58,13 @@ pub struct BagWriter {
 impl BagWriter {
     /// Creates bag folder `dir` (must not exist, like `ros2 bag record -o`).
     pub fn create(dir: &Path, options: &WriterOptions) -> anyhow::Result<Self> {
+        if !crate::metadata::WRITABLE_VERSIONS.contains(&options.metadata_version) {
+            bail!(
+                "metadata version {} cannot be written (expected one of {:?})",
+                options.metadata_version,
+                crate::metadata::WRITABLE_VERSIONS
+            );
+        }
         if dir.exists() {
             bail!("bag folder {} already exists", dir.display());
         }
@@ -92,7 +106,7 @@ impl BagWriter {
     }
 
     /// Declares a channel of any type (schema text may be empty for types this crate does not know).
-    pub fn add_channel(&mut self, channel: ChannelInfo) -> anyhow::Result<()> {
+    pub fn add_channel(&mut self, mut channel: ChannelInfo) -> anyhow::Result<()> {
         if let Some((existing, _)) = self.topics.get(&channel.topic) {
             if existing.type_name != channel.type_name {
                 bail!(
@@ -104,6 +118,8 @@ impl BagWriter {
             }
             return Ok(());
         }
+        channel.offered_qos_profiles =
+            crate::qos::channel_text(&channel.offered_qos_profiles, self.options.metadata_version);
         self.topics.insert(channel.topic.clone(), (channel, 0));
         Ok(())
     }
@@ -150,7 +166,10 @@ impl BagWriter {
             .dir
             .join(format!("{}_{}.mcap", self.stem, self.done_files.len() + 1));
         let next = McapFile::create(&path, self.options.compression, self.options.chunk_size)?;
-        let done = std::mem::replace(&mut self.current, next);
+        let mut done = std::mem::replace(&mut self.current, next);
+        let mut files = self.done_files.clone();
+        files.push(done.information());
+        done.write_rosbag2_record(&self.bag_info(files))?;
         self.done_files.push(done.finish()?);
         Ok(())
     }
@@ -159,16 +178,20 @@ impl BagWriter {
     pub fn finish(mut self) -> anyhow::Result<BagInfo> {
         let mut files = self.done_files.clone();
         files.push(self.current.information());
-        let info = bag_info(files, &self.topics);
-        let yaml = info.to_yaml();
-        self.current.write_metadata(
-            "rosbag2",
-            BTreeMap::from([("serialized_metadata".to_owned(), yaml.clone())]),
-        )?;
+        let info = self.bag_info(files);
+        self.current.write_rosbag2_record(&info)?;
         self.current.finish()?;
-        std::fs::write(self.dir.join("metadata.yaml"), yaml)
+        std::fs::write(self.dir.join("metadata.yaml"), info.to_yaml())
             .with_context(|| format!("cannot write {}/metadata.yaml", self.dir.display()))?;
         Ok(info)
+    }
+
+    fn bag_info(&self, files: Vec<FileInformation>) -> BagInfo {
+        BagInfo {
+            version: self.options.metadata_version,
+            ros_distro: self.options.ros_distro.clone(),
+            ..bag_info(files, &self.topics)
+        }
     }
 }
 
@@ -178,6 +201,7 @@ fn topic_metadata(channel: &ChannelInfo) -> TopicMetadata {
         type_name: channel.type_name.clone(),
         serialization_format: "cdr".into(),
         offered_qos_profiles: channel.offered_qos_profiles.clone(),
+        type_description_hash: String::new(),
     }
 }
 
@@ -222,5 +246,6 @@ pub(crate) fn bag_info(
         relative_file_paths: files.iter().map(|f| f.path.clone()).collect(),
         files,
         custom_data: BTreeMap::new(),
+        ros_distro: String::new(),
     }
 }

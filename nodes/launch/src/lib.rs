@@ -1,8 +1,12 @@
-//! ROS 2 YAML launch files run without ROS: the file format (`launch:` with `arg`, `let`, `node`,
-//! `executable`, `include`, `$(var)` / `$(env)` / `$(dirname)` substitutions) resolved into process
-//! specs, and a supervisor that runs them.
+//! ROS 2 YAML launch files run without a ROS install: the format (`file`), its substitutions
+//! (`substitution`, `python_expr` for `$(eval)`), ament package lookup (`ament`), ros2 launch's scoping
+//! rules resolving a file into process specs (`resolve`), and a supervisor that runs them.
 
+pub mod ament;
 pub mod file;
+pub mod python_expr;
+pub mod resolve;
+pub mod substitution;
 pub mod supervise;
 
-pub use file::{resolve, ProcessSpec};
+pub use resolve::{resolve, resolve_all, ProcessSpec, Resolved};

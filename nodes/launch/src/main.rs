@@ -1,5 +1,5 @@
-//! `launch FILE [name:=value …]`: runs a ROS 2 YAML launch file with no ROS install (children are our
-//! executables, found next to this one, or anything on PATH).
+//! `launch FILE [name:=value …]`: runs a ROS 2 YAML launch file with no ROS install (nodes found in
+//! their ament prefix through AMENT_PREFIX_PATH, else next to this executable; commands on PATH).
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -17,7 +17,7 @@ struct Cli {
     /// Seconds processes get to stop after SIGINT before they are killed.
     #[arg(long, default_value_t = 10.0)]
     grace: f64,
-    /// Print the processes the file resolves to, and exit.
+    /// Print the command line of every process the file resolves to (shell-quoted), and exit.
     #[arg(long)]
     print: bool,
 }
@@ -43,13 +43,17 @@ fn main() -> anyhow::Result<()> {
                 .ok_or_else(|| anyhow::anyhow!("launch argument '{a}': expected name:=value"))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let specs = plantstereo_launch::resolve(&cli.file, &args)?;
+    let resolved = plantstereo_launch::resolve_all(&cli.file, &args)?;
     if cli.print {
-        for s in &specs {
-            println!("{}: {} {}", s.name, s.program.display(), s.args.join(" "));
+        for s in &resolved.processes {
+            println!("{}: {}", s.name, s.command_line());
         }
         return Ok(());
     }
+    for message in &resolved.logs {
+        tracing::info!("{message}");
+    }
+    let specs = resolved.processes;
     let outcome =
         tokio::runtime::Runtime::new()?.block_on(run(&specs, Duration::from_secs_f64(cli.grace)))?;
     match outcome {

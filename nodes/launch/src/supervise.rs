@@ -30,6 +30,12 @@ fn start(
     exits: mpsc::UnboundedSender<(usize, Option<i32>)>,
 ) -> anyhow::Result<u32> {
     let mut command = Command::new(&spec.program);
+    for name in &spec.env_remove {
+        command.env_remove(name);
+    }
+    if let Some(dir) = &spec.cwd {
+        command.current_dir(dir);
+    }
     command
         .args(&spec.args)
         .envs(spec.env.iter().cloned())

@@ -1,6 +1,7 @@
 # The main job: a simulated plant scene published live on the real driver topics, through every node,
 # recorded for Rerun. Ends when the simulator has published its frames.
-#   launch launch_configs/demo.yaml [out:=out] [frames:=30]
+#   launch launch_configs/demo.launch.yaml [out:=out] [frames:=30]
+#   ros2 launch plantstereo demo.launch.yaml            (after scripts/install PREFIX; . PREFIX/setup.sh)
 launch:
 - arg: {name: out, default: out}
 - arg: {name: frames, default: "30", description: "Frame sets the simulator publishes"}
@@ -8,11 +9,13 @@ launch:
 - arg: {name: rrd_footer, default: "--save-footer", description: "End demo.rrd with rerun's chunk manifest (held in memory until the end: fine for short runs); empty for long runs"}
 - arg: {name: pace, default: "", description: "Topic to wait for after each frame (e.g. /plantstereo/stereo/disparity): every frame is processed however slow the machine; empty: the rate alone"}
 - include:
-    file: nodes.yaml
+    file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
     arg:
     - {name: out, value: $(var out)}
     - {name: rerun, value: "--save $(var out)/demo.rrd $(var rrd_footer)"}
-- executable:
+- node:
+    pkg: plantstereo
+    exec: sim
     name: sim
-    cmd: sim --scene $(dirname)/demo_scene.yaml live --count $(var frames) --rate $(var rate) --pace=$(var pace)
+    args: --scene $(find-pkg-share plantstereo)/config/demo_scene.yaml live --count $(var frames) --rate $(var rate) --pace=$(var pace)
     on_exit: shutdown

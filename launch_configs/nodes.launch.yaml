@@ -1,5 +1,7 @@
-# The plantstereo node set, shared by robot.yaml, replay.yaml and demo.yaml: registration of the
-# Mech-Mind depth, stereo matching, clouds, online evaluation, and the Rerun stream.
+# The plantstereo node set, included by robot.launch.yaml, replay.launch.yaml and demo.launch.yaml:
+# registration of the Mech-Mind depth, stereo matching, clouds, online evaluation, and the Rerun stream.
+# Paths go through $(find-pkg-share plantstereo): the same text works from an install (scripts/install)
+# and from the checkout (target/ament, laid out by scripts/build), with `launch` and with `ros2 launch`.
 launch:
 - arg: {name: out, default: out, description: "Folder for recordings and PLY clouds"}
 - arg: {name: rerun, default: "--connect", description: "rerun_node sink arguments (--connect URL, --save FILE)"}
@@ -12,7 +14,7 @@ launch:
     exec: register
     name: register
     param:
-    - from: $(dirname)/params/nodes.yaml
+    - from: $(find-pkg-share plantstereo)/config/nodes.yaml
     - {name: calibration_file, value: $(var calibration)}
     - {name: drivers, value: $(var drivers)}
 - node:
@@ -20,14 +22,14 @@ launch:
     exec: stereo
     name: stereo
     param:
-    - from: $(dirname)/params/nodes.yaml
+    - from: $(find-pkg-share plantstereo)/config/nodes.yaml
     - {name: drivers, value: $(var drivers)}
 - node:
     pkg: plantstereo
     exec: cloud
     name: cloud
     param:
-    - from: $(dirname)/params/nodes.yaml
+    - from: $(find-pkg-share plantstereo)/config/nodes.yaml
     - {name: ply_dir, value: $(var out)/clouds}
     - {name: drivers, value: $(var drivers)}
 - node:
@@ -35,7 +37,7 @@ launch:
     exec: eval
     name: eval
     param:
-    - from: $(dirname)/params/nodes.yaml
+    - from: $(find-pkg-share plantstereo)/config/nodes.yaml
     - {name: slop, value: $(var eval_slop)}
     - {name: depth_delay, value: $(var depth_delay)}
 - node:

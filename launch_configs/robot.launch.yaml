@@ -2,7 +2,7 @@
 # starts every plantstereo node on their topics and streams to a Rerun viewer. Defaults follow the current
 # releases (zed-ros2-wrapper 5.1+ with video.publish_left_right:=true, Mech-Eye ROS 2 interface for SDK
 # 2.3.4+); drivers:=zed4,mecheye2.0 selects the legacy topic names. README "On the robot".
-#   launch launch_configs/robot.yaml [drivers:=zed4,mecheye2.0] [calibration:=mech_to_zed.yaml]
+#   launch launch_configs/robot.launch.yaml [drivers:=zed4,mecheye2.0] [calibration:=mech_to_zed.yaml]
 #                                    [rerun:="--connect rerun+http://HOST:9876/proxy"]
 launch:
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use the tf tree"}
@@ -14,7 +14,7 @@ launch:
 - arg: {name: out, default: out}
 - arg: {name: rerun, default: "--connect"}
 - include:
-    file: nodes.yaml
+    file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
     arg:
     - {name: out, value: $(var out)}
     - {name: rerun, value: $(var rerun)}
