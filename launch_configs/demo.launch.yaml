@@ -6,13 +6,14 @@ launch:
 - arg: {name: out, default: out}
 - arg: {name: frames, default: "30", description: "Frame sets the simulator publishes"}
 - arg: {name: rate, default: "2", description: "ZED frames per second"}
-- arg: {name: rrd_footer, default: "--save-footer", description: "End demo.rrd with rerun's chunk manifest (held in memory until the end: fine for short runs); empty for long runs"}
+- arg: {name: rrd_footer, default: "true", description: "End demo.rrd with rerun's chunk manifest (held in memory until the end: fine for short runs); false for long runs"}
 - arg: {name: pace, default: "", description: "Topic to wait for after each frame (e.g. /plantstereo/stereo/disparity): every frame is processed however slow the machine; empty: the rate alone"}
 - include:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
     arg:
     - {name: out, value: $(var out)}
-    - {name: rerun, value: "--save $(var out)/demo.rrd $(var rrd_footer)"}
+    - {name: rerun_save, value: $(var out)/demo.rrd}
+    - {name: rerun_footer, value: $(var rrd_footer)}
 - node:
     pkg: plantstereo
     exec: sim

@@ -4,7 +4,11 @@
 # and from the checkout (target/ament, laid out by scripts/build), with `launch` and with `ros2 launch`.
 launch:
 - arg: {name: out, default: out, description: "Folder for recordings and PLY clouds"}
-- arg: {name: rerun, default: "--connect", description: "rerun_node sink arguments (--connect URL, --save FILE)"}
+- arg: {name: rerun_connect, default: "", description: "Rerun viewer URL to stream to (e.g. rerun+http://HOST:9876/proxy); with no sink set: the local viewer"}
+- arg: {name: rerun_save, default: "", description: ".rrd file to record to; empty: none"}
+- arg: {name: rerun_footer, default: "false", description: "End the .rrd with rerun's chunk manifest (held in memory until the end: short runs only)"}
+- arg: {name: rerun_serve, default: "false", description: "Serve the stream over gRPC for viewers on the network (port 9876)"}
+- arg: {name: rerun_bind, default: "127.0.0.1", description: "Address rerun_serve listens on (0.0.0.0: every interface)"}
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use /tf_static"}
 - arg: {name: eval_slop, default: "0.03", description: "Seconds between a stereo and a registered stamp that eval still pairs"}
 - arg: {name: depth_delay, default: "0.0", description: "Seconds the depth camera's stamps lag its exposure (eval subtracts it before pairing)"}
@@ -44,6 +48,10 @@ launch:
     pkg: plantstereo
     exec: rerun_node
     name: rerun_node
-    args: $(var rerun)
     param:
     - {name: drivers, value: $(var drivers)}
+    - {name: connect, value: $(var rerun_connect)}
+    - {name: save, value: $(var rerun_save)}
+    - {name: save_footer, value: $(var rerun_footer)}
+    - {name: serve, value: $(var rerun_serve)}
+    - {name: bind, value: $(var rerun_bind)}

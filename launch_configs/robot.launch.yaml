@@ -3,7 +3,7 @@
 # releases (zed-ros2-wrapper 5.1+ with video.publish_left_right:=true, Mech-Eye ROS 2 interface for SDK
 # 2.3.4+); drivers:=zed4,mecheye2.0 selects the legacy topic names. README "On the robot".
 #   launch launch_configs/robot.launch.yaml [drivers:=zed4,mecheye2.0] [calibration:=mech_to_zed.yaml]
-#                                    [rerun:="--connect rerun+http://HOST:9876/proxy"]
+#                                    [rerun_connect:=rerun+http://HOST:9876/proxy | rerun_serve:=true rerun_bind:=0.0.0.0]
 launch:
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use the tf tree"}
 - arg: {name: drivers, default: "zed5,mecheye2.3", description: "zed5 | zed4, mecheye2.3 | mecheye2.0"}
@@ -12,12 +12,18 @@ launch:
 - arg: {name: depth_delay, default: "0.5"}
 - arg: {name: eval_slop, default: "1.0"}
 - arg: {name: out, default: out}
-- arg: {name: rerun, default: "--connect"}
+- arg: {name: rerun_connect, default: "", description: "Rerun viewer URL; nothing set: the local viewer"}
+- arg: {name: rerun_save, default: "", description: ".rrd file to record to"}
+- arg: {name: rerun_serve, default: "false", description: "Serve the stream for viewers on the network"}
+- arg: {name: rerun_bind, default: "127.0.0.1", description: "Address rerun_serve listens on"}
 - include:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
     arg:
     - {name: out, value: $(var out)}
-    - {name: rerun, value: $(var rerun)}
+    - {name: rerun_connect, value: $(var rerun_connect)}
+    - {name: rerun_save, value: $(var rerun_save)}
+    - {name: rerun_serve, value: $(var rerun_serve)}
+    - {name: rerun_bind, value: $(var rerun_bind)}
     - {name: calibration, value: $(var calibration)}
     - {name: drivers, value: $(var drivers)}
     - {name: depth_delay, value: $(var depth_delay)}

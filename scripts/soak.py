@@ -113,7 +113,7 @@ def main():
     launcher = subprocess.Popen(
         [os.path.join(ROOT, "target/release/launch"), os.path.join(ROOT, "launch_configs/demo.launch.yaml"),
          f"out:={args.out}", f"frames:={frames}", f"rate:={args.rate}",
-         "rrd_footer:="],  # hours-long recordings: no manifest held in memory
+         "rrd_footer:=false"],  # hours-long recordings: no manifest held in memory
         stdout=log, stderr=subprocess.STDOUT, env=env, cwd=args.out)
     series, cpu_first, cpu_last = {}, {}, {}
     start = time.time()

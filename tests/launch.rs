@@ -20,7 +20,7 @@ fn respawn_and_a_failing_required_process() {
     let file = launch_file(
         &dir,
         &format!(
-            "launch:\n- executable: {{cmd: sh -c 'echo start >> {c}; exit 3', name: flaky, respawn: true, respawn_delay: 0.2}}\n- executable: {{cmd: sh -c 'sleep 1.5; exit 4', name: critical, on_exit: shutdown}}\n",
+            "launch:\n- executable: {{cmd: sh -c 'echo start >> {c}; exit 3', name: flaky, respawn: 'true', respawn_delay: 0.2}}\n- executable: {{cmd: sh -c 'sleep 1.5; exit 4', name: critical, on_exit: shutdown}}\n",
             c = counter.display()
         ),
     );
@@ -115,7 +115,7 @@ fn a_killed_node_is_reported_and_respawned() {
     let dir = scratch_dir("launch-respawn");
     let file = launch_file(
         &dir,
-        "launch:\n- node: {pkg: plantstereo, exec: register, name: register, respawn: true, respawn_delay: 0.5}\n",
+        "launch:\n- node: {pkg: plantstereo, exec: register, name: register, respawn: 'true', respawn_delay: 0.5}\n",
     );
     let launcher = loopback(bin("launch"), 89)
         .arg(&file)

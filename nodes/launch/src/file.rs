@@ -35,6 +35,7 @@ pub struct Entry {
     #[serde(rename = "unset_env", alias = "unset-env")]
     pub unset_env: Option<UnsetEnvDecl>,
     pub log: Option<LogDecl>,
+    pub timer: Option<TimerDecl>,
 }
 
 /// The action of an entry.
@@ -52,6 +53,7 @@ pub enum Action {
     SetEnv(SetEnvDecl),
     UnsetEnv(UnsetEnvDecl),
     Log(LogDecl),
+    Timer(TimerDecl),
 }
 
 impl Entry {
@@ -70,6 +72,7 @@ impl Entry {
             self.set_env.map(Action::SetEnv),
             self.unset_env.map(Action::UnsetEnv),
             self.log.map(Action::Log),
+            self.timer.map(Action::Timer),
         ]
         .into_iter()
         .flatten()
@@ -113,6 +116,7 @@ impl Action {
             Action::SetEnv(d) => of!(d),
             Action::UnsetEnv(d) => of!(d),
             Action::Log(d) => of!(d),
+            Action::Timer(d) => of!(d),
         }
     }
 
@@ -131,6 +135,7 @@ impl Action {
             Action::SetEnv(_) => "set_env",
             Action::UnsetEnv(_) => "unset_env",
             Action::Log(_) => "log",
+            Action::Timer(_) => "timer",
         }
     }
 }
@@ -183,6 +188,9 @@ pub struct ParamDecl {
     pub from: Option<String>,
     pub param: Option<Vec<ParamDecl>>,
     pub allow_substs: Option<Value>,
+    /// `str`, `int`, `float`, `bool` (or their list forms): how a substituted value is typed.
+    #[serde(rename = "type")]
+    pub type_: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -375,6 +383,17 @@ pub struct UnsetEnvDecl {
 #[serde(deny_unknown_fields)]
 pub struct LogDecl {
     pub message: String,
+    #[serde(rename = "if")]
+    pub if_: Option<Value>,
+    pub unless: Option<Value>,
+}
+
+/// `timer`: its actions after `period` seconds (`TimerAction`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimerDecl {
+    pub period: Value,
+    pub children: Vec<Entry>,
     #[serde(rename = "if")]
     pub if_: Option<Value>,
     pub unless: Option<Value>,

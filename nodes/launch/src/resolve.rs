@@ -25,6 +25,8 @@ pub struct ProcessSpec {
     /// Removed from its environment (`unset_env`).
     pub env_remove: Vec<String>,
     pub cwd: Option<PathBuf>,
+    /// Seconds after the launch starts (`timer` periods, summed when nested).
+    pub delay: f64,
     /// Restart it when it exits, after `respawn_delay` seconds.
     pub respawn: bool,
     pub respawn_delay: f64,
@@ -36,6 +38,9 @@ impl ProcessSpec {
     /// The command line as a shell would run it: `cd DIR &&`, `env -u NAME`, `NAME=value`, program, args.
     pub fn command_line(&self) -> String {
         let mut words = Vec::new();
+        if self.delay > 0.0 {
+            words.extend(["sleep".to_owned(), self.delay.to_string(), "&&".to_owned()]);
+        }
         if let Some(cwd) = &self.cwd {
             words.extend(["cd".to_owned(), quote(&cwd.display().to_string()), "&&".to_owned()]);
         }
@@ -138,6 +143,8 @@ struct Frame {
     global_remaps: Vec<(String, String)>,
     /// `set_env` (Some) and `unset_env` (None) over the launch's own environment.
     env: BTreeMap<String, Option<String>>,
+    /// Seconds of enclosing `timer`s.
+    delay: f64,
 }
 
 /// One launch: the processes found so far and what is shared by every file of it.
@@ -178,6 +185,9 @@ impl Scope for Here<'_> {
     }
     fn current_file(&self) -> PathBuf {
         self.file.to_owned()
+    }
+    fn env_overrides(&self) -> Vec<(String, Option<String>)> {
+        self.frame.env.iter().map(|(k, v)| (k.clone(), v.clone())).collect()
     }
     fn anon(&mut self, name: &str) -> String {
         let next = self.launch.anon.len();
@@ -488,17 +498,41 @@ fn run_action(
             let name = text(launch, frame, path, &e.name)?;
             frame.env.insert(name, None);
         }
+        Action::Timer(t) => {
+            let period = match &t.period {
+                Value::Number(n) => n.as_f64().unwrap_or(f64::NAN),
+                other => {
+                    let p = value_text(launch, frame, path, other)?;
+                    p.parse().map_err(|_| anyhow::anyhow!("timer: period '{p}' is not a number"))?
+                }
+            };
+            anyhow::ensure!(
+                period.is_finite() && period >= 0.0,
+                "timer: period must be seconds ≥ 0"
+            );
+            // TimerAction runs its children in the scope it fires in: only the start moves.
+            frame.delay += period;
+            let result = run_entries(launch, frame, path, t.children, &format!("{}timer", here_suffix(here)));
+            frame.delay -= period;
+            result?;
+        }
         Action::Log(l) => {
             let message = text(launch, frame, path, &l.message)?;
             launch.logs.push(message);
         }
         Action::Node(n) => {
             let spec = node(launch, frame, path, &n)?;
-            launch.out.push(spec);
+            launch.out.push(ProcessSpec {
+                delay: frame.delay,
+                ..spec
+            });
         }
         Action::Executable(e) => {
             let spec = executable(launch, frame, path, &e)?;
-            launch.out.push(spec);
+            launch.out.push(ProcessSpec {
+                delay: frame.delay,
+                ..spec
+            });
         }
     }
     Ok(())
@@ -586,7 +620,58 @@ fn env_of(
     Ok((set, remove))
 }
 
-fn words(launch: &mut Launch, frame: &Frame, path: &Path, s: &Option<String>) -> anyhow::Result<Vec<String>> {
+/// A command line as `ExecuteProcess._parse_cmdline` splits it: the literal text shell-split into words,
+/// each substitution's result kept whole inside the word it stands in (`--save $(var file)` is two
+/// words whatever the file name; `$(var two_words)` stays one).
+fn cmdline_words(launch: &mut Launch, frame: &Frame, path: &Path, s: &Option<String>) -> anyhow::Result<Vec<String>> {
+    let Some(s) = s else { return Ok(Vec::new()) };
+    let mut words: Vec<Vec<String>> = Vec::new();
+    let mut word: Vec<String> = Vec::new();
+    let end_word = |word: &mut Vec<String>, words: &mut Vec<Vec<String>>| {
+        if !word.is_empty() {
+            words.push(std::mem::take(word));
+        }
+    };
+    for part in substitution::parse(s)? {
+        match part {
+            substitution::Part::Text(t) => {
+                let tokens = split_command(&t)?;
+                if tokens.is_empty() {
+                    end_word(&mut word, &mut words);
+                    continue;
+                }
+                if t.starts_with(char::is_whitespace) {
+                    end_word(&mut word, &mut words);
+                }
+                for (i, token) in tokens.into_iter().enumerate() {
+                    if i > 0 {
+                        end_word(&mut word, &mut words);
+                    }
+                    word.push(token);
+                }
+                if t.ends_with(char::is_whitespace) {
+                    end_word(&mut word, &mut words);
+                }
+            }
+            sub => {
+                let value = substitution::evaluate(
+                    &[sub],
+                    &mut Here {
+                        launch: &mut *launch,
+                        frame,
+                        file: path,
+                    },
+                )?;
+                word.push(value);
+            }
+        }
+    }
+    end_word(&mut word, &mut words);
+    Ok(words.into_iter().map(|w| w.concat()).collect())
+}
+
+/// Text substituted first, then shell-split (`launch-prefix`).
+fn split_after(launch: &mut Launch, frame: &Frame, path: &Path, s: &Option<String>) -> anyhow::Result<Vec<String>> {
     match s {
         Some(s) => split_command(&text(launch, frame, path, s)?),
         None => Ok(Vec::new()),
@@ -606,7 +691,14 @@ fn params(
         match (&p.name, &p.value, &p.from, &p.param) {
             (Some(name), Some(value), None, None) => {
                 let name = format!("{prefix}{}", text(launch, frame, path, name)?);
-                let value = param_text(launch, frame, path, value)?;
+                let mut value = param_text(launch, frame, path, value)?;
+                match p.type_.as_deref() {
+                    // `-p` values are YAML: a string is single-quoted so that it stays one.
+                    Some("str") => value = format!("'{}'", value.replace('\'', "''")),
+                    None | Some("int" | "float" | "bool" | "list_of_str" | "list_of_int"
+                        | "list_of_float" | "list_of_bool") => {}
+                    Some(other) => anyhow::bail!("param {name}: type '{other}' is not a parameter type"),
+                }
                 out.extend(["-p".into(), format!("{name}:={value}")]);
             }
             (Some(name), None, None, Some(children)) => {
@@ -647,8 +739,8 @@ fn node(launch: &mut Launch, frame: &Frame, path: &Path, n: &NodeDecl) -> anyhow
         (None, None) => None,
         (base, ns) => Some(prefix_namespace(base, ns.unwrap_or(""))),
     };
-    let mut args = words(launch, frame, path, &n.args)?;
-    let ros_args = words(launch, frame, path, &n.ros_args)?;
+    let mut args = cmdline_words(launch, frame, path, &n.args)?;
+    let ros_args = cmdline_words(launch, frame, path, &n.ros_args)?;
     if !ros_args.is_empty() {
         args.push("--ros-args".into());
         args.extend(ros_args);
@@ -691,6 +783,7 @@ fn node(launch: &mut Launch, frame: &Frame, path: &Path, n: &NodeDecl) -> anyhow
         env,
         env_remove,
         cwd: n.cwd.as_ref().map(|c| text(launch, frame, path, c).map(PathBuf::from)).transpose()?,
+        delay: 0.0,
         respawn,
         respawn_delay,
         required,
@@ -706,7 +799,7 @@ fn prefixed(
     program: PathBuf,
     args: Vec<String>,
 ) -> anyhow::Result<(PathBuf, Vec<String>)> {
-    let mut prefix = words(launch, frame, path, prefix)?;
+    let mut prefix = split_after(launch, frame, path, prefix)?;
     if prefix.is_empty() {
         return Ok((program, args));
     }
@@ -716,27 +809,22 @@ fn prefixed(
     Ok((first, prefix))
 }
 
-/// `ExecuteProcess`: `cmd` split into words (through `sh -c` with `shell: true`), `args` appended.
+/// `ExecuteProcess`: `cmd` split into words as launch splits it (joined for `sh -c` with `shell:
+/// true`), `args` appended.
 fn executable(launch: &mut Launch, frame: &Frame, path: &Path, e: &ExecutableDecl) -> anyhow::Result<ProcessSpec> {
-    let cmd = text(launch, frame, path, &e.cmd)?;
-    let extra = words(launch, frame, path, &e.args)?;
+    let mut words = cmdline_words(launch, frame, path, &Some(e.cmd.clone()))?;
+    words.extend(cmdline_words(launch, frame, path, &e.args)?);
     let shell = match &e.shell {
         Some(v) => bool_attr(launch, frame, path, v, "shell")?,
         None => false,
     };
+    let cmd = words.join(" ");
     let (program, args) = if shell {
-        let mut line = cmd.clone();
-        for a in &extra {
-            line.push(' ');
-            line.push_str(a);
-        }
-        (PathBuf::from("/bin/sh"), vec!["-c".to_owned(), line])
+        (PathBuf::from("/bin/sh"), vec!["-c".to_owned(), cmd.clone()])
     } else {
-        let mut words = split_command(&cmd)?.into_iter();
+        let mut words = words.into_iter();
         let program = words.next().context("executable: cmd is empty")?;
-        let mut args: Vec<String> = words.collect();
-        args.extend(extra);
-        (find_program(&program), args)
+        (find_program(&program), words.collect())
     };
     let name = match &e.name {
         Some(n) => text(launch, frame, path, n)?,
@@ -755,6 +843,7 @@ fn executable(launch: &mut Launch, frame: &Frame, path: &Path, e: &ExecutableDec
         env,
         env_remove,
         cwd: e.cwd.as_ref().map(|c| text(launch, frame, path, c).map(PathBuf::from)).transpose()?,
+        delay: 0.0,
         respawn,
         respawn_delay,
         required,

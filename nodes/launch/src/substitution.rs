@@ -20,6 +20,10 @@ pub trait Scope {
     fn current_file(&self) -> PathBuf;
     /// The same anonymous name for the same `name` throughout one launch.
     fn anon(&mut self, name: &str) -> String;
+    /// `set_env` (Some) / `unset_env` (None) so far, for commands `$(command)` runs.
+    fn env_overrides(&self) -> Vec<(String, Option<String>)> {
+        Vec::new()
+    }
 }
 
 /// Parses `$(…)` substitutions in `text`. Outside substitutions `\$` and `\\` are escapes; inside, a
@@ -256,6 +260,24 @@ fn apply(name: &str, args: &[String], scope: &mut dyn Scope) -> anyhow::Result<S
             let same = loosely_equal(&args[0], &args[1]);
             text_bool(same == (name == "equals"))
         }
+        "if" => {
+            // IfElseSubstitution: the condition as IfCondition reads it, the else part optional.
+            arity(2, 3)?;
+            if parse_bool(args[0].trim(), "$(if)")? {
+                args[1].clone()
+            } else {
+                args.get(2).cloned().unwrap_or_default()
+            }
+        }
+        "file-content" => {
+            arity(1, 1)?;
+            std::fs::read_to_string(&args[0])
+                .map_err(|e| anyhow::anyhow!("$(file-content {}): {e}", args[0]))?
+        }
+        "command" => {
+            arity(1, 2)?;
+            run_command(&args[0], args.get(1).map_or("fail", String::as_str), scope)?
+        }
         "find-pkg-prefix" => {
             arity(1, 1)?;
             scope.package_prefix(&args[0])?.display().to_string()
@@ -293,10 +315,53 @@ fn apply(name: &str, args: &[String], scope: &mut dyn Scope) -> anyhow::Result<S
             exec.display().to_string()
         }
         other => anyhow::bail!(
-            "unknown substitution $({other}) (known: var, env, dirname, filename, anon, eval, not, \
-             and, or, equals, not-equals, find-pkg-share, find-pkg-prefix, find-exec, exec-in-pkg)"
+            "unknown substitution $({other}) (known: var, env, dirname, filename, anon, eval, if, not, \
+             and, or, equals, not-equals, find-pkg-share, find-pkg-prefix, find-exec, exec-in-pkg, \
+             file-content, command)"
         ),
     })
+}
+
+/// `Command`: the line split as a POSIX shell would (no shell runs), its standard output; a failed
+/// command, or output on stderr with `on_stderr` `fail` (the default), is an error; `capture` appends
+/// stderr, `warn` and `ignore` drop it.
+fn run_command(line: &str, on_stderr: &str, scope: &dyn Scope) -> anyhow::Result<String> {
+    anyhow::ensure!(
+        ["fail", "warn", "ignore", "capture"].contains(&on_stderr),
+        "$(command {line} {on_stderr}): on_stderr must be fail, warn, ignore or capture"
+    );
+    let words = crate::resolve::split_command(line)?;
+    let (program, args) = words
+        .split_first()
+        .ok_or_else(|| anyhow::anyhow!("$(command): the command is empty"))?;
+    let mut command = std::process::Command::new(program);
+    command.args(args).stdin(std::process::Stdio::null());
+    for (k, v) in scope.env_overrides() {
+        match v {
+            Some(v) => command.env(k, v),
+            None => command.env_remove(k),
+        };
+    }
+    let out = command
+        .output()
+        .map_err(|e| anyhow::anyhow!("$(command {line}): cannot run {program}: {e}"))?;
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    anyhow::ensure!(
+        out.status.success(),
+        "$(command {line}): {program} failed ({}){}",
+        out.status,
+        if stderr.is_empty() { String::new() } else { format!(": {}", stderr.trim_end()) }
+    );
+    let mut text = String::from_utf8_lossy(&out.stdout).into_owned();
+    if !stderr.is_empty() {
+        match on_stderr {
+            "fail" => anyhow::bail!("$(command {line}): {program} wrote to stderr: {}", stderr.trim_end()),
+            "warn" => tracing::warn!("$(command {line}): {}", stderr.trim_end()),
+            "capture" => text.push_str(&stderr),
+            _ => {}
+        }
+    }
+    Ok(text)
 }
 
 /// `EqualsSubstitution`: booleans and numbers compare by value (`True` = `true`, `1.0` = `1`), other
@@ -387,6 +452,10 @@ mod tests {
             ("$(filename)", "/ws/launch/top.launch.yaml"),
             ("cost \\$(var robot)", "cost $(var robot)"),
             ("$(anon talker) $(anon listener)", "talker_1 listener_2"),
+            ("$(if $(var use_sim) sim real)", "sim"),
+            ("$(if $(not $(var use_sim)) 'gdb -ex run --args')", ""),
+            ("$(command 'echo a  b')", "a b\n"),
+            ("$(command 'sh -c \"echo out; echo err >&2\"' capture)", "out\nerr\n"),
         ] {
             assert_eq!(substitute(text, &mut s).unwrap(), expected, "{text}");
         }
@@ -405,6 +474,10 @@ mod tests {
             ("$(and true)", "$(and) takes 2 arguments, got 1"),
             ("$(eval 1 +)", "$(eval 1 +)"),
             ("$(var 'open)", "unterminated ' quote"),
+            ("$(command 'sh -c \"echo err >&2\"')", "wrote to stderr: err"),
+            ("$(command false)", "false failed"),
+            ("$(file-content /nonexistent/file)", "$(file-content /nonexistent/file)"),
+            ("$(if maybe a b)", "$(if): expected true, false, 1 or 0"),
         ] {
             let err = substitute(text, &mut s).unwrap_err().to_string();
             assert!(err.contains(message), "{text}: {err}");

@@ -103,18 +103,37 @@ pub async fn run(specs: &[ProcessSpec], grace: Duration) -> anyhow::Result<Outco
         std::env::var_os("NO_COLOR").is_none() && std::io::IsTerminal::is_terminal(&std::io::stdout());
     let (tx, mut exits) = mpsc::unbounded_channel();
     let mut pids: Vec<Option<u32>> = Vec::with_capacity(specs.len());
+    // `timer` children start `delay` seconds after the launch, in that order.
+    let launched = tokio::time::Instant::now();
+    let mut pending: Vec<usize> = Vec::new();
     for (i, spec) in specs.iter().enumerate() {
-        pids.push(Some(start(spec, i, colour, tx.clone())?));
+        if spec.delay > 0.0 {
+            pids.push(None);
+            pending.push(i);
+        } else {
+            pids.push(Some(start(spec, i, colour, tx.clone())?));
+        }
     }
+    pending.sort_by(|a, b| specs[*a].delay.total_cmp(&specs[*b].delay));
     let mut interrupt = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
     let mut terminate = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let mut outcome = Outcome::Finished;
     let mut stopping = false;
     let mut deadline = None;
     loop {
-        if pids.iter().all(Option::is_none) {
+        if pids.iter().all(Option::is_none) && (pending.is_empty() || stopping) {
             break;
         }
+        let next_start = pending
+            .first()
+            .filter(|_| !stopping)
+            .map(|&i| launched + Duration::from_secs_f64(specs[i].delay));
+        let start_next = async {
+            match next_start {
+                Some(at) => tokio::time::sleep_until(at).await,
+                None => std::future::pending().await,
+            }
+        };
         let kill_at = async {
             match deadline {
                 Some(at) => tokio::time::sleep_until(at).await,
@@ -132,6 +151,10 @@ pub async fn run(specs: &[ProcessSpec], grace: Duration) -> anyhow::Result<Outco
                     }
                 }
                 deadline = None;
+            }
+            _ = start_next => {
+                let i = pending.remove(0);
+                pids[i] = Some(start(&specs[i], i, colour, tx.clone())?);
             }
             Some((i, code)) = exits.recv() => {
                 pids[i] = None;

@@ -29,8 +29,8 @@ pub struct Cli {
     #[arg(long)]
     serve: bool,
     /// Address --serve listens on: loopback unless set (e.g. 0.0.0.0 for every interface).
-    #[arg(long, default_value = "127.0.0.1")]
-    bind: String,
+    #[arg(long)]
+    bind: Option<String>,
     #[arg(long, default_value_t = 9876)]
     port: u16,
     /// --serve: megabytes of history kept for viewers that connect late (the oldest goes first).

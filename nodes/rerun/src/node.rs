@@ -17,25 +17,36 @@ use plantstereo_runtime::{inputs, qos, Drivers, RosNode, TfBuffer, TfListener, T
 
 use crate::Cli;
 
-/// Node parameters (`-p name:=value`, `--params-file`); the sinks are flags (see `Cli`).
+/// Node parameters (`-p name:=value`, `--params-file`). The sinks are flags (see `Cli`) or these
+/// parameters — what a launch file can pass one value at a time (`connect`, `save`: empty is off);
+/// a flag given on the command line wins.
 #[derive(Debug, Default, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct Params {
     /// Which driver releases' topics to show (`drivers.zed`, `drivers.depth`).
     drivers: Drivers,
+    connect: String,
+    save: String,
+    save_footer: bool,
+    serve: bool,
+    bind: String,
+}
+
+/// The text of a parameter, `None` when empty.
+fn set(text: &str) -> Option<&str> {
+    Some(text).filter(|t| !t.is_empty())
 }
 
 pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result<()> {
     let mut node = RosNode::new("rerun_node", &ros)?;
     let params: Params = node.params.deserialize()?;
     let (zed, depth) = (params.drivers.zed.topics(), params.drivers.depth);
+    let bind = cli.bind.as_deref().or(set(&params.bind)).unwrap_or("127.0.0.1");
     let rec = recording(&Sinks {
-        save: cli.save.as_deref(),
-        save_footer: cli.save_footer,
-        serve: cli
-            .serve
-            .then_some((cli.bind.as_str(), cli.port, cli.serve_history_mb * 1_000_000)),
-        connect: cli.connect.as_deref(),
+        save: cli.save.as_deref().or(set(&params.save).map(std::path::Path::new)),
+        save_footer: cli.save_footer || params.save_footer,
+        serve: (cli.serve || params.serve).then_some((bind, cli.port, cli.serve_history_mb * 1_000_000)),
+        connect: cli.connect.as_deref().or(set(&params.connect)),
     })?;
     let options = SceneOptions {
         point_budget: cli.point_budget,
