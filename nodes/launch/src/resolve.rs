@@ -264,6 +264,17 @@ fn include_file(
         "{}: includes nest more than 32 deep (a cycle?)",
         path.display()
     );
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("py") => anyhow::bail!(
+            "{}: Python launch files are not run here (YAML launch files only)",
+            path.display()
+        ),
+        Some("xml" | "launch") => anyhow::bail!(
+            "{}: XML launch files are not run here (YAML launch files only)",
+            path.display()
+        ),
+        _ => {}
+    }
     let parsed = file::read(path)?;
     let path = std::path::absolute(path).unwrap_or_else(|_| path.to_owned());
     for (i, entry) in parsed.launch.iter().enumerate() {
