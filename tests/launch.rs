@@ -54,7 +54,7 @@ fn sigint_reaches_every_child_and_output_is_prefixed() {
     let dir = scratch_dir("launch-sigint");
     let file = launch_file(
         &dir,
-        "launch:\n- arg: {name: word, default: hello}\n- executable: {cmd: sh -c 'trap \"echo got-int; exit 0\" INT; echo $(var word); while true; do sleep 0.1; done', name: first}\n- executable: {cmd: sh -c 'trap \"echo second-int; exit 0\" INT; echo second-ready; while true; do sleep 0.1; done', name: second}\n",
+        "launch:\n- arg: {name: word, default: hello}\n- executable: {cmd: sh -c 'trap \"echo got-int; exit 0\" INT; echo $0; while true; do sleep 0.1; done' $(var word), name: first}\n- executable: {cmd: sh -c 'trap \"echo second-int; exit 0\" INT; echo second-ready; while true; do sleep 0.1; done', name: second}\n",
     );
     let mut child = Command::new(bin("launch"))
         .arg(&file)
