@@ -47,14 +47,24 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     // A copy, not links into the checkout.
     let launch = prefix.join("lib/plantstereo/launch");
-    assert!(!std::fs::symlink_metadata(&launch).unwrap().file_type().is_symlink());
+    assert!(!std::fs::symlink_metadata(&launch)
+        .unwrap()
+        .file_type()
+        .is_symlink());
 
     let check = Command::new(python())
         .args(["-c", AMENT_CHECK])
-        .env("AMENT_PREFIX_PATH", format!("{}:/opt/ros/absent", prefix.display()))
+        .env(
+            "AMENT_PREFIX_PATH",
+            format!("{}:/opt/ros/absent", prefix.display()),
+        )
         .output()
         .unwrap();
-    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
     let found: serde_json::Value = serde_json::from_slice(&check.stdout).unwrap();
     let p = prefix.display().to_string();
     assert_eq!(found["prefix"], p);
@@ -63,16 +73,41 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
     assert_eq!(found["listed"], p);
     assert_eq!(
         found["executables"],
-        serde_json::json!(["bag", "cloud", "eval", "launch", "register", "rerun_node", "sim", "stereo", "topic"])
+        serde_json::json!([
+            "bag",
+            "cloud",
+            "eval",
+            "launch",
+            "register",
+            "rerun_node",
+            "sim",
+            "stereo",
+            "topic"
+        ])
     );
-    assert_eq!((found["format"].as_str(), found["name"].as_str()), (Some("3"), Some("plantstereo")));
+    assert_eq!(
+        (found["format"].as_str(), found["name"].as_str()),
+        (Some("3"), Some("plantstereo"))
+    );
     assert_eq!(found["version"], env!("CARGO_PKG_VERSION"));
-    assert!(found["exec_depend"].as_array().unwrap().iter().any(|d| d == "stereo_msgs"));
+    assert!(found["exec_depend"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|d| d == "stereo_msgs"));
     assert_eq!(
         found["launch"],
-        serde_json::json!(["demo.launch.yaml", "nodes.launch.yaml", "replay.launch.yaml", "robot.launch.yaml"])
+        serde_json::json!([
+            "demo.launch.yaml",
+            "nodes.launch.yaml",
+            "replay.launch.yaml",
+            "robot.launch.yaml"
+        ])
     );
-    assert_eq!(found["config"], serde_json::json!(["demo_scene.yaml", "nodes.yaml"]));
+    assert_eq!(
+        found["config"],
+        serde_json::json!(["demo_scene.yaml", "nodes.yaml"])
+    );
 
     // The setup file puts the prefix on AMENT_PREFIX_PATH and bin/ on PATH, once however often sourced.
     let env = Command::new("sh")
@@ -83,7 +118,10 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
         .env("AMENT_PREFIX_PATH", "/opt/ros/jazzy")
         .output()
         .unwrap();
-    let lines: Vec<String> = String::from_utf8_lossy(&env.stdout).lines().map(str::to_owned).collect();
+    let lines: Vec<String> = String::from_utf8_lossy(&env.stdout)
+        .lines()
+        .map(str::to_owned)
+        .collect();
     assert_eq!(lines, [format!("{p}:/opt/ros/jazzy"), format!("{p}/bin/launch")]);
 
     // The installed launch files find the install by themselves: every program and config path in it,
@@ -102,13 +140,24 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
         assert_eq!(lines.len(), 6, "{text}");
         for node in ["register", "stereo", "cloud", "eval", "rerun_node", "sim"] {
             assert!(
-                lines.iter().any(|l| l.starts_with(&format!("{node}: {p}/lib/plantstereo/{node} "))),
+                lines
+                    .iter()
+                    .any(|l| l.starts_with(&format!("{node}: {p}/lib/plantstereo/{node} "))),
                 "{node}: {text}"
             );
         }
-        assert!(text.contains(&format!("--params-file {p}/share/plantstereo/config/nodes.yaml")), "{text}");
-        assert!(text.contains(&format!("--scene {p}/share/plantstereo/config/demo_scene.yaml")), "{text}");
-        assert!(!text.contains(&workspace().display().to_string()), "the checkout leaked in: {text}");
+        assert!(
+            text.contains(&format!("--params-file {p}/share/plantstereo/config/nodes.yaml")),
+            "{text}"
+        );
+        assert!(
+            text.contains(&format!("--scene {p}/share/plantstereo/config/demo_scene.yaml")),
+            "{text}"
+        );
+        assert!(
+            !text.contains(&workspace().display().to_string()),
+            "the checkout leaked in: {text}"
+        );
     }
 
     // And it runs the demo: a few paced frames through every node into a recording with clouds.
@@ -128,12 +177,21 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
         .arg(out_dir.join("demo.rrd"))
         .output()
         .unwrap();
-    assert!(inspect.status.success(), "{}", String::from_utf8_lossy(&inspect.stderr));
+    assert!(
+        inspect.status.success(),
+        "{}",
+        String::from_utf8_lossy(&inspect.stderr)
+    );
     let entities: serde_json::Value = serde_json::from_slice(&inspect.stdout).unwrap();
     let rows = |entity: &str| entities[entity]["rows"].as_u64().unwrap_or(0);
     assert!(rows("/disparity/stereo") >= 4, "{entities}\n{stderr}");
     assert!(rows("/disparity/registered") >= 1, "{entities}\n{stderr}");
-    let clouds = entities["/world/cloud/rgb"]["points"].as_array().map_or(0, Vec::len);
-    assert!(clouds >= 1, "no cloud in the installed demo's recording: {entities}\n{stderr}");
+    let clouds = entities["/world/cloud/rgb"]["points"]
+        .as_array()
+        .map_or(0, Vec::len);
+    assert!(
+        clouds >= 1,
+        "no cloud in the installed demo's recording: {entities}\n{stderr}"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -199,6 +199,17 @@ fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
         "{}",
         String::from_utf8_lossy(&check.stderr)
     );
+    // And rosbag2's own reading rules: the repaired file carries the `rosbag2` record.
+    let rosbag2 = Command::new(python())
+        .arg(workspace().join("tests/python/rosbag2_decode.py"))
+        .arg(&cut)
+        .output()
+        .unwrap();
+    assert!(
+        rosbag2.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rosbag2.stderr)
+    );
     for dir in [source, cut] {
         std::fs::remove_dir_all(dir).unwrap();
     }
@@ -394,7 +405,10 @@ fn recorded_bags_open_in_rosbag2s_own_reading_paths() {
         assert_eq!(report["metadata_yaml"]["topics"]["/tf_static"]["count"], 1);
         assert_eq!(report["metadata_yaml"]["topics"]["/tf_static"]["qos_profiles"], 1);
         let file = &report["mcap"][format!("{}_0.mcap", out.file_name().unwrap().to_string_lossy())];
-        assert_eq!(file["keys"], serde_json::json!(["ROS_DISTRO", "serialized_metadata"]));
+        assert_eq!(
+            file["keys"],
+            serde_json::json!(["ROS_DISTRO", "serialized_metadata"])
+        );
         assert_eq!(file["ros_distro"], "jazzy");
         assert_eq!(file["profile"], "ros2");
         assert_eq!(file["metadata"]["version"], v);
@@ -429,7 +443,10 @@ fn recorded_bags_open_in_rosbag2s_own_reading_paths() {
         let info = Command::new(bin("bag")).arg("info").arg(&mcap).output().unwrap();
         let text = String::from_utf8_lossy(&info.stdout);
         assert!(info.status.success(), "{}", String::from_utf8_lossy(&info.stderr));
-        assert!(text.contains("Messages:") && text.contains("/tf_static"), "{text}");
+        assert!(
+            text.contains("Messages:") && text.contains("/tf_static"),
+            "{text}"
+        );
         assert_eq!(
             BagReader::open(&mcap).unwrap().messages().unwrap().len(),
             1,

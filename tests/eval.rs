@@ -362,7 +362,10 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
     let live_all = live_rows.iter().find(|r| r["subset"] == "all").unwrap();
     assert_eq!(live_all["images"].as_u64().unwrap(), written);
     let err = eval_fails(&["record", "--bag", path(&dir.join("no-bag")), "--out", path(&root)]);
-    assert!(err.contains("no-bag is neither a bag folder nor an .mcap file"), "{err}");
+    assert!(
+        err.contains("no-bag is neither a bag folder nor an .mcap file"),
+        "{err}"
+    );
     let err = eval_fails(&[
         "record",
         "--bag",

@@ -41,7 +41,9 @@ fn lay_out(root: &Path) -> (PathBuf, PathBuf) {
         serde_yaml::from_str(&std::fs::read_to_string(corpus.join("prefix.yaml")).unwrap()).unwrap();
     let prefix = root.join("install");
     for (name, package) in &manifest.packages {
-        let marker = prefix.join("share/ament_index/resource_index/packages").join(name);
+        let marker = prefix
+            .join("share/ament_index/resource_index/packages")
+            .join(name);
         std::fs::create_dir_all(marker.parent().unwrap()).unwrap();
         std::fs::write(&marker, "").unwrap();
         std::fs::create_dir_all(prefix.join("share").join(name)).unwrap();
@@ -83,34 +85,90 @@ fn print(prefix: &Path, stubs: &Path, file: &str, args: &[&str]) -> (bool, Strin
         .output()
         .unwrap();
     let normalise = |b: &[u8]| String::from_utf8_lossy(b).replace(&prefix.display().to_string(), "$PREFIX");
-    (out.status.success(), normalise(&out.stdout), normalise(&out.stderr))
+    (
+        out.status.success(),
+        normalise(&out.stdout),
+        normalise(&out.stderr),
+    )
 }
 
 /// (case name, share file, launch arguments)
 const RESOLVED: &[(&str, &str, &[&str])] = &[
-    ("talker_listener", "demo_nodes_cpp_launch/launch/talker_listener_launch.yaml", &[]),
-    ("dummy_robot_bringup", "dummy_robot_bringup/launch/dummy_robot_bringup_launch.yaml", &[]),
+    (
+        "talker_listener",
+        "demo_nodes_cpp_launch/launch/talker_listener_launch.yaml",
+        &[],
+    ),
+    (
+        "dummy_robot_bringup",
+        "dummy_robot_bringup/launch/dummy_robot_bringup_launch.yaml",
+        &[],
+    ),
     ("executable", "launch_yaml_tests/launch/executable.yaml", &[]),
     (
         "hydra",
         "hydra_ros/launch/hydra.launch.yaml",
         &["dataset:=uhumans2", "labelspace:=uhumans2_office"],
     ),
-    ("hydra_uhumans2", "hydra_ros/launch/datasets/uhumans2.launch.yaml", &[]),
-    ("hydra_uhumans2_zmq", "hydra_ros/launch/datasets/uhumans2.launch.yaml", &["use_zmq:=true"]),
-    ("khronos_uhumans2", "khronos_ros/launch/uhumans2_khronos.launch.yaml", &[]),
-    ("khronos_jackal", "khronos_ros/launch/jackal_khronos.launch.yaml", &[]),
+    (
+        "hydra_uhumans2",
+        "hydra_ros/launch/datasets/uhumans2.launch.yaml",
+        &[],
+    ),
+    (
+        "hydra_uhumans2_zmq",
+        "hydra_ros/launch/datasets/uhumans2.launch.yaml",
+        &["use_zmq:=true"],
+    ),
+    (
+        "khronos_uhumans2",
+        "khronos_ros/launch/uhumans2_khronos.launch.yaml",
+        &[],
+    ),
+    (
+        "khronos_jackal",
+        "khronos_ros/launch/jackal_khronos.launch.yaml",
+        &[],
+    ),
     ("habitat_rviz", "habitat_ros/launch/habitat_rviz.launch.yaml", &[]),
-    ("habitat_rviz_teleop", "habitat_ros/launch/habitat_rviz.launch.yaml", &["teleop:=true"]),
+    (
+        "habitat_rviz_teleop",
+        "habitat_ros/launch/habitat_rviz.launch.yaml",
+        &["teleop:=true"],
+    ),
     ("rosboard", "rosboard/launch/launch.yaml", &[]),
-    ("stella_tf_monitor", "stella_tf_monitor/launch/example.launch.yaml", &[]),
+    (
+        "stella_tf_monitor",
+        "stella_tf_monitor/launch/example.launch.yaml",
+        &[],
+    ),
     ("amcl", "tutorial_pkg/launch/amcl.launch.yaml", &[]),
-    ("laser_filter", "tutorial_pkg/launch/laser_filter.launch.yaml", &[]),
+    (
+        "laser_filter",
+        "tutorial_pkg/launch/laser_filter.launch.yaml",
+        &[],
+    ),
     ("rviz", "tutorial_pkg/launch/rviz.launch.yaml", &[]),
-    ("kobuki", "easynav_playground_kobuki/launch/kobuki.launch.yaml", &["namespace:=r1"]),
-    ("easynav_gazebo_sim", "easynav_playground_kobuki/launch/easynav_gazebo_sim.launch.yaml", &[]),
-    ("easynav_multirobot", "easynav_playground_kobuki/launch/easynav_multirobot.launch.yaml", &[]),
-    ("collaboration", "easyfleet_fake_collaboration_deployment/launch/collaboration_launch.yaml", &[]),
+    (
+        "kobuki",
+        "easynav_playground_kobuki/launch/kobuki.launch.yaml",
+        &["namespace:=r1"],
+    ),
+    (
+        "easynav_gazebo_sim",
+        "easynav_playground_kobuki/launch/easynav_gazebo_sim.launch.yaml",
+        &[],
+    ),
+    (
+        "easynav_multirobot",
+        "easynav_playground_kobuki/launch/easynav_multirobot.launch.yaml",
+        &[],
+    ),
+    (
+        "collaboration",
+        "easyfleet_fake_collaboration_deployment/launch/collaboration_launch.yaml",
+        &[],
+    ),
 ];
 
 /// (share file, what the error must name)
@@ -121,11 +179,19 @@ const REJECTED: &[(&str, &[&str])] = &[
     ),
     (
         "apriltag_ros/launch/camera_36h11.launch.yml",
-        &["camera_36h11.launch.yml", "line", "unknown field `node_container`"],
+        &[
+            "camera_36h11.launch.yml",
+            "line",
+            "unknown field `node_container`",
+        ],
     ),
     (
         "tracetools_launch/launch/example_dual_session.launch.yaml",
-        &["example_dual_session.launch.yaml", "line", "unknown field `trace`"],
+        &[
+            "example_dual_session.launch.yaml",
+            "line",
+            "unknown field `trace`",
+        ],
     ),
     (
         "semantic_inference_ros/launch/open_set.launch.yaml",
@@ -133,7 +199,11 @@ const REJECTED: &[(&str, &[&str])] = &[
     ),
     (
         "tutorial_pkg/launch/navigation.launch.yaml",
-        &["bringup_launch.py: Python launch files are not run here", "navigation.launch.yaml: launch[", "(include)"],
+        &[
+            "bringup_launch.py: Python launch files are not run here",
+            "navigation.launch.yaml: launch[",
+            "(include)",
+        ],
     ),
 ];
 
@@ -166,7 +236,9 @@ fn public_launch_files_resolve_to_ros2_launch_command_lines() {
     for (file, needles) in REJECTED {
         let (ok, _, stderr) = print(&prefix, &stubs, file, &[]);
         if ok || !needles.iter().all(|n| stderr.contains(n)) {
-            failures.push(format!("{file}: expected an error naming {needles:?}, got ok={ok}: {stderr}"));
+            failures.push(format!(
+                "{file}: expected an error naming {needles:?}, got ok={ok}: {stderr}"
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));

@@ -150,11 +150,17 @@ impl BagInfo {
         let nanos = |key: &str, n: u64| Value::from(Mapping::from_iter([(key.into(), n.into())]));
         let mut m = Mapping::new();
         m.insert("version".into(), v.into());
-        m.insert("storage_identifier".into(), self.storage_identifier.clone().into());
+        m.insert(
+            "storage_identifier".into(),
+            self.storage_identifier.clone().into(),
+        );
         m.insert("duration".into(), nanos("nanoseconds", self.duration.nanoseconds));
         m.insert(
             "starting_time".into(),
-            nanos("nanoseconds_since_epoch", self.starting_time.nanoseconds_since_epoch),
+            nanos(
+                "nanoseconds_since_epoch",
+                self.starting_time.nanoseconds_since_epoch,
+            ),
         );
         m.insert("message_count".into(), self.message_count.into());
         let topics = self
@@ -165,7 +171,10 @@ impl BagInfo {
                 let mut tm = Mapping::new();
                 tm.insert("name".into(), md.name.clone().into());
                 tm.insert("type".into(), md.type_name.clone().into());
-                tm.insert("serialization_format".into(), md.serialization_format.clone().into());
+                tm.insert(
+                    "serialization_format".into(),
+                    md.serialization_format.clone().into(),
+                );
                 let qos = if v >= 9 {
                     crate::qos::profiles_v9(&md.offered_qos_profiles)
                 } else {
@@ -173,7 +182,10 @@ impl BagInfo {
                 };
                 tm.insert("offered_qos_profiles".into(), qos);
                 if v >= 7 {
-                    tm.insert("type_description_hash".into(), md.type_description_hash.clone().into());
+                    tm.insert(
+                        "type_description_hash".into(),
+                        md.type_description_hash.clone().into(),
+                    );
                 }
                 let mut entry = Mapping::new();
                 entry.insert("topic_metadata".into(), tm.into());
@@ -182,11 +194,19 @@ impl BagInfo {
             })
             .collect::<Vec<_>>();
         m.insert("topics_with_message_count".into(), topics.into());
-        m.insert("compression_format".into(), self.compression_format.clone().into());
+        m.insert(
+            "compression_format".into(),
+            self.compression_format.clone().into(),
+        );
         m.insert("compression_mode".into(), self.compression_mode.clone().into());
         m.insert(
             "relative_file_paths".into(),
-            self.relative_file_paths.iter().cloned().map(Value::from).collect::<Vec<_>>().into(),
+            self.relative_file_paths
+                .iter()
+                .cloned()
+                .map(Value::from)
+                .collect::<Vec<_>>()
+                .into(),
         );
         let files = self
             .files
@@ -275,9 +295,14 @@ mod tests {
         let v5: serde_yaml::Value = serde_yaml::from_str(&info.serialized_metadata()).unwrap();
         assert!(v5.get("rosbag2_bagfile_information").is_none());
         assert_eq!(v5["version"], 5);
-        assert!(v5["files"].is_sequence() && v5.get("custom_data").is_none() && v5.get("ros_distro").is_none());
+        assert!(
+            v5["files"].is_sequence() && v5.get("custom_data").is_none() && v5.get("ros_distro").is_none()
+        );
         let topic = &v5["topics_with_message_count"][0]["topic_metadata"];
-        assert!(topic["offered_qos_profiles"].as_str().unwrap().contains("history: 3"));
+        assert!(topic["offered_qos_profiles"]
+            .as_str()
+            .unwrap()
+            .contains("history: 3"));
         assert!(topic.get("type_description_hash").is_none());
         // metadata.yaml wraps the same map.
         let wrapped: serde_yaml::Value = serde_yaml::from_str(&info.to_yaml()).unwrap();
@@ -286,14 +311,27 @@ mod tests {
         info.version = 9;
         info.ros_distro = "jazzy".into();
         let v9: serde_yaml::Value = serde_yaml::from_str(&info.serialized_metadata()).unwrap();
-        assert_eq!((v9["version"].as_u64(), v9["ros_distro"].as_str()), (Some(9), Some("jazzy")));
+        assert_eq!(
+            (v9["version"].as_u64(), v9["ros_distro"].as_str()),
+            (Some(9), Some("jazzy"))
+        );
         assert!(v9["custom_data"].is_mapping());
         let topic = &v9["topics_with_message_count"][0]["topic_metadata"];
         assert_eq!(topic["type_description_hash"], "");
         let qos = &topic["offered_qos_profiles"][0];
         assert_eq!(
-            (qos["history"].as_str(), qos["reliability"].as_str(), qos["durability"].as_str(), qos["depth"].as_u64()),
-            (Some("unknown"), Some("reliable"), Some("transient_local"), Some(4))
+            (
+                qos["history"].as_str(),
+                qos["reliability"].as_str(),
+                qos["durability"].as_str(),
+                qos["depth"].as_u64()
+            ),
+            (
+                Some("unknown"),
+                Some("reliable"),
+                Some("transient_local"),
+                Some(4)
+            )
         );
         let back = BagInfo::parse(&info.to_yaml(), "v9.yaml").unwrap();
         assert_eq!(back.version, 9);

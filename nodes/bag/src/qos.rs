@@ -71,8 +71,20 @@ pub fn profiles_v9(text: &str) -> Value {
         let Some(n) = v.as_u64() else { return v.clone() };
         let names: &[&str] = match policy {
             "history" => &["system_default", "keep_last", "keep_all", "unknown"],
-            "reliability" => &["system_default", "reliable", "best_effort", "unknown", "best_available"],
-            "durability" => &["system_default", "transient_local", "volatile", "unknown", "best_available"],
+            "reliability" => &[
+                "system_default",
+                "reliable",
+                "best_effort",
+                "unknown",
+                "best_available",
+            ],
+            "durability" => &[
+                "system_default",
+                "transient_local",
+                "volatile",
+                "unknown",
+                "best_available",
+            ],
             "liveliness" => &[
                 "system_default",
                 "automatic",

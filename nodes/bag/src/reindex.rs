@@ -69,6 +69,13 @@ pub fn reindex(dir: &Path) -> anyhow::Result<ReindexReport> {
                 out.write(channel, m.log_time_ns, m.publish_time_ns, &m.data)?;
                 Ok(true)
             })?;
+            // The repaired file gets the `rosbag2` record a closing recorder writes (metadata so far).
+            let mut so_far = files.clone();
+            so_far.push(FileInformation {
+                path: name.clone(),
+                ..out.information()
+            });
+            out.write_rosbag2_record(&bag_info(so_far, &topics))?;
             let information = out.finish()?;
             std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))?;
             repaired.push(name.clone());

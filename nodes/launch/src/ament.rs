@@ -49,7 +49,9 @@ pub fn own_prefix() -> Option<PathBuf> {
     let dir = exe.parent()?;
     let installed = dir
         .parent()
-        .filter(|lib| dir.file_name() == Some(OWN_PACKAGE.as_ref()) && lib.file_name() == Some("lib".as_ref()))
+        .filter(|lib| {
+            dir.file_name() == Some(OWN_PACKAGE.as_ref()) && lib.file_name() == Some("lib".as_ref())
+        })
         .and_then(Path::parent);
     let development = dir.parent().map(|target| target.join("ament"));
     [installed.map(Path::to_path_buf), development]
@@ -66,7 +68,11 @@ pub fn is_executable(path: &Path) -> bool {
 
 /// `pkg` + `exec` of a node: `PREFIX/lib/<pkg>/<exec>` in the package's ament prefix (where `ros2 run`
 /// looks), else beside the `launch` executable.
-pub fn node_executable(package: &str, exec: &str, ament_prefix_path: Option<&str>) -> anyhow::Result<PathBuf> {
+pub fn node_executable(
+    package: &str,
+    exec: &str,
+    ament_prefix_path: Option<&str>,
+) -> anyhow::Result<PathBuf> {
     let in_prefix = package_prefix(package, ament_prefix_path);
     if let Ok(prefix) = &in_prefix {
         let path = prefix.join("lib").join(package).join(exec);
@@ -108,7 +114,10 @@ mod tests {
         assert_eq!(package_prefix("first_pkg", Some(&path)).unwrap(), a);
         assert_eq!(package_prefix("second_pkg", Some(&path)).unwrap(), b);
         let err = package_prefix("third_pkg", Some(&path)).unwrap_err().to_string();
-        assert!(err.contains("package 'third_pkg' not found") && err.contains(&path), "{err}");
+        assert!(
+            err.contains("package 'third_pkg' not found") && err.contains(&path),
+            "{err}"
+        );
         // Not executable yet: named in the error.
         let err = node_executable("second_pkg", "talker", Some(&path)).unwrap_err();
         assert!(format!("{err:#}").contains("lib/second_pkg/talker"), "{err:#}");

@@ -306,7 +306,9 @@ impl<'de> Deserialize<'de> for GroupDecl {
         impl<'de> Visitor<'de> for GroupVisitor {
             type Value = GroupDecl;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a list of actions, or a map with children (and scoped, forwarding, keep, if, unless)")
+                f.write_str(
+                    "a list of actions, or a map with children (and scoped, forwarding, keep, if, unless)",
+                )
             }
             fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<GroupDecl, A::Error> {
                 let children = Vec::<Entry>::deserialize(de::value::SeqAccessDeserializer::new(seq))?;

@@ -29,10 +29,7 @@ pub fn evaluate(source: &str) -> Result<String, ExprError> {
     let mut parser = Parser { tokens, at: 0 };
     let value = parser.ternary()?;
     if parser.at != parser.tokens.len() {
-        return err(format!(
-            "unexpected '{}' in '{source}'",
-            parser.tokens[parser.at]
-        ));
+        return err(format!("unexpected '{}' in '{source}'", parser.tokens[parser.at]));
     }
     Ok(value.to_string())
 }
@@ -59,8 +56,8 @@ impl fmt::Display for Token {
 }
 
 const OPERATORS: [&str; 24] = [
-    "**", "//", "==", "!=", "<=", ">=", "+", "-", "*", "/", "%", "<", ">", "(", ")", "[", "]", ",", ".",
-    "~", "&", "|", "^", ":",
+    "**", "//", "==", "!=", "<=", ">=", "+", "-", "*", "/", "%", "<", ">", "(", ")", "[", "]", ",", ".", "~",
+    "&", "|", "^", ":",
 ];
 
 fn tokenize(source: &str) -> Result<Vec<Token>, ExprError> {
@@ -233,7 +230,11 @@ impl Parser {
                 _ => break,
             };
             self.at += 1;
-            let op = if op == "is" && self.eat_name("not") { "is not" } else { op };
+            let op = if op == "is" && self.eat_name("not") {
+                "is not"
+            } else {
+                op
+            };
             let right = self.bit_or()?;
             result &= compare(&left, op, &right)?;
             compared = true;
@@ -420,7 +421,10 @@ impl Parser {
 /// The string methods launch files call (`'$(var x)'.lower() == 'true'`).
 fn method_call(value: &Value, method: &str, args: &[Value]) -> Result<Value, ExprError> {
     let Value::Str(s) = value else {
-        return err(format!("'{}' object has no attribute '{method}' here", value.type_name()));
+        return err(format!(
+            "'{}' object has no attribute '{method}' here",
+            value.type_name()
+        ));
     };
     let text = |i: usize| match args.get(i) {
         Some(Value::Str(a)) => Ok(a.as_str()),
@@ -433,7 +437,9 @@ fn method_call(value: &Value, method: &str, args: &[Value]) -> Result<Value, Exp
         "startswith" => Value::Bool(s.starts_with(text(0)?)),
         "endswith" => Value::Bool(s.ends_with(text(0)?)),
         "replace" => Value::Str(s.replace(text(0)?, text(1)?)),
-        "split" if args.is_empty() => Value::List(s.split_whitespace().map(|p| Value::Str(p.into())).collect()),
+        "split" if args.is_empty() => {
+            Value::List(s.split_whitespace().map(|p| Value::Str(p.into())).collect())
+        }
         "split" => Value::List(s.split(text(0)?).map(|p| Value::Str(p.into())).collect()),
         "join" => match args.first() {
             Some(Value::List(items)) => {
@@ -523,9 +529,7 @@ fn python_float(x: f64) -> String {
     let scientific = format!("{x:e}");
     let (mantissa, exponent) = scientific.split_once('e').expect("{:e} has an exponent");
     let exponent: i32 = exponent.parse().expect("integer exponent");
-    let (sign, mantissa) = mantissa
-        .strip_prefix('-')
-        .map_or(("", mantissa), |m| ("-", m));
+    let (sign, mantissa) = mantissa.strip_prefix('-').map_or(("", mantissa), |m| ("-", m));
     let digits: String = mantissa.chars().filter(|c| *c != '.').collect();
     if (-4..16).contains(&exponent) {
         let point = exponent + 1;
@@ -565,7 +569,12 @@ fn compare(left: &Value, op: &str, right: &Value) -> Result<bool, ExprError> {
                 }
             },
             Value::List(items) => items.iter().any(|i| equal(i, left)),
-            other => return err(format!("argument of type '{}' is not iterable", other.type_name())),
+            other => {
+                return err(format!(
+                    "argument of type '{}' is not iterable",
+                    other.type_name()
+                ))
+            }
         };
         return Ok(found == (op == "in"));
     }
@@ -819,10 +828,12 @@ fn call(name: &str, args: &[Value]) -> Result<Value, ExprError> {
                     .map(Value::Int)
                     .map_err(|_| ExprError(format!("invalid literal for int() with base 10: '{s}'"))),
                 Value::Float(x) => Ok(Value::Int(x.trunc() as i64)),
-                other => other
-                    .integer()
-                    .map(Value::Int)
-                    .ok_or_else(|| ExprError(format!("int() argument must be a number, not '{}'", other.type_name()))),
+                other => other.integer().map(Value::Int).ok_or_else(|| {
+                    ExprError(format!(
+                        "int() argument must be a number, not '{}'",
+                        other.type_name()
+                    ))
+                }),
             }
         }
         "float" => {
@@ -834,10 +845,12 @@ fn call(name: &str, args: &[Value]) -> Result<Value, ExprError> {
                     .parse()
                     .map(Value::Float)
                     .map_err(|_| ExprError(format!("could not convert string to float: '{s}'"))),
-                other => other
-                    .number()
-                    .map(Value::Float)
-                    .ok_or_else(|| ExprError(format!("float() argument must be a number, not '{}'", other.type_name()))),
+                other => other.number().map(Value::Float).ok_or_else(|| {
+                    ExprError(format!(
+                        "float() argument must be a number, not '{}'",
+                        other.type_name()
+                    ))
+                }),
             }
         }
         _ => err(format!("name '{name}' is not defined")),

@@ -42,7 +42,11 @@ impl ProcessSpec {
             words.extend(["sleep".to_owned(), self.delay.to_string(), "&&".to_owned()]);
         }
         if let Some(cwd) = &self.cwd {
-            words.extend(["cd".to_owned(), quote(&cwd.display().to_string()), "&&".to_owned()]);
+            words.extend([
+                "cd".to_owned(),
+                quote(&cwd.display().to_string()),
+                "&&".to_owned(),
+            ]);
         }
         if !self.env_remove.is_empty() {
             words.push("env".into());
@@ -155,6 +159,8 @@ struct Launch {
     anon: HashMap<String, String>,
     base_env: HashMap<String, String>,
     logs: Vec<String>,
+    /// Includes open right now (a cycle stops at 32).
+    depth: usize,
 }
 
 /// The view substitutions have while one action of one file resolves.
@@ -187,7 +193,11 @@ impl Scope for Here<'_> {
         self.file.to_owned()
     }
     fn env_overrides(&self) -> Vec<(String, Option<String>)> {
-        self.frame.env.iter().map(|(k, v)| (k.clone(), v.clone())).collect()
+        self.frame
+            .env
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect()
     }
     fn anon(&mut self, name: &str) -> String {
         let next = self.launch.anon.len();
@@ -199,7 +209,13 @@ impl Scope for Here<'_> {
                 let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
                 let raw = format!("{name}_{}_{}_{next}", host.trim(), std::process::id());
                 raw.chars()
-                    .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
+                    .map(|c| {
+                        if c.is_ascii_alphanumeric() || c == '_' {
+                            c
+                        } else {
+                            '_'
+                        }
+                    })
                     .collect()
             })
             .clone()
@@ -226,12 +242,13 @@ pub fn resolve_all(path: &Path, args: &[(String, String)]) -> anyhow::Result<Res
         anon: HashMap::new(),
         base_env: std::env::vars().collect(),
         logs: Vec::new(),
+        depth: 0,
     };
     let mut frame = Frame::default();
     for (name, value) in args {
         frame.configurations.insert(name.clone(), value.clone());
     }
-    include_file(&mut launch, &mut frame, path, args, 0)?;
+    include_file(&mut launch, &mut frame, path, args)?;
     let unknown: Vec<&str> = args
         .iter()
         .map(|(n, _)| n.as_str())
@@ -257,10 +274,9 @@ fn include_file(
     frame: &mut Frame,
     path: &Path,
     given: &[(String, String)],
-    depth: usize,
 ) -> anyhow::Result<()> {
     anyhow::ensure!(
-        depth < 32,
+        launch.depth < 32,
         "{}: includes nest more than 32 deep (a cycle?)",
         path.display()
     );
@@ -331,12 +347,7 @@ fn value_text(launch: &mut Launch, frame: &Frame, path: &Path, v: &Value) -> any
         Value::Bool(b) => b.to_string(),
         Value::Number(n) => n.to_string(),
         Value::Null => String::new(),
-        other => text(
-            launch,
-            frame,
-            path,
-            serde_yaml::to_string(other)?.trim_end(),
-        )?,
+        other => text(launch, frame, path, serde_yaml::to_string(other)?.trim_end())?,
     })
 }
 
@@ -401,7 +412,10 @@ fn holds(launch: &mut Launch, frame: &Frame, path: &Path, c: Condition<'_>) -> a
         return parse_bool(str_attr(launch, frame, path, v, "if")?.trim(), "if");
     }
     if let Some(v) = c.unless {
-        return Ok(!parse_bool(str_attr(launch, frame, path, v, "unless")?.trim(), "unless")?);
+        return Ok(!parse_bool(
+            str_attr(launch, frame, path, v, "unless")?.trim(),
+            "unless",
+        )?);
     }
     Ok(true)
 }
@@ -456,14 +470,21 @@ fn run_action(
             let args = i
                 .arg
                 .iter()
-                .map(|a| Ok((a.name.clone(), str_attr(launch, frame, path, &a.value, "arg value")?)))
+                .map(|a| {
+                    Ok((
+                        a.name.clone(),
+                        str_attr(launch, frame, path, &a.value, "arg value")?,
+                    ))
+                })
                 .collect::<anyhow::Result<Vec<_>>>()?;
             for (name, value) in &args {
                 frame.configurations.insert(name.clone(), value.clone());
             }
             // Relative paths are opened from the working directory, as ros2 launch does.
-            include_file(launch, frame, &file, &args, here.matches("included from").count() + 1)
-                .with_context(|| format!("included from {here}"))?;
+            launch.depth += 1;
+            let included = include_file(launch, frame, &file, &args);
+            launch.depth -= 1;
+            included.with_context(|| format!("included from {here}"))?;
         }
         Action::Group(g) => {
             let scoped = match &g.scoped {
@@ -485,7 +506,13 @@ fn run_action(
                 inner.configurations.insert(k.name.clone(), value);
             }
             let target = if scoped { &mut inner } else { &mut *frame };
-            run_entries(launch, target, path, g.children, &format!("{}group", here_suffix(here)))?;
+            run_entries(
+                launch,
+                target,
+                path,
+                g.children,
+                &format!("{}group", here_suffix(here)),
+            )?;
         }
         Action::PushRosNamespace(p) => {
             let ns = text(launch, frame, path, &p.namespace)?;
@@ -497,7 +524,10 @@ fn run_action(
             frame.global_params.push((name, value));
         }
         Action::SetRemap(r) => {
-            let pair = (text(launch, frame, path, &r.from)?, text(launch, frame, path, &r.to)?);
+            let pair = (
+                text(launch, frame, path, &r.from)?,
+                text(launch, frame, path, &r.to)?,
+            );
             frame.global_remaps.push(pair);
         }
         Action::SetEnv(e) => {
@@ -514,7 +544,8 @@ fn run_action(
                 Value::Number(n) => n.as_f64().unwrap_or(f64::NAN),
                 other => {
                     let p = value_text(launch, frame, path, other)?;
-                    p.parse().map_err(|_| anyhow::anyhow!("timer: period '{p}' is not a number"))?
+                    p.parse()
+                        .map_err(|_| anyhow::anyhow!("timer: period '{p}' is not a number"))?
                 }
             };
             anyhow::ensure!(
@@ -523,7 +554,13 @@ fn run_action(
             );
             // TimerAction runs its children in the scope it fires in: only the start moves.
             frame.delay += period;
-            let result = run_entries(launch, frame, path, t.children, &format!("{}timer", here_suffix(here)));
+            let result = run_entries(
+                launch,
+                frame,
+                path,
+                t.children,
+                &format!("{}timer", here_suffix(here)),
+            );
             frame.delay -= period;
             result?;
         }
@@ -589,9 +626,9 @@ fn flags(
         None => false,
     };
     let delay = match delay {
-        Some(Value::Number(n)) if n.is_i64() || n.is_u64() => anyhow::bail!(
-            "respawn_delay: ros2 launch reads a float and rejects the integer {n}: write {n}.0"
-        ),
+        Some(Value::Number(n)) if n.is_i64() || n.is_u64() => {
+            anyhow::bail!("respawn_delay: ros2 launch reads a float and rejects the integer {n}: write {n}.0")
+        }
         Some(v) => {
             let t = value_text(launch, frame, path, v)?;
             t.parse::<f64>()
@@ -634,7 +671,12 @@ fn env_of(
 /// A command line as `ExecuteProcess._parse_cmdline` splits it: the literal text shell-split into words,
 /// each substitution's result kept whole inside the word it stands in (`--save $(var file)` is two
 /// words whatever the file name; `$(var two_words)` stays one).
-fn cmdline_words(launch: &mut Launch, frame: &Frame, path: &Path, s: &Option<String>) -> anyhow::Result<Vec<String>> {
+fn cmdline_words(
+    launch: &mut Launch,
+    frame: &Frame,
+    path: &Path,
+    s: &Option<String>,
+) -> anyhow::Result<Vec<String>> {
     let Some(s) = s else { return Ok(Vec::new()) };
     let mut words: Vec<Vec<String>> = Vec::new();
     let mut word: Vec<String> = Vec::new();
@@ -682,7 +724,12 @@ fn cmdline_words(launch: &mut Launch, frame: &Frame, path: &Path, s: &Option<Str
 }
 
 /// Text substituted first, then shell-split (`launch-prefix`).
-fn split_after(launch: &mut Launch, frame: &Frame, path: &Path, s: &Option<String>) -> anyhow::Result<Vec<String>> {
+fn split_after(
+    launch: &mut Launch,
+    frame: &Frame,
+    path: &Path,
+    s: &Option<String>,
+) -> anyhow::Result<Vec<String>> {
     match s {
         Some(s) => split_command(&text(launch, frame, path, s)?),
         None => Ok(Vec::new()),
@@ -744,8 +791,16 @@ fn node(launch: &mut Launch, frame: &Frame, path: &Path, n: &NodeDecl) -> anyhow
     }
     .env_var("AMENT_PREFIX_PATH");
     let program = ament::node_executable(&pkg, &exec, ament_path.as_deref())?;
-    let name = n.name.as_ref().map(|v| text(launch, frame, path, v)).transpose()?;
-    let own_ns = n.namespace.as_ref().map(|v| text(launch, frame, path, v)).transpose()?;
+    let name = n
+        .name
+        .as_ref()
+        .map(|v| text(launch, frame, path, v))
+        .transpose()?;
+    let own_ns = n
+        .namespace
+        .as_ref()
+        .map(|v| text(launch, frame, path, v))
+        .transpose()?;
     let namespace = match (frame.ros_namespace.as_deref(), own_ns.as_deref()) {
         (None, None) => None,
         (base, ns) => Some(prefix_namespace(base, ns.unwrap_or(""))),
@@ -793,7 +848,11 @@ fn node(launch: &mut Launch, frame: &Frame, path: &Path, n: &NodeDecl) -> anyhow
         args,
         env,
         env_remove,
-        cwd: n.cwd.as_ref().map(|c| text(launch, frame, path, c).map(PathBuf::from)).transpose()?,
+        cwd: n
+            .cwd
+            .as_ref()
+            .map(|c| text(launch, frame, path, c).map(PathBuf::from))
+            .transpose()?,
         delay: 0.0,
         respawn,
         respawn_delay,
@@ -822,7 +881,12 @@ fn prefixed(
 
 /// `ExecuteProcess`: `cmd` split into words as launch splits it (joined for `sh -c` with `shell:
 /// true`), `args` appended.
-fn executable(launch: &mut Launch, frame: &Frame, path: &Path, e: &ExecutableDecl) -> anyhow::Result<ProcessSpec> {
+fn executable(
+    launch: &mut Launch,
+    frame: &Frame,
+    path: &Path,
+    e: &ExecutableDecl,
+) -> anyhow::Result<ProcessSpec> {
     let mut words = cmdline_words(launch, frame, path, &Some(e.cmd.clone()))?;
     words.extend(cmdline_words(launch, frame, path, &e.args)?);
     let shell = match &e.shell {
@@ -853,7 +917,11 @@ fn executable(launch: &mut Launch, frame: &Frame, path: &Path, e: &ExecutableDec
         args,
         env,
         env_remove,
-        cwd: e.cwd.as_ref().map(|c| text(launch, frame, path, c).map(PathBuf::from)).transpose()?,
+        cwd: e
+            .cwd
+            .as_ref()
+            .map(|c| text(launch, frame, path, c).map(PathBuf::from))
+            .transpose()?,
         delay: 0.0,
         respawn,
         respawn_delay,

@@ -193,7 +193,11 @@ fn apply(name: &str, args: &[String], scope: &mut dyn Scope) -> anyhow::Result<S
         anyhow::ensure!(
             (min..=max).contains(&args.len()),
             "$({name}) takes {} argument{}, got {}: {args:?}",
-            if min == max { min.to_string() } else { format!("{min} to {max}") },
+            if min == max {
+                min.to_string()
+            } else {
+                format!("{min} to {max}")
+            },
             if max == 1 { "" } else { "s" },
             args.len()
         );
@@ -350,12 +354,19 @@ fn run_command(line: &str, on_stderr: &str, scope: &dyn Scope) -> anyhow::Result
         out.status.success(),
         "$(command {line}): {program} failed ({}){}",
         out.status,
-        if stderr.is_empty() { String::new() } else { format!(": {}", stderr.trim_end()) }
+        if stderr.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", stderr.trim_end())
+        }
     );
     let mut text = String::from_utf8_lossy(&out.stdout).into_owned();
     if !stderr.is_empty() {
         match on_stderr {
-            "fail" => anyhow::bail!("$(command {line}): {program} wrote to stderr: {}", stderr.trim_end()),
+            "fail" => anyhow::bail!(
+                "$(command {line}): {program} wrote to stderr: {}",
+                stderr.trim_end()
+            ),
             "warn" => tracing::warn!("$(command {line}): {}", stderr.trim_end()),
             "capture" => text.push_str(&stderr),
             _ => {}
@@ -435,7 +446,10 @@ mod tests {
         for (text, expected) in [
             ("plain text", "plain text"),
             ("$(var robot)/base", "r2/base"),
-            ("$(find-pkg-share demo_pkg)/config/$(var robot).yaml", "/opt/ws/install/demo_pkg/share/demo_pkg/config/r2.yaml"),
+            (
+                "$(find-pkg-share demo_pkg)/config/$(var robot).yaml",
+                "/opt/ws/install/demo_pkg/share/demo_pkg/config/r2.yaml",
+            ),
             ("$(find-pkg-prefix demo_pkg)", "/opt/ws/install/demo_pkg"),
             ("$(var missing 'fallback value')", "fallback value"),
             ("$(env HOME_TEST)", "/home/robot"),
@@ -455,7 +469,10 @@ mod tests {
             ("$(if $(var use_sim) sim real)", "sim"),
             ("$(if $(not $(var use_sim)) 'gdb -ex run --args')", ""),
             ("$(command 'echo a  b')", "a b\n"),
-            ("$(command 'sh -c \"echo out; echo err >&2\"' capture)", "out\nerr\n"),
+            (
+                "$(command 'sh -c \"echo out; echo err >&2\"' capture)",
+                "out\nerr\n",
+            ),
         ] {
             assert_eq!(substitute(text, &mut s).unwrap(), expected, "{text}");
         }
@@ -476,7 +493,10 @@ mod tests {
             ("$(var 'open)", "unterminated ' quote"),
             ("$(command 'sh -c \"echo err >&2\"')", "wrote to stderr: err"),
             ("$(command false)", "false failed"),
-            ("$(file-content /nonexistent/file)", "$(file-content /nonexistent/file)"),
+            (
+                "$(file-content /nonexistent/file)",
+                "$(file-content /nonexistent/file)",
+            ),
             ("$(if maybe a b)", "$(if): expected true, false, 1 or 0"),
         ] {
             let err = substitute(text, &mut s).unwrap_err().to_string();

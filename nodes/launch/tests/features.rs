@@ -27,7 +27,9 @@ impl Scratch {
     /// An ament prefix holding `package` with executables `execs` and share files.
     fn prefix(&self, package: &str, execs: &[&str], share: &[(&str, &str)]) -> PathBuf {
         let prefix = self.0.join("install");
-        let marker = prefix.join("share/ament_index/resource_index/packages").join(package);
+        let marker = prefix
+            .join("share/ament_index/resource_index/packages")
+            .join(package);
         std::fs::create_dir_all(marker.parent().unwrap()).unwrap();
         std::fs::write(marker, "").unwrap();
         for exec in execs {
@@ -70,7 +72,11 @@ fn args_of<'a>(specs: &'a [ProcessSpec], name: &str) -> &'a [String] {
 #[test]
 fn node_command_line_in_launch_ros_order() {
     let s = Scratch::new("order");
-    let prefix = s.prefix("demo_pkg", &["talker"], &[("config/p.yaml", "/**:\n  ros__parameters: {a: 1}\n")]);
+    let prefix = s.prefix(
+        "demo_pkg",
+        &["talker"],
+        &[("config/p.yaml", "/**:\n  ros__parameters: {a: 1}\n")],
+    );
     let file = s.write(
         "order.launch.yaml",
         &with_prefix(
@@ -86,13 +92,39 @@ fn node_command_line_in_launch_ros_order() {
     assert_eq!(
         specs[0].args,
         [
-            "--verbose", "two words", "--ros-args", "--log-level", "debug", "--ros-args", "-r",
-            "__node:=chatter", "-r", "__ns:=/robot", "-p", "use_sim_time:=true", "-p", "rate:=2.5",
-            "--params-file", &p, "-p", "camera.fps:=30", "-p", "camera.roi.size:=[640, 480]", "-p",
-            "label:='007'", "-r", "/tf:=tf", "-r", "chatter:=/out",
+            "--verbose",
+            "two words",
+            "--ros-args",
+            "--log-level",
+            "debug",
+            "--ros-args",
+            "-r",
+            "__node:=chatter",
+            "-r",
+            "__ns:=/robot",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "rate:=2.5",
+            "--params-file",
+            &p,
+            "-p",
+            "camera.fps:=30",
+            "-p",
+            "camera.roi.size:=[640, 480]",
+            "-p",
+            "label:='007'",
+            "-r",
+            "/tf:=tf",
+            "-r",
+            "chatter:=/out",
         ]
     );
-    assert!(specs[0].command_line().contains("'two words'"), "{}", specs[0].command_line());
+    assert!(
+        specs[0].command_line().contains("'two words'"),
+        "{}",
+        specs[0].command_line()
+    );
 }
 
 #[test]
@@ -135,7 +167,17 @@ fn groups_scope_configurations_namespaces_globals_and_environment() {
     let grouped = args_of(&specs, "in_group");
     assert_eq!(
         grouped,
-        ["--ros-args", "-r", "__node:=in_group", "-r", "__ns:=/r1/arm", "-p", "x:=1", "-r", "a:=b"]
+        [
+            "--ros-args",
+            "-r",
+            "__node:=in_group",
+            "-r",
+            "__ns:=/r1/arm",
+            "-p",
+            "x:=1",
+            "-r",
+            "a:=b"
+        ]
     );
     let g = specs.iter().find(|s| s.name == "in_group").unwrap();
     assert!(g.env.contains(&("PLANT".into(), "pepper".into())), "{:?}", g.env);
@@ -195,8 +237,14 @@ fn includes_see_and_leak_configurations_and_need_their_required_args() {
         ),
     );
     let err = format!("{:#}", resolve(&needs, &[]).unwrap_err());
-    assert!(err.contains("argument 'outer_only' has no default and was not given"), "{err}");
-    assert!(err.contains("needs.launch.yaml") && err.contains("included from"), "{err}");
+    assert!(
+        err.contains("argument 'outer_only' has no default and was not given"),
+        "{err}"
+    );
+    assert!(
+        err.contains("needs.launch.yaml") && err.contains("included from"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -223,27 +271,73 @@ fn conditions_choices_and_strict_types() {
     let names = |specs: &[ProcessSpec]| specs.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
     let specs = resolve(&file, &[]).unwrap();
     assert_eq!(names(&specs), ["if_true", "if_one", "unless_zero", "logic"]);
-    assert_eq!(args_of(&specs, "logic"), ["true", "true", "sgmsgm", "xtwo wordsy", "a b"]);
-    let specs = resolve(&file, &[("mode".into(), "bm".into()), ("on".into(), "false".into())]).unwrap();
-    assert_eq!(names(&specs), ["unless_true", "if_one", "unless_zero", "bm_only", "logic"]);
-    let err = format!("{:#}", resolve(&file, &[("mode".into(), "gwcnet".into())]).unwrap_err());
-    assert!(err.contains("argument 'mode': 'gwcnet' is not one of the choices [sgm, bm]"), "{err}");
-    let err = format!("{:#}", resolve(&file, &[("on".into(), "maybe".into())]).unwrap_err());
-    assert!(err.contains("if: expected true, false, 1 or 0, got 'maybe'"), "{err}");
+    assert_eq!(
+        args_of(&specs, "logic"),
+        ["true", "true", "sgmsgm", "xtwo wordsy", "a b"]
+    );
+    let specs = resolve(
+        &file,
+        &[("mode".into(), "bm".into()), ("on".into(), "false".into())],
+    )
+    .unwrap();
+    assert_eq!(
+        names(&specs),
+        ["unless_true", "if_one", "unless_zero", "bm_only", "logic"]
+    );
+    let err = format!(
+        "{:#}",
+        resolve(&file, &[("mode".into(), "gwcnet".into())]).unwrap_err()
+    );
+    assert!(
+        err.contains("argument 'mode': 'gwcnet' is not one of the choices [sgm, bm]"),
+        "{err}"
+    );
+    let err = format!(
+        "{:#}",
+        resolve(&file, &[("on".into(), "maybe".into())]).unwrap_err()
+    );
+    assert!(
+        err.contains("if: expected true, false, 1 or 0, got 'maybe'"),
+        "{err}"
+    );
     assert!(err.contains("c.launch.yaml: launch[2] (executable)"), "{err}");
 
     for (text, message) in [
-        ("- arg: {name: a, default: 5}", "default: ros2 launch reads this attribute as text and rejects an integer: quote it"),
-        ("- executable: {cmd: 'true', if: true}", "if: ros2 launch reads this attribute as text and rejects a boolean"),
-        ("- executable: {cmd: 'true', respawn: 'true', respawn_delay: 2}", "respawn_delay: ros2 launch reads a float and rejects the integer 2"),
-        ("- executable: {cmd: 'true', if: 'true', unless: 'false'}", "an action takes if or unless, not both"),
-        ("- executable: {cmd: 'true', on_exit: restart}", "on_exit: 'restart' is not supported"),
-        ("- let: {name: x, value: $(bogus 1)}", "unknown substitution $(bogus)"),
-        ("- executable: {cmd: echo $(var nope)}", "$(var nope): no argument or let named 'nope'"),
+        (
+            "- arg: {name: a, default: 5}",
+            "default: ros2 launch reads this attribute as text and rejects an integer: quote it",
+        ),
+        (
+            "- executable: {cmd: 'true', if: true}",
+            "if: ros2 launch reads this attribute as text and rejects a boolean",
+        ),
+        (
+            "- executable: {cmd: 'true', respawn: 'true', respawn_delay: 2}",
+            "respawn_delay: ros2 launch reads a float and rejects the integer 2",
+        ),
+        (
+            "- executable: {cmd: 'true', if: 'true', unless: 'false'}",
+            "an action takes if or unless, not both",
+        ),
+        (
+            "- executable: {cmd: 'true', on_exit: restart}",
+            "on_exit: 'restart' is not supported",
+        ),
+        (
+            "- let: {name: x, value: $(bogus 1)}",
+            "unknown substitution $(bogus)",
+        ),
+        (
+            "- executable: {cmd: echo $(var nope)}",
+            "$(var nope): no argument or let named 'nope'",
+        ),
     ] {
         let f = s.write("bad.launch.yaml", &format!("launch:\n{text}\n"));
         let err = format!("{:#}", resolve(&f, &[]).unwrap_err());
-        assert!(err.contains(message) && err.contains("bad.launch.yaml: launch[0]"), "{text}: {err}");
+        assert!(
+            err.contains(message) && err.contains("bad.launch.yaml: launch[0]"),
+            "{text}: {err}"
+        );
     }
 }
 
@@ -251,21 +345,56 @@ fn conditions_choices_and_strict_types() {
 fn malformed_files_name_file_line_and_key() {
     let s = Scratch::new("malformed");
     for (text, line, key) in [
-        ("launch:\n- node:\n    pkg: p\n    exec: stereo\n    parm: []\n", "line 5", "unknown field `parm`"),
-        ("launch:\n- arg: {name: a}\n- composable_node_container: {name: c}\n", "line 3", "unknown field `composable_node_container`"),
-        ("launch:\n- group:\n    scopd: 'true'\n    children: []\n", "line 3", "unknown field `scopd`"),
-        ("launch:\n- group:\n  - node: {pkg: p, exec: e, nmae: x}\n", "line 3", "unknown field `nmae`"),
-        ("launch:\n- arg: {name: a, choices: [a, b]}\n", "line 2", "unknown field `choices`"),
+        (
+            "launch:\n- node:\n    pkg: p\n    exec: stereo\n    parm: []\n",
+            "line 5",
+            "unknown field `parm`",
+        ),
+        (
+            "launch:\n- arg: {name: a}\n- composable_node_container: {name: c}\n",
+            "line 3",
+            "unknown field `composable_node_container`",
+        ),
+        (
+            "launch:\n- group:\n    scopd: 'true'\n    children: []\n",
+            "line 3",
+            "unknown field `scopd`",
+        ),
+        (
+            "launch:\n- group:\n  - node: {pkg: p, exec: e, nmae: x}\n",
+            "line 3",
+            "unknown field `nmae`",
+        ),
+        (
+            "launch:\n- arg: {name: a, choices: [a, b]}\n",
+            "line 2",
+            "unknown field `choices`",
+        ),
         // serde_yaml gives no position for the document's own keys: the file and key still come.
         ("lunch: []\n", "", "unknown field `lunch`"),
     ] {
         let f = s.write("m.launch.yaml", text);
         let err = format!("{:#}", resolve(&f, &[]).unwrap_err());
-        assert!(err.contains("m.launch.yaml") && err.contains(line) && err.contains(key), "{text}: {err}");
+        assert!(
+            err.contains("m.launch.yaml") && err.contains(line) && err.contains(key),
+            "{text}: {err}"
+        );
     }
-    let two = s.write("two.launch.yaml", "launch:\n- {arg: {name: a, default: '1'}, let: {name: b, value: '2'}}\n");
+    let two = s.write(
+        "two.launch.yaml",
+        "launch:\n- {arg: {name: a, default: '1'}, let: {name: b, value: '2'}}\n",
+    );
     let err = format!("{:#}", resolve(&two, &[]).unwrap_err());
-    assert!(err.contains("two.launch.yaml: launch[0]: an entry holds exactly one action (found 2)"), "{err}");
+    assert!(
+        err.contains("two.launch.yaml: launch[0]: an entry holds exactly one action (found 2)"),
+        "{err}"
+    );
+    let cycle = s.write("cycle.launch.yaml", "launch:\n- include: {file: $(filename)}\n");
+    let err = format!("{:#}", resolve(&cycle, &[]).unwrap_err());
+    assert!(
+        err.contains("includes nest more than 32 deep (a cycle?)"),
+        "{err}"
+    );
     let missing = format!("{:#}", resolve(&s.0.join("none.launch.yaml"), &[]).unwrap_err());
     assert!(missing.contains("cannot read launch file"), "{missing}");
     let args = s.write("args.launch.yaml", "launch:\n- arg: {name: a, default: '1'}\n");
@@ -302,7 +431,9 @@ fn packages_timers_anon_and_logs() {
         err.contains("node tools_pkg/missing_exec") && err.contains("lib/tools_pkg/missing_exec"),
         "{err}"
     );
-    let text = std::fs::read_to_string(&file).unwrap().replace("- node: {pkg: tools_pkg, exec: missing_exec}\n", "");
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("- node: {pkg: tools_pkg, exec: missing_exec}\n", "");
     std::fs::write(&file, text).unwrap();
     let resolved = resolve_all(&file, &[]).unwrap();
     let specs = &resolved.processes;
@@ -312,10 +443,20 @@ fn packages_timers_anon_and_logs() {
     assert_eq!(specs[2].name, "late");
     assert_eq!(specs[2].program, prefix.join("lib/tools_pkg/worker"));
     assert_eq!((specs[2].delay, specs[3].delay, specs[0].delay), (2.5, 3.5, 0.0));
-    assert!(specs[3].command_line().starts_with("sleep 3.5 && "), "{}", specs[3].command_line());
-    assert_eq!(args_of(specs, "found"), [prefix.join("lib/tools_pkg/worker").display().to_string()]);
+    assert!(
+        specs[3].command_line().starts_with("sleep 3.5 && "),
+        "{}",
+        specs[3].command_line()
+    );
+    assert_eq!(
+        args_of(specs, "found"),
+        [prefix.join("lib/tools_pkg/worker").display().to_string()]
+    );
     assert_eq!(resolved.logs, ["from the share"]);
-    let unknown = s.write("u.launch.yaml", "launch:\n- executable: {cmd: echo $(find-pkg-share no_such_pkg)}\n");
+    let unknown = s.write(
+        "u.launch.yaml",
+        "launch:\n- executable: {cmd: echo $(find-pkg-share no_such_pkg)}\n",
+    );
     let err = format!("{:#}", resolve(&unknown, &[]).unwrap_err());
     assert!(err.contains("package 'no_such_pkg' not found"), "{err}");
 }

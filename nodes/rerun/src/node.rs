@@ -43,7 +43,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     let (zed, depth) = (params.drivers.zed.topics(), params.drivers.depth);
     let bind = cli.bind.as_deref().or(set(&params.bind)).unwrap_or("127.0.0.1");
     let rec = recording(&Sinks {
-        save: cli.save.as_deref().or(set(&params.save).map(std::path::Path::new)),
+        save: cli
+            .save
+            .as_deref()
+            .or(set(&params.save).map(std::path::Path::new)),
         save_footer: cli.save_footer || params.save_footer,
         serve: (cli.serve || params.serve).then_some((bind, cli.port, cli.serve_history_mb * 1_000_000)),
         connect: cli.connect.as_deref().or(set(&params.connect)),
