@@ -648,12 +648,15 @@ fn flags(
     Ok((respawn, delay, required))
 }
 
+/// A process's environment over the launch's: variables set, variables removed.
+type ProcessEnv = (Vec<(String, String)>, Vec<String>);
+
 fn env_of(
     launch: &mut Launch,
     frame: &Frame,
     path: &Path,
     own: &[file::EnvDecl],
-) -> anyhow::Result<(Vec<(String, String)>, Vec<String>)> {
+) -> anyhow::Result<ProcessEnv> {
     let mut set: BTreeMap<String, Option<String>> = frame.env.clone();
     for e in own {
         let value = str_attr(launch, frame, path, &e.value, "env value")?;
