@@ -5,7 +5,7 @@
 
 use std::process::Command;
 
-use plantstereo_e2e::{bin, loopback, python, scratch_dir, workspace};
+use plantstereo_e2e::{bin, json_output, loopback, python, scratch_dir, workspace};
 
 /// ament_index_python's lookups and ros2run's executable rule (`ros2run/api/__init__.py`
 /// `get_executable_path`: files with the execute bit in `get_package_prefix(pkg)/lib/pkg`), and the
@@ -52,20 +52,10 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
         .file_type()
         .is_symlink());
 
-    let check = Command::new(python())
-        .args(["-c", AMENT_CHECK])
-        .env(
-            "AMENT_PREFIX_PATH",
-            format!("{}:/opt/ros/absent", prefix.display()),
-        )
-        .output()
-        .unwrap();
-    assert!(
-        check.status.success(),
-        "{}",
-        String::from_utf8_lossy(&check.stderr)
-    );
-    let found: serde_json::Value = serde_json::from_slice(&check.stdout).unwrap();
+    let found = json_output(Command::new(python()).args(["-c", AMENT_CHECK]).env(
+        "AMENT_PREFIX_PATH",
+        format!("{}:/opt/ros/absent", prefix.display()),
+    ));
     let p = prefix.display().to_string();
     assert_eq!(found["prefix"], p);
     assert_eq!(found["share"], format!("{p}/share/plantstereo"));
@@ -172,17 +162,11 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
-    let inspect = Command::new(bin("rerun_node"))
-        .arg("inspect")
-        .arg(out_dir.join("demo.rrd"))
-        .output()
-        .unwrap();
-    assert!(
-        inspect.status.success(),
-        "{}",
-        String::from_utf8_lossy(&inspect.stderr)
+    let entities = json_output(
+        Command::new(bin("rerun_node"))
+            .arg("inspect")
+            .arg(out_dir.join("demo.rrd")),
     );
-    let entities: serde_json::Value = serde_json::from_slice(&inspect.stdout).unwrap();
     let rows = |entity: &str| entities[entity]["rows"].as_u64().unwrap_or(0);
     assert!(rows("/disparity/stereo") >= 4, "{entities}\n{stderr}");
     assert!(rows("/disparity/registered") >= 1, "{entities}\n{stderr}");

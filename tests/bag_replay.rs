@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use plantstereo_bag::{BagReader, BagWriter, WriterOptions};
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, stop_recorder, workspace, Guard,
+    bin, heavy_dds_test, json_lines, json_output, loopback, play_bag, python, stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::Image;
@@ -200,15 +200,14 @@ fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
         String::from_utf8_lossy(&check.stderr)
     );
     // And rosbag2's own reading rules: the repaired file carries the `rosbag2` record.
-    let rosbag2 = Command::new(python())
-        .arg(workspace().join("tests/python/rosbag2_decode.py"))
-        .arg(&cut)
-        .output()
-        .unwrap();
+    let rosbag2 = json_output(
+        Command::new(python())
+            .arg(workspace().join("tests/python/rosbag2_decode.py"))
+            .arg(&cut),
+    );
     assert!(
-        rosbag2.status.success(),
-        "{}",
-        String::from_utf8_lossy(&rosbag2.stderr)
+        rosbag2["mcap"].as_object().is_some_and(|files| !files.is_empty()),
+        "{rosbag2}"
     );
     for dir in [source, cut] {
         std::fs::remove_dir_all(dir).unwrap();
@@ -319,11 +318,11 @@ fn real_rosbag2_recording_plays_and_records_byte_identically() {
     std::fs::remove_dir_all(out).unwrap();
 }
 
-#[test]
-fn recorder_adapts_to_latched_publishers_and_keeps_their_qos() {
-    // /tf_static is latched: published once before the recorder starts, it must still be recorded.
+/// A latched /tf_static sample published before `bag record` starts (with `record_args`), recorded
+/// into `out` for 2.5 s (ROS_DISTRO=jazzy in the recorder's environment).
+fn record_latched_tf(domain: u16, out: &Path, record_args: &[&str]) {
     let publisher = Guard(
-        loopback(bin("topic"), 75)
+        loopback(bin("topic"), domain)
             .args(["pub", "/tf_static", "tf2_msgs/msg/TFMessage"])
             .arg("{transforms: [{header: {frame_id: zed_left}, child_frame_id: mechmind}]}")
             .args(["--qos", "latched", "--rate", "0.1", "--times", "2"])
@@ -331,16 +330,25 @@ fn recorder_adapts_to_latched_publishers_and_keeps_their_qos() {
             .unwrap(),
     );
     std::thread::sleep(Duration::from_millis(1500));
-    let out = scratch("latched");
-    let recorder = loopback(bin("bag"), 75)
-        .args(["record", "-o"])
-        .arg(&out)
+    let recorder = loopback(bin("bag"), domain)
+        .arg("record")
+        .args(record_args)
+        .arg("-o")
+        .arg(out)
         .arg("/tf_static")
+        .env("ROS_DISTRO", "jazzy")
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(2500));
     stop_recorder(recorder);
     drop(publisher);
+}
+
+#[test]
+fn recorder_adapts_to_latched_publishers_and_keeps_their_qos() {
+    // /tf_static is latched: published once before the recorder starts, it must still be recorded.
+    let out = scratch("latched");
+    record_latched_tf(75, &out, &[]);
     let bag = BagReader::open(&out).unwrap();
     let tf = bag
         .decoded::<plantstereo_msgs::tf2_msgs::TFMessage>("/tf_static")
@@ -368,38 +376,14 @@ fn recorded_bags_open_in_rosbag2s_own_reading_paths() {
     // rosbag2_decode.py: yaml.hpp, qos.cpp, metadata_io.cpp, mcap_storage.cpp), then by rosbags and
     // mcap-ros2-support, and the `.mcap` on its own through `bag info`.
     for (version, domain) in [("5", 76u16), ("9", 77)] {
-        let publisher = Guard(
-            loopback(bin("topic"), domain)
-                .args(["pub", "/tf_static", "tf2_msgs/msg/TFMessage"])
-                .arg("{transforms: [{header: {frame_id: zed_left}, child_frame_id: mechmind}]}")
-                .args(["--qos", "latched", "--rate", "0.1", "--times", "2"])
-                .spawn()
-                .unwrap(),
-        );
-        std::thread::sleep(Duration::from_millis(1500));
         let out = scratch(&format!("rosbag2-v{version}"));
-        let recorder = loopback(bin("bag"), domain)
-            .args(["record", "--metadata-version", version, "-o"])
-            .arg(&out)
-            .arg("/tf_static")
-            .env("ROS_DISTRO", "jazzy")
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(2500));
-        stop_recorder(recorder);
-        drop(publisher);
+        record_latched_tf(domain, &out, &["--metadata-version", version]);
 
-        let decoded = Command::new(python())
-            .arg(workspace().join("tests/python/rosbag2_decode.py"))
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            decoded.status.success(),
-            "v{version}: {}",
-            String::from_utf8_lossy(&decoded.stderr)
+        let report = json_output(
+            Command::new(python())
+                .arg(workspace().join("tests/python/rosbag2_decode.py"))
+                .arg(&out),
         );
-        let report: serde_json::Value = serde_json::from_slice(&decoded.stdout).unwrap();
         let v: u64 = version.parse().unwrap();
         assert_eq!(report["metadata_yaml"]["version"], v);
         assert_eq!(report["metadata_yaml"]["topics"]["/tf_static"]["count"], 1);
@@ -421,17 +405,11 @@ fn recorded_bags_open_in_rosbag2s_own_reading_paths() {
             assert_eq!(file["metadata"]["ros_distro"], "jazzy");
         }
 
-        let readers = Command::new(python())
-            .arg(workspace().join("tests/python/check_bag.py"))
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            readers.status.success(),
-            "v{version}: {}",
-            String::from_utf8_lossy(&readers.stderr)
+        let readers = json_output(
+            Command::new(python())
+                .arg(workspace().join("tests/python/check_bag.py"))
+                .arg(&out),
         );
-        let readers: serde_json::Value = serde_json::from_slice(&readers.stdout).unwrap();
         assert_eq!(readers["rosbags"]["/tf_static"], 1, "{readers}");
         assert_eq!(readers["mcap_ros2"]["/tf_static"], 1, "{readers}");
 

@@ -5,7 +5,7 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use plantstereo_e2e::{bin, heavy_dds_test, loopback, scratch_dir, workspace};
+use plantstereo_e2e::{bin, heavy_dds_test, json_output, loopback, scratch_dir, workspace};
 
 fn launch_file(dir: &std::path::Path, text: &str) -> std::path::PathBuf {
     let path = dir.join("test.launch.yaml");
@@ -191,17 +191,11 @@ fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
         logs.contains("[eval]") && logs.contains("running summary"),
         "{logs}"
     );
-    let inspect = Command::new(bin("rerun_node"))
-        .arg("inspect")
-        .arg(out_dir.join("demo.rrd"))
-        .output()
-        .unwrap();
-    assert!(
-        inspect.status.success(),
-        "{}",
-        String::from_utf8_lossy(&inspect.stderr)
+    let entities = json_output(
+        Command::new(bin("rerun_node"))
+            .arg("inspect")
+            .arg(out_dir.join("demo.rrd")),
     );
-    let entities: serde_json::Value = serde_json::from_slice(&inspect.stdout).unwrap();
     assert!(
         entities["/world/zed_left/image"]["rows"].as_u64().unwrap() >= 10,
         "{}",

@@ -190,3 +190,20 @@ pub fn spawn_node(name: &str, domain: u16, args: &[&str]) -> Guard {
             .unwrap_or_else(|e| panic!("start {name}: {e}")),
     )
 }
+
+/// Runs `command`, fails the test with its stderr unless it succeeds, and parses its stdout as JSON (the
+/// Python checkers of tests/python, `rerun_node inspect`).
+pub fn json_output(command: &mut Command) -> serde_json::Value {
+    let out = command.output().expect("start the command");
+    assert!(
+        out.status.success(),
+        "{command:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{command:?} printed no JSON ({e}): {}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}

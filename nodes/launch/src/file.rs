@@ -95,28 +95,23 @@ pub struct Condition<'a> {
 
 impl Action {
     pub fn condition(&self) -> Condition<'_> {
-        macro_rules! of {
-            ($d:expr) => {
-                Condition {
-                    if_: $d.if_.as_ref(),
-                    unless: $d.unless.as_ref(),
-                }
-            };
-        }
         match self {
-            Action::Arg(d) => of!(d),
-            Action::Let(d) => of!(d),
-            Action::Node(d) => of!(d),
-            Action::Executable(d) => of!(d),
-            Action::Include(d) => of!(d),
-            Action::Group(d) => of!(d),
-            Action::PushRosNamespace(d) => of!(d),
-            Action::SetParameter(d) => of!(d),
-            Action::SetRemap(d) => of!(d),
-            Action::SetEnv(d) => of!(d),
-            Action::UnsetEnv(d) => of!(d),
-            Action::Log(d) => of!(d),
-            Action::Timer(d) => of!(d),
+            Action::Arg(d) => d.condition(),
+            Action::Let(d) => d.condition(),
+            Action::Node(d) => d.condition(),
+            Action::Executable(d) => d.condition(),
+            Action::Include(d) => d.condition(),
+            Action::Group(d) => Condition {
+                if_: d.if_.as_ref(),
+                unless: d.unless.as_ref(),
+            },
+            Action::PushRosNamespace(d) => d.condition(),
+            Action::SetParameter(d) => d.condition(),
+            Action::SetRemap(d) => d.condition(),
+            Action::SetEnv(d) => d.condition(),
+            Action::UnsetEnv(d) => d.condition(),
+            Action::Log(d) => d.condition(),
+            Action::Timer(d) => d.condition(),
         }
     }
 
@@ -140,18 +135,37 @@ impl Action {
     }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ArgDecl {
-    pub name: String,
-    pub default: Option<Value>,
-    pub description: Option<String>,
-    /// `choice: [{value: a}, {value: b}]` (`DeclareLaunchArgument.parse`).
-    #[serde(default)]
-    pub choice: Vec<ChoiceDecl>,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+/// Declares an action's attribute struct (unknown keys rejected) with the `if` / `unless` every
+/// action takes (`Action.parse`), and its [`Condition`].
+macro_rules! action_decl {
+    ($(#[$meta:meta])* pub struct $name:ident { $($(#[$field_meta:meta])* pub $field:ident: $ty:ty,)* }) => {
+        $(#[$meta])*
+        #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $($(#[$field_meta])* pub $field: $ty,)*
+            #[serde(rename = "if")]
+            pub if_: Option<Value>,
+            pub unless: Option<Value>,
+        }
+
+        impl $name {
+            pub fn condition(&self) -> Condition<'_> {
+                Condition { if_: self.if_.as_ref(), unless: self.unless.as_ref() }
+            }
+        }
+    };
+}
+
+action_decl! {
+    pub struct ArgDecl {
+        pub name: String,
+        pub default: Option<Value>,
+        pub description: Option<String>,
+        /// `choice: [{value: a}, {value: b}]` (`DeclareLaunchArgument.parse`).
+        #[serde(default)]
+        pub choice: Vec<ChoiceDecl>,
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -160,14 +174,11 @@ pub struct ChoiceDecl {
     pub value: Value,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LetDecl {
-    pub name: String,
-    pub value: Value,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    pub struct LetDecl {
+        pub name: String,
+        pub value: Value,
+    }
 }
 
 /// `- {name, value}` of an include's `arg` list and of a group's `keep` list.
@@ -207,73 +218,89 @@ pub struct EnvDecl {
     pub value: Value,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NodeDecl {
-    pub pkg: String,
-    pub exec: String,
-    pub name: Option<String>,
-    #[serde(alias = "ros_namespace")]
-    pub namespace: Option<String>,
-    pub exec_name: Option<String>,
-    #[serde(default)]
-    pub param: Vec<ParamDecl>,
-    #[serde(default)]
-    pub remap: Vec<RemapDecl>,
-    /// Arguments before `--ros-args`.
-    pub args: Option<String>,
-    pub ros_args: Option<String>,
-    #[serde(default)]
-    pub env: Vec<EnvDecl>,
-    pub respawn: Option<Value>,
-    pub respawn_delay: Option<Value>,
-    /// `shutdown`: the whole launch ends when this process does.
-    pub on_exit: Option<String>,
-    pub output: Option<String>,
-    #[serde(rename = "launch-prefix", alias = "launch_prefix")]
-    pub launch_prefix: Option<String>,
-    pub emulate_tty: Option<Value>,
-    pub sigterm_timeout: Option<Value>,
-    pub sigkill_timeout: Option<Value>,
-    pub cwd: Option<String>,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+/// Declares a process action (`node`, `executable`): its own attributes, then the ones of
+/// `ExecuteProcess` both take, and [`ProcessAttrs`] over them.
+macro_rules! process_decl {
+    ($(#[$meta:meta])* pub struct $name:ident { $($(#[$field_meta:meta])* pub $field:ident: $ty:ty,)* }) => {
+        action_decl! {
+            $(#[$meta])*
+            pub struct $name {
+                $($(#[$field_meta])* pub $field: $ty,)*
+                #[serde(default)]
+                pub env: Vec<EnvDecl>,
+                pub respawn: Option<Value>,
+                pub respawn_delay: Option<Value>,
+                /// `shutdown`: the whole launch ends when this process does.
+                pub on_exit: Option<String>,
+                pub output: Option<String>,
+                #[serde(rename = "launch-prefix", alias = "launch_prefix")]
+                pub launch_prefix: Option<String>,
+                pub emulate_tty: Option<Value>,
+                pub sigterm_timeout: Option<Value>,
+                pub sigkill_timeout: Option<Value>,
+                pub cwd: Option<String>,
+            }
+        }
+
+        impl $name {
+            pub fn process(&self) -> ProcessAttrs<'_> {
+                ProcessAttrs {
+                    env: &self.env,
+                    respawn: self.respawn.as_ref(),
+                    respawn_delay: self.respawn_delay.as_ref(),
+                    on_exit: self.on_exit.as_deref(),
+                    launch_prefix: self.launch_prefix.as_deref(),
+                    cwd: self.cwd.as_deref(),
+                }
+            }
+        }
+    };
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ExecutableDecl {
-    pub cmd: String,
-    pub name: Option<String>,
-    pub args: Option<String>,
-    pub cwd: Option<String>,
-    pub shell: Option<Value>,
-    #[serde(default)]
-    pub env: Vec<EnvDecl>,
-    pub respawn: Option<Value>,
-    pub respawn_delay: Option<Value>,
-    pub on_exit: Option<String>,
-    pub output: Option<String>,
-    #[serde(rename = "launch-prefix", alias = "launch_prefix")]
-    pub launch_prefix: Option<String>,
-    pub emulate_tty: Option<Value>,
-    pub sigterm_timeout: Option<Value>,
-    pub sigkill_timeout: Option<Value>,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+process_decl! {
+    pub struct NodeDecl {
+        pub pkg: String,
+        pub exec: String,
+        pub name: Option<String>,
+        #[serde(alias = "ros_namespace")]
+        pub namespace: Option<String>,
+        pub exec_name: Option<String>,
+        #[serde(default)]
+        pub param: Vec<ParamDecl>,
+        #[serde(default)]
+        pub remap: Vec<RemapDecl>,
+        /// Arguments before `--ros-args`.
+        pub args: Option<String>,
+        pub ros_args: Option<String>,
+    }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct IncludeDecl {
-    pub file: String,
-    #[serde(default)]
-    pub arg: Vec<NameValue>,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+process_decl! {
+    pub struct ExecutableDecl {
+        pub cmd: String,
+        pub name: Option<String>,
+        pub args: Option<String>,
+        pub shell: Option<Value>,
+    }
+}
+
+action_decl! {
+    pub struct IncludeDecl {
+        pub file: String,
+        #[serde(default)]
+        pub arg: Vec<NameValue>,
+    }
+}
+
+/// What `node` and `executable` share: `ExecuteProcess`'s attributes of the process itself.
+#[derive(Debug, Clone, Copy)]
+pub struct ProcessAttrs<'a> {
+    pub env: &'a [EnvDecl],
+    pub respawn: Option<&'a Value>,
+    pub respawn_delay: Option<&'a Value>,
+    pub on_exit: Option<&'a str>,
+    pub launch_prefix: Option<&'a str>,
+    pub cwd: Option<&'a str>,
 }
 
 /// `group:` as a list of actions, or as a map with `scoped`, `forwarding`, `keep` and `children`.
@@ -333,72 +360,51 @@ impl<'de> Deserialize<'de> for GroupDecl {
     }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PushNamespaceDecl {
-    pub namespace: String,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    pub struct PushNamespaceDecl {
+        pub namespace: String,
+    }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SetParameterDecl {
-    pub name: String,
-    pub value: Value,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    pub struct SetParameterDecl {
+        pub name: String,
+        pub value: Value,
+    }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SetRemapDecl {
-    pub from: String,
-    pub to: String,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    pub struct SetRemapDecl {
+        pub from: String,
+        pub to: String,
+    }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SetEnvDecl {
-    pub name: String,
-    pub value: Value,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    pub struct SetEnvDecl {
+        pub name: String,
+        pub value: Value,
+    }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct UnsetEnvDecl {
-    pub name: String,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    pub struct UnsetEnvDecl {
+        pub name: String,
+    }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LogDecl {
-    pub message: String,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    pub struct LogDecl {
+        pub message: String,
+    }
 }
 
-/// `timer`: its actions after `period` seconds (`TimerAction`).
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TimerDecl {
-    pub period: Value,
-    pub children: Vec<Entry>,
-    #[serde(rename = "if")]
-    pub if_: Option<Value>,
-    pub unless: Option<Value>,
+action_decl! {
+    /// `timer`: its actions after `period` seconds (`TimerAction`).
+    pub struct TimerDecl {
+        pub period: Value,
+        pub children: Vec<Entry>,
+    }
 }
 
 /// Reads and parses a launch file (errors name the file, the line and the key).

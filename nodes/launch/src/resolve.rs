@@ -10,7 +10,9 @@ use anyhow::Context as _;
 use serde_yaml::Value;
 
 use crate::ament;
-use crate::file::{self, Action, ArgDecl, Condition, Entry, ExecutableDecl, NodeDecl, ParamDecl};
+use crate::file::{
+    self, Action, ArgDecl, Condition, Entry, ExecutableDecl, NodeDecl, ParamDecl, ProcessAttrs,
+};
 use crate::substitution::{self, parse_bool, Scope};
 
 /// One process to run.
@@ -613,19 +615,18 @@ fn prefix_namespace(base: Option<&str>, ns: &str) -> String {
     }
 }
 
+/// `respawn`, `respawn_delay`, `on_exit` of a process.
 fn flags(
     launch: &mut Launch,
     frame: &Frame,
     path: &Path,
-    respawn: &Option<Value>,
-    delay: &Option<Value>,
-    on_exit: &Option<String>,
+    attrs: ProcessAttrs<'_>,
 ) -> anyhow::Result<(bool, f64, bool)> {
-    let respawn = match respawn {
+    let respawn = match attrs.respawn {
         Some(v) => parse_bool(&str_attr(launch, frame, path, v, "respawn")?, "respawn")?,
         None => false,
     };
-    let delay = match delay {
+    let delay = match attrs.respawn_delay {
         Some(Value::Number(n)) if n.is_i64() || n.is_u64() => {
             anyhow::bail!("respawn_delay: ros2 launch reads a float and rejects the integer {n}: write {n}.0")
         }
@@ -638,7 +639,7 @@ fn flags(
         }
         None => 0.0,
     };
-    let required = match on_exit.as_deref() {
+    let required = match attrs.on_exit {
         None => false,
         Some(v) => match text(launch, frame, path, v)?.as_str() {
             "shutdown" => true,
@@ -646,6 +647,39 @@ fn flags(
         },
     };
     Ok((respawn, delay, required))
+}
+
+/// The spec of a process from what `node` and `executable` share: environment, restarts, launch
+/// prefix, working directory.
+fn process_spec(
+    launch: &mut Launch,
+    frame: &Frame,
+    path: &Path,
+    attrs: ProcessAttrs<'_>,
+    name: String,
+    program: PathBuf,
+    args: Vec<String>,
+) -> anyhow::Result<ProcessSpec> {
+    let (env, env_remove) = env_of(launch, frame, path, attrs.env)?;
+    let (respawn, respawn_delay, required) = flags(launch, frame, path, attrs)?;
+    let prefix = attrs.launch_prefix.map(str::to_owned);
+    let (program, args) = prefixed(launch, frame, path, &prefix, program, args)?;
+    let cwd = attrs
+        .cwd
+        .map(|c| text(launch, frame, path, c).map(PathBuf::from))
+        .transpose()?;
+    Ok(ProcessSpec {
+        name,
+        program,
+        args,
+        env,
+        env_remove,
+        cwd,
+        delay: 0.0,
+        respawn,
+        respawn_delay,
+        required,
+    })
 }
 
 /// A process's environment over the launch's: variables set, variables removed.
@@ -836,31 +870,12 @@ fn node(launch: &mut Launch, frame: &Frame, path: &Path, n: &NodeDecl) -> anyhow
         );
         args.extend(["-r".into(), pair]);
     }
-    let (env, env_remove) = env_of(launch, frame, path, &n.env)?;
-    let (respawn, respawn_delay, required) =
-        flags(launch, frame, path, &n.respawn, &n.respawn_delay, &n.on_exit)?;
     let label = match (&name, &n.exec_name) {
         (_, Some(e)) => text(launch, frame, path, e)?,
         (Some(name), None) => name.clone(),
         (None, None) => exec.clone(),
     };
-    let (program, args) = prefixed(launch, frame, path, &n.launch_prefix, program, args)?;
-    Ok(ProcessSpec {
-        name: label,
-        program,
-        args,
-        env,
-        env_remove,
-        cwd: n
-            .cwd
-            .as_ref()
-            .map(|c| text(launch, frame, path, c).map(PathBuf::from))
-            .transpose()?,
-        delay: 0.0,
-        respawn,
-        respawn_delay,
-        required,
-    })
+    process_spec(launch, frame, path, n.process(), label, program, args)
 }
 
 /// `launch-prefix`: its words go in front of the command.
@@ -910,26 +925,7 @@ fn executable(
             .file_name()
             .map_or(cmd.clone(), |n| n.to_string_lossy().into_owned()),
     };
-    let (env, env_remove) = env_of(launch, frame, path, &e.env)?;
-    let (respawn, respawn_delay, required) =
-        flags(launch, frame, path, &e.respawn, &e.respawn_delay, &e.on_exit)?;
-    let (program, args) = prefixed(launch, frame, path, &e.launch_prefix, program, args)?;
-    Ok(ProcessSpec {
-        name,
-        program,
-        args,
-        env,
-        env_remove,
-        cwd: e
-            .cwd
-            .as_ref()
-            .map(|c| text(launch, frame, path, c).map(PathBuf::from))
-            .transpose()?,
-        delay: 0.0,
-        respawn,
-        respawn_delay,
-        required,
-    })
+    process_spec(launch, frame, path, e.process(), name, program, args)
 }
 
 /// A `cmd` program: a path as given, else beside the `launch` executable, else looked up on PATH at
