@@ -96,7 +96,7 @@ fn match_pair(method: &str, ours: bool, left: &Path, right: &Path, out: &Path) {
     let window = ["176", "96"];
     let run = if ours {
         Command::new(bin("stereo"))
-            .args(["--method", method])
+            .args(["--method", method, "--borders", "opencv"])
             .args(["--min-disparity", window[0], "--num-disparities", window[1]])
             .arg("--left")
             .arg(left)

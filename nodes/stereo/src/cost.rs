@@ -6,7 +6,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use crate::simd::Avx2;
-use crate::Window;
+use crate::{Borders, Window};
 
 /// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders;
 /// rows in parallel on the current rayon pool.
@@ -255,11 +255,13 @@ mod avx2 {
 fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cell: &mut [u16]) {
     let CostInputs { w, window, .. } = *inputs;
     let nd = window.num_disparities;
-    // In the matched columns every right pixel x − min − k is inside the image; in the reversed right
-    // row it sits at index (w − 1 − x + min) + k.
+    // In the matched columns the right pixels x − min − k of the first `len` disparities are inside
+    // the image (all of them but near the left border with full borders); in the reversed right row
+    // they sit at index (w − 1 − x + min) + k.
     debug_assert!(inputs.columns().contains(&x));
     let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
-    let len = nd;
+    let len = inputs.feasible(x);
+    cell[len..nd].fill(inputs.infeasible_cost());
     let mut left: LeftChannels = [(0, 0, 0); 6];
     let mut right: RightChannels = [[&[]; 3]; 6];
     for ch in 0..6 {
@@ -271,7 +273,7 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
             &r.high[ch][span],
         ];
     }
-    let cell = &mut cell[..nd];
+    let cell = &mut cell[..len];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if inputs.avx2.is_some() && len >= avx2::STEP {
@@ -310,10 +312,12 @@ fn census_cell(inputs: &CostInputs, (left, right): (&[u32], &[u32]), x: usize, c
     let nd = window.num_disparities;
     debug_assert!(inputs.columns().contains(&x));
     let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
+    let len = inputs.feasible(x);
     let descriptor = left[x];
-    for (c, &r) in cell[..nd].iter_mut().zip(&right[start..start + nd]) {
+    for (c, &r) in cell[..len].iter_mut().zip(&right[start..start + len]) {
         *c = (descriptor ^ r).count_ones() as u16;
     }
+    cell[len..nd].fill(inputs.infeasible_cost());
 }
 
 /// What one row's pixel costs are made from.
@@ -464,20 +468,46 @@ pub struct CostInputs<'a> {
     pub block: usize,
     /// `Some` when the CPU has AVX2 (`Avx2::detect`), for the byte-wide cost kernel.
     pub avx2: Option<Avx2>,
+    /// Which left-border columns are matched.
+    pub borders: Borders,
 }
 
 impl CostInputs<'_> {
-    /// The columns SGM matches and aggregates over, as OpenCV's StereoSGBM: those whose every
-    /// disparity of the window has a right pixel (x ≥ min + D, x < w + min(min, 0)); empty when the
-    /// window is too wide for the image. Paths start at the first and end at the last.
+    /// The columns SGM matches and aggregates over: with OpenCV's borders those whose every
+    /// disparity of the window has a right pixel (x ≥ min + D), with full borders every x ≥ min;
+    /// x < w + min(min, 0) either way; empty when the window is too wide for the image. Paths start
+    /// at the first and end at the last.
     pub fn columns(&self) -> std::ops::Range<usize> {
         let (min, nd) = (
             self.window.min_disparity as i64,
             self.window.num_disparities as i64,
         );
-        let start = (min + nd).clamp(0, self.w as i64) as usize;
+        let first = match self.borders {
+            Borders::OpenCv => min + nd,
+            Borders::Full => min,
+        };
+        let start = first.clamp(0, self.w as i64) as usize;
         let end = (self.w as i64 + min.min(0)).clamp(start as i64, self.w as i64) as usize;
         start..end
+    }
+
+    /// How many disparities of the window have a right pixel at column `x` of the matched columns:
+    /// all of them, except near the left border with full borders (x − min + 1 there).
+    #[inline(always)]
+    pub fn feasible(&self, x: usize) -> usize {
+        let nd = self.window.num_disparities;
+        (x as i64 - self.window.min_disparity as i64 + 1).clamp(0, nd as i64) as usize
+    }
+
+    /// The pixel cost given to disparities without a right pixel: the largest a real match can
+    /// cost, so that a path never prefers them and the winner is always a feasible disparity.
+    pub fn infeasible_cost(&self) -> u16 {
+        match self.images {
+            // Three prefiltered channels of range 2·cap, three raw ones of 255 a quarter each.
+            CostImages::BirchfieldTomasi { cap, .. } => (3 * 2 * cap + 3 * (255 >> 2)) as u16,
+            // 24 bits of a 5×5 census descriptor.
+            CostImages::Census { .. } => 24,
+        }
     }
 }
 
@@ -633,6 +663,7 @@ mod tests {
             window,
             block,
             avx2,
+            borders: Borders::OpenCv,
         };
         let stride = w * window.num_disparities;
         let mut out = vec![0u16; h * stride];

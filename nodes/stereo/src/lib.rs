@@ -27,6 +27,30 @@ impl DisparityMap {
     }
 }
 
+/// Which columns SGM matches at the image's left border.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Borders {
+    /// OpenCV StereoSGBM's: only x ≥ min + D, where every disparity of the window has a right pixel
+    /// (bit-identical to OpenCV).
+    #[default]
+    OpenCv,
+    /// Every x ≥ min, over the disparities of the window that are feasible there (d ≤ x): the left
+    /// border columns the right camera sees are matched too.
+    Full,
+}
+
+impl std::str::FromStr for Borders {
+    type Err = StereoError;
+
+    fn from_str(name: &str) -> Result<Self, StereoError> {
+        match name {
+            "opencv" => Ok(Borders::OpenCv),
+            "full" => Ok(Borders::Full),
+            other => Err(StereoError::Borders(other.to_string())),
+        }
+    }
+}
+
 /// The disparities searched: `min_disparity ..= min_disparity + num_disparities − 1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Window {
@@ -49,6 +73,10 @@ pub enum StereoError {
     PreFilterCap(i32),
     #[error("cost '{0}' is not a matching cost: expected bt (Birchfield–Tomasi, OpenCV's) or census")]
     Cost(String),
+    #[error(
+        "borders '{0}': expected full (every column from min_disparity on) or opencv (OpenCV's columns)"
+    )]
+    Borders(String),
     #[error("SGM aggregates over 3, 4, 5 or 8 paths, not {0}")]
     Paths(u8),
 }

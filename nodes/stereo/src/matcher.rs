@@ -60,6 +60,10 @@ pub struct MatcherConfig {
     /// SGM matching cost: bt (Birchfield–Tomasi, OpenCV's) or census (5×5, Hamming distance).
     #[arg(long, default_value = "bt")]
     pub cost: String,
+    /// SGM left border: full (every column from min_disparity on, over the disparities feasible there)
+    /// or opencv (only x ≥ min + D, bit-identical to OpenCV's StereoSGBM).
+    #[arg(long, default_value = "full", value_parser = ["full", "opencv"])]
+    pub borders: String,
     /// Worker threads for matching; 0 uses every core.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -120,6 +124,10 @@ impl MatcherConfig {
                     pre_filter_cap: cap(15),
                     paths: Paths::try_from(self.paths).map_err(|e| anyhow::anyhow!("paths: {e}"))?,
                     cost,
+                    borders: self
+                        .borders
+                        .parse()
+                        .map_err(|e| anyhow::anyhow!("borders: {e}"))?,
                 }))
             }
             "bm" => Ok(Matcher::Bm(BmParams {
@@ -199,7 +207,14 @@ mod tests {
         let Matcher::Sgm(sgm) = defaults.matcher().unwrap() else {
             panic!("sgm by default")
         };
-        assert_eq!(sgm, SgmParams::default(), "the paper's SGM parameters");
+        assert_eq!(
+            sgm,
+            SgmParams {
+                borders: crate::Borders::Full,
+                ..SgmParams::default()
+            },
+            "the paper's SGM parameters, over the full width"
+        );
         // Every setting reachable both ways, with the same meaning.
         #[derive(clap::Parser)]
         struct Flags {

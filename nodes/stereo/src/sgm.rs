@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::cost::{census, prefilter, raw, CostImages, CostInputs, CostStream};
 use crate::simd::{pick, Avx2, Pick, U16s, LANES};
-use crate::{DisparityMap, StereoError, Window};
+use crate::{Borders, DisparityMap, StereoError, Window};
 
 /// Which aggregation paths are summed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,6 +91,8 @@ pub struct SgmParams {
     pub pre_filter_cap: i32,
     pub paths: Paths,
     pub cost: MatchingCost,
+    /// Which left-border columns are matched (OpenCV's by default: bit-identical to StereoSGBM).
+    pub borders: Borders,
 }
 
 impl Default for SgmParams {
@@ -106,6 +108,7 @@ impl Default for SgmParams {
             pre_filter_cap: 15,
             paths: Paths::Five,
             cost: MatchingCost::BirchfieldTomasi,
+            borders: Borders::OpenCv,
         }
     }
 }
@@ -835,10 +838,16 @@ impl RowWinners {
             return;
         };
         let min_d = self.window.min_disparity as i64;
+        // Near the left border (full borders) only disparities ≤ x have a right pixel; the others
+        // carry the largest cost and win only where nothing matched.
+        let feasible = (x as i64 - min_d + 1).clamp(0, s.len() as i64) as usize;
+        if k >= feasible {
+            return;
+        }
         // OpenCV's parabola in its 1/16 px fixed point (integer division truncating): the output
         // and the left-right check both use it.
         let mut fixed = (min_d + k as i64) * 16;
-        if k > 0 && k + 1 < s.len() {
+        if k > 0 && k + 1 < feasible {
             let (a, b, c) = (s[k - 1] as i64, best as i64, s[k + 1] as i64);
             let denom = (a + c - 2 * b).max(1);
             fixed += ((a - c) * 16 + denom) / (denom * 2);
@@ -925,6 +934,7 @@ pub fn compute(
         window,
         block: params.block_size,
         avx2,
+        borders: params.borders,
     };
     match params.cost {
         MatchingCost::BirchfieldTomasi => {
@@ -1094,6 +1104,100 @@ pub fn filter_speckles(map: &mut DisparityMap, max_size: usize, range: f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A textured pair at disparity `shift` everywhere (left x shows what right x − shift shows),
+    /// `w` × 24.
+    fn shifted_pair(w: u32, shift: u32) -> (RgbImage, RgbImage) {
+        let mut rng = crate::TestRng(99);
+        let noise: Vec<u8> = (0..(w + shift) * 24).map(|_| (rng.next() >> 56) as u8).collect();
+        let texture = |x: u32, y: u32| {
+            let v = noise[(y * (w + shift) + x) as usize];
+            image::Rgb([v, v / 2 + 60, 255 - v])
+        };
+        (
+            RgbImage::from_fn(w, 24, texture),
+            RgbImage::from_fn(w, 24, |x, y| texture(x + shift, y)),
+        )
+    }
+
+    #[test]
+    fn full_borders_match_the_left_columns_the_right_camera_sees() {
+        let (left, right) = shifted_pair(160, 20);
+        let window = Window {
+            min_disparity: 4,
+            num_disparities: 64,
+        };
+        let run = |borders| {
+            let params = SgmParams {
+                borders,
+                speckle_window_size: 0,
+                ..SgmParams::default()
+            };
+            compute(&left, &right, window, &params).unwrap()
+        };
+        let (full, opencv) = (run(Borders::Full), run(Borders::OpenCv));
+        let rows = 2..22;
+        let share = |map: &DisparityMap, xs: std::ops::Range<usize>, ok: &dyn Fn(f32) -> bool| {
+            let n = rows.len() * xs.len();
+            let hits = rows
+                .clone()
+                .flat_map(|y| xs.clone().map(move |x| (x, y)))
+                .filter(|&(x, y)| ok(map.data[y * map.width + x]))
+                .count();
+            hits as f64 / n as f64
+        };
+        let right_20 = |d: f32| (d - 20.0).abs() <= 1.0;
+        // Columns 24..68 (the window's first min + D): OpenCV's borders leave them out; full borders
+        // match them wherever the right camera sees the point (x ≥ 20), a few columns past it.
+        let border = 24..68;
+        assert_eq!(share(&opencv, border.clone(), &|d| d.is_finite()), 0.0);
+        let recovered = share(&full, border.clone(), &right_20);
+        assert!(
+            recovered > 0.95,
+            "full borders matched {recovered:.3} of the border columns"
+        );
+        // Inside, both find the disparity.
+        assert!(share(&full, 70..150, &right_20) > 0.97 && share(&opencv, 70..150, &right_20) > 0.97);
+        // Left of min, nothing is matched by either.
+        assert_eq!(share(&full, 0..4, &|d| d.is_finite()), 0.0);
+    }
+
+    #[test]
+    fn windows_wider_than_the_image_give_no_disparities_not_a_panic() {
+        let (left, right) = shifted_pair(40, 5);
+        for (min_disparity, num_disparities) in [(0, 64), (40, 16), (60, 8), (-8, 80)] {
+            for borders in [Borders::Full, Borders::OpenCv] {
+                let window = Window {
+                    min_disparity,
+                    num_disparities,
+                };
+                let params = SgmParams {
+                    borders,
+                    ..SgmParams::default()
+                };
+                let map = compute(&left, &right, window, &params).unwrap();
+                assert_eq!((map.width, map.height), (40, 24));
+                if min_disparity >= 40
+                    || borders == Borders::OpenCv && min_disparity + num_disparities as i32 >= 40
+                {
+                    assert_eq!(map.density(), 0.0, "{window:?} {borders:?}");
+                }
+            }
+        }
+        // All-invalid input (flat images): no panic, whatever is found.
+        let flat = RgbImage::from_pixel(40, 24, image::Rgb([90, 90, 90]));
+        let window = Window {
+            min_disparity: 0,
+            num_disparities: 16,
+        };
+        for borders in [Borders::Full, Borders::OpenCv] {
+            let params = SgmParams {
+                borders,
+                ..SgmParams::default()
+            };
+            assert!(compute(&flat, &flat, window, &params).is_ok());
+        }
+    }
 
     #[test]
     fn median_network_and_map_median_follow_opencv() {

@@ -3,9 +3,15 @@
 
 use image::RgbImage;
 use plantstereo_stereo::cost::{prefilter, raw, CostImages, CostInputs, CostStream};
-use plantstereo_stereo::{Avx2, Window};
+use plantstereo_stereo::{Avx2, Borders, Window};
 
-fn costs(left: &RgbImage, right: &RgbImage, window: Window, avx2: Option<Avx2>) -> Vec<u16> {
+fn costs(
+    left: &RgbImage,
+    right: &RgbImage,
+    window: Window,
+    avx2: Option<Avx2>,
+    borders: Borders,
+) -> Vec<u16> {
     let (w, h) = (left.width() as usize, left.height() as usize);
     let (pl, pr, rl, rr) = (prefilter(left, 15), prefilter(right, 15), raw(left), raw(right));
     let inputs = CostInputs {
@@ -21,6 +27,7 @@ fn costs(left: &RgbImage, right: &RgbImage, window: Window, avx2: Option<Avx2>) 
         window,
         block: 3,
         avx2,
+        borders,
     };
     let mut stream = CostStream::new(&inputs);
     let stride = w * window.num_disparities;
@@ -44,8 +51,46 @@ fn portable_costs_equal_the_detected_kernels() {
         min_disparity: 0,
         num_disparities: 45,
     };
-    let portable = costs(&left, &right, window, None);
-    assert!(portable.iter().any(|&c| c > 0), "costs are computed");
-    // Where the CPU has AVX2 the detected kernels run and agree; elsewhere detection gives None.
-    assert_eq!(costs(&left, &right, window, Avx2::detect()), portable);
+    for borders in [Borders::OpenCv, Borders::Full] {
+        let portable = costs(&left, &right, window, None, borders);
+        assert!(portable.iter().any(|&c| c > 0), "costs are computed");
+        // Where the CPU has AVX2 the detected kernels run and agree; elsewhere detection gives None.
+        assert_eq!(
+            costs(&left, &right, window, Avx2::detect(), borders),
+            portable,
+            "{borders:?}"
+        );
+    }
+    // Full borders: the left border columns are matched over their feasible disparities (x − 0 + 1 of
+    // them at column x); the rest carry the largest cost; OpenCV's leave those columns out.
+    let (full, opencv) = (
+        costs(&left, &right, window, None, Borders::Full),
+        costs(&left, &right, window, None, Borders::OpenCv),
+    );
+    let nd = window.num_disparities;
+    let cell = |c: &[u16], y: usize, x: usize| c[(y * w as usize + x) * nd..][..nd].to_vec();
+    // Block sums of 3×3 pixels; a disparity infeasible at every pixel of the block costs 9 × the
+    // largest pixel cost (3 · 2 · cap + 3 · 255/4).
+    let infeasible = 9 * (3 * 2 * 15 + 3 * (255 >> 2)) as u16;
+    let at_10 = cell(&full, 5, 10);
+    assert!(
+        // k ≤ 9: every pixel of the block sees a right pixel; k ≥ 12: none does.
+        at_10[..10].iter().all(|&c| c < infeasible) && at_10[12..].iter().all(|&c| c == infeasible),
+        "{at_10:?}"
+    );
+    // The texture repeats with right = left shifted by 7: disparity 7 costs (near) nothing at x = 10.
+    assert_eq!(
+        at_10.iter().enumerate().min_by_key(|(_, c)| **c).map(|(k, _)| k),
+        Some(7),
+        "{at_10:?}"
+    );
+    assert!(
+        cell(&opencv, 5, 10).iter().all(|&c| c == 0),
+        "not computed with OpenCV's borders"
+    );
+    assert_eq!(
+        cell(&full, 5, 60),
+        cell(&opencv, 5, 60),
+        "inside, both are the same"
+    );
 }
