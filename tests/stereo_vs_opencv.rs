@@ -62,8 +62,8 @@ fn bm_and_sgm_agree_with_opencv() {
         for method in ["bm", "sgm"] {
             let ours = f.join(format!("ours_{method}.tiff"));
             let reference = f.join(format!("opencv_{method}.tiff"));
-            match_pair(method, true, &left, &right, &ours);
-            match_pair(method, false, &left, &right, &reference);
+            match_pair(method, By::Ours, &left, &right, &ours);
+            match_pair(method, By::OpenCv, &left, &right, &reference);
             let (ours_bad3, ours_epe, ours_density) = score(&ours, &truth);
             let (cv_bad3, cv_epe, cv_density) = score(&reference, &truth);
             eprintln!(
@@ -90,13 +90,22 @@ fn bm_and_sgm_agree_with_opencv() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// Our `method` (sgm | bm), or OpenCV's (StereoSGBM | StereoBM) through the reference harness, on one
-/// pair into `out`, window 176..272.
-fn match_pair(method: &str, ours: bool, left: &Path, right: &Path, out: &Path) {
+/// Who matches a pair: OpenCV (StereoSGBM | StereoBM through the reference harness), or ours with
+/// OpenCV's borders or full ones.
+#[derive(Clone, Copy, PartialEq)]
+enum By {
+    OpenCv,
+    Ours,
+    OursFull,
+}
+
+/// `by`'s `method` (sgm | bm) on one pair into `out`, window 176..272.
+fn match_pair(method: &str, by: By, left: &Path, right: &Path, out: &Path) {
     let window = ["176", "96"];
-    let run = if ours {
+    let run = if by != By::OpenCv {
+        let borders = if by == By::OursFull { "full" } else { "opencv" };
         Command::new(bin("stereo"))
-            .args(["--method", method, "--borders", "opencv"])
+            .args(["--method", method, "--borders", borders])
             .args(["--min-disparity", window[0], "--num-disparities", window[1]])
             .arg("--left")
             .arg(left)
@@ -140,21 +149,26 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
         .status()
         .unwrap()
         .success());
-    // Per plant and overall: (bad-3, EPE, density) sums for ours and OpenCV, and the pair count.
-    let mut rows: Vec<(String, [f64; 6], usize)> = Vec::new();
+    // Per plant and overall: (bad-3, EPE, density) sums for ours, OpenCV and ours with full borders,
+    // and the pair count.
+    let mut rows: Vec<(String, [f64; 9], usize)> = Vec::new();
     let mut differing = 0;
     for plant in ["spinach", "tomato", "pepper", "pumpkin"] {
         let split = dir.join(plant).join("testing");
-        let mut sums = [0.0f64; 6];
+        let mut sums = [0.0f64; 9];
         let mut pairs = 0;
         for entry in std::fs::read_dir(split.join("left_view")).unwrap() {
             let left = entry.unwrap().path();
             let name = left.file_stem().unwrap().to_string_lossy().to_string();
             let right = split.join("right_view").join(left.file_name().unwrap());
             let truth = split.join("disp_high_acc").join(format!("{name}.tiff"));
-            for (k, ours) in [(0, true), (3, false)] {
-                let out = split.join(format!("{name}_{}.tiff", if ours { "ours" } else { "cv" }));
-                match_pair("sgm", ours, &left, &right, &out);
+            for (k, by, tag) in [
+                (0, By::Ours, "ours"),
+                (3, By::OpenCv, "cv"),
+                (6, By::OursFull, "full"),
+            ] {
+                let out = split.join(format!("{name}_{tag}.tiff"));
+                match_pair("sgm", by, &left, &right, &out);
                 let (bad3, epe, density) = score(&out, &truth);
                 sums[k] += bad3;
                 sums[k + 1] += epe;
@@ -168,19 +182,19 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
         }
         rows.push((plant.to_string(), sums, pairs));
     }
-    let total = rows.iter().fold(([0.0; 6], 0), |(mut s, n), (_, r, p)| {
+    let total = rows.iter().fold(([0.0; 9], 0), |(mut s, n), (_, r, p)| {
         for (a, b) in s.iter_mut().zip(r) {
             *a += b;
         }
         (s, n + p)
     });
     rows.push(("all".into(), total.0, total.1));
-    eprintln!("mean over pairs, window 176..272, valid-only | ours bad-3 / EPE / density | OpenCV SGBM bad-3 / EPE / density");
+    eprintln!("mean over pairs, window 176..272, valid-only | ours bad-3 / EPE / density | OpenCV SGBM bad-3 / EPE / density | ours, full borders");
     for (plant, s, n) in &rows {
         let m: Vec<f64> = s.iter().map(|v| v / *n as f64).collect();
         eprintln!(
-            "{plant:8} ({n:2} pairs) | {:.2} % / {:.3} px / {:.2} % | {:.2} % / {:.3} px / {:.2} %",
-            m[0], m[1], m[2], m[3], m[4], m[5]
+            "{plant:8} ({n:2} pairs) | {:.2} % / {:.3} px / {:.2} % | {:.2} % / {:.3} px / {:.2} % | {:.2} % / {:.3} px / {:.2} %",
+            m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]
         );
     }
     let (s, n) = (total.0, total.1 as f64);
@@ -196,6 +210,18 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
         "density {} vs OpenCV {}",
         s[2] / n,
         s[5] / n
+    );
+    // Full borders add the left columns the right camera sees (this window's first 96 columns
+    // hold most of them) without matching worse where they match.
+    let (full_density, cv_density) = (s[8] / n, s[5] / n);
+    assert!(
+        full_density >= cv_density + 2.0,
+        "full borders: density {full_density:.2} % vs OpenCV's {cv_density:.2} %"
+    );
+    assert!(
+        s[6] / n <= cv_bad3 + 1.0,
+        "full borders: bad-3 {} vs OpenCV {cv_bad3}",
+        s[6] / n
     );
     std::fs::remove_dir_all(dir).unwrap();
     std::fs::remove_file(scene).unwrap();
