@@ -14,7 +14,15 @@ use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
 use plantstereo_stereo::sgm::{compute, SgmParams};
-use plantstereo_stereo::Window;
+use plantstereo_stereo::{Borders, Window};
+
+/// The node's SGM: the paper's parameters over the full width (`borders: full`, its default).
+fn node_sgm() -> SgmParams {
+    SgmParams {
+        borders: Borders::Full,
+        ..SgmParams::default()
+    }
+}
 
 /// Starts the stereo node with `-p` `params` and a `bag record` of its disparity (into `dir`/stereo), then
 /// plays `bag` into it, all on domain 83.
@@ -33,7 +41,7 @@ fn stereo_over_bag(
     let recorder = loopback(bin("bag"), 83)
         .args(["record", "-o"])
         .arg(&recorded)
-        .arg("/plantstereo/stereo/disparity")
+        .args(["/plantstereo/stereo/disparity", "/plantstereo/stereo/confidence"])
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
@@ -129,7 +137,7 @@ fn stereo_disparity_over_dds_matches_the_library() {
     };
     for (_, msg) in &got {
         let (l, r, rig, k) = played.pair_of(msg);
-        let map = compute(&l, &r, window, &SgmParams::default()).unwrap();
+        let map = compute(&l, &r, window, &node_sgm()).unwrap();
         let expected = to_message(&map, played.lefts[k].1.header.clone(), &rig, window, -1.0);
         assert!(
             msg.image.data == expected.image.data,
@@ -138,6 +146,61 @@ fn stereo_disparity_over_dds_matches_the_library() {
         assert_eq!(
             (msg.f, msg.t, msg.min_disparity, msg.max_disparity),
             (expected.f, expected.t, 176.0, 271.0)
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn dense_mode_publishes_the_fill_and_each_pixels_source() {
+    let _serial = heavy_dds_test();
+    let (dir, sim_bag) = scratch_with_bag("stereo-dense", "frames: {count: 3, rate_hz: 1}\n");
+    let (mut node, recorder, recorded) = stereo_over_bag(
+        &dir,
+        &sim_bag,
+        &["min_disparity:=176", "num_disparities:=96", "dense:=true"],
+    );
+    std::thread::sleep(Duration::from_millis(3000));
+    stop_recorder(recorder);
+    stop_node(&mut node);
+    let played = Played::read(&sim_bag);
+    let bag = BagReader::open(&recorded).unwrap();
+    let disparities: Vec<(u64, DisparityImage)> = bag.decoded("/plantstereo/stereo/disparity").unwrap();
+    let sources: Vec<(u64, Image)> = bag.decoded("/plantstereo/stereo/confidence").unwrap();
+    assert!(
+        !disparities.is_empty() && disparities.len() == sources.len(),
+        "{} vs {}",
+        disparities.len(),
+        sources.len()
+    );
+    let window = Window {
+        min_disparity: 176,
+        num_disparities: 96,
+    };
+    for ((_, msg), (_, source)) in disparities.iter().zip(&sources) {
+        assert_eq!(
+            source.header, msg.header,
+            "the source image is stamped as the disparity"
+        );
+        assert_eq!(
+            (source.encoding.as_str(), source.width, source.height),
+            ("mono8", msg.image.width, msg.image.height)
+        );
+        let (l, r, rig, k) = played.pair_of(msg);
+        let raw = compute(&l, &r, window, &node_sgm()).unwrap();
+        let dense = plantstereo_stereo::dense::fill(&raw, &l, &Default::default());
+        let expected = to_message(&dense.map, played.lefts[k].1.header.clone(), &rig, window, -1.0);
+        assert!(
+            msg.image.data == expected.image.data,
+            "dense disparity bytes differ from the library's"
+        );
+        assert_eq!(source.data, dense.source, "sources differ from the library's");
+        // Dense: nearly every pixel has a disparity, and the matched ones are marked 1.
+        let filled = source.data.iter().filter(|&&s| s >= 2).count();
+        let matched = source.data.iter().filter(|&&s| s == 1).count();
+        assert!(
+            filled > 0 && matched > filled,
+            "{matched} matched, {filled} filled"
         );
     }
     std::fs::remove_dir_all(dir).unwrap();

@@ -4,6 +4,7 @@
 
 pub mod bm;
 pub mod cost;
+pub mod dense;
 pub mod gwcnet;
 pub mod matcher;
 pub mod messages;

@@ -30,6 +30,13 @@ struct Cli {
     min_disparity: i32,
     #[arg(long, default_value_t = 256)]
     num_disparities: usize,
+    /// Fill what matching rejected (occlusions from the far side, holes of one surface interpolated).
+    #[arg(long)]
+    dense: bool,
+    /// With --dense: where each pixel's disparity came from, as a mono8 PNG (0 none, 1 matched,
+    /// 2 occlusion fill, 3 interpolated).
+    #[arg(long, requires = "dense")]
+    source_out: Option<PathBuf>,
     /// The matcher and its settings (the node's parameters of the same names).
     #[command(flatten)]
     matcher: MatcherConfig,
@@ -61,7 +68,17 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
     };
     let pool = thread_pool(cli.matcher.threads)?;
     let started = Instant::now();
-    let map = pool.install(|| matcher.run(&left, &right, window))?;
+    let mut map = pool.install(|| matcher.run(&left, &right, window))?;
+    if cli.dense {
+        let dense = pool.install(|| plantstereo_stereo::dense::fill(&map, &left, &Default::default()));
+        if let Some(path) = &cli.source_out {
+            image::GrayImage::from_raw(map.width as u32, map.height as u32, dense.source)
+                .expect("one source per pixel")
+                .save(path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        map = dense.map;
+    }
     let seconds = started.elapsed().as_secs_f64();
     let data: Vec<f32> = map
         .data

@@ -34,6 +34,9 @@ struct Params {
     slop: f64,
     /// Value of pixels without disparity (below min_disparity, as the message defines).
     invalid_value: f64,
+    /// Fill what matching rejected (`plantstereo_stereo::dense`) and publish each pixel's source on
+    /// `/plantstereo/stereo/confidence`.
+    dense: bool,
 }
 
 impl Default for Params {
@@ -46,6 +49,7 @@ impl Default for Params {
             auto_margin: 8.0,
             slop: 0.005,
             invalid_value: -1.0,
+            dense: false,
         }
     }
 }
@@ -55,7 +59,9 @@ enum Input {
     Right(Image),
 }
 
-type Outcome = (Result<(DisparityImage, DisparityMap), String>, Time);
+/// A matched pair: the disparity message, the map, and with `dense` the source image.
+type Matched = (DisparityImage, DisparityMap, Option<Image>);
+type Outcome = (Result<Matched, String>, Time);
 
 pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut node = RosNode::new("stereo", &ros)?;
@@ -78,6 +84,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let right_info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.right_info)?;
     let registered_sub = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::sensor_data())?;
     let publisher = node.publisher::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
+    let source_publisher = params
+        .dense
+        .then(|| node.publisher::<Image>(ours::STEREO_SOURCE, qos::reliable(5)))
+        .transpose()?;
 
     let mut images = inputs::merge(vec![
         inputs::tagged(&left_sub, Input::Left),
@@ -99,10 +109,15 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut finish = |outcome: Result<Outcome, tokio::task::JoinError>,
                       throttle: &mut Throttle,
                       last_range: &mut Option<(f32, f32)>| match outcome {
-        Ok((Ok((msg, map)), _)) => {
+        Ok((Ok((msg, map, source)), _)) => {
             *last_range = value_range(&map.data).or(*last_range);
             if let Err(e) = publisher.send(msg) {
                 throttle.warn("publish", e);
+            }
+            if let (Some(p), Some(source)) = (&source_publisher, source) {
+                if let Err(e) = p.send(source) {
+                    throttle.warn("publish", e);
+                }
             }
             published += 1;
         }
@@ -140,8 +155,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     _ => fixed,
                 };
                 let window = matcher.searched(window);
-                let (pool, matcher, invalid) = (pool.clone(), matcher.clone(), params.invalid_value as f32);
-                jobs.submit(move || match_pair(&pair, &li, &ri, &matcher, &pool, window, invalid));
+                let how = How { matcher: matcher.clone(), pool: pool.clone(), window, invalid: params.invalid_value as f32, dense: params.dense };
+                jobs.submit(move || match_pair(&pair, &li, &ri, &how));
                 let skipped = jobs.skipped();
                 if skipped > 0 && skipped.is_power_of_two() {
                     throttle.warn("skipped", format!("matching is slower than the camera: {skipped} pairs skipped so far (newest pair first)"));
@@ -158,26 +173,51 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One pair through the matcher into its message (run off the event loop).
-fn match_pair(
-    pair: &[Image],
-    left_info: &CameraInfo,
-    right_info: &CameraInfo,
-    matcher: &Matcher,
-    pool: &rayon::ThreadPool,
+/// How a pair is matched: the matcher on its pool over `window`, `invalid` where nothing was found,
+/// and with `dense` the fill.
+struct How {
+    matcher: Matcher,
+    pool: std::sync::Arc<rayon::ThreadPool>,
     window: Window,
     invalid: f32,
-) -> Outcome {
+    dense: bool,
+}
+
+/// One pair through the matcher (and with `dense` the fill) into its messages (run off the event loop).
+fn match_pair(pair: &[Image], left_info: &CameraInfo, right_info: &CameraInfo, how: &How) -> Outcome {
+    let How {
+        matcher,
+        pool,
+        window,
+        invalid,
+        dense,
+    } = how;
+    let (window, invalid) = (*window, *invalid);
     let stamp = pair[0].header.stamp;
     let result = pair_from_messages(&pair[0], &pair[1], left_info, right_info)
         .map_err(|e| e.to_string())
         .and_then(|(l, r, rig)| {
-            let map = pool
+            let mut map = pool
                 .install(|| matcher.run(&l, &r, window))
                 .map_err(|e| format!("{e:#}"))?;
+            let mut source = None;
+            if *dense {
+                let filled = pool.install(|| plantstereo_stereo::dense::fill(&map, &l, &Default::default()));
+                map = filled.map;
+                source = Some(Image {
+                    header: pair[0].header.clone(),
+                    height: map.height as u32,
+                    width: map.width as u32,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: map.width as u32,
+                    data: filled.source,
+                });
+            }
             Ok((
                 to_message(&map, pair[0].header.clone(), &rig, window, invalid),
                 map,
+                source,
             ))
         });
     (result, stamp)
