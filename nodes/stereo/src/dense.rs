@@ -40,7 +40,7 @@ impl Default for DenseParams {
         DenseParams {
             edge_step: 2.0,
             slope_pixels: 8,
-            refine_radius: 4,
+            refine_radius: 2,
             colour_sigma: 14.0,
         }
     }
@@ -274,10 +274,14 @@ fn refine(
     use rayon::prelude::*;
     let r = params.refine_radius as i64;
     let inv = 1.0 / (2.0 * params.colour_sigma * params.colour_sigma);
+    // exp(−dist²/2σ²) by table over dist² / 16 (3·255² / 16 + 1 entries).
+    let weights: Vec<f32> = (0..=(3 * 255 * 255) / 16 + 1)
+        .map(|q| (-((q * 16) as f32) * inv).exp())
+        .collect();
     let pixels = left.as_raw();
     let colour = |k: usize| {
         let p = &pixels[3 * k..3 * k + 3];
-        [p[0] as f32, p[1] as f32, p[2] as f32]
+        [p[0] as i32, p[1] as i32, p[2] as i32]
     };
     let mut out = data.to_vec();
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
@@ -310,14 +314,14 @@ fn refine(
                         continue;
                     }
                     let q = colour(j);
-                    let dist2 = (c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2) + (c[2] - q[2]).powi(2);
-                    samples.push((d, (-dist2 * inv).exp()));
+                    let dist2 = (c[0] - q[0]).pow(2) + (c[1] - q[1]).pow(2) + (c[2] - q[2]).pow(2);
+                    samples.push((d, weights[dist2 as usize / 16]));
                 }
             }
             if samples.is_empty() {
                 continue;
             }
-            samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+            samples.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
             let half = samples.iter().map(|s| s.1).sum::<f32>() / 2.0;
             let mut acc = 0.0;
             for (d, weight) in &samples {

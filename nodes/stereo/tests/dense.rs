@@ -57,8 +57,8 @@ fn dense_fills_what_sgm_rejects_from_the_right_side() {
         let (dense_plant_bad3, plant_density) = counted(&dense.map.data, &t.disparity, &plant_both);
         // The fills' own error, by source.
         let mut by_source = [(0usize, 0usize); 4];
-        for k in 0..both.len() {
-            if both[k] && dense.map.data[k].is_finite() {
+        for (k, _) in both.iter().enumerate().filter(|(_, b)| **b) {
+            if dense.map.data[k].is_finite() {
                 let s = dense.source[k] as usize;
                 by_source[s].0 += 1;
                 by_source[s].1 += ((dense.map.data[k] - t.disparity[k]).abs() > 3.0) as usize;
