@@ -1,5 +1,7 @@
 //! Plant/ground labels and plant height against the simulator's truth, for every plant preset, from the
-//! registered Mech-Mind disparity (the ground truth the paper builds) and from our SGM disparity.
+//! registered Mech-Mind disparity (the ground truth the paper builds) and from our SGM disparity; and
+//! clouds from SGM with and without the dense fill against the true surfaces (flying points, plant IoU,
+//! height, canopy area).
 
 use plantstereo_cloud::{plant_traits, points_from_disparity, segment, CloudParams, Label, SegmentParams};
 use plantstereo_cloud::{StereoGeometry, TraitParams};
@@ -80,6 +82,126 @@ fn labels_and_height_match_the_simulator() {
         assert!(
             height_error.abs() <= 0.005,
             "{plant:?}: height error {height_error}"
+        );
+    }
+}
+
+/// For each point of `cloud`: is it farther than 5 mm from every true surface point (the truth's own
+/// cloud, hashed in 5 mm cells)?
+fn flying_of(cloud: &plantstereo_cloud::Cloud, truth: &plantstereo_cloud::Cloud) -> Vec<bool> {
+    const R: f32 = 0.005;
+    let cell = |p: [f32; 3]| p.map(|v| (v / R).floor() as i64);
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<[f32; 3]>> = std::collections::HashMap::new();
+    for p in &truth.xyz {
+        grid.entry(cell(*p)).or_default().push(*p);
+    }
+    let near = |p: [f32; 3]| {
+        let c = cell(p);
+        (-1..=1).any(|dx| {
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dz| {
+                    grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz])
+                        .is_some_and(|points| {
+                            points
+                                .iter()
+                                .any(|q| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f32>() <= R * R)
+                        })
+                })
+            })
+        })
+    };
+    cloud.xyz.iter().map(|p| !near(*p)).collect()
+}
+
+#[test]
+fn clouds_from_dense_stereo_against_the_simulator_surfaces() {
+    use plantstereo_stereo::dense::{fill, DenseParams};
+    use plantstereo_stereo::sgm::SgmParams;
+    use plantstereo_stereo::Borders;
+    for plant in PlantKind::ALL {
+        let mut config = SceneConfig::default();
+        config.scene.plant = plant;
+        let scene = Scene::build(&config);
+        let frames = render(&scene, 0);
+        let rig = &scene.rig;
+        let geometry = StereoGeometry {
+            fx: rig.left.intrinsics.fx,
+            fy: rig.left.intrinsics.fy,
+            cx: rig.left.intrinsics.cx,
+            cy: rig.left.intrinsics.cy,
+            baseline: rig.baseline,
+        };
+        let (w, h) = (rig.left.intrinsics.width, rig.left.intrinsics.height);
+        let cloud_of = |d: &[f32]| {
+            points_from_disparity(d, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap()
+        };
+        // The true surfaces' cloud and canopy area (true labels, the plane fitted to the true ground).
+        let truth = cloud_of(&frames.truth.disparity);
+        let true_labels: Vec<Label> = truth
+            .pixel
+            .iter()
+            .map(|&k| match frames.truth.labels[k as usize] {
+                1 => Label::Ground,
+                2 => Label::Plant,
+                _ => Label::Other,
+            })
+            .collect();
+        let (true_plane, _) = segment(&truth, &SegmentParams::default());
+        let true_traits = plant_traits(&truth, &true_labels, true_plane.as_ref(), &TraitParams::default());
+
+        let window = window_for(value_range(&frames.truth.disparity).unwrap(), 8.0, 16);
+        let params = SgmParams {
+            borders: Borders::Full,
+            ..SgmParams::default()
+        };
+        let raw = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &params).unwrap();
+        let dense = fill(&raw, &frames.left, &DenseParams::default());
+        let mut results = Vec::new();
+        for (name, disparity) in [("raw", &raw.data), ("dense", &dense.map.data)] {
+            let cloud = cloud_of(disparity);
+            let (plane, labels) = segment(&cloud, &SegmentParams::default());
+            let traits = plant_traits(&cloud, &labels, plane.as_ref(), &TraitParams::default());
+            let (plant_iou, _, height_error, _) = score(&scene, &frames, disparity);
+            let flying = flying_of(&cloud, &truth);
+            let share = flying.iter().filter(|f| **f).count() as f64 / cloud.len() as f64;
+            let area_error = traits.canopy_area / true_traits.canopy_area - 1.0;
+            eprintln!(
+                "{:<8} {name:5}: {} points, flying {:.3} %, plant IoU {plant_iou:.3}, height error {:+.1} mm, canopy area {:.1} cm² vs {:.1} cm² ({:+.1} %)",
+                plant.name(),
+                cloud.len(),
+                100.0 * share,
+                height_error * 1e3,
+                traits.canopy_area * 1e4,
+                true_traits.canopy_area * 1e4,
+                100.0 * area_error
+            );
+            results.push((cloud.len(), share, plant_iou, height_error));
+        }
+        let (raw_r, dense_r) = (results[0], results[1]);
+        // The fill adds points without flying ones (#18: ≤ 1 %), and leaves the plant as matching saw it.
+        assert!(dense_r.0 > raw_r.0, "{plant:?}: dense adds points");
+        assert!(
+            dense_r.1 <= 0.01,
+            "{plant:?}: {:.3} % flying points",
+            100.0 * dense_r.1
+        );
+        assert!(
+            dense_r.1 <= raw_r.1 + 0.0005,
+            "{plant:?}: flying {:.3} % vs raw {:.3} %",
+            100.0 * dense_r.1,
+            100.0 * raw_r.1
+        );
+        assert!(
+            dense_r.2 >= raw_r.2 - 0.01,
+            "{plant:?}: plant IoU {} vs raw {}",
+            dense_r.2,
+            raw_r.2
+        );
+        assert!(
+            (dense_r.3 - raw_r.3).abs() <= 0.0015,
+            "{plant:?}: height error {} vs raw {}",
+            dense_r.3,
+            raw_r.3
         );
     }
 }

@@ -1,7 +1,8 @@
 //! Dense disparity from a matched map: what matching rejected is filled without inventing surfaces —
-//! holes between two sides of one surface interpolated, occlusions filled from the background (far)
-//! side, never across a depth edge — then filled pixels refined by a colour-guided weighted median of
-//! their neighbours; each pixel keeps its [`Source`], so users can keep only the matched ones.
+//! ground from the ground's plane, holes between two sides of one surface interpolated, occlusions
+//! filled from the background (far) side, never across a depth edge — then filled pixels refined by a
+//! colour-guided weighted median of their neighbours; each pixel keeps its [`Source`], so users can
+//! keep only the matched ones.
 
 use image::RgbImage;
 
@@ -19,6 +20,131 @@ pub enum Source {
     Occlusion = 2,
     /// Interpolated between matched pixels of one surface (weak texture, rejected matches).
     Interpolated = 3,
+    /// On the ground's plane, where the hole's side is ground.
+    Plane = 4,
+}
+
+/// A plane of the scene in disparity space, d = a·x + b·y + c (1/Z of a plane is linear in the
+/// image, and d = f·B/Z).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisparityPlane {
+    pub a: f32,
+    pub b: f32,
+    pub c: f32,
+}
+
+impl DisparityPlane {
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        self.a * x as f32 + self.b * y as f32 + self.c
+    }
+
+    /// The plane through three points (x, y, d); `None` when they are collinear.
+    fn through(p: [(f32, f32, f32); 3]) -> Option<Self> {
+        let (u, v) = (
+            [p[1].0 - p[0].0, p[1].1 - p[0].1, p[1].2 - p[0].2],
+            [p[2].0 - p[0].0, p[2].1 - p[0].1, p[2].2 - p[0].2],
+        );
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        if n[2].abs() < 1e-6 {
+            return None;
+        }
+        let (a, b) = (-n[0] / n[2], -n[1] / n[2]);
+        Some(DisparityPlane {
+            a,
+            b,
+            c: p[0].2 - a * p[0].0 - b * p[0].1,
+        })
+    }
+}
+
+/// The ground: the plane most matched pixels lie on (within `tolerance` px), by RANSAC over a grid
+/// sample of the map, refined by least squares over its inliers; `None` unless it holds a fifth of the
+/// sample (deterministic: a fixed seed).
+pub fn ground_plane(map: &DisparityMap, tolerance: f32) -> Option<DisparityPlane> {
+    let (w, h) = (map.width, map.height);
+    let sample: Vec<(f32, f32, f32)> = (0..h)
+        .step_by(4)
+        .flat_map(|y| (0..w).step_by(4).map(move |x| (x, y)))
+        .filter_map(|(x, y)| {
+            let d = map.data[y * w + x];
+            d.is_finite().then_some((x as f32, y as f32, d))
+        })
+        .collect();
+    if sample.len() < 50 {
+        return None;
+    }
+    let inliers = |p: &DisparityPlane| {
+        sample
+            .iter()
+            .filter(|(x, y, d)| (p.a * x + p.b * y + p.c - d).abs() <= tolerance)
+            .count()
+    };
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut pick = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        sample[(state >> 33) as usize % sample.len()]
+    };
+    let mut best: Option<(usize, DisparityPlane)> = None;
+    for _ in 0..200 {
+        let Some(plane) = DisparityPlane::through([pick(), pick(), pick()]) else {
+            continue;
+        };
+        let n = inliers(&plane);
+        if best.is_none_or(|(m, _)| n > m) {
+            best = Some((n, plane));
+        }
+    }
+    let (count, plane) = best?;
+    if count * 5 < sample.len() {
+        return None;
+    }
+    // Least squares over the inliers: the normal equations of d = a·x + b·y + c.
+    let (mut m, mut r) = ([[0.0f64; 3]; 3], [0.0f64; 3]);
+    for (x, y, d) in sample
+        .iter()
+        .filter(|(x, y, d)| (plane.a * x + plane.b * y + plane.c - d).abs() <= tolerance)
+    {
+        let v = [*x as f64, *y as f64, 1.0];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += v[i] * v[j];
+            }
+            r[i] += v[i] * *d as f64;
+        }
+    }
+    let solved = solve3(m, r)?;
+    Some(DisparityPlane {
+        a: solved[0] as f32,
+        b: solved[1] as f32,
+        c: solved[2] as f32,
+    })
+}
+
+/// `m · x = r` by Cramer's rule; `None` when singular.
+fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(m);
+    if d.abs() < 1e-9 {
+        return None;
+    }
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut mk = m;
+        for i in 0..3 {
+            mk[i][k] = r[i];
+        }
+        *o = det(mk) / d;
+    }
+    Some(out)
 }
 
 /// How holes are filled.
@@ -33,15 +159,22 @@ pub struct DenseParams {
     pub refine_radius: usize,
     /// Colour distance (0–255 per channel, Euclidean) at which a neighbour's weight falls to e^-½.
     pub colour_sigma: f32,
+    /// A hole's side within this (px) of the ground plane is ground: the hole follows the plane there
+    /// (0: no plane).
+    pub plane_tolerance: f32,
+    /// At a depth edge, pixels of the near side's part continued from it (0: none).
+    pub near_fill: usize,
 }
 
 impl Default for DenseParams {
     fn default() -> Self {
         DenseParams {
-            edge_step: 2.0,
+            edge_step: 1.0,
             slope_pixels: 8,
             refine_radius: 2,
             colour_sigma: 14.0,
+            plane_tolerance: 0.75,
+            near_fill: 0,
         }
     }
 }
@@ -53,13 +186,16 @@ pub struct Dense {
     pub source: Vec<u8>,
 }
 
-/// Fills the invalid pixels of `matched` (NaN) guided by the left image. Rows are independent: a hole
-/// is a run of invalid pixels; with matched pixels on both sides that differ by less than
-/// `edge_step` it is interpolated; at a depth edge it splits where its colours turn from one side's
-/// to the other's, and each part continues its side along that side's slope (the far part — the
-/// occlusion — capped behind the near side); at the image border it continues the one side. Then
-/// every filled pixel takes the colour-weighted median of the matched and filled pixels around it —
-/// for occlusions only of those no nearer than itself.
+/// Fills the invalid pixels of `matched` (NaN) guided by the left image. The ground is the plane most
+/// matched pixels lie on ([`ground_plane`]). Rows are independent: a hole is a run of invalid pixels;
+/// with both sides on the ground it follows the plane; with sides closer than `edge_step` it is
+/// interpolated; at a depth edge it splits where its colours turn from one side's to the other's: the
+/// far part (the occlusion) follows the ground plane when its side is ground and stays empty
+/// otherwise (what hides behind a leaf is not known), the near part is continued `near_fill` pixels;
+/// at the right border the last surface continues along its slope, the left border (which the right
+/// camera does not see) stays empty. Then every interpolated or border-filled pixel takes the
+/// colour-weighted median of the matched and filled pixels around it — for an occlusion only of those
+/// no nearer than itself.
 pub fn fill(matched: &DisparityMap, left: &RgbImage, params: &DenseParams) -> Dense {
     let (w, h) = (matched.width, matched.height);
     assert_eq!(
@@ -73,11 +209,15 @@ pub fn fill(matched: &DisparityMap, left: &RgbImage, params: &DenseParams) -> De
         .iter()
         .map(|d| if d.is_finite() { Source::Matched } else { Source::None } as u8)
         .collect();
+    let plane = (params.plane_tolerance > 0.0)
+        .then(|| ground_plane(matched, params.plane_tolerance))
+        .flatten();
     let pixels = left.as_raw();
     for y in 0..h {
         let row = y * w..(y + 1) * w;
         let guide = &pixels[3 * row.start..3 * row.end];
-        fill_row(&mut data[row.clone()], &mut source[row], guide, params);
+        let ground = plane.map(|p| RowPlane { plane: p, y });
+        fill_row(&mut data[row.clone()], &mut source[row], guide, ground, params);
     }
     if params.refine_radius > 0 {
         data = refine(&data, &source, left, w, h, params);
@@ -92,8 +232,27 @@ pub fn fill(matched: &DisparityMap, left: &RgbImage, params: &DenseParams) -> De
     }
 }
 
+/// The ground plane on one row.
+#[derive(Debug, Clone, Copy)]
+struct RowPlane {
+    plane: DisparityPlane,
+    y: usize,
+}
+
+impl RowPlane {
+    fn at(&self, x: usize) -> f32 {
+        self.plane.at(x, self.y)
+    }
+}
+
 /// One row's holes (`guide`: the row's RGB bytes).
-fn fill_row(row: &mut [f32], source: &mut [u8], guide: &[u8], params: &DenseParams) {
+fn fill_row(
+    row: &mut [f32],
+    source: &mut [u8],
+    guide: &[u8],
+    ground: Option<RowPlane>,
+    params: &DenseParams,
+) {
     let w = row.len();
     let mut x = 0;
     while x < w {
@@ -109,6 +268,18 @@ fn fill_row(row: &mut [f32], source: &mut [u8], guide: &[u8], params: &DensePara
         let left = start.checked_sub(1).map(|i| row[i]);
         let right = (end < w).then(|| row[end]);
         match (left, right) {
+            (Some(a), Some(b))
+                if ground.is_some_and(|g| {
+                    (a - g.at(start - 1)).abs() <= params.plane_tolerance
+                        && (b - g.at(end)).abs() <= params.plane_tolerance
+                }) =>
+            {
+                let g = ground.expect("checked");
+                for x in start..end {
+                    row[x] = g.at(x);
+                    source[x] = Source::Plane as u8;
+                }
+            }
             (Some(a), Some(b)) if (a - b).abs() < params.edge_step => {
                 let n = (end - start + 1) as f32;
                 for (i, x) in (start..end).enumerate() {
@@ -128,12 +299,21 @@ fn fill_row(row: &mut [f32], source: &mut [u8], guide: &[u8], params: &DensePara
                 } else {
                     (Side::near(start - 1, -1), Side::far(end, 1, a))
                 };
-                extend(row, source, start..split, from_left, params);
-                extend(row, source, split..end, from_right, params);
+                extend(row, source, start..split, from_left, ground, params);
+                extend(row, source, split..end, from_right, ground, params);
             }
-            // The border: what the right camera cannot see continues the one side there is.
-            (Some(_), None) => extend(row, source, start..end, Side::border(start - 1, -1), params),
-            (None, Some(_)) => extend(row, source, start..end, Side::border(end, 1), params),
+            // At the right border the right camera still sees the row (x − d < w): its last surface
+            // continues. At the left border it sees nothing left of the first match (x − d < 0 there):
+            // left empty, as nothing there is seen by both cameras.
+            (Some(_), None) => extend(
+                row,
+                source,
+                start..end,
+                Side::border(start - 1, -1),
+                ground,
+                params,
+            ),
+            (None, Some(_)) => {}
         }
     }
 }
@@ -175,14 +355,43 @@ impl Side {
     }
 }
 
-/// Fills `span` continuing `side` along its slope (a far surface capped behind the near one).
+/// Fills `span` continuing `side`: on the ground plane where the side is ground and the part is far
+/// (an occlusion or the border), else along the side's slope (a far surface capped behind the near one).
 fn extend(
     row: &mut [f32],
     source: &mut [u8],
     span: std::ops::Range<usize>,
     side: Side,
+    ground: Option<RowPlane>,
     params: &DenseParams,
 ) {
+    let on_ground = ground.filter(|g| {
+        side.source == Source::Occlusion
+            && (row[side.anchor] - g.at(side.anchor)).abs() <= params.plane_tolerance
+    });
+    if let Some(g) = on_ground {
+        for x in span {
+            let mut d = g.at(x);
+            if let Some(near) = side.behind {
+                d = d.min(near - params.edge_step * 0.5);
+            }
+            row[x] = d.max(0.0);
+            source[x] = Source::Plane as u8;
+        }
+        return;
+    }
+    // The near surface's rejected border: extended by `near_fill` pixels at most (by default not at
+    // all: a leaf's edge grown into the ground is a flying point and raises the plant's top).
+    let span = match (side.source, side.dir) {
+        (Source::Interpolated, 1) => span.end.saturating_sub(params.near_fill).max(span.start)..span.end,
+        (Source::Interpolated, _) => span.start..(span.start + params.near_fill).min(span.end),
+        _ => span,
+    };
+    if side.source == Source::Occlusion && side.behind.is_some() {
+        // A far surface that is not the ground: what hides behind a leaf is not known (another leaf,
+        // a stem): left empty rather than guessed.
+        return;
+    }
     let step = slope(row, source, side.anchor, side.dir, params.slope_pixels);
     let base = row[side.anchor];
     for x in span {
@@ -351,7 +560,7 @@ mod tests {
     const N: f32 = f32::NAN;
 
     #[test]
-    fn holes_of_one_surface_interpolate_and_occlusions_take_the_far_side() {
+    fn holes_of_one_surface_interpolate_and_unknown_occlusions_stay_empty() {
         let params = DenseParams {
             refine_radius: 0,
             slope_pixels: 0,
@@ -360,11 +569,13 @@ mod tests {
         let rows = vec![
             // One surface: 10 → 11 across the hole.
             vec![10.0, 10.0, N, N, N, 11.0, 11.0],
-            // A leaf (40) in front of the ground (10): the hole beside it is ground.
+            // A leaf (40) in front of a far surface (10) that is not a known ground plane: what the
+            // right camera cannot see behind the leaf is not guessed.
             vec![10.0, 10.0, N, N, 40.0, 40.0, 40.0],
             vec![40.0, 40.0, N, N, N, 10.0, 10.0],
-            // The left border: what the right camera cannot see is the row's first surface.
-            vec![N, N, 12.0, 12.0, 12.0, 12.0, 12.0],
+            // The left border, which the right camera does not see, stays empty; the right border
+            // continues the last surface.
+            vec![N, N, 12.0, 12.0, 12.0, N, N],
             vec![N, N, N, N, N, N, N],
         ];
         // The guide: ground brown, leaf green, as the disparities say (40 is the leaf).
@@ -384,10 +595,10 @@ mod tests {
         let row = |y: usize| dense.map.data[y * 7..(y + 1) * 7].to_vec();
         assert_eq!(row(0), [10.0, 10.0, 10.25, 10.5, 10.75, 11.0, 11.0]);
         assert_eq!(&dense.source[2..5], [3, 3, 3]);
-        assert_eq!(row(1)[2..4], [10.0, 10.0]);
-        assert_eq!(row(2)[2..5], [10.0, 10.0, 10.0]);
-        assert_eq!(&dense.source[7 + 2..7 + 4], [2, 2]);
-        assert_eq!(row(3)[..2], [12.0, 12.0]);
+        assert!(row(1)[2..4].iter().chain(&row(2)[2..5]).all(|d| d.is_nan()));
+        assert_eq!(&dense.source[7 + 2..7 + 4], [0, 0]);
+        assert!(row(3)[..2].iter().all(|d| d.is_nan()));
+        assert_eq!(row(3)[5..], [12.0, 12.0]);
         assert!(row(4).iter().all(|d| d.is_nan()) && dense.source[28..].iter().all(|&s| s == 0));
         // Matched pixels are kept as they are.
         assert_eq!(row(1)[4..], [40.0, 40.0, 40.0]);
@@ -395,37 +606,81 @@ mod tests {
     }
 
     #[test]
-    fn the_far_side_continues_along_its_slope_and_stays_behind_the_near_one() {
+    fn the_right_border_continues_the_last_surface_along_its_slope() {
         let params = DenseParams {
             refine_radius: 0,
             ..DenseParams::default()
         };
-        // A slanted ground (1 px per column) left of a leaf at 60.
-        let ground_then_leaf = |w: u32, leaf_from: u32| {
-            RgbImage::from_fn(w, 1, move |x, _| {
-                if x >= leaf_from {
-                    image::Rgb([40, 200, 40])
-                } else {
-                    image::Rgb([120, 80, 40])
-                }
-            })
-        };
+        // A slanted surface (1 px per column) up to four columns before the right border.
         let mut row: Vec<f32> = (0..12).map(|x| 20.0 + x as f32).collect();
         row.extend([N, N, N, N]);
-        row.extend([60.0; 4]);
-        let dense = fill(&map(20, &[row]), &ground_then_leaf(20, 16), &params);
+        let dense = fill(&map(16, &[row]), &RgbImage::new(16, 1), &params);
         let filled = &dense.map.data[12..16];
         for (i, d) in filled.iter().enumerate() {
             assert!((d - (32.0 + i as f32)).abs() < 1e-3, "{filled:?}");
         }
-        // A slope that would run into the leaf is capped below it.
-        let mut row: Vec<f32> = (0..12).map(|x| 40.0 + 2.0 * x as f32).collect();
-        row.extend([N; 8]);
-        row.extend([70.0; 4]);
-        let dense = fill(&map(24, &[row]), &ground_then_leaf(24, 20), &params);
-        let filled = &dense.map.data[12..20];
-        assert_eq!(filled[..3], [64.0, 66.0, 68.0], "{filled:?}");
-        assert!(filled[3..].iter().all(|d| *d == 69.0), "{filled:?}");
+        assert!(dense.source[12..].iter().all(|&s| s == Source::Occlusion as u8));
+    }
+
+    #[test]
+    fn the_ground_plane_is_found_and_fills_holes_on_the_ground() {
+        // Ground d = 0.01·x + 0.05·y + 180 over 200 × 100, a leaf (230) in the middle, a hole on
+        // the ground beside it (its occlusion) and one within the ground.
+        let (w, h) = (200usize, 100usize);
+        let ground = |x: usize, y: usize| 0.01 * x as f32 + 0.05 * y as f32 + 180.0;
+        let mut data: Vec<f32> = (0..w * h).map(|k| ground(k % w, k / w)).collect();
+        for y in 30..70 {
+            for x in 80..120 {
+                data[y * w + x] = 230.0;
+            }
+            for x in 70..80 {
+                data[y * w + x] = N;
+            }
+        }
+        for x in 20..30 {
+            data[10 * w + x] = N;
+        }
+        let map = DisparityMap {
+            width: w,
+            height: h,
+            data,
+        };
+        let plane = ground_plane(&map, 0.5).unwrap();
+        assert!(
+            (plane.a - 0.01).abs() < 1e-4 && (plane.b - 0.05).abs() < 1e-4 && (plane.c - 180.0).abs() < 1e-2,
+            "{plane:?}"
+        );
+        let guide = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            if (80..120).contains(&x) && (30..70).contains(&y) {
+                image::Rgb([40, 200, 40])
+            } else {
+                image::Rgb([120, 80, 40])
+            }
+        });
+        let dense = fill(
+            &map,
+            &guide,
+            &DenseParams {
+                refine_radius: 0,
+                ..DenseParams::default()
+            },
+        );
+        for (x, y) in [(72, 40), (79, 60), (25, 10)] {
+            let k = y * w + x;
+            assert_eq!(dense.source[k], Source::Plane as u8, "({x}, {y})");
+            assert!(
+                (dense.map.data[k] - ground(x, y)).abs() < 0.01,
+                "({x}, {y}): {}",
+                dense.map.data[k]
+            );
+        }
+        // Without texture anywhere there is no plane.
+        let empty = DisparityMap {
+            width: w,
+            height: h,
+            data: vec![N; w * h],
+        };
+        assert!(ground_plane(&empty, 0.5).is_none());
     }
 
     #[test]
@@ -445,28 +700,34 @@ mod tests {
                 image::Rgb([120, 80, 40])
             }
         });
+        let dense = fill(
+            &map(14, &[row.clone()]),
+            &guide,
+            &DenseParams {
+                near_fill: 4,
+                ..params
+            },
+        );
+        // The far part (ground, but no plane known in one row) stays empty; the near part continues
+        // the leaf where its colours are the leaf's.
+        assert!(dense.map.data[4..6].iter().all(|d| d.is_nan()));
+        assert_eq!(dense.map.data[6..10], [40.0, 40.0, 40.0, 40.0]);
+        assert_eq!(dense.source[4..10], [0, 0, 3, 3, 3, 3]);
+        // By default the near part is not grown either.
         let dense = fill(&map(14, &[row]), &guide, &params);
-        assert_eq!(dense.map.data[4..10], [10.0, 10.0, 40.0, 40.0, 40.0, 40.0]);
-        assert_eq!(dense.source[4..10], [2, 2, 3, 3, 3, 3]);
+        assert!(dense.map.data[4..10].iter().all(|d| d.is_nan()));
     }
 
     #[test]
     fn the_colour_guided_median_keeps_occlusions_behind() {
-        // Two rows: an occlusion hole whose first row pixel is nearer-coloured; refinement may only
-        // use neighbours no nearer than the fill.
-        let rows = vec![vec![10.0, N, N, 40.0], vec![10.0, 11.0, 39.0, 40.0]];
-        // The hole's pixels look like the ground (left): both are the occluded ground.
-        let left = RgbImage::from_fn(4, 2, |x, _| {
-            if x < 3 {
-                image::Rgb([90, 60, 30])
-            } else {
-                image::Rgb([30, 200, 40])
-            }
-        });
+        // A border fill (10) beside a leaf (39–40) in the row below: refinement may only use
+        // neighbours no nearer than the fill.
+        let rows = vec![vec![40.0, 10.0, N, N], vec![40.0, 10.0, 11.0, 39.0]];
+        let left = RgbImage::from_pixel(4, 2, image::Rgb([90, 60, 30]));
         let dense = fill(&map(4, &rows), &left, &DenseParams::default());
-        assert_eq!(&dense.source[..4], [1, 2, 2, 1]);
+        assert_eq!(&dense.source[..4], [1, 1, 2, 2]);
         assert!(
-            dense.map.data[1] <= 11.0 && dense.map.data[2] <= 11.0,
+            dense.map.data[2] <= 10.5 && dense.map.data[3] <= 10.5,
             "{:?}",
             dense.map.data
         );

@@ -56,7 +56,7 @@ fn dense_fills_what_sgm_rejects_from_the_right_side() {
         let (raw_plant_bad3, _) = counted(&raw.data, &t.disparity, &plant_both);
         let (dense_plant_bad3, plant_density) = counted(&dense.map.data, &t.disparity, &plant_both);
         // The fills' own error, by source.
-        let mut by_source = [(0usize, 0usize); 4];
+        let mut by_source = [(0usize, 0usize); 5];
         for (k, _) in both.iter().enumerate().filter(|(_, b)| **b) {
             if dense.map.data[k].is_finite() {
                 let s = dense.source[k] as usize;
@@ -83,6 +83,6 @@ fn dense_fills_what_sgm_rejects_from_the_right_side() {
             dense_bad3 < raw_bad3 && dense_plant_bad3 < raw_plant_bad3,
             "{plant:?}: counted bad-3 {dense_bad3:.2} % / plant {dense_plant_bad3:.2} % dense vs {raw_bad3:.2} % / {raw_plant_bad3:.2} % raw"
         );
-        assert!(dense.source.iter().all(|&s| s <= Source::Interpolated as u8));
+        assert!(dense.source.iter().all(|&s| s <= Source::Plane as u8));
     }
 }
