@@ -75,12 +75,15 @@ fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
     let mut all = [Sums::default(); 4];
     let mut plant = [Sums::default(); 4];
     let mut pairs = 0;
+    // Per preset, over both-visible pixels: raw and dense over all pixels, then over plant pixels.
+    let mut presets = Vec::new();
     for kind in [
         PlantKind::Tomato,
         PlantKind::Spinach,
         PlantKind::Pepper,
         PlantKind::Pumpkin,
     ] {
+        let mut preset = [Sums::default(); 4];
         let mut config = SceneConfig::default();
         config.scene.plant = kind;
         config.seed = 3;
@@ -115,14 +118,21 @@ fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
                     all[m].add(estimate[k], truth);
                     if seen_by_both {
                         both[m].add(estimate[k], truth);
+                        if m < 2 {
+                            preset[m].add(estimate[k], truth);
+                        }
                         if t.labels[k] == 2 {
                             plant[m].add(estimate[k], truth);
+                            if m < 2 {
+                                preset[2 + m].add(estimate[k], truth);
+                            }
                         }
                     }
                 }
             }
             pairs += 1;
         }
+        presets.push((kind, preset));
     }
     eprintln!("{pairs} pairs, window 176..272, counted (invalid = 0): bad-1 bad-3 bad-5 (%)  EPE  RMSE (px)  density (%)");
     for (title, sums) in [
@@ -134,6 +144,24 @@ fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
         for (m, s) in sums.iter().enumerate() {
             eprintln!("  {:20} {}", METHODS[m], s.row());
         }
+    }
+    eprintln!("per preset, both-visible, counted bad-3 / density: raw → dense | plant pixels raw → dense");
+    for (kind, [raw, dense, raw_plant, dense_plant]) in &presets {
+        eprintln!(
+            "  {kind:?}: {:.2} % / {:.2} % → {:.2} % / {:.2} % | {:.2} % → {:.2} % / {:.2} %",
+            raw.bad3(),
+            raw.density(),
+            dense.bad3(),
+            dense.density(),
+            raw_plant.bad3(),
+            dense_plant.bad3(),
+            dense_plant.density()
+        );
+        assert!(dense.density() >= 99.0 && dense.bad3() <= 5.0, "{kind:?}");
+        assert!(
+            dense.bad3() < raw.bad3() && dense_plant.bad3() <= raw_plant.bad3(),
+            "{kind:?}"
+        );
     }
     assert_eq!(pairs, 20);
     let [raw, dense, sgbm, wls] = both;

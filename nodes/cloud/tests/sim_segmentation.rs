@@ -20,7 +20,12 @@ fn registered(scene: &Scene, frames: &plantstereo_sim::FrameSet) -> Vec<f32> {
 }
 
 /// (plant IoU, ground IoU, height error m, plant height m) of the labels made from `disparity`.
-fn score(scene: &Scene, frames: &plantstereo_sim::FrameSet, disparity: &[f32]) -> (f64, f64, f64, f64) {
+/// The cloud of a disparity map over the scene's ZED-left camera.
+fn cloud_of(
+    scene: &Scene,
+    frames: &plantstereo_sim::FrameSet,
+    disparity: &[f32],
+) -> plantstereo_cloud::Cloud {
     let rig = &scene.rig;
     let geometry = StereoGeometry {
         fx: rig.left.intrinsics.fx,
@@ -30,8 +35,11 @@ fn score(scene: &Scene, frames: &plantstereo_sim::FrameSet, disparity: &[f32]) -
         baseline: rig.baseline,
     };
     let (w, h) = (rig.left.intrinsics.width, rig.left.intrinsics.height);
-    let cloud =
-        points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap();
+    points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap()
+}
+
+fn score(scene: &Scene, frames: &plantstereo_sim::FrameSet, disparity: &[f32]) -> (f64, f64, f64, f64) {
+    let cloud = cloud_of(scene, frames, disparity);
     let (plane, labels) = segment(&cloud, &SegmentParams::default());
     let truth = |i: usize| match frames.truth.labels[cloud.pixel[i] as usize] {
         1 => Label::Ground,
@@ -123,18 +131,7 @@ fn clouds_from_dense_stereo_against_the_simulator_surfaces() {
         config.scene.plant = plant;
         let scene = Scene::build(&config);
         let frames = render(&scene, 0);
-        let rig = &scene.rig;
-        let geometry = StereoGeometry {
-            fx: rig.left.intrinsics.fx,
-            fy: rig.left.intrinsics.fy,
-            cx: rig.left.intrinsics.cx,
-            cy: rig.left.intrinsics.cy,
-            baseline: rig.baseline,
-        };
-        let (w, h) = (rig.left.intrinsics.width, rig.left.intrinsics.height);
-        let cloud_of = |d: &[f32]| {
-            points_from_disparity(d, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap()
-        };
+        let cloud_of = |d: &[f32]| cloud_of(&scene, &frames, d);
         // The true surfaces' cloud and canopy area (true labels, the plane fitted to the true ground).
         let truth = cloud_of(&frames.truth.disparity);
         let true_labels: Vec<Label> = truth

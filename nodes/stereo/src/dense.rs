@@ -701,7 +701,7 @@ mod tests {
             }
         });
         let dense = fill(
-            &map(14, &[row.clone()]),
+            &map(14, std::slice::from_ref(&row)),
             &guide,
             &DenseParams {
                 near_fill: 4,
