@@ -567,8 +567,8 @@ mod tests {
             ..DenseParams::default()
         };
         let rows = vec![
-            // One surface: 10 → 11 across the hole.
-            vec![10.0, 10.0, N, N, N, 11.0, 11.0],
+            // One surface: 10 → 10.5 across the hole.
+            vec![10.0, 10.0, N, N, N, 10.5, 10.5],
             // A leaf (40) in front of a far surface (10) that is not a known ground plane: what the
             // right camera cannot see behind the leaf is not guessed.
             vec![10.0, 10.0, N, N, 40.0, 40.0, 40.0],
@@ -593,7 +593,7 @@ mod tests {
         });
         let dense = fill(&map(7, &rows), &guide, &params);
         let row = |y: usize| dense.map.data[y * 7..(y + 1) * 7].to_vec();
-        assert_eq!(row(0), [10.0, 10.0, 10.25, 10.5, 10.75, 11.0, 11.0]);
+        assert_eq!(row(0), [10.0, 10.0, 10.125, 10.25, 10.375, 10.5, 10.5]);
         assert_eq!(&dense.source[2..5], [3, 3, 3]);
         assert!(row(1)[2..4].iter().chain(&row(2)[2..5]).all(|d| d.is_nan()));
         assert_eq!(&dense.source[7 + 2..7 + 4], [0, 0]);
