@@ -213,3 +213,132 @@ fn cloud_node_over_dds_publishes_what_numpy_recomputes() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// x of each point of an organised cloud (NaN where the pixel has none).
+fn organised_x(cloud: &plantstereo_msgs::sensor_msgs::PointCloud2) -> Vec<f32> {
+    let step = cloud.point_step as usize;
+    cloud
+        .data
+        .chunks_exact(step)
+        .map(|p| f32::from_le_bytes([p[0], p[1], p[2], p[3]]))
+        .collect()
+}
+
+#[test]
+fn cloud_keeps_only_the_disparity_sources_asked_for() {
+    use plantstereo_msgs::sensor_msgs::{Image, PointCloud2};
+    let _serial = heavy_dds_test();
+    let (dir, sim_bag) = scratch_with_bag("cloud-sources", "frames: {count: 3, rate_hz: 1}\n");
+    let stereo = Guard(
+        loopback(bin("stereo"), 85)
+            .args([
+                "--ros-args",
+                "-p",
+                "min_disparity:=176",
+                "-p",
+                "num_disparities:=96",
+                "-p",
+                "dense:=true",
+            ])
+            .spawn()
+            .unwrap(),
+    );
+    // Every source, and only the matched pixels (its outputs renamed).
+    let all = Guard(
+        loopback(bin("cloud"), 85)
+            .args(["--ros-args", "-p", "organised:=true"])
+            .spawn()
+            .unwrap(),
+    );
+    let mut matched = Guard(
+        loopback(bin("cloud"), 85)
+            .args([
+                "--ros-args",
+                "-r",
+                "__node:=cloud_matched",
+                "-p",
+                "organised:=true",
+                "-p",
+                "sources:=matched",
+            ])
+            .args([
+                "-r",
+                "/plantstereo/cloud:=/matched/cloud",
+                "-r",
+                "/plantstereo/traits:=/matched/traits",
+            ])
+            .args([
+                "-r",
+                "/plantstereo/cloud/plant:=/matched/plant",
+                "-r",
+                "/plantstereo/cloud/ground:=/matched/ground",
+            ])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let recorded = dir.join("clouds");
+    let recorder = loopback(bin("bag"), 85)
+        .args(["record", "-o"])
+        .arg(&recorded)
+        .args([
+            "/plantstereo/cloud",
+            "/matched/cloud",
+            "/plantstereo/stereo/confidence",
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    assert!(play_bag(85, &sim_bag, &["--delay", "1.5"])
+        .wait()
+        .unwrap()
+        .success());
+    std::thread::sleep(Duration::from_millis(4000));
+    stop_recorder(recorder);
+    let log = stop_node(&mut matched);
+    drop((all, stereo));
+    let bag = BagReader::open(&recorded).unwrap();
+    let clouds: Vec<(u64, PointCloud2)> = bag.decoded("/plantstereo/cloud").unwrap();
+    let kept: Vec<(u64, PointCloud2)> = bag.decoded("/matched/cloud").unwrap();
+    let sources: Vec<(u64, Image)> = bag.decoded("/plantstereo/stereo/confidence").unwrap();
+    let mut compared = 0;
+    for (_, k) in &kept {
+        let Some((_, a)) = clouds.iter().find(|(_, a)| a.header.stamp == k.header.stamp) else {
+            continue;
+        };
+        let s = &sources
+            .iter()
+            .find(|(_, s)| s.header.stamp == k.header.stamp)
+            .expect("source of the frame")
+            .1;
+        let (xa, xk) = (organised_x(a), organised_x(k));
+        assert_eq!(
+            (xa.len(), xk.len(), s.data.len()),
+            (xk.len(), s.data.len(), s.data.len())
+        );
+        let (mut filled_dropped, mut matched_kept) = (0, 0);
+        for i in 0..xa.len() {
+            if s.data[i] == 1 {
+                // A matched pixel: the same point in both clouds.
+                assert_eq!(xa[i].is_finite(), xk[i].is_finite(), "pixel {i}");
+                matched_kept += xk[i].is_finite() as usize;
+            } else {
+                assert!(xk[i].is_nan(), "pixel {i} of source {} kept", s.data[i]);
+                filled_dropped += xa[i].is_finite() as usize;
+            }
+        }
+        assert!(
+            matched_kept > 100_000 && filled_dropped > 1_000,
+            "{matched_kept} matched, {filled_dropped} filled"
+        );
+        compared += 1;
+    }
+    assert!(
+        compared >= 1,
+        "{} clouds, {} kept, {} sources\n{log}",
+        clouds.len(),
+        kept.len(),
+        sources.len()
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -71,6 +71,38 @@ pub fn geometry(disparity: &DisparityImage, info: &CameraInfo) -> StereoGeometry
     }
 }
 
+/// Which sources of a dense stereo disparity are kept (`/plantstereo/stereo/confidence`, mono8:
+/// 1 matched, 2 border fill, 3 interpolated, 4 ground plane).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sources(u8);
+
+impl Sources {
+    const NAMES: [(&'static str, u8); 4] = [("matched", 1), ("border", 2), ("interpolated", 3), ("plane", 4)];
+
+    pub fn keeps(self, source: u8) -> bool {
+        source < 8 && self.0 & (1 << source) != 0
+    }
+}
+
+impl std::str::FromStr for Sources {
+    type Err = String;
+
+    /// A comma-separated list of matched, border, interpolated, plane.
+    fn from_str(text: &str) -> Result<Self, String> {
+        let mut mask = 0u8;
+        for name in text.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            let (_, code) = Self::NAMES.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+                format!("'{name}' is not a disparity source: expected matched, border, interpolated or plane")
+            })?;
+            mask |= 1 << code;
+        }
+        if mask == 0 {
+            return Err("no source named: expected a list of matched, border, interpolated, plane".into());
+        }
+        Ok(Sources(mask))
+    }
+}
+
 /// Runs the pipeline on one frame.
 pub fn process(
     disparity: &DisparityImage,
@@ -78,11 +110,48 @@ pub fn process(
     info: &CameraInfo,
     settings: &Settings,
 ) -> anyhow::Result<FrameOutput> {
+    process_with_sources(disparity, image, None, info, settings)
+}
+
+/// [`process`] keeping only the disparities whose source (`source`, the stereo node's mono8 image of
+/// the same frame) is one of `keep`.
+pub fn process_with_sources(
+    disparity: &DisparityImage,
+    image: &Image,
+    sources: Option<(&Image, Sources)>,
+    info: &CameraInfo,
+    settings: &Settings,
+) -> anyhow::Result<FrameOutput> {
     let values = disparity
         .values()
         .map_err(|e| anyhow::anyhow!("disparity image: {e}"))?;
     let (w, h) = (values.width() as usize, values.height() as usize);
-    let data = values.into_raw();
+    let mut data = values.into_raw();
+    if let Some((source, keep)) = sources {
+        anyhow::ensure!(
+            source.encoding == "mono8" && (source.width as usize, source.height as usize) == (w, h),
+            "source image is {} {}×{} but the disparity is {w}×{h}: expected mono8 of its size",
+            source.encoding,
+            source.width,
+            source.height
+        );
+        let step = source.step as usize;
+        anyhow::ensure!(
+            step >= w && source.data.len() >= step * h,
+            "source image: {} bytes for {h} rows of step {step}",
+            source.data.len()
+        );
+        for y in 0..h {
+            for (d, s) in data[y * w..(y + 1) * w]
+                .iter_mut()
+                .zip(&source.data[y * step..y * step + w])
+            {
+                if !keep.keeps(*s) {
+                    *d = f32::NAN;
+                }
+            }
+        }
+    }
     let rgb = ImageView::new(image)
         .and_then(|v| v.to_rgb8())
         .map_err(|e| anyhow::anyhow!("left image: {e}"))?;
@@ -136,6 +205,7 @@ pub fn process(
 #[cfg(test)]
 mod tests {
     use super::*;
+
     use plantstereo_msgs::image_view::{from_f32, from_rgb8, FloatImage};
     use plantstereo_msgs::std_msgs::Header;
 
@@ -198,5 +268,48 @@ mod tests {
         wrong.encoding = "yuv422".into();
         let err = process(&d, &wrong, &info, &Settings::default()).unwrap_err();
         assert!(err.to_string().starts_with("left image:"), "{err}");
+    }
+
+    #[test]
+    fn sources_parse_and_mask_the_disparity() {
+        let keep: Sources = "matched, plane".parse().unwrap();
+        assert!(keep.keeps(1) && keep.keeps(4) && !keep.keeps(2) && !keep.keeps(3) && !keep.keeps(0));
+        assert!("matched,sky"
+            .parse::<Sources>()
+            .unwrap_err()
+            .contains("'sky' is not a disparity source"));
+        assert!("".parse::<Sources>().is_err());
+        // An 8 × 6 frame: the left half matched, the right half interpolated.
+        let (d, i, info) = inputs(240.0);
+        let source = Image {
+            encoding: "mono8".into(),
+            width: 8,
+            height: 6,
+            step: 8,
+            data: (0..48).map(|k| if k % 8 < 4 { 1 } else { 3 }).collect(),
+            ..Default::default()
+        };
+        let matched = "matched".parse().unwrap();
+        let out =
+            process_with_sources(&d, &i, Some((&source, matched)), &info, &Settings::default()).unwrap();
+        assert_eq!(out.cloud.len(), 24);
+        assert!(out.cloud.pixel.iter().all(|p| p % 8 < 4));
+        let all = process_with_sources(
+            &d,
+            &i,
+            Some((&source, "matched,interpolated".parse().unwrap())),
+            &info,
+            &Settings::default(),
+        )
+        .unwrap();
+        assert_eq!(all.cloud.len(), 48);
+        let wrong = Image { width: 4, ..source };
+        let err =
+            process_with_sources(&d, &i, Some((&wrong, matched)), &info, &Settings::default()).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("source image is mono8 4×6 but the disparity is 8×6"),
+            "{err}"
+        );
     }
 }

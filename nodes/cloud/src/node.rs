@@ -1,12 +1,12 @@
 //! The cloud node's wiring: a disparity (`/plantstereo/stereo/disparity`; remap it to the registered
-//! one) synced with the ZED-left image, plus the left camera_info, in; clouds and traits out. Each frame
-//! runs off the event loop, the newest first.
+//! one) synced with the ZED-left image (and with `sources` set, the stereo node's source image), plus the
+//! left camera_info, in; clouds and traits out. Each frame runs off the event loop, the newest first.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use futures::StreamExt;
-use plantstereo_cloud::frame::{process, FrameOutput, Settings};
+use plantstereo_cloud::frame::{process_with_sources, FrameOutput, Settings, Sources};
 use plantstereo_cloud::{CloudParams, SegmentParams};
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::plantstereo::PlantTraits;
@@ -41,6 +41,9 @@ struct Params {
     voxel_size: f64,
     /// Disparity/image stamps closer than this (s) belong together.
     slop: f64,
+    /// Keep only disparities of these sources (`matched`, `border`, `interpolated`, `plane`, comma
+    /// separated) from the stereo node's `/plantstereo/stereo/confidence` (its `dense: true`); empty: all.
+    sources: String,
 }
 
 impl Default for Params {
@@ -60,6 +63,7 @@ impl Default for Params {
             outlier_std_ratio: 2.0,
             voxel_size: 0.0,
             slop: 0.005,
+            sources: String::new(),
         }
     }
 }
@@ -67,6 +71,7 @@ impl Default for Params {
 enum Input {
     Disparity(DisparityImage),
     Image(Image),
+    Source(Image),
 }
 
 pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
@@ -88,22 +93,33 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         outlier_std_ratio: params.outlier_std_ratio,
         voxel_size: params.voxel_size,
     };
+    let keep: Option<Sources> = (!params.sources.is_empty())
+        .then(|| params.sources.parse())
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("parameter sources: {e}"))?;
     let zed = params.drivers.zed.topics();
     let disparity_sub = node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
     let image_sub = node.subscribe::<Image>(zed.left_image, qos::sensor_data())?;
+    let source_sub = keep
+        .map(|_| node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5)))
+        .transpose()?;
     let info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
     let all_pub = node.publisher::<PointCloud2>(ours::CLOUD, qos::reliable(5))?;
     let plant_pub = node.publisher::<PointCloud2>(ours::CLOUD_PLANT, qos::reliable(5))?;
     let ground_pub = node.publisher::<PointCloud2>(ours::CLOUD_GROUND, qos::reliable(5))?;
     let traits_pub = node.publisher::<PlantTraits>(ours::TRAITS, qos::reliable(10))?;
 
-    let mut inputs = inputs::merge(vec![
+    let mut streams = vec![
         inputs::tagged(&disparity_sub, Input::Disparity),
         inputs::tagged(&image_sub, Input::Image),
-    ]);
+    ];
+    if let Some(sub) = &source_sub {
+        streams.push(inputs::tagged(sub, Input::Source));
+    }
+    let mut inputs = inputs::merge(streams);
     let mut infos = plantstereo_runtime::dds::merged(&info_subs);
     let mut info: Option<CameraInfo> = None;
-    let mut sync = ApproximateTimeSync::new(2, params.slop, 5);
+    let mut sync = ApproximateTimeSync::new(2 + keep.is_some() as usize, params.slop, 5);
     let mut throttle = Throttle::new(Duration::from_secs(5));
     let mut jobs: NewestWins<(anyhow::Result<FrameOutput>, Time)> = NewestWins::new();
     let mut frames = 0u64;
@@ -163,16 +179,25 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 let (index, stamp) = match &input {
                     Input::Disparity(d) => (0, d.header.stamp),
                     Input::Image(i) => (1, i.header.stamp),
+                    Input::Source(s) => (2, s.header.stamp),
                 };
-                let Some(mut pair) = sync.push(index, stamp, input) else { continue };
+                let Some(set) = sync.push(index, stamp, input) else { continue };
                 let Some(info) = info.clone() else {
                     throttle.warn("missing info", "disparity and image received but no ZED left camera_info yet: no cloud");
                     continue;
                 };
-                let (Some(Input::Image(image)), Some(Input::Disparity(disparity))) = (pair.pop(), pair.pop()) else {
+                let mut set = set.into_iter();
+                let (Some(Input::Disparity(disparity)), Some(Input::Image(image))) = (set.next(), set.next()) else {
                     unreachable!("the sync returns one message per topic, in topic order");
                 };
-                jobs.submit(move || (process(&disparity, &image, &info, &settings), stamp));
+                let source = match set.next() {
+                    Some(Input::Source(s)) => Some(s),
+                    _ => None,
+                };
+                jobs.submit(move || {
+                    let sources = source.as_ref().zip(keep);
+                    (process_with_sources(&disparity, &image, sources, &info, &settings), stamp)
+                });
             },
             outcome = jobs.finished() => finish(outcome, &mut throttle),
         }
