@@ -17,6 +17,8 @@ use crate::Scene;
 pub enum Input {
     Left(Image),
     Disparity(DisparitySource, DisparityImage),
+    /// The stereo node's per-pixel sources (dense mode).
+    Source(Image),
     Cloud(CloudKind, PointCloud2),
     Traits(PlantTraits),
     Metrics(EvalMetrics),
@@ -29,6 +31,7 @@ impl Input {
             Input::Left(_) => left,
             Input::Disparity(DisparitySource::Stereo, _) => ours::STEREO_DISPARITY,
             Input::Disparity(DisparitySource::Registered, _) => ours::REGISTERED_DISPARITY,
+            Input::Source(_) => ours::STEREO_SOURCE,
             Input::Cloud(CloudKind::All, _) => ours::CLOUD,
             Input::Cloud(CloudKind::Plant, _) => ours::CLOUD_PLANT,
             Input::Cloud(CloudKind::Ground, _) => ours::CLOUD_GROUND,
@@ -41,6 +44,7 @@ impl Input {
         match self {
             Input::Left(m) => m.header.stamp.as_nanos(),
             Input::Disparity(_, m) => m.header.stamp.as_nanos(),
+            Input::Source(m) => m.header.stamp.as_nanos(),
             Input::Cloud(_, m) => m.header.stamp.as_nanos(),
             Input::Traits(m) => m.header.stamp.as_nanos(),
             Input::Metrics(m) => m.header.stamp.as_nanos(),
@@ -150,6 +154,7 @@ pub fn log_job(scene: &mut Scene, job: Job, left: &'static str) -> Vec<String> {
         let result = match &input {
             Input::Left(m) => scene.left_image(m),
             Input::Disparity(source, m) => scene.disparity(*source, m),
+            Input::Source(m) => scene.disparity_source(m),
             Input::Cloud(kind, m) => scene.cloud(*kind, m).map(|_| ()),
             Input::Traits(m) => scene.traits(m),
             Input::Metrics(m) => scene.metrics(m),

@@ -61,6 +61,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     let disparity = |n: &mut RosNode, topic| n.subscribe::<DisparityImage>(topic, qos::reliable(5));
     let stereo = disparity(&mut node, ours::STEREO_DISPARITY)?;
     let registered = disparity(&mut node, ours::REGISTERED_DISPARITY)?;
+    let sources = node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5))?;
     let cloud = |n: &mut RosNode, topic| n.subscribe::<PointCloud2>(topic, qos::reliable(5));
     let (all, plant, ground) = (
         cloud(&mut node, ours::CLOUD)?,
@@ -77,6 +78,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         inputs::tagged(&left, Input::Left),
         inputs::tagged(&stereo, |m| Input::Disparity(DisparitySource::Stereo, m)),
         inputs::tagged(&registered, |m| Input::Disparity(DisparitySource::Registered, m)),
+        inputs::tagged(&sources, Input::Source),
         inputs::tagged(&all, |m| Input::Cloud(CloudKind::All, m)),
         inputs::tagged(&plant, |m| Input::Cloud(CloudKind::Plant, m)),
         inputs::tagged(&ground, |m| Input::Cloud(CloudKind::Ground, m)),

@@ -61,6 +61,9 @@ pub enum CloudKind {
     Ground,
 }
 
+/// The stereo disparity's sources, drawn over it.
+pub const SOURCE_PATH: &str = "disparity/stereo/source";
+
 /// The layout sent at start: images and disparities left, clouds and cameras centre, plots right.
 pub fn blueprint() -> Blueprint {
     Blueprint::new(Horizontal::new([
@@ -98,6 +101,16 @@ impl Scene {
     pub fn new(rec: RecordingStream, options: SceneOptions) -> anyhow::Result<Self> {
         blueprint().send(&rec, BlueprintActivation::default())?;
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Y_DOWN())?;
+        // The stereo node's dense sources (`/plantstereo/stereo/confidence`), over its disparity.
+        rec.log_static(
+            SOURCE_PATH,
+            &rerun::AnnotationContext::new([
+                (1, "matched", rerun::Rgba32::from_unmultiplied_rgba(0, 0, 0, 0)),
+                (2, "border fill", rerun::Rgba32::from_rgb(255, 160, 0)),
+                (3, "interpolated", rerun::Rgba32::from_rgb(0, 170, 255)),
+                (4, "ground plane", rerun::Rgba32::from_rgb(160, 110, 60)),
+            ]),
+        )?;
         Ok(Scene {
             rec,
             options,
@@ -193,6 +206,27 @@ impl Scene {
         Ok(())
     }
 
+    /// Where each stereo disparity came from (the stereo node's mono8 source image with `dense: true`),
+    /// a segmentation over the stereo disparity: matched pixels clear, fills coloured by kind.
+    pub fn disparity_source(&self, msg: &Image) -> anyhow::Result<()> {
+        let (w, h) = (msg.width, msg.height);
+        anyhow::ensure!(
+            msg.encoding == "mono8" && msg.step == w && msg.data.len() == (w * h) as usize,
+            "source image: {} {w}×{h}, step {}, {} bytes (expected mono8, one byte per pixel)",
+            msg.encoding,
+            msg.step,
+            msg.data.len()
+        );
+        self.at(msg.header.stamp);
+        let format =
+            rerun::datatypes::ImageFormat::segmentation([w, h], rerun::datatypes::ChannelDatatype::U8);
+        self.rec.log(
+            SOURCE_PATH,
+            &rerun::SegmentationImage::new(msg.data.clone(), format).with_opacity(0.5),
+        )?;
+        Ok(())
+    }
+
     /// A cloud: the whole one coloured by rgb, plant and ground ones by label. Returns the points drawn.
     pub fn cloud(&self, kind: CloudKind, msg: &PointCloud2) -> anyhow::Result<usize> {
         let (positions, colours, _total) = cloud_points(msg, self.options.point_budget)?;
@@ -281,5 +315,47 @@ impl Scene {
         }
         self.scalar(&format!("nodes/dropped/{name}"), dropped as f64)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stereo_sources_are_a_segmentation_over_the_disparity() {
+        let path = std::env::temp_dir().join(format!("plantstereo-sources-{}.rrd", std::process::id()));
+        let rec = rerun::RecordingStreamBuilder::new("plantstereo-test")
+            .save(&path)
+            .unwrap();
+        let scene = Scene::new(rec.clone(), SceneOptions::default()).unwrap();
+        let mut source = Image {
+            encoding: "mono8".into(),
+            width: 4,
+            height: 2,
+            step: 4,
+            data: vec![1, 1, 2, 3, 4, 4, 0, 1],
+            ..Default::default()
+        };
+        scene.disparity_source(&source).unwrap();
+        source.encoding = "rgb8".into();
+        let err = scene.disparity_source(&source).unwrap_err().to_string();
+        assert!(
+            err.contains("source image: rgb8 4×2") && err.contains("expected mono8"),
+            "{err}"
+        );
+        rec.flush_blocking().unwrap();
+        drop((scene, rec));
+        let summary = crate::inspect::summarize(&path).unwrap();
+        let entity = &summary[&format!("/{SOURCE_PATH}")];
+        assert_eq!(entity.image_sizes, [[4, 2]], "{entity:?}");
+        assert!(
+            entity
+                .components
+                .keys()
+                .any(|c| c.starts_with("AnnotationContext")),
+            "{entity:?}"
+        );
+        std::fs::remove_file(path).unwrap();
     }
 }
