@@ -60,6 +60,12 @@ pub fn own_prefix() -> Option<PathBuf> {
         .find(|prefix| marker(prefix, OWN_PACKAGE).is_file())
 }
 
+/// An executable `name` in the folder of the `launch` executable.
+pub fn beside_launch(name: &str) -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    Some(exe.parent()?.join(name)).filter(|p| is_executable(p))
+}
+
 /// A regular file with an execute bit.
 pub fn is_executable(path: &Path) -> bool {
     use std::os::unix::fs::PermissionsExt as _;
@@ -80,11 +86,7 @@ pub fn node_executable(
             return Ok(path);
         }
     }
-    let beside = std::env::current_exe()
-        .ok()
-        .and_then(|exe| exe.parent().map(|d| d.join(exec)))
-        .filter(|p| is_executable(p));
-    match (beside, in_prefix) {
+    match (beside_launch(exec), in_prefix) {
         (Some(path), _) => Ok(path),
         (None, Ok(prefix)) => anyhow::bail!(
             "node {package}/{exec}: no executable {} (nor beside launch)",

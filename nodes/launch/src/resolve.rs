@@ -323,10 +323,10 @@ fn run_entries(
     at: &str,
 ) -> anyhow::Result<()> {
     for (index, entry) in entries.into_iter().enumerate() {
-        let here = format!("{}: {at}[{index}]", path.display());
-        let action = entry.action(&here)?;
-        let here = format!("{here} ({})", action.tag());
-        run_action(launch, frame, path, action, &here).with_context(|| here.clone())?;
+        let location = format!("{at}[{index}]");
+        let action = entry.action(&format!("{}: {location}", path.display()))?;
+        let here = format!("{}: {location} ({})", path.display(), action.tag());
+        run_action(launch, frame, path, action, &location, &here).with_context(|| here.clone())?;
     }
     Ok(())
 }
@@ -427,6 +427,7 @@ fn run_action(
     frame: &mut Frame,
     path: &Path,
     action: Action,
+    location: &str,
     here: &str,
 ) -> anyhow::Result<()> {
     if let Action::Arg(d) = &action {
@@ -508,13 +509,7 @@ fn run_action(
                 inner.configurations.insert(k.name.clone(), value);
             }
             let target = if scoped { &mut inner } else { &mut *frame };
-            run_entries(
-                launch,
-                target,
-                path,
-                g.children,
-                &format!("{}group", here_suffix(here)),
-            )?;
+            run_entries(launch, target, path, g.children, &format!("{location}.group"))?;
         }
         Action::PushRosNamespace(p) => {
             let ns = text(launch, frame, path, &p.namespace)?;
@@ -556,13 +551,7 @@ fn run_action(
             );
             // TimerAction runs its children in the scope it fires in: only the start moves.
             frame.delay += period;
-            let result = run_entries(
-                launch,
-                frame,
-                path,
-                t.children,
-                &format!("{}timer", here_suffix(here)),
-            );
+            let result = run_entries(launch, frame, path, t.children, &format!("{location}.timer"));
             frame.delay -= period;
             result?;
         }
@@ -586,13 +575,6 @@ fn run_action(
         }
     }
     Ok(())
-}
-
-/// The location part of `here` for nested entries (`FILE: launch[3] (group)` → `launch[3].`).
-fn here_suffix(here: &str) -> String {
-    let location = here.rsplit_once(": ").map_or(here, |(_, l)| l);
-    let location = location.split(' ').next().unwrap_or(location);
-    format!("{location}.")
 }
 
 /// launch_ros's `prefix_namespace`: an absolute namespace stands, a relative one joins the base.
@@ -934,9 +916,5 @@ pub fn find_program(name: &str) -> PathBuf {
     if name.contains('/') {
         return PathBuf::from(name);
     }
-    std::env::current_exe()
-        .ok()
-        .and_then(|exe| exe.parent().map(|d| d.join(name)))
-        .filter(|p| ament::is_executable(p))
-        .unwrap_or_else(|| PathBuf::from(name))
+    ament::beside_launch(name).unwrap_or_else(|| PathBuf::from(name))
 }

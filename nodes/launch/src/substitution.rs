@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context as _;
+
 /// A parsed text: literal pieces and substitutions.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Part {
@@ -301,7 +303,7 @@ fn apply(name: &str, args: &[String], scope: &mut dyn Scope) -> anyhow::Result<S
             std::env::split_paths(&path)
                 .map(|dir| dir.join(&args[0]))
                 .find(|p| crate::ament::is_executable(p))
-                .with_context_msg(|| format!("$(find-exec {}): not found on PATH", args[0]))?
+                .with_context(|| format!("$(find-exec {}): not found on PATH", args[0]))?
                 .display()
                 .to_string()
         }
@@ -390,16 +392,6 @@ fn loosely_equal(a: &str, b: &str) -> bool {
         return x == y;
     }
     a == b
-}
-
-trait OptionContext<T> {
-    fn with_context_msg(self, message: impl FnOnce() -> String) -> anyhow::Result<T>;
-}
-
-impl<T> OptionContext<T> for Option<T> {
-    fn with_context_msg(self, message: impl FnOnce() -> String) -> anyhow::Result<T> {
-        self.ok_or_else(|| anyhow::anyhow!(message()))
-    }
 }
 
 #[cfg(test)]

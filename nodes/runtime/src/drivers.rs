@@ -188,7 +188,7 @@ pub mod ours {
     pub const REGISTERED_INFO: &str = "/plantstereo/registered/camera_info";
     pub const STEREO_DISPARITY: &str = "/plantstereo/stereo/disparity";
     /// With `dense: true`: where each stereo disparity came from (mono8: 0 none, 1 matched,
-    /// 2 occlusion fill, 3 interpolated, 4 ground plane), stamped as the disparity.
+    /// 2 right-border fill, 3 interpolated, 4 ground plane), stamped as the disparity.
     pub const STEREO_SOURCE: &str = "/plantstereo/stereo/confidence";
     pub const CLOUD: &str = "/plantstereo/cloud";
     pub const CLOUD_PLANT: &str = "/plantstereo/cloud/plant";

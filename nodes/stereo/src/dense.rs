@@ -1,8 +1,8 @@
 //! Dense disparity from a matched map: what matching rejected is filled without inventing surfaces —
-//! ground from the ground's plane, holes between two sides of one surface interpolated, occlusions
-//! filled from the background (far) side, never across a depth edge — then filled pixels refined by a
-//! colour-guided weighted median of their neighbours; each pixel keeps its [`Source`], so users can
-//! keep only the matched ones.
+//! ground (also behind leaves) from the ground's plane, holes between two sides of one surface
+//! interpolated, never across a depth edge, and what nothing tells left empty — then filled pixels
+//! refined by a colour-guided weighted median of their neighbours; each pixel keeps its [`Source`], so
+//! users can keep only the matched ones.
 
 use image::RgbImage;
 
@@ -16,8 +16,8 @@ pub enum Source {
     None = 0,
     /// Found by matching.
     Matched = 1,
-    /// Filled from the background side of an occlusion (a far surface hidden from the right camera).
-    Occlusion = 2,
+    /// Continued from the last matched surface of the row at the image's right border.
+    Border = 2,
     /// Interpolated between matched pixels of one surface (weak texture, rejected matches).
     Interpolated = 3,
     /// On the ground's plane, where the hole's side is ground.
@@ -194,7 +194,7 @@ pub struct Dense {
 /// otherwise (what hides behind a leaf is not known), the near part is continued `near_fill` pixels;
 /// at the right border the last surface continues along its slope, the left border (which the right
 /// camera does not see) stays empty. Then every interpolated or border-filled pixel takes the
-/// colour-weighted median of the matched and filled pixels around it — for an occlusion only of those
+/// colour-weighted median of the matched and filled pixels around it — for a border fill only of those
 /// no nearer than itself.
 pub fn fill(matched: &DisparityMap, left: &RgbImage, params: &DenseParams) -> Dense {
     let (w, h) = (matched.width, matched.height);
@@ -295,9 +295,15 @@ fn fill_row(
                 // other's; each part continues its own side.
                 let split = colour_split(guide, start, end);
                 let (from_left, from_right) = if a < b {
-                    (Side::far(start - 1, -1, b), Side::near(end, 1))
+                    (
+                        Side::new(start - 1, -1, Part::Far { near: b }),
+                        Side::new(end, 1, Part::Near),
+                    )
                 } else {
-                    (Side::near(start - 1, -1), Side::far(end, 1, a))
+                    (
+                        Side::new(start - 1, -1, Part::Near),
+                        Side::new(end, 1, Part::Far { near: a }),
+                    )
                 };
                 extend(row, source, start..split, from_left, ground, params);
                 extend(row, source, split..end, from_right, ground, params);
@@ -309,7 +315,7 @@ fn fill_row(
                 row,
                 source,
                 start..end,
-                Side::border(start - 1, -1),
+                Side::new(start - 1, -1, Part::Border),
                 ground,
                 params,
             ),
@@ -318,45 +324,37 @@ fn fill_row(
     }
 }
 
+/// Which part of a hole a side continues.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Part {
+    /// The far part of a depth edge (the occlusion), behind the near side's disparity.
+    Far { near: f32 },
+    /// The near part of a depth edge (the near surface's rejected border).
+    Near,
+    /// The row's end at the right image border.
+    Border,
+}
+
 /// The matched side a part of a hole continues: its last pixel `anchor` (the side lies `dir` steps
-/// away from the hole), and for a far surface the near side's disparity it must stay behind.
+/// away from the hole), and which part it fills.
 #[derive(Debug, Clone, Copy)]
 struct Side {
     anchor: usize,
     dir: i64,
-    behind: Option<f32>,
-    source: Source,
+    part: Part,
 }
 
 impl Side {
-    fn far(anchor: usize, dir: i64, near: f32) -> Self {
-        Side {
-            anchor,
-            dir,
-            behind: Some(near),
-            source: Source::Occlusion,
-        }
-    }
-    fn near(anchor: usize, dir: i64) -> Self {
-        Side {
-            anchor,
-            dir,
-            behind: None,
-            source: Source::Interpolated,
-        }
-    }
-    fn border(anchor: usize, dir: i64) -> Self {
-        Side {
-            anchor,
-            dir,
-            behind: None,
-            source: Source::Occlusion,
-        }
+    fn new(anchor: usize, dir: i64, part: Part) -> Self {
+        Side { anchor, dir, part }
     }
 }
 
-/// Fills `span` continuing `side`: on the ground plane where the side is ground and the part is far
-/// (an occlusion or the border), else along the side's slope (a far surface capped behind the near one).
+/// Fills `span` continuing `side`. A far part or the border follows the ground plane where the side
+/// is ground (a far part capped behind the near side); otherwise a far part stays empty (what hides
+/// behind a leaf is not known: another leaf, a stem), the border continues the side along its slope,
+/// and a near part does so for `near_fill` pixels at most (by default not at all: a leaf's edge grown
+/// into the ground is a flying point and raises the plant's top).
 fn extend(
     row: &mut [f32],
     source: &mut [u8],
@@ -366,13 +364,12 @@ fn extend(
     params: &DenseParams,
 ) {
     let on_ground = ground.filter(|g| {
-        side.source == Source::Occlusion
-            && (row[side.anchor] - g.at(side.anchor)).abs() <= params.plane_tolerance
+        side.part != Part::Near && (row[side.anchor] - g.at(side.anchor)).abs() <= params.plane_tolerance
     });
     if let Some(g) = on_ground {
         for x in span {
             let mut d = g.at(x);
-            if let Some(near) = side.behind {
+            if let Part::Far { near } = side.part {
                 d = d.min(near - params.edge_step * 0.5);
             }
             row[x] = d.max(0.0);
@@ -380,27 +377,23 @@ fn extend(
         }
         return;
     }
-    // The near surface's rejected border: extended by `near_fill` pixels at most (by default not at
-    // all: a leaf's edge grown into the ground is a flying point and raises the plant's top).
-    let span = match (side.source, side.dir) {
-        (Source::Interpolated, 1) => span.end.saturating_sub(params.near_fill).max(span.start)..span.end,
-        (Source::Interpolated, _) => span.start..(span.start + params.near_fill).min(span.end),
-        _ => span,
+    let (span, kind) = match (side.part, side.dir) {
+        (Part::Far { .. }, _) => return,
+        (Part::Near, 1) => (
+            span.end.saturating_sub(params.near_fill).max(span.start)..span.end,
+            Source::Interpolated,
+        ),
+        (Part::Near, _) => (
+            span.start..(span.start + params.near_fill).min(span.end),
+            Source::Interpolated,
+        ),
+        (Part::Border, _) => (span, Source::Border),
     };
-    if side.source == Source::Occlusion && side.behind.is_some() {
-        // A far surface that is not the ground: what hides behind a leaf is not known (another leaf,
-        // a stem): left empty rather than guessed.
-        return;
-    }
     let step = slope(row, source, side.anchor, side.dir, params.slope_pixels);
     let base = row[side.anchor];
     for x in span {
-        let mut d = base + step * (x as f32 - side.anchor as f32);
-        if let Some(near) = side.behind {
-            d = d.min(near - params.edge_step * 0.5);
-        }
-        row[x] = d.max(0.0);
-        source[x] = side.source as u8;
+        row[x] = (base + step * (x as f32 - side.anchor as f32)).max(0.0);
+        source[x] = kind as u8;
     }
 }
 
@@ -498,7 +491,7 @@ fn refine(
         for (x, slot) in row.iter_mut().enumerate() {
             let k = y * w + x;
             let kind = source[k];
-            if kind != Source::Occlusion as u8 && kind != Source::Interpolated as u8 {
+            if kind != Source::Border as u8 && kind != Source::Interpolated as u8 {
                 continue;
             }
             let (own, c) = (data[k], colour(k));
@@ -518,8 +511,8 @@ fn refine(
                     if !d.is_finite() || source[j] == Source::None as u8 {
                         continue;
                     }
-                    // An occlusion is a far surface: nothing nearer than it may pull it forward.
-                    if kind == Source::Occlusion as u8 && d > own + 0.5 {
+                    // A border fill continues a surface: nothing nearer than it may pull it forward.
+                    if kind == Source::Border as u8 && d > own + 0.5 {
                         continue;
                     }
                     let q = colour(j);
@@ -619,7 +612,7 @@ mod tests {
         for (i, d) in filled.iter().enumerate() {
             assert!((d - (32.0 + i as f32)).abs() < 1e-3, "{filled:?}");
         }
-        assert!(dense.source[12..].iter().all(|&s| s == Source::Occlusion as u8));
+        assert!(dense.source[12..].iter().all(|&s| s == Source::Border as u8));
     }
 
     #[test]

@@ -34,7 +34,7 @@ struct Cli {
     #[arg(long)]
     dense: bool,
     /// With --dense: where each pixel's disparity came from, as a mono8 PNG (0 none, 1 matched,
-    /// 2 occlusion fill, 3 interpolated, 4 ground plane).
+    /// 2 right-border fill, 3 interpolated, 4 ground plane).
     #[arg(long, requires = "dense")]
     source_out: Option<PathBuf>,
     /// The matcher and its settings (the node's parameters of the same names).
