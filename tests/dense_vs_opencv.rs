@@ -1,5 +1,5 @@
 //! What a phenotyping user gets, side by side in one run on 20 simulated pairs (the four plant presets,
-//! five frames each, window 176..272): our SGM with full borders (raw), raw + dense fill, OpenCV
+//! five frames each, window 176..272): our SGM as the node runs it (raw), raw + dense fill, OpenCV
 //! StereoSGBM and StereoSGBM + ximgproc's WLS filter (tests/python/sgbm_wls.py), scored with the paper's
 //! counted metrics (an invalid pixel counts as disparity 0) over the pixels both cameras see and over
 //! every pixel with a surface, plus plant-pixel coverage and counted bad-3 on plant pixels.
@@ -8,8 +8,9 @@ use std::process::Command;
 
 use plantstereo_e2e::{json_output, python, scratch_dir, workspace};
 use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
-use plantstereo_stereo::dense::{fill, DenseParams};
-use plantstereo_stereo::sgm::{compute, SgmParams};
+use plantstereo_stereo::dense::{densify, DenseParams};
+use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
+use plantstereo_stereo::sgm::compute;
 use plantstereo_stereo::{Borders, Window};
 
 /// Sums over pixels for one method: counted bad-1/3/5, |error|, error², count; and density.
@@ -57,7 +58,7 @@ impl Sums {
     }
 }
 
-const METHODS: [&str; 4] = ["raw (full borders)", "dense", "OpenCV SGBM", "SGBM + WLS"];
+const METHODS: [&str; 4] = ["raw (node defaults)", "dense", "OpenCV SGBM", "SGBM + WLS"];
 
 #[test]
 fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
@@ -66,10 +67,11 @@ fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
         min_disparity: 176,
         num_disparities: 96,
     };
-    let params = SgmParams {
-        borders: Borders::Full,
-        ..SgmParams::default()
+    // The node's and the CLI's SGM: the paper's parameters over the full width, P2 adapted to colour.
+    let Ok(Matcher::Sgm(params)) = MatcherConfig::default().matcher() else {
+        panic!("SGM by default")
     };
+    assert_eq!((params.borders, params.p2_colour_scale), (Borders::Full, 10));
     // [method] over both-visible pixels, over every surface pixel, over both-visible plant pixels.
     let mut both = [Sums::default(); 4];
     let mut all = [Sums::default(); 4];
@@ -92,7 +94,7 @@ fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
             let frames = render(&scene, frame);
             let t = &frames.truth;
             let raw = compute(&frames.left, &frames.right, window, &params).unwrap();
-            let dense = fill(&raw, &frames.left, &DenseParams::default());
+            let dense = densify(&raw, &frames.left, &frames.right, &DenseParams::default());
             let (left, right) = (dir.join("left.png"), dir.join("right.png"));
             frames.left.save(&left).unwrap();
             frames.right.save(&right).unwrap();
@@ -158,6 +160,7 @@ fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
             dense_plant.density()
         );
         assert!(dense.density() >= 99.0 && dense.bad3() <= 5.0, "{kind:?}");
+        assert!(dense_plant.bad3() <= 3.0, "{kind:?}: plant pixels, counted bad-3");
         assert!(
             dense.bad3() < raw.bad3() && dense_plant.bad3() <= raw_plant.bad3(),
             "{kind:?}"

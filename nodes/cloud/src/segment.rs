@@ -99,8 +99,13 @@ pub struct SegmentParams {
     pub excess_green: f64,
     /// Vegetation must stand at least this high (m) above the ground to be plant.
     pub plant_min_height: f64,
-    /// Anything this high (m) above the ground is plant whatever its colour (stems, pale leaves).
+    /// Anything this high (m) above the ground is plant whatever its colour (stems, pale leaves, fruit)
+    /// unless it has the ground's colour (`ground_colour_sigmas`).
     pub tall_height: f64,
+    /// A tall point that is not green but within this many standard deviations (Mahalanobis, on
+    /// chromaticity) of the ground inliers' colour is ground that stereo placed too high — a leaf's
+    /// disparity carried onto the soil beside it — and labelled other, not plant; 0: no colour test.
+    pub ground_colour_sigmas: f64,
     /// Seed of the RANSAC sampling (results are deterministic).
     pub seed: u64,
 }
@@ -114,6 +119,7 @@ impl Default for SegmentParams {
             excess_green: 0.1,
             plant_min_height: 0.004,
             tall_height: 0.03,
+            ground_colour_sigmas: 3.0,
             seed: 1,
         }
     }
@@ -177,25 +183,91 @@ pub fn segment(cloud: &Cloud, params: &SegmentParams) -> (Option<Plane>, Vec<Lab
     });
     let labels = match plane {
         None => vec![Label::Other; n],
-        Some(plane) => cloud
-            .xyz
-            .iter()
-            .zip(&cloud.rgb)
-            .map(|(p, &rgb)| {
-                let h = plane.height(p);
-                if h > params.tall_height
-                    || (h > params.plant_min_height && excess_green(rgb) > params.excess_green)
-                {
-                    Label::Plant
-                } else if h.abs() <= params.ground_tolerance {
-                    Label::Ground
-                } else {
-                    Label::Other
-                }
-            })
-            .collect(),
+        Some(plane) => {
+            let ground_colour = (params.ground_colour_sigmas > 0.0)
+                .then(|| GroundColour::of(cloud, &plane, params.ground_tolerance))
+                .flatten();
+            let ground_like = |rgb: [u8; 3]| {
+                ground_colour
+                    .as_ref()
+                    .is_some_and(|g| g.distance2(rgb) <= params.ground_colour_sigmas.powi(2))
+            };
+            cloud
+                .xyz
+                .iter()
+                .zip(&cloud.rgb)
+                .map(|(p, &rgb)| {
+                    let h = plane.height(p);
+                    let green = excess_green(rgb) > params.excess_green;
+                    if (h > params.plant_min_height && green) || (h > params.tall_height && !ground_like(rgb))
+                    {
+                        Label::Plant
+                    } else if h.abs() <= params.ground_tolerance {
+                        Label::Ground
+                    } else {
+                        Label::Other
+                    }
+                })
+                .collect()
+        }
     };
     (plane, labels)
+}
+
+/// Chromaticity (r, g) = (R, G) / (R + G + B) of a colour; None for black.
+fn chromaticity(rgb: [u8; 3]) -> Option<(f64, f64)> {
+    let [r, g, b] = rgb.map(|v| v as f64);
+    let sum = r + g + b;
+    (sum > 0.0).then(|| (r / sum, g / sum))
+}
+
+/// The ground inliers' colour: mean and inverse covariance of their chromaticity.
+struct GroundColour {
+    mean: (f64, f64),
+    inverse: [[f64; 2]; 2],
+}
+
+impl GroundColour {
+    /// Over an even spread of about 50 000 of the points within `tolerance` of `plane`; None with
+    /// fewer than 100 or a degenerate spread.
+    fn of(cloud: &Cloud, plane: &Plane, tolerance: f64) -> Option<Self> {
+        let stride = (cloud.len() / 50_000).max(1);
+        let (mut n, mut s) = (0.0f64, [0.0f64; 5]);
+        for (p, &rgb) in cloud.xyz.iter().zip(&cloud.rgb).step_by(stride) {
+            if plane.height(p).abs() > tolerance {
+                continue;
+            }
+            let Some((r, g)) = chromaticity(rgb) else { continue };
+            n += 1.0;
+            for (acc, v) in s.iter_mut().zip([r, g, r * r, r * g, g * g]) {
+                *acc += v;
+            }
+        }
+        if n < 100.0 {
+            return None;
+        }
+        let mean = (s[0] / n, s[1] / n);
+        let (a, b, c) = (
+            s[2] / n - mean.0 * mean.0,
+            s[3] / n - mean.0 * mean.1,
+            s[4] / n - mean.1 * mean.1,
+        );
+        let det = a * c - b * b;
+        (det > 1e-12).then(|| GroundColour {
+            mean,
+            inverse: [[c / det, -b / det], [-b / det, a / det]],
+        })
+    }
+
+    /// Squared Mahalanobis distance of a colour from the ground's (infinite for black).
+    fn distance2(&self, rgb: [u8; 3]) -> f64 {
+        let Some((r, g)) = chromaticity(rgb) else {
+            return f64::INFINITY;
+        };
+        let (x, y) = (r - self.mean.0, g - self.mean.1);
+        let m = &self.inverse;
+        x * (m[0][0] * x + m[0][1] * y) + y * (m[1][0] * x + m[1][1] * y)
+    }
 }
 
 #[cfg(test)]

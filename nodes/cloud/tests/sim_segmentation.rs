@@ -123,9 +123,8 @@ fn flying_of(cloud: &plantstereo_cloud::Cloud, truth: &plantstereo_cloud::Cloud)
 
 #[test]
 fn clouds_from_dense_stereo_against_the_simulator_surfaces() {
-    use plantstereo_stereo::dense::{fill, DenseParams};
-    use plantstereo_stereo::sgm::SgmParams;
-    use plantstereo_stereo::Borders;
+    use plantstereo_stereo::dense::{densify, DenseParams};
+    use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
     for plant in PlantKind::ALL {
         let mut config = SceneConfig::default();
         config.scene.plant = plant;
@@ -147,12 +146,41 @@ fn clouds_from_dense_stereo_against_the_simulator_surfaces() {
         let true_traits = plant_traits(&truth, &true_labels, true_plane.as_ref(), &TraitParams::default());
 
         let window = window_for(value_range(&frames.truth.disparity).unwrap(), 8.0, 16);
-        let params = SgmParams {
-            borders: Borders::Full,
-            ..SgmParams::default()
+        {
+            let t = &frames.truth;
+            let seen: Vec<f32> = (0..t.disparity.len())
+                .map(|k| {
+                    if t.visible_right[k] && (k % t.width) as i32 >= window.min_disparity {
+                        t.disparity[k]
+                    } else {
+                        f32::NAN
+                    }
+                })
+                .collect();
+            let vis = cloud_of(&seen);
+            let vis_labels: Vec<Label> = vis
+                .pixel
+                .iter()
+                .map(|&k| match t.labels[k as usize] {
+                    1 => Label::Ground,
+                    2 => Label::Plant,
+                    _ => Label::Other,
+                })
+                .collect();
+            let vt = plant_traits(&vis, &vis_labels, true_plane.as_ref(), &TraitParams::default());
+            eprintln!(
+                "{:<8} both-visible truth: canopy {:.1} cm² ({:+.1} %), height {:+.1} mm",
+                plant.name(),
+                vt.canopy_area * 1e4,
+                100.0 * (vt.canopy_area / true_traits.canopy_area - 1.0),
+                (vt.plant_height - true_traits.plant_height) * 1e3
+            );
+        }
+        let Ok(Matcher::Sgm(params)) = MatcherConfig::default().matcher() else {
+            panic!("SGM by default")
         };
         let raw = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &params).unwrap();
-        let dense = fill(&raw, &frames.left, &DenseParams::default());
+        let dense = densify(&raw, &frames.left, &frames.right, &DenseParams::default());
         let mut results = Vec::new();
         for (name, disparity) in [("raw", &raw.data), ("dense", &dense.map.data)] {
             let cloud = cloud_of(disparity);
@@ -195,7 +223,7 @@ fn clouds_from_dense_stereo_against_the_simulator_surfaces() {
             raw_r.2
         );
         assert!(
-            (dense_r.3 - raw_r.3).abs() <= 0.0015,
+            dense_r.3.abs() <= raw_r.3.abs() + 0.0015,
             "{plant:?}: height error {} vs raw {}",
             dense_r.3,
             raw_r.3

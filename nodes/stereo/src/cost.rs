@@ -470,6 +470,8 @@ pub struct CostInputs<'a> {
     pub avx2: Option<Avx2>,
     /// Which left-border columns are matched.
     pub borders: Borders,
+    /// The left image's RGB bytes, for colour-adaptive P2 (`SgmParams::p2_colour_scale`).
+    pub guide: Option<&'a [u8]>,
 }
 
 impl CostInputs<'_> {
@@ -664,6 +666,7 @@ mod tests {
             block,
             avx2,
             borders: Borders::OpenCv,
+            guide: None,
         };
         let stride = w * window.num_disparities;
         let mut out = vec![0u16; h * stride];

@@ -1,8 +1,9 @@
-//! Dense disparity from a matched map: what matching rejected is filled without inventing surfaces —
-//! ground (also behind leaves) from the ground's plane, holes between two sides of one surface
-//! interpolated, never across a depth edge, and what nothing tells left empty — then filled pixels
-//! refined by a colour-guided weighted median of their neighbours; each pixel keeps its [`Source`], so
-//! users can keep only the matched ones.
+//! Dense disparity from a matched map: matches the images contradict are rejected first (beside
+//! depth edges, where SGM gives the ground a leaf hides some disparity), then what matching rejected
+//! is filled without inventing surfaces — ground (also behind leaves) from the ground's plane, holes
+//! between two sides of one surface interpolated, never across a depth edge, and what nothing tells
+//! left empty — and filled pixels refined by a colour-guided weighted median of their neighbours;
+//! each pixel keeps its [`Source`], so users can keep only the matched ones.
 
 use image::RgbImage;
 
@@ -164,6 +165,15 @@ pub struct DenseParams {
     pub plane_tolerance: f32,
     /// At a depth edge, pixels of the near side's part continued from it (0: none).
     pub near_fill: usize,
+    /// [`densify`]: matches near a depth edge whose photometric error ([`photometric_check`]) exceeds
+    /// this many times the median over all matches are rejected before the fill (0: none).
+    pub mismatch_factor: f32,
+    /// Half size (px) of the error's window.
+    pub mismatch_radius: usize,
+    /// Colour distance (sum over RGB) at which a window pixel's weight falls to 1/e.
+    pub mismatch_colour_gamma: f32,
+    /// A match is checked when a depth edge lies within this many pixels on its row.
+    pub mismatch_reach: usize,
 }
 
 impl Default for DenseParams {
@@ -174,7 +184,11 @@ impl Default for DenseParams {
             refine_radius: 2,
             colour_sigma: 14.0,
             plane_tolerance: 0.75,
-            near_fill: 0,
+            near_fill: 4,
+            mismatch_factor: 2.0,
+            mismatch_radius: 2,
+            mismatch_colour_gamma: 10.0,
+            mismatch_reach: 16,
         }
     }
 }
@@ -230,6 +244,162 @@ pub fn fill(matched: &DisparityMap, left: &RgbImage, params: &DenseParams) -> De
         },
         source,
     }
+}
+
+/// Half size of the neighbourhood that decides whether a rejected match comes back, how many of its
+/// pixels must have a disparity, and how many times the decision is repeated (each round reaches
+/// one window further into a vein or along a stem).
+const RESTORE_RADIUS: usize = 2;
+const RESTORE_SUPPORT: usize = 12;
+const RESTORE_ROUNDS: usize = 2;
+
+/// The dense map of a matched map and its pair: matches the images contradict are rejected
+/// ([`photometric_check`]), the holes filled ([`fill`]), and then a rejected match the fill left empty
+/// comes back where the surface around it agrees with it to 1 px (the median of the disparities in
+/// its 5×5 window, at least 12 of them): fine texture the cameras see a little differently (veins,
+/// pebbles) keeps its matches, while in an occlusion the neighbours were rejected too or lie on the
+/// far surface.
+pub fn densify(matched: &DisparityMap, left: &RgbImage, right: &RgbImage, params: &DenseParams) -> Dense {
+    if params.mismatch_factor <= 0.0 {
+        return fill(matched, left, params);
+    }
+    let mut checked = matched.clone();
+    photometric_check(&mut checked, left, right, params);
+    let mut dense = fill(&checked, left, params);
+    let (w, h) = (matched.width, matched.height);
+    let r = RESTORE_RADIUS;
+    let mut around = Vec::with_capacity((2 * r + 1) * (2 * r + 1));
+    for _ in 0..RESTORE_ROUNDS {
+        let mut back = Vec::new();
+        for (k, own) in matched.data.iter().enumerate() {
+            if dense.source[k] != Source::None as u8 || !own.is_finite() {
+                continue;
+            }
+            let (x, y) = (k % w, k / w);
+            around.clear();
+            for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
+                let row = &dense.map.data[yy * w..(yy + 1) * w];
+                around.extend(
+                    row[x.saturating_sub(r)..(x + r + 1).min(w)]
+                        .iter()
+                        .filter(|d| d.is_finite()),
+                );
+            }
+            if around.len() < RESTORE_SUPPORT {
+                continue;
+            }
+            let mid = around.len() / 2;
+            let (_, median, _) = around.select_nth_unstable_by(mid, f32::total_cmp);
+            if (own - *median).abs() <= 1.0 {
+                back.push(k);
+            }
+        }
+        if back.is_empty() {
+            break;
+        }
+        for k in back {
+            dense.map.data[k] = matched.data[k];
+            dense.source[k] = Source::Matched as u8;
+        }
+    }
+    dense
+}
+
+/// Rejects (sets to NaN) the matches the images contradict; returns how many. Per matched pixel
+/// within `mismatch_reach` px of a depth edge on its row (valid disparities more than 2 px apart):
+/// the colour-weighted mean over its (2r+1)² window of the RGB difference (sum over channels) between
+/// the left image and the right image sampled at x − d (linear between pixels), weights
+/// exp(−colour distance / `mismatch_colour_gamma`) so that a leaf's border is judged by the leaf;
+/// above `mismatch_factor` × the median over all matches it goes.
+///
+/// What it catches (simulator, all presets, frame 0): the pixels only the left camera sees — the
+/// ground a leaf hides from the right camera — which SGM's paths give some disparity and the
+/// left-right check, made from the same costs, keeps; there the shifted window lands on unrelated
+/// ground. Unweighted, at integer disparities and everywhere, 2× the median removed 93–95 % of the
+/// matches more than 3 px off and 3–5 % of those within 1 px (veins, stems, pebbles: fine texture
+/// half a pixel of rounding misaligns); sampled between pixels, weighted and only near depth edges it
+/// removes 78–85 % of them and 0.5–1 % of the good ones.
+pub fn photometric_check(
+    map: &mut DisparityMap,
+    left: &RgbImage,
+    right: &RgbImage,
+    params: &DenseParams,
+) -> usize {
+    use rayon::prelude::*;
+    let (w, h) = (map.width, map.height);
+    assert_eq!(
+        (left.dimensions(), right.dimensions()),
+        ((w as u32, h as u32), (w as u32, h as u32)),
+        "the images have the map's size"
+    );
+    let (lp, rp) = (left.as_raw(), right.as_raw());
+    let r = params.mismatch_radius as i64;
+    let weight: Vec<f32> = (0..=765)
+        .map(|c| (-(c as f32) / params.mismatch_colour_gamma.max(f32::MIN_POSITIVE)).exp())
+        .collect();
+    let error = |x: usize, y: usize, d: f32| -> f32 {
+        // The right sample for left column xx lies between xx − whole − 1 (weight frac) and xx − whole.
+        let (whole, frac) = (d.floor() as i64, d - d.floor());
+        let (x0, x1) = ((x as i64 - r).max(whole + 1), (x as i64 + r).min(w as i64 - 1));
+        let (y0, y1) = ((y as i64 - r).max(0), (y as i64 + r).min(h as i64 - 1));
+        if x0 > x1 {
+            return f32::INFINITY;
+        }
+        let centre = &lp[3 * (y * w + x)..3 * (y * w + x) + 3];
+        let (mut sum, mut norm) = (0f32, 0f32);
+        for yy in y0..=y1 {
+            let row = yy as usize * w;
+            let l = &lp[3 * (row + x0 as usize)..3 * (row + x1 as usize + 1)];
+            let rr = &rp[3 * (row + (x0 - whole - 1) as usize)..3 * (row + (x1 - whole) as usize + 1)];
+            for (i, p) in l.chunks_exact(3).enumerate() {
+                let (q0, q1) = (&rr[3 * i..3 * i + 3], &rr[3 * i + 3..3 * i + 6]);
+                let distance: usize = (0..3).map(|c| p[c].abs_diff(centre[c]) as usize).sum();
+                let e: f32 = (0..3)
+                    .map(|c| (p[c] as f32 - (frac * q0[c] as f32 + (1.0 - frac) * q1[c] as f32)).abs())
+                    .sum();
+                sum += weight[distance] * e;
+                norm += weight[distance];
+            }
+        }
+        sum / norm
+    };
+    let reach = params.mismatch_reach;
+    // Per pixel: its error where it is checked, NaN elsewhere; and every match's error for the median.
+    let (checked, all): (Vec<f32>, Vec<f32>) = map
+        .data
+        .par_chunks(w)
+        .enumerate()
+        .flat_map_iter(|(y, row)| {
+            (0..w).map(move |x| {
+                let d = row[x];
+                if !d.is_finite() {
+                    return (f32::NAN, f32::NAN);
+                }
+                let span = &row[x.saturating_sub(reach)..(x + reach + 1).min(w)];
+                let (lo, hi) = span
+                    .iter()
+                    .filter(|d| d.is_finite())
+                    .fold((f32::MAX, f32::MIN), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+                let e = error(x, y, d);
+                (if hi - lo > 2.0 { e } else { f32::NAN }, e)
+            })
+        })
+        .unzip();
+    let mut finite: Vec<f32> = all.into_iter().filter(|e| e.is_finite()).collect();
+    if finite.is_empty() {
+        return 0;
+    }
+    let mid = finite.len() / 2;
+    let (_, median, _) = finite.select_nth_unstable_by(mid, f32::total_cmp);
+    let limit = params.mismatch_factor * *median;
+    let mut rejected = 0;
+    for (d, e) in map.data.iter_mut().zip(&checked) {
+        if d.is_finite() && *e > limit {
+            *d = f32::NAN;
+            rejected += 1;
+        }
+    }
+    rejected
 }
 
 /// The ground plane on one row.
@@ -353,8 +523,9 @@ impl Side {
 /// Fills `span` continuing `side`. A far part or the border follows the ground plane where the side
 /// is ground (a far part capped behind the near side); otherwise a far part stays empty (what hides
 /// behind a leaf is not known: another leaf, a stem), the border continues the side along its slope,
-/// and a near part does so for `near_fill` pixels at most (by default not at all: a leaf's edge grown
-/// into the ground is a flying point and raises the plant's top).
+/// and a near part does so for `near_fill` pixels at most (by default 4: the leaf's border that the
+/// left-right and photometric checks rejected; grown further, a leaf's edge spreads onto the ground
+/// as flying points and false canopy).
 fn extend(
     row: &mut [f32],
     source: &mut [u8],
@@ -706,8 +877,15 @@ mod tests {
         assert!(dense.map.data[4..6].iter().all(|d| d.is_nan()));
         assert_eq!(dense.map.data[6..10], [40.0, 40.0, 40.0, 40.0]);
         assert_eq!(dense.source[4..10], [0, 0, 3, 3, 3, 3]);
-        // By default the near part is not grown either.
-        let dense = fill(&map(14, &[row]), &guide, &params);
+        // Without near fill the near part stays empty too.
+        let dense = fill(
+            &map(14, &[row]),
+            &guide,
+            &DenseParams {
+                near_fill: 0,
+                ..params
+            },
+        );
         assert!(dense.map.data[4..10].iter().all(|d| d.is_nan()));
     }
 

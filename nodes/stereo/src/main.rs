@@ -70,7 +70,8 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
     let started = Instant::now();
     let mut map = pool.install(|| matcher.run(&left, &right, window))?;
     if cli.dense {
-        let dense = pool.install(|| plantstereo_stereo::dense::fill(&map, &left, &Default::default()));
+        let dense =
+            pool.install(|| plantstereo_stereo::dense::densify(&map, &left, &right, &Default::default()));
         if let Some(path) = &cli.source_out {
             image::GrayImage::from_raw(map.width as u32, map.height as u32, dense.source)
                 .expect("one source per pixel")

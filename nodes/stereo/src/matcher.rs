@@ -64,6 +64,10 @@ pub struct MatcherConfig {
     /// or opencv (only x ≥ min + D, bit-identical to OpenCV's StereoSGBM).
     #[arg(long, default_value = "full", value_parser = ["full", "opencv"])]
     pub borders: String,
+    /// SGM colour-adaptive P2: P2 falls as τ / (τ + Δ) with the colour step Δ along each path, so
+    /// disparity may jump at a leaf's edge (τ = this, grey levels); 0 keeps P2 constant (OpenCV's).
+    #[arg(long, default_value_t = 10)]
+    pub p2_colour_scale: u16,
     /// Worker threads for matching; 0 uses every core.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -128,6 +132,7 @@ impl MatcherConfig {
                         .borders
                         .parse()
                         .map_err(|e| anyhow::anyhow!("borders: {e}"))?,
+                    p2_colour_scale: self.p2_colour_scale,
                 }))
             }
             "bm" => Ok(Matcher::Bm(BmParams {
@@ -211,9 +216,10 @@ mod tests {
             sgm,
             SgmParams {
                 borders: crate::Borders::Full,
+                p2_colour_scale: 10,
                 ..SgmParams::default()
             },
-            "the paper's SGM parameters, over the full width"
+            "the paper's SGM parameters, over the full width, P2 adapted to colour steps"
         );
         // Every setting reachable both ways, with the same meaning.
         #[derive(clap::Parser)]

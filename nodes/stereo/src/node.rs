@@ -202,7 +202,8 @@ fn match_pair(pair: &[Image], left_info: &CameraInfo, right_info: &CameraInfo, h
                 .map_err(|e| format!("{e:#}"))?;
             let mut source = None;
             if *dense {
-                let filled = pool.install(|| plantstereo_stereo::dense::fill(&map, &l, &Default::default()));
+                let filled =
+                    pool.install(|| plantstereo_stereo::dense::densify(&map, &l, &r, &Default::default()));
                 map = filled.map;
                 source = Some(Image {
                     header: pair[0].header.clone(),

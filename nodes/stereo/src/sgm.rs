@@ -93,6 +93,11 @@ pub struct SgmParams {
     pub cost: MatchingCost,
     /// Which left-border columns are matched (OpenCV's by default: bit-identical to StereoSGBM).
     pub borders: Borders,
+    /// Colour-adaptive P2 (Hirschmüller 2008): along each path P2 is scaled by τ / (τ + Δ), Δ the
+    /// largest channel difference of the left image between the pixel and its predecessor, so that
+    /// disparity may jump where colour does (a leaf's edge) and stays smooth within a surface; never
+    /// below P1. τ = this value; 0 keeps P2 constant (OpenCV's).
+    pub p2_colour_scale: u16,
 }
 
 impl Default for SgmParams {
@@ -109,6 +114,7 @@ impl Default for SgmParams {
             paths: Paths::Five,
             cost: MatchingCost::BirchfieldTomasi,
             borders: Borders::OpenCv,
+            p2_colour_scale: 0,
         }
     }
 }
@@ -156,12 +162,12 @@ fn update<const N: usize>(
     out: [&mut [u16]; N],
     base: &[u16],
     total: &mut [u16],
-    (p1, p2): (u16, u16),
+    (p1, p2): (u16, [u16; N]),
     avx2: Option<Avx2>,
 ) -> [u16; N] {
     let nd = cost.len();
     let mut jump = prev_least;
-    for j in jump.iter_mut() {
+    for (j, p2) in jump.iter_mut().zip(p2) {
         *j = j.saturating_add(p2);
     }
     // Whole vectors first (AVX2 intrinsics where the CPU has them, else portable lanes), then the
@@ -405,7 +411,6 @@ fn row_paths<const N: usize>(
     let (x_lo, x_hi) = (rows.columns.start, rows.columns.end);
     let cell = nd + 2;
     let in_row = horizontal as usize;
-    let penalties = (params.p1, params.p2);
     let RowBuffers {
         start,
         zeros,
@@ -414,10 +419,31 @@ fn row_paths<const N: usize>(
         path,
         next,
         avx2,
+        guide,
+        row,
+        prev_row,
         ..
     } = rows;
+    let (row, prev_row) = (*row, *prev_row);
     let avx2 = *avx2;
     let (prev, cur, offsets) = (&vertical.prev, &mut vertical.cur, vertical.offsets);
+    // P2 of each path at x (and for the right-to-left path), from the colour step to its predecessor.
+    let p2_at = |x: usize, in_row_from: Option<usize>| -> [u16; N] {
+        let Some(g) = guide.as_ref() else {
+            return [params.p2; N];
+        };
+        let mut p2 = [params.p2; N];
+        if let Some(f) = in_row_from {
+            p2[0] = g.p2(row, x, row, f);
+        }
+        if let Some(prev_row) = prev_row {
+            for (j, &offset) in offsets.iter().enumerate() {
+                let f = (x as i64 + offset).clamp(0, g.w as i64 - 1) as usize;
+                p2[in_row + j] = g.p2(row, x, prev_row, f);
+            }
+        }
+        p2
+    };
     let mut least_in_row = 0u16;
     for x in x_lo..x_hi {
         // Path j's predecessor: x − 1 on this row for the in-row path, else on the previous row; a
@@ -449,6 +475,7 @@ fn row_paths<const N: usize>(
         });
         let span = x * nd..(x + 1) * nd;
         let base = base.map_or(zeros.as_slice(), |b| &b[span.clone()]);
+        let in_row_from = (horizontal && x > x_lo).then(|| x - 1);
         let least = update::<N>(
             &cost[span.clone()],
             prev_cells,
@@ -456,7 +483,7 @@ fn row_paths<const N: usize>(
             out,
             base,
             &mut sums[span],
-            penalties,
+            (params.p1, p2_at(x, in_row_from)),
             avx2,
         );
         for (j, l) in least.into_iter().enumerate() {
@@ -484,6 +511,10 @@ fn row_paths<const N: usize>(
             (path.as_slice(), least_in_row)
         };
         let span = x * nd..(x + 1) * nd;
+        let p2 = match guide.as_ref() {
+            Some(g) if x + 1 < x_hi => g.p2(row, x, row, x + 1),
+            _ => params.p2,
+        };
         least_in_row = update::<1>(
             &cost[span.clone()],
             [from],
@@ -491,7 +522,7 @@ fn row_paths<const N: usize>(
             [next],
             &sums[span],
             total,
-            penalties,
+            (params.p1, [p2]),
             avx2,
         )[0];
         std::mem::swap(path, next);
@@ -512,10 +543,48 @@ struct RowBuffers {
     avx2: Option<Avx2>,
     /// The columns the paths run over (`CostInputs::columns`).
     columns: std::ops::Range<usize>,
+    /// With colour-adaptive P2: the left image and the P2 per colour step.
+    guide: Option<P2Guide>,
+    /// The row being aggregated and the one its vertical paths come from (none on the first).
+    row: usize,
+    prev_row: Option<usize>,
+}
+
+/// Colour-adaptive P2: the left image's RGB bytes and P2 for each largest channel step 0–255.
+struct P2Guide {
+    rgb: Vec<u8>,
+    w: usize,
+    table: [u16; 256],
+}
+
+impl P2Guide {
+    fn new(rgb: &[u8], w: usize, params: &SgmParams) -> Self {
+        let tau = params.p2_colour_scale as f64;
+        let table = std::array::from_fn(|step| {
+            let scaled = params.p2 as f64 * tau / (tau + step as f64);
+            (scaled.round() as u16).max(params.p1)
+        });
+        P2Guide {
+            rgb: rgb.to_vec(),
+            w,
+            table,
+        }
+    }
+
+    /// P2 between pixel (x, y) and its predecessor (fx, fy).
+    #[inline(always)]
+    fn p2(&self, y: usize, x: usize, fy: usize, fx: usize) -> u16 {
+        let (a, b) = (3 * (y * self.w + x), 3 * (fy * self.w + fx));
+        let step = (0..3)
+            .map(|c| self.rgb[a + c].abs_diff(self.rgb[b + c]))
+            .max()
+            .unwrap_or(0);
+        self.table[step as usize]
+    }
 }
 
 impl RowBuffers {
-    fn new(inputs: &CostInputs) -> Self {
+    fn new(inputs: &CostInputs, params: &SgmParams) -> Self {
         let (w, nd) = (inputs.w, inputs.window.num_disparities);
         RowBuffers {
             start: start_cell(nd),
@@ -526,6 +595,12 @@ impl RowBuffers {
             next: start_cell(nd),
             avx2: inputs.avx2,
             columns: inputs.columns(),
+            guide: inputs
+                .guide
+                .filter(|_| params.p2_colour_scale > 0)
+                .map(|rgb| P2Guide::new(rgb, inputs.w, params)),
+            row: 0,
+            prev_row: None,
         }
     }
 }
@@ -646,12 +721,13 @@ impl Batch {
 /// take about half the time of one). `step(y, cost, rows, paths, first)` advances the paths over a row.
 fn run_pass(
     inputs: &CostInputs,
+    params: &SgmParams,
     pass: &Pass,
     mut step: impl FnMut(usize, &[u16], &mut RowBuffers, &mut VerticalPaths, bool) + Send,
 ) {
     let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
     let stride = w * nd;
-    let mut rows = RowBuffers::new(inputs);
+    let mut rows = RowBuffers::new(inputs, params);
     let mut vertical = VerticalPaths::new(w, nd, pass.offsets);
     let mut stream = CostStream::new(inputs);
     let (mut ready, mut spare) = (Batch::new(stride), Batch::new(stride));
@@ -672,6 +748,12 @@ fn run_pass(
             || {
                 for (i, &y) in ready.rows.iter().enumerate() {
                     let cost = &ready.cost[i * stride..(i + 1) * stride];
+                    rows.row = y;
+                    rows.prev_row = match pass.downwards {
+                        _ if y == order[0] => None,
+                        true => Some(y - 1),
+                        false => Some(y + 1),
+                    };
                     step(y, cost, &mut rows, &mut vertical, y == order[0]);
                 }
             },
@@ -686,7 +768,7 @@ fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &
     match p.paths.passes() {
         [pass] => {
             let mut winners = RowWinners::new(inputs);
-            run_pass(inputs, pass, |y, cost, rows, vertical, first| {
+            run_pass(inputs, p, pass, |y, cost, rows, vertical, first| {
                 winners.clear();
                 let mut sink = Sink::Winners(&mut winners);
                 advance(cost, rows, vertical, pass.horizontal, first, None, &mut sink, p);
@@ -723,7 +805,7 @@ fn aggregate_two_way(
         let mut winners = RowWinners::new(inputs);
         let mut own = vec![0u16; w * nd];
         let lock = |y: usize| kept[y].lock().unwrap_or_else(|e| e.into_inner());
-        run_pass(inputs, pass, |y, cost, rows, vertical, first| {
+        run_pass(inputs, p, pass, |y, cost, rows, vertical, first| {
             let horizontal = pass.horizontal;
             winners.clear();
             let other = lock(y).take();
@@ -935,6 +1017,7 @@ pub fn compute(
         block: params.block_size,
         avx2,
         borders: params.borders,
+        guide: Some(left.as_raw().as_slice()),
     };
     match params.cost {
         MatchingCost::BirchfieldTomasi => {
@@ -1105,6 +1188,21 @@ pub fn filter_speckles(map: &mut DisparityMap, max_size: usize, range: f32) {
 mod tests {
     use super::*;
 
+    #[test]
+    fn adaptive_p2_falls_with_the_colour_step_and_never_below_p1() {
+        let params = SgmParams {
+            p2_colour_scale: 10,
+            ..SgmParams::default()
+        };
+        // Two pixels of one row: (10, 20, 30) then (10, 30, 30): largest channel step 10.
+        let guide = P2Guide::new(&[10, 20, 30, 10, 30, 30, 200, 30, 30], 3, &params);
+        assert_eq!(guide.p2(0, 0, 0, 0), 864, "no step: P2 itself");
+        assert_eq!(guide.p2(0, 1, 0, 0), 432, "a step of τ halves it");
+        assert_eq!(guide.table[90], 216, "P2·10/100 rounds to 86, held at P1");
+        assert_eq!(guide.p2(0, 2, 0, 1), 216);
+        assert!(guide.table.windows(2).all(|t| t[0] >= t[1]));
+    }
+
     /// A textured pair at disparity `shift` everywhere (left x shows what right x − shift shows),
     /// `w` × 24.
     fn shifted_pair(w: u32, shift: u32) -> (RgbImage, RgbImage) {
@@ -1259,7 +1357,7 @@ mod tests {
                         [a, b, c, d],
                         &base,
                         &mut total,
-                        (216, 864),
+                        (216, [864, 216, 500, 864]),
                         vector,
                     );
                     (out, total, minima)

@@ -3,7 +3,10 @@
 
 use crate::Window;
 
-/// Robust range (1st–99th percentile) of the finite values.
+/// Robust range (0.1th–99.9th percentile) of the finite positive values: a plant's top is the
+/// nearest thing in view and covers well under 1 % of a frame (the spinach preset's highest 3 mm of
+/// leaf: 0.06 %), so the 99th percentile would cut it off the search window; 0.1 % of a frame
+/// (~600 pixels) still outnumbers the stray values of a registered depth image.
 pub fn value_range(values: &[f32]) -> Option<(f32, f32)> {
     let mut v: Vec<f32> = values
         .iter()
@@ -15,7 +18,7 @@ pub fn value_range(values: &[f32]) -> Option<(f32, f32)> {
     }
     v.sort_by(f32::total_cmp);
     let at = |q: f64| v[((v.len() - 1) as f64 * q) as usize];
-    Some((at(0.01), at(0.99)))
+    Some((at(0.001), at(0.999)))
 }
 
 /// The window covering `range` widened by `margin` px on both sides, at least `min_count` wide.
@@ -39,7 +42,7 @@ mod tests {
         values.push(400.0); // one outlier is ignored
         let range = value_range(&values).unwrap();
         assert!(
-            (range.0 - 200.6).abs() < 0.1 && (range.1 - 259.4).abs() < 0.1,
+            (range.0 - 200.06).abs() < 0.01 && (range.1 - 259.94).abs() < 0.01,
             "{range:?}"
         );
         let w = window_for(range, 8.0, 16);

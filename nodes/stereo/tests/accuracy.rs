@@ -252,3 +252,60 @@ fn census_cost_matches_plants_through_a_gain_and_offset_change() {
         "{err}"
     );
 }
+
+#[test]
+fn colour_adaptive_p2_keeps_leaf_edges_where_constant_p2_bridges_them() {
+    use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
+    // Over the pixels both cameras see: counted bad-3 on plant pixels (an invalid one counts), and
+    // ground pixels matched more than 3 px nearer than they are (a leaf's disparity carried onto the
+    // ground between its leaflets).
+    let score = |frames: &plantstereo_sim::FrameSet, map: &plantstereo_stereo::DisparityMap| {
+        let t = &frames.truth;
+        let (mut plant, mut plant_bad, mut ground_near) = (0usize, 0usize, 0usize);
+        for k in 0..t.disparity.len() {
+            if !t.visible_right[k] || (k % t.width) < 176 {
+                continue;
+            }
+            let (d, g) = (map.data[k], t.disparity[k]);
+            if t.labels[k] == 2 {
+                plant += 1;
+                plant_bad += !((d - g).abs() <= 3.0) as usize;
+            }
+            ground_near += (t.labels[k] == 1 && d - g > 3.0) as usize;
+        }
+        (100.0 * plant_bad as f64 / plant as f64, ground_near)
+    };
+    let window = Window {
+        min_disparity: 176,
+        num_disparities: 96,
+    };
+    for kind in [PlantKind::Tomato, PlantKind::Pepper] {
+        let mut config = SceneConfig::default();
+        config.scene.plant = kind;
+        let frames = render(&Scene::build(&config), 0);
+        let constant = SgmParams {
+            borders: plantstereo_stereo::Borders::Full,
+            ..SgmParams::default()
+        };
+        let adaptive = SgmParams {
+            p2_colour_scale: 10,
+            ..constant
+        };
+        let (c_bad, c_near) = score(
+            &frames,
+            &compute(&frames.left, &frames.right, window, &constant).unwrap(),
+        );
+        let (a_bad, a_near) = score(
+            &frames,
+            &compute(&frames.left, &frames.right, window, &adaptive).unwrap(),
+        );
+        eprintln!(
+            "{kind:?}: plant counted bad-3 {c_bad:.2} % → {a_bad:.2} %, ground matched nearer {c_near} → {a_near}"
+        );
+        assert!(a_bad <= 3.0 && a_bad < 0.8 * c_bad, "{kind:?}: {c_bad} → {a_bad}");
+        assert!(
+            (a_near as f64) < 0.8 * c_near as f64,
+            "{kind:?}: {c_near} → {a_near}"
+        );
+    }
+}

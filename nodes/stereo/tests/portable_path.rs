@@ -28,6 +28,7 @@ fn costs(
         block: 3,
         avx2,
         borders,
+        guide: None,
     };
     let mut stream = CostStream::new(&inputs);
     let stride = w * window.num_disparities;
