@@ -12,16 +12,18 @@ use plantstereo_e2e::{
 };
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
 use plantstereo_stereo::sgm::{compute, SgmParams};
 use plantstereo_stereo::{Borders, Window};
 
-/// The node's SGM: the paper's parameters over the full width (`borders: full`, its default).
+/// The node's SGM: its parameters' defaults (the paper's over the full width, P2 adapted to colour).
 fn node_sgm() -> SgmParams {
-    SgmParams {
-        borders: Borders::Full,
-        ..SgmParams::default()
-    }
+    let Ok(Matcher::Sgm(params)) = MatcherConfig::default().matcher() else {
+        panic!("SGM by default")
+    };
+    assert_eq!(params.borders, Borders::Full);
+    params
 }
 
 /// Starts the stereo node with `-p` `params` and a `bag record` of its disparity (into `dir`/stereo), then
@@ -188,7 +190,7 @@ fn dense_mode_publishes_the_fill_and_each_pixels_source() {
         );
         let (l, r, rig, k) = played.pair_of(msg);
         let raw = compute(&l, &r, window, &node_sgm()).unwrap();
-        let dense = plantstereo_stereo::dense::fill(&raw, &l, &Default::default());
+        let dense = plantstereo_stereo::dense::densify(&raw, &l, &r, &Default::default());
         let expected = to_message(&dense.map, played.lefts[k].1.header.clone(), &rig, window, -1.0);
         assert!(
             msg.image.data == expected.image.data,

@@ -315,6 +315,52 @@ mod tests {
     }
 
     #[test]
+    fn tall_points_with_the_grounds_colour_are_not_plant() {
+        // Soil of varied brown; the box's top half red (a fruit), half soil-coloured (the ground
+        // placed at a leaf's height by stereo).
+        let mut cloud = scene();
+        let mut state = 7u32;
+        let mut jitter = || {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            ((state >> 16) % 21) as i32 - 10
+        };
+        let on_box: Vec<bool> = cloud.rgb.iter().map(|c| c[1] == 160).collect();
+        for (i, c) in cloud.rgb.iter_mut().enumerate() {
+            let brown = [120 + jitter(), 90 + jitter(), 60 + jitter()].map(|v| v as u8);
+            *c = match (on_box[i], cloud.xyz[i][0] < 0.0) {
+                (false, _) => brown,
+                (true, true) => [200, 60, 40],
+                (true, false) => brown,
+            };
+        }
+        let red = |i: usize| cloud.rgb[i] == [200, 60, 40];
+        let (_, labels) = segment(&cloud, &SegmentParams::default());
+        let (mut soil, mut soil_other) = (0, 0);
+        for (i, l) in labels.iter().enumerate().filter(|(i, _)| on_box[*i]) {
+            if red(i) {
+                assert_eq!(*l, Label::Plant, "point {i} {:?}", cloud.rgb[i]);
+            } else {
+                soil += 1;
+                soil_other += (*l == Label::Other) as usize;
+            }
+        }
+        // 3σ of a two-dimensional spread: about 1 % of the soil's own colours lie beyond.
+        assert!(
+            soil > 200 && soil_other as f64 >= 0.97 * soil as f64,
+            "{soil_other} of {soil}"
+        );
+        // Without the colour test every tall point is plant.
+        let (_, labels) = segment(
+            &cloud,
+            &SegmentParams {
+                ground_colour_sigmas: 0.0,
+                ..SegmentParams::default()
+            },
+        );
+        assert!((0..cloud.len()).all(|i| (labels[i] == Label::Plant) == on_box[i]));
+    }
+
+    #[test]
     fn too_few_points_give_no_plane() {
         let mut cloud = scene();
         cloud.xyz.truncate(2);

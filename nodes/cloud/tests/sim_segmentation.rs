@@ -121,112 +121,114 @@ fn flying_of(cloud: &plantstereo_cloud::Cloud, truth: &plantstereo_cloud::Cloud)
     cloud.xyz.iter().map(|p| !near(*p)).collect()
 }
 
+/// Labels of the simulator's classes for the pixels of `cloud`.
+fn true_labels(frames: &plantstereo_sim::FrameSet, cloud: &plantstereo_cloud::Cloud) -> Vec<Label> {
+    cloud
+        .pixel
+        .iter()
+        .map(|&k| match frames.truth.labels[k as usize] {
+            1 => Label::Ground,
+            2 => Label::Plant,
+            _ => Label::Other,
+        })
+        .collect()
+}
+
+/// #18's cloud acceptance on 20 pairs (the four presets, five frames each, the scenes of
+/// tests/dense_vs_opencv.rs): from dense stereo as the node runs it, flying points ≤ 1 %, plant IoU
+/// ≥ 0.95, height error ≤ 3 mm, canopy area within 3 % of what both cameras see. The true canopy
+/// counts every plant pixel of the left image, also those the right camera cannot see (hidden behind
+/// leaves, left of the matched columns): no stereo pair measures those, and they are 2–9 % of the
+/// canopy here, so the area is compared with the canopy of the pixels both cameras see and printed
+/// beside the whole.
 #[test]
 fn clouds_from_dense_stereo_against_the_simulator_surfaces() {
     use plantstereo_stereo::dense::{densify, DenseParams};
     use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
+    let Ok(Matcher::Sgm(params)) = MatcherConfig::default().matcher() else {
+        panic!("SGM by default")
+    };
+    let (mut pairs, mut failures) = (0, Vec::new());
     for plant in PlantKind::ALL {
         let mut config = SceneConfig::default();
         config.scene.plant = plant;
+        config.seed = 3;
         let scene = Scene::build(&config);
-        let frames = render(&scene, 0);
-        let cloud_of = |d: &[f32]| cloud_of(&scene, &frames, d);
-        // The true surfaces' cloud and canopy area (true labels, the plane fitted to the true ground).
-        let truth = cloud_of(&frames.truth.disparity);
-        let true_labels: Vec<Label> = truth
-            .pixel
-            .iter()
-            .map(|&k| match frames.truth.labels[k as usize] {
-                1 => Label::Ground,
-                2 => Label::Plant,
-                _ => Label::Other,
-            })
-            .collect();
-        let (true_plane, _) = segment(&truth, &SegmentParams::default());
-        let true_traits = plant_traits(&truth, &true_labels, true_plane.as_ref(), &TraitParams::default());
-
-        let window = window_for(value_range(&frames.truth.disparity).unwrap(), 8.0, 16);
-        {
+        for frame in 0..5 {
+            let frames = render(&scene, frame);
             let t = &frames.truth;
+            let cloud_of = |d: &[f32]| cloud_of(&scene, &frames, d);
+            let truth = cloud_of(&t.disparity);
+            let (true_plane, _) = segment(&truth, &SegmentParams::default());
+            let traits_of = |cloud: &plantstereo_cloud::Cloud| {
+                plant_traits(
+                    cloud,
+                    &true_labels(&frames, cloud),
+                    true_plane.as_ref(),
+                    &TraitParams::default(),
+                )
+            };
+            let window = window_for(value_range(&t.disparity).unwrap(), 8.0, 16);
+            // The surfaces both cameras see: right-visible, in the matched columns.
             let seen: Vec<f32> = (0..t.disparity.len())
                 .map(|k| {
-                    if t.visible_right[k] && (k % t.width) as i32 >= window.min_disparity {
+                    let matched_column = (k % t.width) as i32 >= window.min_disparity;
+                    if t.visible_right[k] && matched_column {
                         t.disparity[k]
                     } else {
                         f32::NAN
                     }
                 })
                 .collect();
-            let vis = cloud_of(&seen);
-            let vis_labels: Vec<Label> = vis
-                .pixel
-                .iter()
-                .map(|&k| match t.labels[k as usize] {
-                    1 => Label::Ground,
-                    2 => Label::Plant,
-                    _ => Label::Other,
-                })
-                .collect();
-            let vt = plant_traits(&vis, &vis_labels, true_plane.as_ref(), &TraitParams::default());
-            eprintln!(
-                "{:<8} both-visible truth: canopy {:.1} cm² ({:+.1} %), height {:+.1} mm",
-                plant.name(),
-                vt.canopy_area * 1e4,
-                100.0 * (vt.canopy_area / true_traits.canopy_area - 1.0),
-                (vt.plant_height - true_traits.plant_height) * 1e3
-            );
+            let (whole, visible) = (traits_of(&truth), traits_of(&cloud_of(&seen)));
+
+            let raw = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &params).unwrap();
+            let dense = densify(&raw, &frames.left, &frames.right, &DenseParams::default());
+            let mut results = Vec::new();
+            for (name, disparity) in [("raw", &raw.data), ("dense", &dense.map.data)] {
+                let cloud = cloud_of(disparity);
+                let (plane, labels) = segment(&cloud, &SegmentParams::default());
+                let traits = plant_traits(&cloud, &labels, plane.as_ref(), &TraitParams::default());
+                let (plant_iou, _, _, _) = score(&scene, &frames, disparity);
+                // Against the true surfaces' height by the same estimator (their 99.9th percentile,
+                // itself 0–4 mm below the tallest leaf tip of the scene).
+                let height_error = traits.plant_height - whole.plant_height;
+                let flying = flying_of(&cloud, &truth);
+                let share = flying.iter().filter(|f| **f).count() as f64 / cloud.len() as f64;
+                let area_error = traits.canopy_area / visible.canopy_area - 1.0;
+                eprintln!(
+                    "{:<8} {frame} {name:5}: {} points, flying {:.3} %, plant IoU {plant_iou:.3}, height error {:+.1} mm, canopy {:.1} cm² vs {:.1} cm² seen by both ({:+.1} %), {:.1} cm² in all ({:+.1} %)",
+                    plant.name(),
+                    cloud.len(),
+                    100.0 * share,
+                    height_error * 1e3,
+                    traits.canopy_area * 1e4,
+                    visible.canopy_area * 1e4,
+                    100.0 * area_error,
+                    whole.canopy_area * 1e4,
+                    100.0 * (traits.canopy_area / whole.canopy_area - 1.0)
+                );
+                results.push((cloud.len(), share, plant_iou, height_error, area_error));
+            }
+            let (raw_r, dense_r) = (results[0], results[1]);
+            let at = format!("{plant:?} frame {frame}");
+            for (ok, what) in [
+                (dense_r.0 > raw_r.0, "dense adds points"),
+                (
+                    dense_r.1 <= 0.01 && dense_r.1 <= raw_r.1 + 0.0005,
+                    "flying ≤ 1 % and ≤ raw",
+                ),
+                (dense_r.2 >= 0.95, "plant IoU ≥ 0.95"),
+                (dense_r.3.abs() <= 0.003, "height error ≤ 3 mm"),
+                (dense_r.4.abs() <= 0.03, "canopy area within 3 %"),
+            ] {
+                if !ok {
+                    failures.push(format!("{at}: {what} ({dense_r:?}, raw {raw_r:?})"));
+                }
+            }
+            pairs += 1;
         }
-        let Ok(Matcher::Sgm(params)) = MatcherConfig::default().matcher() else {
-            panic!("SGM by default")
-        };
-        let raw = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &params).unwrap();
-        let dense = densify(&raw, &frames.left, &frames.right, &DenseParams::default());
-        let mut results = Vec::new();
-        for (name, disparity) in [("raw", &raw.data), ("dense", &dense.map.data)] {
-            let cloud = cloud_of(disparity);
-            let (plane, labels) = segment(&cloud, &SegmentParams::default());
-            let traits = plant_traits(&cloud, &labels, plane.as_ref(), &TraitParams::default());
-            let (plant_iou, _, height_error, _) = score(&scene, &frames, disparity);
-            let flying = flying_of(&cloud, &truth);
-            let share = flying.iter().filter(|f| **f).count() as f64 / cloud.len() as f64;
-            let area_error = traits.canopy_area / true_traits.canopy_area - 1.0;
-            eprintln!(
-                "{:<8} {name:5}: {} points, flying {:.3} %, plant IoU {plant_iou:.3}, height error {:+.1} mm, canopy area {:.1} cm² vs {:.1} cm² ({:+.1} %)",
-                plant.name(),
-                cloud.len(),
-                100.0 * share,
-                height_error * 1e3,
-                traits.canopy_area * 1e4,
-                true_traits.canopy_area * 1e4,
-                100.0 * area_error
-            );
-            results.push((cloud.len(), share, plant_iou, height_error));
-        }
-        let (raw_r, dense_r) = (results[0], results[1]);
-        // The fill adds points without flying ones (#18: ≤ 1 %), and leaves the plant as matching saw it.
-        assert!(dense_r.0 > raw_r.0, "{plant:?}: dense adds points");
-        assert!(
-            dense_r.1 <= 0.01,
-            "{plant:?}: {:.3} % flying points",
-            100.0 * dense_r.1
-        );
-        assert!(
-            dense_r.1 <= raw_r.1 + 0.0005,
-            "{plant:?}: flying {:.3} % vs raw {:.3} %",
-            100.0 * dense_r.1,
-            100.0 * raw_r.1
-        );
-        assert!(
-            dense_r.2 >= raw_r.2 - 0.01,
-            "{plant:?}: plant IoU {} vs raw {}",
-            dense_r.2,
-            raw_r.2
-        );
-        assert!(
-            dense_r.3.abs() <= raw_r.3.abs() + 0.0015,
-            "{plant:?}: height error {} vs raw {}",
-            dense_r.3,
-            raw_r.3
-        );
     }
+    assert_eq!(pairs, 20);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

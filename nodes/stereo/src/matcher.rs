@@ -46,7 +46,10 @@ pub struct MatcherConfig {
     pub disp12_max_diff: i32,
     #[arg(long, default_value_t = 100)]
     pub speckle_window_size: usize,
-    #[arg(long, default_value_t = 32)]
+    /// Largest disparity step (px) within one speckle region (OpenCV's speckleRange, which it
+    /// multiplies by 16). OpenCV's documentation: "1 or 2 is good enough"; 32 (its sample's, the
+    /// paper's) joins a leaf's stray patch to any surface within 32 px.
+    #[arg(long, default_value_t = 2)]
     pub speckle_range: i32,
     /// Clip of the x-Sobel prefilter, 1..=63; 0 takes the method's (SGM 15, BM 31).
     #[arg(long, default_value_t = 0)]
@@ -217,9 +220,11 @@ mod tests {
             SgmParams {
                 borders: crate::Borders::Full,
                 p2_colour_scale: 10,
+                speckle_range: 2,
                 ..SgmParams::default()
             },
-            "the paper's SGM parameters, over the full width, P2 adapted to colour steps"
+            "the paper's SGM parameters, over the full width, P2 adapted to colour steps, speckles \
+             within 2 px"
         );
         // Every setting reachable both ways, with the same meaning.
         #[derive(clap::Parser)]
