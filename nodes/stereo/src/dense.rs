@@ -334,72 +334,88 @@ pub fn photometric_check(
     );
     let (lp, rp) = (left.as_raw(), right.as_raw());
     let r = params.mismatch_radius as i64;
-    let weight: Vec<f32> = (0..=765)
-        .map(|c| (-(c as f32) / params.mismatch_colour_gamma.max(f32::MIN_POSITIVE)).exp())
+    // Integer weights: 256·exp(−colour distance / γ).
+    let weight: Vec<u32> = (0..=765)
+        .map(|c| {
+            (256.0 * (-(c as f32) / params.mismatch_colour_gamma.max(f32::MIN_POSITIVE)).exp()).round() as u32
+        })
         .collect();
-    let error = |x: usize, y: usize, d: f32| -> f32 {
-        // The right sample for left column xx lies between xx − whole − 1 (weight frac) and xx − whole.
-        let (whole, frac) = (d.floor() as i64, d - d.floor());
+    // The error at (x, y) for disparity d, in 1/16 grey levels: d in 1/16 px, the right sample for
+    // left column xx between xx − whole − 1 (weight frac/16) and xx − whole.
+    let error = |x: usize, y: usize, d: f32| -> u32 {
+        let sixteenths = (d * 16.0).round() as i64;
+        let (whole, frac) = (sixteenths >> 4, (sixteenths & 15) as i32);
         let (x0, x1) = ((x as i64 - r).max(whole + 1), (x as i64 + r).min(w as i64 - 1));
         let (y0, y1) = ((y as i64 - r).max(0), (y as i64 + r).min(h as i64 - 1));
         if x0 > x1 {
-            return f32::INFINITY;
+            return u32::MAX;
         }
-        let centre = &lp[3 * (y * w + x)..3 * (y * w + x) + 3];
-        let (mut sum, mut norm) = (0f32, 0f32);
+        let k = 3 * (y * w + x);
+        let centre = [lp[k] as i32, lp[k + 1] as i32, lp[k + 2] as i32];
+        let (mut sum, mut norm) = (0u64, 0u64);
         for yy in y0..=y1 {
             let row = yy as usize * w;
             let l = &lp[3 * (row + x0 as usize)..3 * (row + x1 as usize + 1)];
             let rr = &rp[3 * (row + (x0 - whole - 1) as usize)..3 * (row + (x1 - whole) as usize + 1)];
             for (i, p) in l.chunks_exact(3).enumerate() {
-                let (q0, q1) = (&rr[3 * i..3 * i + 3], &rr[3 * i + 3..3 * i + 6]);
-                let distance: usize = (0..3).map(|c| p[c].abs_diff(centre[c]) as usize).sum();
-                let e: f32 = (0..3)
-                    .map(|c| (p[c] as f32 - (frac * q0[c] as f32 + (1.0 - frac) * q1[c] as f32)).abs())
-                    .sum();
-                sum += weight[distance] * e;
-                norm += weight[distance];
+                let (mut distance, mut e) = (0i32, 0i32);
+                for c in 0..3 {
+                    let v = p[c] as i32;
+                    distance += (v - centre[c]).abs();
+                    let sample = frac * rr[3 * i + c] as i32 + (16 - frac) * rr[3 * i + 3 + c] as i32;
+                    e += (16 * v - sample).abs();
+                }
+                let wq = weight[distance as usize] as u64;
+                sum += wq * e as u64;
+                norm += wq;
             }
         }
-        sum / norm
+        (sum / norm.max(1)) as u32
     };
+    // The typical error of a match: the median over every fourth pixel of every fourth row.
+    let mut sample: Vec<u32> = (0..h)
+        .step_by(4)
+        .flat_map(|y| (0..w).step_by(4).map(move |x| (x, y)))
+        .filter_map(|(x, y)| {
+            let d = map.data[y * w + x];
+            d.is_finite().then(|| error(x, y, d)).filter(|&e| e != u32::MAX)
+        })
+        .collect();
+    if sample.is_empty() {
+        return 0;
+    }
+    let mid = sample.len() / 2;
+    let (_, median, _) = sample.select_nth_unstable(mid);
+    let limit = (params.mismatch_factor as f64 * *median as f64) as u64;
+    // The matches within `reach` of a depth edge on their row, checked against it.
     let reach = params.mismatch_reach;
-    // Per pixel: its error where it is checked, NaN elsewhere; and every match's error for the median.
-    let (checked, all): (Vec<f32>, Vec<f32>) = map
+    let rejected: Vec<usize> = map
         .data
         .par_chunks(w)
         .enumerate()
         .flat_map_iter(|(y, row)| {
-            (0..w).map(move |x| {
+            let mut out = Vec::new();
+            for x in 0..w {
                 let d = row[x];
                 if !d.is_finite() {
-                    return (f32::NAN, f32::NAN);
+                    continue;
                 }
                 let span = &row[x.saturating_sub(reach)..(x + reach + 1).min(w)];
                 let (lo, hi) = span
                     .iter()
                     .filter(|d| d.is_finite())
                     .fold((f32::MAX, f32::MIN), |(lo, hi), &d| (lo.min(d), hi.max(d)));
-                let e = error(x, y, d);
-                (if hi - lo > 2.0 { e } else { f32::NAN }, e)
-            })
+                if hi - lo > 2.0 && error(x, y, d) as u64 > limit {
+                    out.push(y * w + x);
+                }
+            }
+            out
         })
-        .unzip();
-    let mut finite: Vec<f32> = all.into_iter().filter(|e| e.is_finite()).collect();
-    if finite.is_empty() {
-        return 0;
+        .collect();
+    for &k in &rejected {
+        map.data[k] = f32::NAN;
     }
-    let mid = finite.len() / 2;
-    let (_, median, _) = finite.select_nth_unstable_by(mid, f32::total_cmp);
-    let limit = params.mismatch_factor * *median;
-    let mut rejected = 0;
-    for (d, e) in map.data.iter_mut().zip(&checked) {
-        if d.is_finite() && *e > limit {
-            *d = f32::NAN;
-            rejected += 1;
-        }
-    }
-    rejected
+    rejected.len()
 }
 
 /// The ground plane on one row.
@@ -722,6 +738,78 @@ mod tests {
     }
 
     const N: f32 = f32::NAN;
+
+    #[test]
+    fn the_photometric_check_rejects_matches_the_images_contradict() {
+        // A textured plane at disparity 10.5 (the left image is the right one shifted by 10.5 px,
+        // sampled between pixels); the map has it right but for a 6×6 patch at 16.
+        let (w, h) = (80usize, 40usize);
+        let texture = |x: f32, y: usize| {
+            let v = (x * 0.9).sin() * 60.0 + ((x * 0.37 + y as f32 * 0.61).sin() * 50.0) + 128.0;
+            v.clamp(0.0, 255.0) as u8
+        };
+        let right = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            let v = texture(x as f32, y as usize);
+            image::Rgb([v, v / 2, 255 - v])
+        });
+        let left = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            let v = texture(x as f32 - 10.5, y as usize);
+            image::Rgb([v, v / 2, 255 - v])
+        });
+        let patch = |k: usize| (40..46).contains(&(k % w)) && (15..21).contains(&(k / w));
+        let data: Vec<f32> = (0..w * h)
+            .map(|k| {
+                if k % w < 12 {
+                    N
+                } else if patch(k) {
+                    16.0
+                } else {
+                    10.5
+                }
+            })
+            .collect();
+        let matched = DisparityMap {
+            width: w,
+            height: h,
+            data,
+        };
+        let mut checked = matched.clone();
+        let rejected = photometric_check(&mut checked, &left, &right, &DenseParams::default());
+        let gone: Vec<usize> = (0..w * h)
+            .filter(|&k| matched.data[k].is_finite() && checked.data[k].is_nan())
+            .collect();
+        assert_eq!(rejected, gone.len());
+        assert!(
+            gone.iter().all(|&k| patch(k)),
+            "only the wrong patch goes: {gone:?}"
+        );
+        assert!(rejected >= 30, "{rejected} of the patch's 36");
+        // The dense map takes the plane back over the patch.
+        let dense = densify(&matched, &left, &right, &DenseParams::default());
+        for k in (0..w * h).filter(|&k| patch(k)) {
+            assert!(
+                (dense.map.data[k] - 10.5).abs() < 0.01,
+                "{k}: {}",
+                dense.map.data[k]
+            );
+        }
+        // All-invalid and flat inputs: nothing to judge, nothing rejected, no panic.
+        let mut empty = DisparityMap {
+            width: w,
+            height: h,
+            data: vec![N; w * h],
+        };
+        assert_eq!(
+            photometric_check(&mut empty, &left, &right, &DenseParams::default()),
+            0
+        );
+        let flat = RgbImage::from_pixel(w as u32, h as u32, image::Rgb([90, 90, 90]));
+        let mut map = matched.clone();
+        assert_eq!(
+            photometric_check(&mut map, &flat, &flat, &DenseParams::default()),
+            0
+        );
+    }
 
     #[test]
     fn holes_of_one_surface_interpolate_and_unknown_occlusions_stay_empty() {
