@@ -1,191 +1,130 @@
 //! What a phenotyping user gets, side by side in one run on 20 simulated pairs (the four plant presets,
-//! five frames each, window 176..272): our SGM as the node runs it (raw), raw + dense fill, OpenCV
-//! StereoSGBM and StereoSGBM + ximgproc's WLS filter (tests/python/sgbm_wls.py), scored with the paper's
-//! counted metrics (an invalid pixel counts as disparity 0) over the pixels both cameras see and over
-//! every pixel with a surface, plus plant-pixel coverage and counted bad-3 on plant pixels.
+//! five frames each, window 176..272), through `eval sim`: our SGM as the node runs it, SGM + dense
+//! fill, OpenCV StereoSGBM and StereoSGBM + ximgproc's WLS filter (tests/python/sgbm_wls.py on the
+//! pairs `eval sim --pairs-out` wrote), scored with the paper's counted metrics over the pixels both
+//! cameras see, over every surface pixel and over plant pixels, and the clouds against the true
+//! surfaces.
 
 use std::process::Command;
 
-use plantstereo_e2e::{json_output, python, scratch_dir, workspace};
-use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
-use plantstereo_stereo::dense::{densify, DenseParams};
-use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
-use plantstereo_stereo::sgm::compute;
-use plantstereo_stereo::{Borders, Window};
+use plantstereo_e2e::{bin, json_output, python, scratch_dir, workspace};
 
-/// Sums over pixels for one method: counted bad-1/3/5, |error|, error², count; and density.
-#[derive(Default, Clone, Copy)]
-struct Sums {
-    n: f64,
-    bad: [f64; 3],
-    abs: f64,
-    sq: f64,
-    valid: f64,
+const PRESETS: [&str; 4] = ["tomato", "spinach", "pepper", "pumpkin"];
+
+/// `eval sim` over the 20 pairs in the fixed window, with `args`; its JSON rows.
+fn eval_sim(args: &[&str]) -> Vec<serde_json::Value> {
+    let out = Command::new(bin("eval"))
+        .args(["sim", "--frames", "5", "--seed", "3", "--window", "fixed"])
+        .args([
+            "--min-disparity",
+            "176",
+            "--num-disparities",
+            "96",
+            "--format",
+            "json",
+        ])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice::<serde_json::Value>(&out.stdout)
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .clone()
 }
-
-impl Sums {
-    fn add(&mut self, estimate: f32, truth: f32) {
-        let valid = estimate.is_finite();
-        let e = (if valid { estimate } else { 0.0 } - truth).abs() as f64;
-        self.n += 1.0;
-        for (b, t) in self.bad.iter_mut().zip([1.0, 3.0, 5.0]) {
-            *b += (e > t) as u8 as f64;
-        }
-        self.abs += e;
-        self.sq += e * e;
-        self.valid += valid as u8 as f64;
-    }
-
-    fn row(&self) -> String {
-        let p = |v: f64| 100.0 * v / self.n;
-        format!(
-            "{:6.2} {:6.2} {:6.2} {:7.2} {:7.2} {:7.2}",
-            p(self.bad[0]),
-            p(self.bad[1]),
-            p(self.bad[2]),
-            self.abs / self.n,
-            (self.sq / self.n).sqrt(),
-            p(self.valid)
-        )
-    }
-
-    fn bad3(&self) -> f64 {
-        100.0 * self.bad[1] / self.n
-    }
-
-    fn density(&self) -> f64 {
-        100.0 * self.valid / self.n
-    }
-}
-
-const METHODS: [&str; 4] = ["raw (node defaults)", "dense", "OpenCV SGBM", "SGBM + WLS"];
 
 #[test]
 fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
     let dir = scratch_dir("dense-vs-opencv");
-    let window = Window {
-        min_disparity: 176,
-        num_disparities: 96,
-    };
-    // The node's and the CLI's SGM: the paper's parameters over the full width, P2 adapted to colour.
-    let Ok(Matcher::Sgm(params)) = MatcherConfig::default().matcher() else {
-        panic!("SGM by default")
-    };
-    assert_eq!((params.borders, params.p2_colour_scale), (Borders::Full, 10));
-    // [method] over both-visible pixels, over every surface pixel, over both-visible plant pixels.
-    let mut both = [Sums::default(); 4];
-    let mut all = [Sums::default(); 4];
-    let mut plant = [Sums::default(); 4];
-    let mut pairs = 0;
-    // Per preset, over both-visible pixels: raw and dense over all pixels, then over plant pixels.
-    let mut presets = Vec::new();
-    for kind in [
-        PlantKind::Tomato,
-        PlantKind::Spinach,
-        PlantKind::Pepper,
-        PlantKind::Pumpkin,
-    ] {
-        let mut preset = [Sums::default(); 4];
-        let mut config = SceneConfig::default();
-        config.scene.plant = kind;
-        config.seed = 3;
-        let scene = Scene::build(&config);
+    let pairs = dir.join("pairs");
+    let first = eval_sim(&["--method", "sgm", "--pairs-out", pairs.to_str().unwrap()]);
+    assert_eq!(first[0]["pairs"], 20);
+    for preset in PRESETS {
         for frame in 0..5 {
-            let frames = render(&scene, frame);
-            let t = &frames.truth;
-            let raw = compute(&frames.left, &frames.right, window, &params).unwrap();
-            let dense = densify(&raw, &frames.left, &frames.right, &DenseParams::default());
-            let (left, right) = (dir.join("left.png"), dir.join("right.png"));
-            frames.left.save(&left).unwrap();
-            frames.right.save(&right).unwrap();
-            let (sgbm, wls) = (dir.join("sgbm.tiff"), dir.join("wls.tiff"));
+            let (sgbm, wls) = (dir.join("sgbm").join(preset), dir.join("wls").join(preset));
+            std::fs::create_dir_all(&sgbm).unwrap();
+            std::fs::create_dir_all(&wls).unwrap();
             json_output(
                 Command::new(python())
                     .arg(workspace().join("tests/python/sgbm_wls.py"))
-                    .args([&left, &right])
+                    .arg(pairs.join(preset).join(format!("{frame}_left.png")))
+                    .arg(pairs.join(preset).join(format!("{frame}_right.png")))
                     .args(["--min-disp", "176", "--num-disp", "96", "--sgbm-out"])
-                    .arg(&sgbm)
+                    .arg(sgbm.join(format!("{frame}.tiff")))
                     .arg("--wls-out")
-                    .arg(&wls),
+                    .arg(wls.join(format!("{frame}.tiff"))),
             );
-            let read = |p: &std::path::Path| plantstereo_msgs::float_tiff::read(p).unwrap().2;
-            let estimates = [raw.data, dense.map.data, read(&sgbm), read(&wls)];
-            for k in 0..t.disparity.len() {
-                let truth = t.disparity[k];
-                if truth <= 0.0 {
-                    continue;
-                }
-                let seen_by_both = t.visible_right[k] && (k % t.width) as i32 >= window.min_disparity;
-                for (m, estimate) in estimates.iter().enumerate() {
-                    all[m].add(estimate[k], truth);
-                    if seen_by_both {
-                        both[m].add(estimate[k], truth);
-                        if m < 2 {
-                            preset[m].add(estimate[k], truth);
-                        }
-                        if t.labels[k] == 2 {
-                            plant[m].add(estimate[k], truth);
-                            if m < 2 {
-                                preset[2 + m].add(estimate[k], truth);
-                            }
-                        }
-                    }
-                }
-            }
-            pairs += 1;
-        }
-        presets.push((kind, preset));
-    }
-    eprintln!("{pairs} pairs, window 176..272, counted (invalid = 0): bad-1 bad-3 bad-5 (%)  EPE  RMSE (px)  density (%)");
-    for (title, sums) in [
-        ("pixels both cameras see", &both),
-        ("every surface pixel", &all),
-        ("plant pixels both cameras see", &plant),
-    ] {
-        eprintln!("{title}:");
-        for (m, s) in sums.iter().enumerate() {
-            eprintln!("  {:20} {}", METHODS[m], s.row());
         }
     }
-    eprintln!("per preset, both-visible, counted bad-3 / density: raw → dense | plant pixels raw → dense");
-    for (kind, [raw, dense, raw_plant, dense_plant]) in &presets {
+    let folder = |name: &str, sub: &str| format!("{name}={}", dir.join(sub).display());
+    let (sgbm, wls) = (folder("OpenCV SGBM", "sgbm"), folder("SGBM + WLS", "wls"));
+    let rows = eval_sim(&[
+        "--method",
+        "sgm",
+        "--method",
+        "dense",
+        "--method",
+        &sgbm,
+        "--method",
+        &wls,
+        "--by-preset",
+    ]);
+    let row = |method: &str, presets: &str| {
+        rows.iter()
+            .find(|r| r["method"].as_str().unwrap().starts_with(method) && r["presets"] == presets)
+            .unwrap_or_else(|| panic!("no row for {method} over {presets}"))
+    };
+    let value = |r: &serde_json::Value, set: &str, key: &str| -> f64 {
+        match key {
+            "bad3" => r[set]["counted"]["bad"][1].as_f64().unwrap(),
+            "density" => r[set]["density"].as_f64().unwrap(),
+            other => r[set]["counted"][other].as_f64().unwrap(),
+        }
+    };
+    for r in rows.iter().filter(|r| r["presets"] == "all") {
         eprintln!(
-            "  {kind:?}: {:.2} % / {:.2} % → {:.2} % / {:.2} % | {:.2} % → {:.2} % / {:.2} %",
-            raw.bad3(),
-            raw.density(),
-            dense.bad3(),
-            dense.density(),
-            raw_plant.bad3(),
-            dense_plant.bad3(),
-            dense_plant.density()
-        );
-        assert!(dense.density() >= 99.0 && dense.bad3() <= 5.0, "{kind:?}");
-        assert!(dense_plant.bad3() <= 3.0, "{kind:?}: plant pixels, counted bad-3");
-        assert!(
-            dense.bad3() < raw.bad3() && dense_plant.bad3() <= raw_plant.bad3(),
-            "{kind:?}"
+            "{:20} both-visible counted bad-3 {:.2} %, EPE {:.2} px, density {:.2} % | all bad-3 {:.2} % | plant bad-3 {:.2} %, coverage {:.2} % | flying {:.3} %, plant IoU {:.3}, height {:+.1} mm, canopy {:+.1} %",
+            r["method"].as_str().unwrap(),
+            value(r, "both", "bad3"),
+            value(r, "both", "epe"),
+            value(r, "both", "density"),
+            value(r, "all", "bad3"),
+            value(r, "plant", "bad3"),
+            value(r, "plant", "density"),
+            100.0 * r["flying_mean"].as_f64().unwrap(),
+            r["plant_iou_worst"].as_f64().unwrap(),
+            1e3 * r["height_error_worst"].as_f64().unwrap(),
+            100.0 * r["canopy_error_worst"].as_f64().unwrap(),
         );
     }
-    assert_eq!(pairs, 20);
-    let [raw, dense, sgbm, wls] = both;
-    // Dense: #18's targets over pixels both cameras see, and ahead of OpenCV's answers.
-    assert!(dense.density() >= 99.0, "dense density {:.2} %", dense.density());
-    assert!(dense.bad3() <= 5.0, "dense counted bad-3 {:.2} %", dense.bad3());
-    assert!(
-        dense.bad3() < sgbm.bad3() && dense.bad3() < wls.bad3() && dense.bad3() < raw.bad3(),
-        "dense {:.2} % vs SGBM {:.2} %, WLS {:.2} %, raw {:.2} %",
-        dense.bad3(),
-        sgbm.bad3(),
-        wls.bad3(),
-        raw.bad3()
-    );
-    // Full borders match at least what OpenCV matches, plus the border columns.
-    assert!(
-        raw.density() > sgbm.density(),
-        "raw {:.2} % vs SGBM {:.2} %",
-        raw.density(),
-        sgbm.density()
-    );
-    assert!(plant[1].density() >= 99.0 && plant[1].bad3() < plant[2].bad3());
+    let (raw, dense) = (row("SGM (node", "all"), row("SGM + dense", "all"));
+    let (opencv, filtered) = (row("OpenCV SGBM", "all"), row("SGBM + WLS", "all"));
+    // #18 over pixels both cameras see: dense ≤ 5 % counted bad-3 at ≥ 99 % density, ahead of raw,
+    // OpenCV SGBM and SGBM + WLS; full borders match more than OpenCV.
+    assert!(value(dense, "both", "density") >= 99.0 && value(dense, "both", "bad3") <= 5.0);
+    for other in [raw, opencv, filtered] {
+        assert!(
+            value(dense, "both", "bad3") < value(other, "both", "bad3"),
+            "{other}"
+        );
+        assert!(
+            value(dense, "plant", "bad3") < value(other, "plant", "bad3"),
+            "{other}"
+        );
+    }
+    assert!(value(raw, "both", "density") > value(opencv, "both", "density"));
+    for preset in PRESETS {
+        let (r, d) = (row("SGM (node", preset), row("SGM + dense", preset));
+        assert!(
+            value(d, "both", "density") >= 99.0 && value(d, "both", "bad3") <= 5.0,
+            "{preset}"
+        );
+        assert!(
+            value(d, "plant", "bad3") <= 3.0,
+            "{preset}: plant pixels, counted bad-3"
+        );
+        assert!(value(d, "both", "bad3") < value(r, "both", "bad3"), "{preset}");
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }

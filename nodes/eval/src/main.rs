@@ -1,6 +1,7 @@
 //! `eval`: the online evaluation node (stereo vs registered disparity → `/plantstereo/eval/metrics`)
 //! when run without a command; `eval dataset` scores matchers over a PlantStereo-layout dataset,
-//! `eval pair` scores one estimate file, `eval record` builds a dataset from a bag.
+//! `eval sim` scores matchers on simulated scenes (exact visibility, labels and surfaces), `eval pair`
+//! scores one estimate file, `eval record` builds a dataset from a bag.
 
 mod node;
 mod record_node;
@@ -14,6 +15,7 @@ use plantstereo_eval::metrics::{evaluate, Protocol};
 use plantstereo_eval::record::DatasetWriter;
 use plantstereo_eval::report;
 use plantstereo_eval::run::{evaluate_entries, Method, WindowMode};
+use plantstereo_eval::scene;
 use plantstereo_stereo::Window;
 
 /// Stereo evaluation with the PlantStereo metrics: a ROS 2 node, or offline commands.
@@ -56,6 +58,40 @@ enum Command {
         out: Option<PathBuf>,
         /// Table printed on stdout.
         #[arg(long, default_value = "markdown", value_parser = ["markdown", "csv", "json"])]
+        format: String,
+        /// Worker threads; 0 uses every core.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+    /// Score matchers on simulated scenes with exact truth: the paper's counted metrics over the pixels
+    /// both cameras see, over every surface pixel and over plant pixels, and the clouds' flying points,
+    /// plant IoU, height and canopy-area error against the true surfaces.
+    Sim {
+        /// sgm (the node's defaults), dense, bm, or NAME=DIR (float32 TIFFs DIR/<preset>/<frame>.tiff
+        /// made from the pairs --pairs-out writes); repeatable.
+        #[arg(long = "method", required = true)]
+        methods: Vec<String>,
+        #[arg(long, value_delimiter = ',', default_value = "tomato,spinach,pepper,pumpkin")]
+        presets: Vec<String>,
+        /// Frames per preset.
+        #[arg(long, default_value_t = 5)]
+        frames: u32,
+        #[arg(long, default_value_t = 3)]
+        seed: u64,
+        /// fixed (--min-disparity, --num-disparities) or auto (the truth's range ± 8 px).
+        #[arg(long, default_value = "auto", value_parser = ["fixed", "auto"])]
+        window: String,
+        #[arg(long, default_value_t = 176)]
+        min_disparity: i32,
+        #[arg(long, default_value_t = 96)]
+        num_disparities: usize,
+        /// Write the pairs as DIR/<preset>/<frame>_{left,right}.png and the window as <frame>_window.txt.
+        #[arg(long)]
+        pairs_out: Option<PathBuf>,
+        /// Rows for each preset too.
+        #[arg(long)]
+        by_preset: bool,
+        #[arg(long, default_value = "markdown", value_parser = ["markdown", "json"])]
         format: String,
         /// Worker threads; 0 uses every core.
         #[arg(long, default_value_t = 0)]
@@ -169,6 +205,63 @@ fn main() -> anyhow::Result<()> {
                     std::fs::write(&path, body)
                         .with_context(|| format!("cannot write {}", path.display()))?;
                 }
+            }
+            Ok(())
+        }
+        Some(Command::Sim {
+            methods,
+            presets,
+            frames,
+            seed,
+            window,
+            min_disparity,
+            num_disparities,
+            pairs_out,
+            by_preset,
+            format,
+            threads,
+        }) => {
+            let methods = methods
+                .iter()
+                .map(|m| scene::SceneMethod::parse(m))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let presets = presets
+                .iter()
+                .map(|name| {
+                    plantstereo_sim::PlantKind::ALL
+                        .into_iter()
+                        .find(|k| k.name() == name.as_str())
+                        .with_context(|| {
+                            format!("preset '{name}': expected tomato, spinach, pepper or pumpkin")
+                        })
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let run = scene::SceneRun {
+                frames,
+                seed,
+                window: (window == "fixed").then_some(Window {
+                    min_disparity,
+                    num_disparities,
+                }),
+                pairs_out,
+                by_preset,
+                presets,
+            };
+            let bar = indicatif::ProgressBar::new(run.presets.len() as u64 * frames as u64).with_style(
+                indicatif::ProgressStyle::with_template("{msg:>10} [{bar:30}] {pos}/{len} pairs, ETA {eta}")
+                    .expect("valid template"),
+            );
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+            let rows = pool.install(|| {
+                scene::run_scenes(&run, &methods, |preset, _| {
+                    bar.set_message(preset.name());
+                    bar.inc(1);
+                })
+            })?;
+            bar.finish_and_clear();
+            match format.as_str() {
+                "json" => println!("{}", serde_json::to_string_pretty(&rows)?),
+                _ => println!("{}", scene::markdown(&rows)),
             }
             Ok(())
         }

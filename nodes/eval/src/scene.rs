@@ -1,0 +1,494 @@
+//! Scores on simulated scenes, where the truth is exact: the paper's counted metrics over the pixels
+//! both cameras see, over every surface pixel and over plant pixels, and the cloud's quality against
+//! the true surfaces (flying points, plant IoU, height and canopy-area error).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use image::RgbImage;
+use plantstereo_cloud::{plant_traits, points_from_disparity, segment, Cloud, CloudParams, Label};
+use plantstereo_cloud::{SegmentParams, StereoGeometry, TraitParams, Traits};
+use plantstereo_sim::{render, FrameSet, PlantKind, Scene, SceneConfig};
+use plantstereo_stereo::window::{value_range, window_for};
+use plantstereo_stereo::Window;
+use serde::Serialize;
+
+use crate::metrics::{evaluate, Aggregate, Evaluation, Metrics, Protocol};
+
+/// A pair's exact truth, row-major over the left image.
+#[derive(Debug, Clone, Copy)]
+pub struct PairTruth<'a> {
+    pub width: usize,
+    pub height: usize,
+    /// Disparity of the surface each left pixel sees (≤ 0 or NaN: none).
+    pub disparity: &'a [f32],
+    /// Whether the right camera sees that surface point too.
+    pub visible_right: &'a [bool],
+    /// 0 none, 1 ground, 2 plant.
+    pub labels: &'a [u8],
+    /// The first column matched (the window's minimum disparity): left of it nothing is seen by both.
+    pub first_column: usize,
+}
+
+impl PairTruth<'_> {
+    /// Whether both cameras see pixel `k`.
+    fn seen_by_both(&self, k: usize) -> bool {
+        self.visible_right[k] && k % self.width >= self.first_column
+    }
+
+    /// The truth where `keep(k)`, NaN elsewhere.
+    fn masked(&self, keep: impl Fn(usize) -> bool) -> Vec<f32> {
+        (0..self.disparity.len())
+            .map(|k| if keep(k) { self.disparity[k] } else { f32::NAN })
+            .collect()
+    }
+
+    fn label(&self, k: usize) -> Label {
+        match self.labels[k] {
+            1 => Label::Ground,
+            2 => Label::Plant,
+            _ => Label::Other,
+        }
+    }
+}
+
+/// Ground truth counts wherever there is a surface: the simulator's disparities pass the paper's
+/// D_max of 256 at the plants' tops.
+pub fn scene_protocol() -> Protocol {
+    Protocol {
+        max_disparity: f64::INFINITY,
+        ..Protocol::default()
+    }
+}
+
+/// The per-pixel scores of one estimate (NaN or ≤ 0: invalid, counted as 0).
+#[derive(Debug, Clone)]
+pub struct PixelScores {
+    pub both: Evaluation,
+    pub all: Evaluation,
+    pub plant: Evaluation,
+}
+
+/// Scores `estimate` over the pixels both cameras see, every surface pixel, and the plant pixels
+/// both cameras see.
+pub fn score_pixels(
+    estimate: &[f32],
+    truth: &PairTruth,
+) -> Result<PixelScores, crate::metrics::SizeMismatch> {
+    let protocol = scene_protocol();
+    let both = truth.masked(|k| truth.seen_by_both(k));
+    let plant = truth.masked(|k| truth.seen_by_both(k) && truth.labels[k] == 2);
+    Ok(PixelScores {
+        both: evaluate(estimate, &both, &protocol)?,
+        all: evaluate(estimate, truth.disparity, &protocol)?,
+        plant: evaluate(estimate, &plant, &protocol)?,
+    })
+}
+
+/// How a cloud made from an estimate compares with the true surfaces.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CloudScore {
+    pub points: usize,
+    /// Share of the points farther than 5 mm from every true surface point.
+    pub flying: f64,
+    /// Intersection over union of the points labelled plant and the points on a plant.
+    pub plant_iou: f64,
+    /// Plant height minus the true surfaces' (same estimator: the 99.9th percentile), m.
+    pub height_error: f64,
+    /// Relative canopy-area error against the canopy of the pixels both cameras see.
+    pub canopy_error: f64,
+    /// Relative canopy-area error against the whole true canopy (also what only the left camera sees).
+    pub canopy_error_whole: f64,
+}
+
+/// Distance (m) beyond which a point is flying.
+const FLYING: f32 = 0.005;
+
+/// For each point of `cloud`: is it farther than [`FLYING`] from every point of `truth` (hashed in
+/// cells of that size)?
+fn flying_points(cloud: &Cloud, truth: &Cloud) -> usize {
+    let cell = |p: [f32; 3]| p.map(|v| (v / FLYING).floor() as i64);
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<[f32; 3]>> = Default::default();
+    for p in &truth.xyz {
+        grid.entry(cell(*p)).or_default().push(*p);
+    }
+    let near = |p: &[f32; 3]| {
+        let c = cell(*p);
+        (0..27).any(|n| {
+            let key = [c[0] + n % 3 - 1, c[1] + (n / 3) % 3 - 1, c[2] + n / 9 - 1];
+            grid.get(&key).is_some_and(|points| {
+                points
+                    .iter()
+                    .any(|q| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f32>() <= FLYING * FLYING)
+            })
+        })
+    };
+    cloud.xyz.iter().filter(|p| !near(p)).count()
+}
+
+/// The cloud of `estimate` against the true surfaces: its labels against the true labels, its traits
+/// against the traits of the true cloud with the true labels and the plane of the true ground.
+pub fn score_cloud(
+    estimate: &[f32],
+    left: &RgbImage,
+    truth: &PairTruth,
+    geometry: &StereoGeometry,
+) -> Result<CloudScore, plantstereo_cloud::CloudError> {
+    let (w, h) = (truth.width, truth.height);
+    let cloud_of = |d: &[f32]| points_from_disparity(d, w, h, left, geometry, &CloudParams::default());
+    let true_cloud = cloud_of(truth.disparity)?;
+    let (true_plane, _) = segment(&true_cloud, &SegmentParams::default());
+    let true_traits = |cloud: &Cloud| -> Traits {
+        let labels: Vec<Label> = cloud.pixel.iter().map(|&k| truth.label(k as usize)).collect();
+        plant_traits(cloud, &labels, true_plane.as_ref(), &TraitParams::default())
+    };
+    let whole = true_traits(&true_cloud);
+    let seen = true_traits(&cloud_of(&truth.masked(|k| truth.seen_by_both(k)))?);
+
+    let cloud = cloud_of(estimate)?;
+    let (plane, labels) = segment(&cloud, &SegmentParams::default());
+    let traits = plant_traits(&cloud, &labels, plane.as_ref(), &TraitParams::default());
+    let (mut both, mut either) = (0usize, 0usize);
+    for (i, l) in labels.iter().enumerate() {
+        let (a, b) = (
+            *l == Label::Plant,
+            truth.label(cloud.pixel[i] as usize) == Label::Plant,
+        );
+        both += (a && b) as usize;
+        either += (a || b) as usize;
+    }
+    let relative = |a: f64, b: f64| if b > 0.0 { a / b - 1.0 } else { f64::NAN };
+    Ok(CloudScore {
+        points: cloud.len(),
+        flying: flying_points(&cloud, &true_cloud) as f64 / cloud.len().max(1) as f64,
+        plant_iou: if either == 0 {
+            f64::NAN
+        } else {
+            both as f64 / either as f64
+        },
+        height_error: traits.plant_height - whole.plant_height,
+        canopy_error: relative(traits.canopy_area, seen.canopy_area),
+        canopy_error_whole: relative(traits.canopy_area, whole.canopy_area),
+    })
+}
+
+/// One method's scores over many pairs: pooled pixel metrics, and the cloud scores' worst and mean.
+#[derive(Debug, Clone, Default)]
+pub struct SceneAggregate {
+    both: Aggregate,
+    all: Aggregate,
+    plant: Aggregate,
+    clouds: Vec<CloudScore>,
+}
+
+impl SceneAggregate {
+    pub fn add(&mut self, pixels: &PixelScores, cloud: CloudScore) {
+        self.both.add(&pixels.both);
+        self.all.add(&pixels.all);
+        self.plant.add(&pixels.plant);
+        self.clouds.push(cloud);
+    }
+
+    /// The summary, None before any pair.
+    pub fn summary(&self, method: &str, presets: &str) -> Option<SceneRow> {
+        let pairs = self.clouds.len();
+        let mean = |f: fn(&CloudScore) -> f64| self.clouds.iter().map(f).sum::<f64>() / pairs as f64;
+        let worst = |f: fn(&CloudScore) -> f64| {
+            self.clouds
+                .iter()
+                .map(f)
+                .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+                .unwrap_or(f64::NAN)
+        };
+        Some(SceneRow {
+            method: method.to_string(),
+            presets: presets.to_string(),
+            pairs,
+            both: self.both.pixel_weighted()?,
+            all: self.all.pixel_weighted()?,
+            plant: self.plant.pixel_weighted()?,
+            flying_mean: mean(|c| c.flying),
+            flying_worst: worst(|c| c.flying),
+            plant_iou_mean: mean(|c| c.plant_iou),
+            plant_iou_worst: self
+                .clouds
+                .iter()
+                .map(|c| c.plant_iou)
+                .fold(f64::INFINITY, f64::min),
+            height_error_worst: worst(|c| c.height_error),
+            canopy_error_worst: worst(|c| c.canopy_error),
+            canopy_error_whole_worst: worst(|c| c.canopy_error_whole),
+        })
+    }
+}
+
+/// A method's line of the scene table (pixel metrics pooled over the pairs; worst = largest
+/// magnitude, for IoU the least).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SceneRow {
+    pub method: String,
+    /// "all", or the preset the row is over.
+    pub presets: String,
+    pub pairs: usize,
+    pub both: Metrics,
+    pub all: Metrics,
+    pub plant: Metrics,
+    pub flying_mean: f64,
+    pub flying_worst: f64,
+    pub plant_iou_mean: f64,
+    pub plant_iou_worst: f64,
+    pub height_error_worst: f64,
+    pub canopy_error_worst: f64,
+    pub canopy_error_whole_worst: f64,
+}
+
+/// The rows as a Markdown table: counted bad-3, EPE and density over what both cameras see, counted
+/// bad-3 and density over every surface pixel, plant coverage and counted bad-3, then the clouds.
+pub fn markdown(rows: &[SceneRow]) -> String {
+    let mut out = String::from(
+        "| method | presets | pairs | both: bad-1 % | bad-3 % | bad-5 % | EPE px | RMSE px | density % | all: bad-3 % | density % | plant: bad-3 % | coverage % | flying % (worst) | plant IoU (worst) | height error mm (worst) | canopy error % (worst; of all) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let bad = |m: &Metrics, k: usize| m.counted.bad.get(k).copied().unwrap_or(f64::NAN);
+        out.push_str(&format!(
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} ({:.3}) | {:.3} ({:.3}) | {:+.1} | {:+.1}; {:+.1} |\n",
+            r.method,
+            r.presets,
+            r.pairs,
+            bad(&r.both, 0),
+            bad(&r.both, 1),
+            bad(&r.both, 2),
+            r.both.counted.epe,
+            r.both.counted.rmse,
+            r.both.density,
+            bad(&r.all, 1),
+            r.all.density,
+            bad(&r.plant, 1),
+            r.plant.density,
+            100.0 * r.flying_mean,
+            100.0 * r.flying_worst,
+            r.plant_iou_mean,
+            r.plant_iou_worst,
+            1e3 * r.height_error_worst,
+            100.0 * r.canopy_error_worst,
+            100.0 * r.canopy_error_whole_worst,
+        ));
+    }
+    out
+}
+
+/// Where a scene method's disparities come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SceneMethod {
+    /// SGM as the stereo node runs it (its parameters' defaults).
+    Sgm,
+    /// The node's SGM and `dense: true`.
+    Dense,
+    Bm,
+    /// Float32 TIFFs made elsewhere from the pairs `--out` writes: `DIR/<preset>/<frame>.tiff`.
+    Folder {
+        name: String,
+        dir: PathBuf,
+    },
+}
+
+impl SceneMethod {
+    /// `sgm`, `dense`, `bm`, or `NAME=DIR`.
+    pub fn parse(text: &str) -> anyhow::Result<Self> {
+        match text {
+            "sgm" => Ok(SceneMethod::Sgm),
+            "dense" => Ok(SceneMethod::Dense),
+            "bm" => Ok(SceneMethod::Bm),
+            other => match other.split_once('=') {
+                Some((name, dir)) if !name.is_empty() && Path::new(dir).is_dir() => Ok(SceneMethod::Folder {
+                    name: name.into(),
+                    dir: dir.into(),
+                }),
+                _ => anyhow::bail!(
+                    "method '{other}': expected sgm, dense, bm, or NAME=DIR with DIR/<preset>/<frame>.tiff"
+                ),
+            },
+        }
+    }
+
+    pub fn name(&self) -> String {
+        match self {
+            SceneMethod::Sgm => "SGM (node defaults)".into(),
+            SceneMethod::Dense => "SGM + dense".into(),
+            SceneMethod::Bm => "BM".into(),
+            SceneMethod::Folder { name, .. } => name.clone(),
+        }
+    }
+
+    /// The disparity of `frames` in `window` (NaN where invalid).
+    fn estimate(&self, preset: PlantKind, frames: &FrameSet, window: Window) -> anyhow::Result<Vec<f32>> {
+        use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
+        let sgm = || -> anyhow::Result<plantstereo_stereo::DisparityMap> {
+            let Matcher::Sgm(params) = MatcherConfig::default().matcher()? else {
+                anyhow::bail!("the node's default matcher is not SGM")
+            };
+            Ok(plantstereo_stereo::sgm::compute(
+                &frames.left,
+                &frames.right,
+                window,
+                &params,
+            )?)
+        };
+        Ok(match self {
+            SceneMethod::Sgm => sgm()?.data,
+            SceneMethod::Dense => {
+                let raw = sgm()?;
+                plantstereo_stereo::dense::densify(&raw, &frames.left, &frames.right, &Default::default())
+                    .map
+                    .data
+            }
+            SceneMethod::Bm => {
+                plantstereo_stereo::bm::compute(&frames.left, &frames.right, window, &Default::default())?
+                    .data
+            }
+            SceneMethod::Folder { dir, .. } => {
+                let path = dir.join(preset.name()).join(format!("{}.tiff", frames.index));
+                let (w, h, data) = plantstereo_msgs::float_tiff::read(&path)?;
+                anyhow::ensure!(
+                    (w as usize, h as usize) == (frames.left.width() as usize, frames.left.height() as usize),
+                    "{}: {w}×{h}, the pair is {}×{}",
+                    path.display(),
+                    frames.left.width(),
+                    frames.left.height()
+                );
+                data
+            }
+        })
+    }
+}
+
+/// Which scenes: presets × frames of one seed, and where to write the pairs for outside matchers.
+#[derive(Debug, Clone)]
+pub struct SceneRun {
+    pub presets: Vec<PlantKind>,
+    pub frames: u32,
+    pub seed: u64,
+    /// A fixed window, or None for the truth's range ± 8 px (as the node's auto window).
+    pub window: Option<Window>,
+    /// Write `DIR/<preset>/<frame>_left.png`, `_right.png` and `<frame>_window.txt` (min, count).
+    pub pairs_out: Option<PathBuf>,
+    /// Rows for each preset too, not only over all pairs.
+    pub by_preset: bool,
+}
+
+/// Scores every method on every pair of `run`: a row per method over all pairs, then with
+/// `by_preset` a row per method and preset; `progress` is told each pair.
+pub fn run_scenes(
+    run: &SceneRun,
+    methods: &[SceneMethod],
+    mut progress: impl FnMut(PlantKind, u32),
+) -> anyhow::Result<Vec<SceneRow>> {
+    let mut totals = vec![SceneAggregate::default(); methods.len()];
+    let mut rows_by_preset = Vec::new();
+    for &preset in &run.presets {
+        let mut per_preset = vec![SceneAggregate::default(); methods.len()];
+        let mut config = SceneConfig::default();
+        config.scene.plant = preset;
+        config.seed = run.seed;
+        let scene = Scene::build(&config);
+        let rig = &scene.rig;
+        let geometry = StereoGeometry {
+            fx: rig.left.intrinsics.fx,
+            fy: rig.left.intrinsics.fy,
+            cx: rig.left.intrinsics.cx,
+            cy: rig.left.intrinsics.cy,
+            baseline: rig.baseline,
+        };
+        for index in 0..run.frames {
+            let frames = render(&scene, index);
+            let t = &frames.truth;
+            let window = match run.window {
+                Some(w) => w,
+                None => window_for(
+                    value_range(&t.disparity).context("the simulated frame has no disparities")?,
+                    8.0,
+                    16,
+                ),
+            };
+            if let Some(dir) = &run.pairs_out {
+                let dir = dir.join(preset.name());
+                std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                frames.left.save(dir.join(format!("{index}_left.png")))?;
+                frames.right.save(dir.join(format!("{index}_right.png")))?;
+                std::fs::write(
+                    dir.join(format!("{index}_window.txt")),
+                    format!("{} {}\n", window.min_disparity, window.num_disparities),
+                )?;
+            }
+            let truth = PairTruth {
+                width: t.width,
+                height: t.height,
+                disparity: &t.disparity,
+                visible_right: &t.visible_right,
+                labels: &t.labels,
+                first_column: window.min_disparity.max(0) as usize,
+            };
+            for (m, method) in methods.iter().enumerate() {
+                let at = || format!("{} on {} frame {index}", method.name(), preset.name());
+                let estimate = method.estimate(preset, &frames, window).with_context(at)?;
+                let pixels = score_pixels(&estimate, &truth).with_context(at)?;
+                let cloud = score_cloud(&estimate, &frames.left, &truth, &geometry).with_context(at)?;
+                totals[m].add(&pixels, cloud);
+                per_preset[m].add(&pixels, cloud);
+            }
+            progress(preset, index);
+        }
+        if run.by_preset {
+            rows_by_preset.extend(
+                methods
+                    .iter()
+                    .zip(&per_preset)
+                    .filter_map(|(m, total)| total.summary(&m.name(), preset.name())),
+            );
+        }
+    }
+    let mut rows: Vec<SceneRow> = methods
+        .iter()
+        .zip(&totals)
+        .filter_map(|(m, total)| total.summary(&m.name(), "all"))
+        .collect();
+    rows.extend(rows_by_preset);
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn masks_split_what_both_cameras_see_from_the_rest() {
+        // 4×1: a plant pixel both see, a ground pixel only the left camera sees, two ground pixels
+        // both see.
+        let truth = PairTruth {
+            width: 4,
+            height: 1,
+            disparity: &[2.0, 2.0, 2.0, 2.0],
+            visible_right: &[true, false, true, true],
+            labels: &[2, 1, 1, 1],
+            first_column: 0,
+        };
+        let estimate = [2.0, f32::NAN, 6.0, 2.5];
+        let s = score_pixels(&estimate, &truth).unwrap();
+        let (both, all, plant) = (s.both.metrics(), s.all.metrics(), s.plant.metrics());
+        assert_eq!((both.gt_pixels, all.gt_pixels, plant.gt_pixels), (3, 4, 1));
+        // Over both: errors 0, 4, 0.5 → bad-1 1/3, bad-3 1/3; over all the invalid one counts d* = 2.
+        assert_eq!(both.counted.bad[..2], [100.0 / 3.0, 100.0 / 3.0]);
+        assert_eq!(all.counted.bad[0], 50.0);
+        assert_eq!(all.density, 75.0);
+        assert_eq!((plant.counted.bad[1], plant.density), (0.0, 100.0));
+        // Left of the matched columns nothing is seen by both.
+        let from_column_3 = PairTruth {
+            first_column: 3,
+            ..truth
+        };
+        let s = score_pixels(&estimate, &from_column_3).unwrap();
+        assert_eq!(s.both.metrics().gt_pixels, 1);
+        assert!(score_pixels(&estimate[..3], &truth).is_err());
+    }
+}
