@@ -351,7 +351,7 @@ impl SceneMethod {
                 let path = dir.join(preset.name()).join(format!("{}.tiff", frames.index));
                 let (w, h, data) = plantstereo_msgs::float_tiff::read(&path)?;
                 anyhow::ensure!(
-                    (w as usize, h as usize) == (frames.left.width() as usize, frames.left.height() as usize),
+                    (w, h) == (frames.left.width() as usize, frames.left.height() as usize),
                     "{}: {w}×{h}, the pair is {}×{}",
                     path.display(),
                     frames.left.width(),

@@ -269,7 +269,8 @@ fn colour_adaptive_p2_keeps_leaf_edges_where_constant_p2_bridges_them() {
             let (d, g) = (map.data[k], t.disparity[k]);
             if t.labels[k] == 2 {
                 plant += 1;
-                plant_bad += !((d - g).abs() <= 3.0) as usize;
+                // An invalid estimate (NaN) counts as bad.
+                plant_bad += if (d - g).abs() <= 3.0 { 0 } else { 1 };
             }
             ground_near += (t.labels[k] == 1 && d - g > 3.0) as usize;
         }
