@@ -104,8 +104,11 @@ fn match_pair(method: &str, by: By, left: &Path, right: &Path, out: &Path) {
     let window = ["176", "96"];
     let run = if by != By::OpenCv {
         let borders = if by == By::OursFull { "full" } else { "opencv" };
+        // The paper's SGM as StereoSGBM runs it: constant P2 and its sample's speckle range (the node's
+        // defaults adapt P2 to colour and use 2 px).
         Command::new(bin("stereo"))
             .args(["--method", method, "--borders", borders])
+            .args(["--p2-colour-scale", "0", "--speckle-range", "32"])
             .args(["--min-disparity", window[0], "--num-disparities", window[1]])
             .arg("--left")
             .arg(left)
