@@ -19,7 +19,6 @@ fn registered(scene: &Scene, frames: &plantstereo_sim::FrameSet) -> Vec<f32> {
     reg.register(&depth, Mode::Mesh).unwrap().disparity
 }
 
-/// (plant IoU, ground IoU, height error m, plant height m) of the labels made from `disparity`.
 /// The cloud of a disparity map over the scene's ZED-left camera.
 fn cloud_of(
     scene: &Scene,
@@ -38,6 +37,7 @@ fn cloud_of(
     points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap()
 }
 
+/// (plant IoU, ground IoU, height error m, plant height m) of the labels made from `disparity`.
 fn score(scene: &Scene, frames: &plantstereo_sim::FrameSet, disparity: &[f32]) -> (f64, f64, f64, f64) {
     let cloud = cloud_of(scene, frames, disparity);
     let (plane, labels) = segment(&cloud, &SegmentParams::default());

@@ -1,8 +1,9 @@
 //! The registration node's library: calibration (eq. 1, SO(3) averaging, calibration files, error
 //! report), registration of depth onto ZED-left (eqs. 2–5), one depth image from messages to messages
-//! (`frame`), and the output messages.
+//! (`frame`), the registration error measured against stereo (`check`), and the output messages.
 
 pub mod calib;
+pub mod check;
 pub mod frame;
 pub mod messages;
 pub mod register;
