@@ -12,16 +12,14 @@ use plantstereo_e2e::{
 };
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
+use plantstereo_stereo::matcher::MatcherConfig;
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
 use plantstereo_stereo::sgm::{compute, SgmParams};
 use plantstereo_stereo::{Borders, Window};
 
 /// The node's SGM: its parameters' defaults (the paper's over the full width, P2 adapted to colour).
 fn node_sgm() -> SgmParams {
-    let Ok(Matcher::Sgm(params)) = MatcherConfig::default().matcher() else {
-        panic!("SGM by default")
-    };
+    let params = MatcherConfig::default_sgm();
     assert_eq!(params.borders, Borders::Full);
     params
 }

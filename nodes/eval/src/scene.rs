@@ -104,48 +104,78 @@ pub struct CloudScore {
 /// Distance (m) beyond which a point is flying.
 const FLYING: f32 = 0.005;
 
-/// For each point of `cloud`: is it farther than [`FLYING`] from every point of `truth` (hashed in
-/// cells of that size)?
-fn flying_points(cloud: &Cloud, truth: &Cloud) -> usize {
-    let cell = |p: [f32; 3]| p.map(|v| (v / FLYING).floor() as i64);
-    let mut grid: std::collections::HashMap<[i64; 3], Vec<[f32; 3]>> = Default::default();
-    for p in &truth.xyz {
-        grid.entry(cell(*p)).or_default().push(*p);
+/// A pair's true surfaces, made once for every method scored on it: their cloud hashed in cells of
+/// [`FLYING`], and their traits (true labels, the plane of the true ground) over every pixel and over
+/// the pixels both cameras see.
+pub struct TrueSurfaces {
+    grid: std::collections::HashMap<[i64; 3], Vec<[f32; 3]>>,
+    whole: Traits,
+    seen: Traits,
+}
+
+fn cell(p: [f32; 3]) -> [i64; 3] {
+    p.map(|v| (v / FLYING).floor() as i64)
+}
+
+impl TrueSurfaces {
+    pub fn new(
+        left: &RgbImage,
+        truth: &PairTruth,
+        geometry: &StereoGeometry,
+    ) -> Result<Self, plantstereo_cloud::CloudError> {
+        let (w, h) = (truth.width, truth.height);
+        let cloud_of = |d: &[f32]| points_from_disparity(d, w, h, left, geometry, &CloudParams::default());
+        let cloud = cloud_of(truth.disparity)?;
+        let (plane, _) = segment(&cloud, &SegmentParams::default());
+        let traits = |cloud: &Cloud| -> Traits {
+            let labels: Vec<Label> = cloud.pixel.iter().map(|&k| truth.label(k as usize)).collect();
+            plant_traits(cloud, &labels, plane.as_ref(), &TraitParams::default())
+        };
+        let (whole, seen) = (
+            traits(&cloud),
+            traits(&cloud_of(&truth.masked(|k| truth.seen_by_both(k)))?),
+        );
+        let mut grid: std::collections::HashMap<[i64; 3], Vec<[f32; 3]>> = Default::default();
+        for p in &cloud.xyz {
+            grid.entry(cell(*p)).or_default().push(*p);
+        }
+        Ok(TrueSurfaces { grid, whole, seen })
     }
-    let near = |p: &[f32; 3]| {
-        let c = cell(*p);
-        (0..27).any(|n| {
-            let key = [c[0] + n % 3 - 1, c[1] + (n / 3) % 3 - 1, c[2] + n / 9 - 1];
-            grid.get(&key).is_some_and(|points| {
-                points
-                    .iter()
-                    .any(|q| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f32>() <= FLYING * FLYING)
+
+    /// How many points of `cloud` lie farther than [`FLYING`] from every true surface point.
+    fn flying_points(&self, cloud: &Cloud) -> usize {
+        let near = |p: &[f32; 3]| {
+            let c = cell(*p);
+            (0..27).any(|n| {
+                let key = [c[0] + n % 3 - 1, c[1] + (n / 3) % 3 - 1, c[2] + n / 9 - 1];
+                self.grid.get(&key).is_some_and(|points| {
+                    points
+                        .iter()
+                        .any(|q| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f32>() <= FLYING * FLYING)
+                })
             })
-        })
-    };
-    cloud.xyz.iter().filter(|p| !near(p)).count()
+        };
+        cloud.xyz.iter().filter(|p| !near(p)).count()
+    }
 }
 
 /// The cloud of `estimate` against the true surfaces: its labels against the true labels, its traits
-/// against the traits of the true cloud with the true labels and the plane of the true ground.
+/// against theirs.
 pub fn score_cloud(
     estimate: &[f32],
     left: &RgbImage,
     truth: &PairTruth,
     geometry: &StereoGeometry,
+    surfaces: &TrueSurfaces,
 ) -> Result<CloudScore, plantstereo_cloud::CloudError> {
-    let (w, h) = (truth.width, truth.height);
-    let cloud_of = |d: &[f32]| points_from_disparity(d, w, h, left, geometry, &CloudParams::default());
-    let true_cloud = cloud_of(truth.disparity)?;
-    let (true_plane, _) = segment(&true_cloud, &SegmentParams::default());
-    let true_traits = |cloud: &Cloud| -> Traits {
-        let labels: Vec<Label> = cloud.pixel.iter().map(|&k| truth.label(k as usize)).collect();
-        plant_traits(cloud, &labels, true_plane.as_ref(), &TraitParams::default())
-    };
-    let whole = true_traits(&true_cloud);
-    let seen = true_traits(&cloud_of(&truth.masked(|k| truth.seen_by_both(k)))?);
-
-    let cloud = cloud_of(estimate)?;
+    let cloud = points_from_disparity(
+        estimate,
+        truth.width,
+        truth.height,
+        left,
+        geometry,
+        &CloudParams::default(),
+    )?;
     let (plane, labels) = segment(&cloud, &SegmentParams::default());
     let traits = plant_traits(&cloud, &labels, plane.as_ref(), &TraitParams::default());
     let (mut both, mut either) = (0usize, 0usize);
@@ -160,15 +190,15 @@ pub fn score_cloud(
     let relative = |a: f64, b: f64| if b > 0.0 { a / b - 1.0 } else { f64::NAN };
     Ok(CloudScore {
         points: cloud.len(),
-        flying: flying_points(&cloud, &true_cloud) as f64 / cloud.len().max(1) as f64,
+        flying: surfaces.flying_points(&cloud) as f64 / cloud.len().max(1) as f64,
         plant_iou: if either == 0 {
             f64::NAN
         } else {
             both as f64 / either as f64
         },
-        height_error: traits.plant_height - whole.plant_height,
-        canopy_error: relative(traits.canopy_area, seen.canopy_area),
-        canopy_error_whole: relative(traits.canopy_area, whole.canopy_area),
+        height_error: traits.plant_height - surfaces.whole.plant_height,
+        canopy_error: relative(traits.canopy_area, surfaces.seen.canopy_area),
+        canopy_error_whole: relative(traits.canopy_area, surfaces.whole.canopy_area),
     })
 }
 
@@ -286,7 +316,7 @@ pub enum SceneMethod {
     /// The node's SGM and `dense: true`.
     Dense,
     Bm,
-    /// Float32 TIFFs made elsewhere from the pairs `--out` writes: `DIR/<preset>/<frame>.tiff`.
+    /// Float32 TIFFs made elsewhere from the pairs `--pairs-out` writes: `DIR/<preset>/<frame>.tiff`.
     Folder {
         name: String,
         dir: PathBuf,
@@ -429,11 +459,14 @@ pub fn run_scenes(
                 labels: &t.labels,
                 first_column: window.min_disparity.max(0) as usize,
             };
+            let surfaces = TrueSurfaces::new(&frames.left, &truth, &geometry)
+                .with_context(|| format!("the true surfaces of {} frame {index}", preset.name()))?;
             for (m, method) in methods.iter().enumerate() {
                 let at = || format!("{} on {} frame {index}", method.name(), preset.name());
                 let estimate = method.estimate(preset, &frames, window).with_context(at)?;
                 let pixels = score_pixels(&estimate, &truth).with_context(at)?;
-                let cloud = score_cloud(&estimate, &frames.left, &truth, &geometry).with_context(at)?;
+                let cloud =
+                    score_cloud(&estimate, &frames.left, &truth, &geometry, &surfaces).with_context(at)?;
                 totals[m].add(&pixels, cloud);
                 per_preset[m].add(&pixels, cloud);
             }

@@ -10,7 +10,7 @@
 //! variation (roll, scale) from averaging out. Only pixels beside stereo's depth edges are compared: on
 //! a smooth surface a shift along its slope is matched by a disparity offset (ground-only tiles gave
 //! 20 px for a right calibration before this). Measured on the simulator (tomato and pumpkin, 16
-//! perturbations up to 0.5° and 5 mm, `tests/check_against_truth.rs`), against stereo's matches that
+//! perturbations up to 0.5° and 5 mm, two of them none, `tests/check_against_truth.rs`), against stereo's matches that
 //! pass the photometric check: rank correlation 0.976 with the true error, within a factor of 1.7 of
 //! it above 1 px, and 0.0 / 0.6 px for the true transform (raw SGM's fattened edges: 1–2 px).
 
@@ -61,7 +61,7 @@ pub struct TileShift {
 /// The measured registration error.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Misalignment {
-    /// Mean over the tiles of |(dx, dy)| (ZED-left px), weighted by the pixels each compared.
+    /// Mean over the tiles of |(dx, dy)| (ZED-left px), weighted by their pixels beside depth edges.
     pub error_px: f64,
     pub tiles: Vec<TileShift>,
 }
@@ -112,8 +112,8 @@ pub fn misalignment(
     Some(Misalignment { error_px, tiles })
 }
 
-/// Whether stereo sees a depth edge (a disparity `edge_step` px off) within `edge_reach` px of (x, y)
-/// along the row or the column. Only such pixels are compared: on a smooth surface a shift along its
+/// Whether stereo sees a depth edge at (x, y): the disparity `edge_reach` px away along the row or the
+/// column is more than `edge_step` px off (a stem thinner than that may be stepped over). Only such pixels are compared: on a smooth surface a shift along its
 /// slope is matched by a disparity offset, so smooth tiles would give any shift.
 fn near_depth_edge(stereo: &[f32], w: usize, h: usize, x: usize, y: usize, params: &CheckParams) -> bool {
     let d = stereo[y * w + x];
@@ -232,15 +232,20 @@ fn align_tile(
 mod tests {
     use super::*;
 
-    /// A slanted ground with raised square plateaus (plants): d = 100 + x/20 + 30 on the squares.
+    /// A slanted ground with raised square plateaus (plants) whose sides ramp over 3 px (as rendered
+    /// edges do, so that a shift between pixels is a shift of the map): d = 100 + x/20 + 30 on top.
     fn scene(w: usize, h: usize, shift: (f32, f32)) -> Vec<f32> {
+        // 0 outside a square, 1 on its top: the ramps along one axis.
+        let ramp = |t: f32| {
+            let m = t.rem_euclid(40.0);
+            ((m - 8.0).min(40.0 - m) / 3.0).clamp(0.0, 1.0)
+        };
         (0..w * h)
             .map(|k| {
                 let (x, y) = ((k % w) as f32 - shift.0, (k / w) as f32 - shift.1);
-                let raised = ((x / 40.0).floor() as i32 + (y / 40.0).floor() as i32) % 3 == 0
-                    && (x % 40.0) > 8.0
-                    && (y % 40.0) > 8.0;
-                100.0 + x / 20.0 + if raised { 30.0 } else { 0.0 }
+                let chosen = ((x / 40.0).floor() as i32 + (y / 40.0).floor() as i32).rem_euclid(3) == 0;
+                let raised = if chosen { ramp(x) * ramp(y) } else { 0.0 };
+                100.0 + x / 20.0 + 30.0 * raised
             })
             .collect()
     }
@@ -251,13 +256,18 @@ mod tests {
         let stereo = scene(w, h, (0.0, 0.0));
         let same = misalignment(&stereo, &stereo, w, h, &CheckParams::default()).unwrap();
         assert!(same.error_px < 0.05, "{same:?}");
-        // The registered map drawn 5 px right and 3 px down of where stereo sees the scene.
-        let moved = scene(w, h, (5.0, -3.0));
+        // The registered map drawn 5.25 px right and 2.75 px up of where stereo sees the scene.
+        let moved = scene(w, h, (5.25, -2.75));
         let m = misalignment(&moved, &stereo, w, h, &CheckParams::default()).unwrap();
         for t in &m.tiles {
-            assert!((t.dx - 5.0).abs() < 0.3 && (t.dy + 3.0).abs() < 0.3, "{t:?}");
+            assert!((t.dx - 5.25).abs() < 0.1 && (t.dy + 2.75).abs() < 0.1, "{t:?}");
         }
-        assert!((m.error_px - 34f64.sqrt()).abs() < 0.3, "{}", m.error_px);
+        let expected = 5.25f64.hypot(2.75);
+        assert!(
+            (m.error_px - expected).abs() < 0.1,
+            "{} vs {expected}",
+            m.error_px
+        );
         // Nothing to compare: no estimate.
         let empty = vec![f32::NAN; w * h];
         assert!(misalignment(&moved, &empty, w, h, &CheckParams::default()).is_none());

@@ -10,7 +10,7 @@ use plantstereo_register::check::{misalignment, CheckParams};
 use plantstereo_register::register::map_point;
 use plantstereo_register::{Mode, Registration};
 use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
-use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
+use plantstereo_stereo::matcher::MatcherConfig;
 use plantstereo_stereo::window::{value_range, window_for};
 
 #[path = "support/mod.rs"]
@@ -50,9 +50,7 @@ fn rank_correlation(pairs: &[(f64, f64)]) -> f64 {
 
 #[test]
 fn the_measured_error_tracks_the_true_one() {
-    let Ok(Matcher::Sgm(sgm)) = MatcherConfig::default().matcher() else {
-        panic!("SGM by default")
-    };
+    let sgm = MatcherConfig::default_sgm();
     let mut pairs = Vec::new();
     let mut state = 11u64;
     let mut uniform = move || {

@@ -2,8 +2,9 @@
 //! depth edges, where SGM gives the ground a leaf hides some disparity), then what matching rejected
 //! is filled without inventing surfaces — ground (also behind leaves) from the ground's plane, holes
 //! between two sides of one surface interpolated, never across a depth edge, and what nothing tells
-//! left empty — and filled pixels refined by a colour-guided weighted median of their neighbours;
-//! each pixel keeps its [`Source`], so users can keep only the matched ones.
+//! left empty — filled pixels refined by a colour-guided weighted median of their neighbours, and
+//! rejected matches the fill left empty given back where the surface around agrees; each pixel keeps
+//! its [`Source`], so users can keep only the matched ones.
 
 use image::RgbImage;
 
@@ -148,7 +149,7 @@ fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
     Some(out)
 }
 
-/// How holes are filled.
+/// How matches are checked ([`photometric_check`]) and holes filled ([`fill`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DenseParams {
     /// Two sides of a hole closer than this (px) are one surface: interpolated between; farther apart
@@ -166,7 +167,7 @@ pub struct DenseParams {
     /// At a depth edge, pixels of the near side's part continued from it (0: none).
     pub near_fill: usize,
     /// [`densify`]: matches near a depth edge whose photometric error ([`photometric_check`]) exceeds
-    /// this many times the median over all matches are rejected before the fill (0: none).
+    /// this many times the matches' median are rejected before the fill (0: none).
     pub mismatch_factor: f32,
     /// Half size (px) of the error's window.
     pub mismatch_radius: usize,
@@ -310,7 +311,8 @@ pub fn densify(matched: &DisparityMap, left: &RgbImage, right: &RgbImage, params
 /// the colour-weighted mean over its (2r+1)² window of the RGB difference (sum over channels) between
 /// the left image and the right image sampled at x − d (linear between pixels), weights
 /// exp(−colour distance / `mismatch_colour_gamma`) so that a leaf's border is judged by the leaf;
-/// above `mismatch_factor` × the median over all matches it goes.
+/// above `mismatch_factor` × the median error of the matches (over every 4th pixel of every 4th row),
+/// and at least a grey level per channel, it goes; a factor of 0 (or NaN) checks nothing.
 ///
 /// What it catches (simulator, all presets, frame 0): the pixels only the left camera sees — the
 /// ground a leaf hides from the right camera — which SGM's paths give some disparity and the
@@ -326,6 +328,9 @@ pub fn photometric_check(
     params: &DenseParams,
 ) -> usize {
     use rayon::prelude::*;
+    if params.mismatch_factor.is_nan() || params.mismatch_factor <= 0.0 {
+        return 0;
+    }
     let (w, h) = (map.width, map.height);
     assert_eq!(
         (left.dimensions(), right.dimensions()),
@@ -345,7 +350,9 @@ pub fn photometric_check(
     let error = |x: usize, y: usize, d: f32| -> u32 {
         let sixteenths = (d * 16.0).round() as i64;
         let (whole, frac) = (sixteenths >> 4, (sixteenths & 15) as i32);
-        let (x0, x1) = ((x as i64 - r).max(whole + 1), (x as i64 + r).min(w as i64 - 1));
+        // Left columns whose two right samples (xx − whole − 1, xx − whole) lie in the image.
+        let x0 = (x as i64 - r).max(whole + 1).max(0);
+        let x1 = (x as i64 + r).min(w as i64 - 1).min(w as i64 - 1 + whole);
         let (y0, y1) = ((y as i64 - r).max(0), (y as i64 + r).min(h as i64 - 1));
         if x0 > x1 {
             return u32::MAX;
@@ -386,7 +393,9 @@ pub fn photometric_check(
     }
     let mid = sample.len() / 2;
     let (_, median, _) = sample.select_nth_unstable(mid);
-    let limit = (params.mismatch_factor as f64 * *median as f64) as u64;
+    // At least a grey level per channel (3·16 sixteenths): on noise-free images the median is about
+    // the rounding of 8-bit pixels.
+    let limit = ((params.mismatch_factor as f64 * *median as f64) as u64).max(48);
     // The matches within `reach` of a depth edge on their row, checked against it.
     let reach = params.mismatch_reach;
     let rejected: Vec<usize> = map
@@ -741,11 +750,13 @@ mod tests {
 
     #[test]
     fn the_photometric_check_rejects_matches_the_images_contradict() {
-        // A textured plane at disparity 10.5 (the left image is the right one shifted by 10.5 px,
-        // sampled between pixels); the map has it right but for a 6×6 patch at 16.
+        // A textured plane at disparity 10.25 (the left image is the right one shifted by 10.25 px,
+        // sampled between pixels: unequal weights); the map has it right but for a 6×6 patch at 16.
         let (w, h) = (80usize, 40usize);
+        // Periods of 27–42 px: linear sampling between pixels is close, a shift of 5 px is not.
         let texture = |x: f32, y: usize| {
-            let v = (x * 0.9).sin() * 60.0 + ((x * 0.37 + y as f32 * 0.61).sin() * 50.0) + 128.0;
+            let y = y as f32;
+            let v = 128.0 + 60.0 * (0.15 * x + 0.1 * y).sin() + 50.0 * (0.23 * x - 0.17 * y).sin();
             v.clamp(0.0, 255.0) as u8
         };
         let right = RgbImage::from_fn(w as u32, h as u32, |x, y| {
@@ -753,7 +764,7 @@ mod tests {
             image::Rgb([v, v / 2, 255 - v])
         });
         let left = RgbImage::from_fn(w as u32, h as u32, |x, y| {
-            let v = texture(x as f32 - 10.5, y as usize);
+            let v = texture(x as f32 - 10.25, y as usize);
             image::Rgb([v, v / 2, 255 - v])
         });
         let patch = |k: usize| (40..46).contains(&(k % w)) && (15..21).contains(&(k / w));
@@ -764,7 +775,7 @@ mod tests {
                 } else if patch(k) {
                     16.0
                 } else {
-                    10.5
+                    10.25
                 }
             })
             .collect();
@@ -788,7 +799,7 @@ mod tests {
         let dense = densify(&matched, &left, &right, &DenseParams::default());
         for k in (0..w * h).filter(|&k| patch(k)) {
             assert!(
-                (dense.map.data[k] - 10.5).abs() < 0.01,
+                (dense.map.data[k] - 10.25).abs() < 0.01,
                 "{k}: {}",
                 dense.map.data[k]
             );

@@ -98,6 +98,15 @@ pub enum Matcher {
 }
 
 impl MatcherConfig {
+    /// The SGM the node and the CLI run when nothing is set: the paper's parameters over the full
+    /// width, P2 adapted to colour, speckles within 2 px.
+    pub fn default_sgm() -> SgmParams {
+        match MatcherConfig::default().matcher() {
+            Ok(Matcher::Sgm(params)) => params,
+            _ => unreachable!("the default method is sgm, which needs no model"),
+        }
+    }
+
     /// The matcher these settings describe (GwcNet: loads the model); errors name the setting.
     pub fn matcher(&self) -> anyhow::Result<Matcher> {
         let or = |given: i64, default: u32| if given < 0 { default } else { given as u32 };
@@ -215,6 +224,7 @@ mod tests {
         let Matcher::Sgm(sgm) = defaults.matcher().unwrap() else {
             panic!("sgm by default")
         };
+        assert_eq!(MatcherConfig::default_sgm(), sgm);
         assert_eq!(
             sgm,
             SgmParams {

@@ -1194,7 +1194,7 @@ mod tests {
             p2_colour_scale: 10,
             ..SgmParams::default()
         };
-        // Two pixels of one row: (10, 20, 30) then (10, 30, 30): largest channel step 10.
+        // Three pixels of one row: (10, 20, 30), (10, 30, 30), (200, 30, 30): steps 10, then 190.
         let guide = P2Guide::new(&[10, 20, 30, 10, 30, 30, 200, 30, 30], 3, &params);
         assert_eq!(guide.p2(0, 0, 0, 0), 864, "no step: P2 itself");
         assert_eq!(guide.p2(0, 1, 0, 0), 432, "a step of τ halves it");
