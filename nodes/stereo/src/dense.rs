@@ -267,6 +267,14 @@ pub fn densify(matched: &DisparityMap, left: &RgbImage, right: &RgbImage, params
     let mut checked = matched.clone();
     photometric_check(&mut checked, left, right, params);
     let mut dense = fill(&checked, left, params);
+    restore(matched, &mut dense);
+    dense
+}
+
+/// Gives back each match of `matched` that `dense` left empty where the median of the disparities in
+/// its 5×5 window (at least 12 of them) agrees with it to 1 px; twice, so a restored match can
+/// support its neighbour.
+fn restore(matched: &DisparityMap, dense: &mut Dense) {
     let (w, h) = (matched.width, matched.height);
     let r = RESTORE_RADIUS;
     let mut around = Vec::with_capacity((2 * r + 1) * (2 * r + 1));
@@ -303,7 +311,6 @@ pub fn densify(matched: &DisparityMap, left: &RgbImage, right: &RgbImage, params
             dense.source[k] = Source::Matched as u8;
         }
     }
-    dense
 }
 
 /// Rejects (sets to NaN) the matches the images contradict; returns how many. Per matched pixel
@@ -820,6 +827,47 @@ mod tests {
             photometric_check(&mut map, &flat, &flat, &DenseParams::default()),
             0
         );
+    }
+
+    #[test]
+    fn rejected_matches_come_back_only_where_the_surface_around_agrees() {
+        // A 10×10 surface at 20 with matches the fill left empty: (4, 4) at 20.5 (a vein: its
+        // neighbours agree), (7, 4) at 35 (an occlusion's stray disparity: they do not), a 4×4 block
+        // in a corner, and (0, 3), empty in both maps.
+        let (w, h) = (10usize, 10usize);
+        let mut matched = DisparityMap {
+            width: w,
+            height: h,
+            data: vec![20.0; w * h],
+        };
+        matched.data[4 * w + 4] = 20.5;
+        matched.data[4 * w + 7] = 35.0;
+        matched.data[3 * w] = N;
+        let mut dense = Dense {
+            map: matched.clone(),
+            source: vec![Source::Matched as u8; w * h],
+        };
+        let mut empty = |k: usize| {
+            dense.map.data[k] = N;
+            dense.source[k] = Source::None as u8;
+        };
+        for k in [4 * w + 4, 4 * w + 7, 3 * w] {
+            empty(k);
+        }
+        for y in 6..10 {
+            for x in 0..4 {
+                empty(y * w + x);
+            }
+        }
+        restore(&matched, &mut dense);
+        assert_eq!(dense.map.data[4 * w + 4], 20.5);
+        assert_eq!(dense.source[4 * w + 4], Source::Matched as u8);
+        assert!(dense.map.data[4 * w + 7].is_nan() && dense.source[4 * w + 7] == Source::None as u8);
+        assert!(dense.map.data[3 * w].is_nan(), "nothing to give back");
+        // The emptied 4×4 block in the corner: (3, 6) sees 15 disparities in its window and comes back;
+        // (1, 8) sees none and (3, 9) at the border 6: they stay empty.
+        assert!(dense.map.data[6 * w + 3] == 20.0);
+        assert!(dense.map.data[8 * w + 1].is_nan() && dense.map.data[9 * w + 3].is_nan());
     }
 
     #[test]
