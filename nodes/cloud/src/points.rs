@@ -65,6 +65,17 @@ pub enum CloudError {
 }
 
 impl StereoGeometry {
+    /// The geometry of a rectified pair: its left camera's intrinsics and the baseline (m).
+    pub fn of_pair(left: &plantstereo_msgs::camera_model::Pinhole, baseline: f64) -> Self {
+        StereoGeometry {
+            fx: left.fx,
+            fy: left.fy,
+            cx: left.cx,
+            cy: left.cy,
+            baseline,
+        }
+    }
+
     fn check(&self) -> Result<(), CloudError> {
         for (name, v) in [("fx", self.fx), ("fy", self.fy), ("baseline", self.baseline)] {
             if !v.is_finite() || v == 0.0 {

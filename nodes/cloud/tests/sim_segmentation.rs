@@ -26,13 +26,7 @@ fn cloud_of(
     disparity: &[f32],
 ) -> plantstereo_cloud::Cloud {
     let rig = &scene.rig;
-    let geometry = StereoGeometry {
-        fx: rig.left.intrinsics.fx,
-        fy: rig.left.intrinsics.fy,
-        cx: rig.left.intrinsics.cx,
-        cy: rig.left.intrinsics.cy,
-        baseline: rig.baseline,
-    };
+    let geometry = StereoGeometry::of_pair(&rig.left.intrinsics, rig.baseline);
     let (w, h) = (rig.left.intrinsics.width, rig.left.intrinsics.height);
     points_from_disparity(disparity, w, h, &frames.left, &geometry, &CloudParams::default()).unwrap()
 }

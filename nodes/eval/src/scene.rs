@@ -423,13 +423,7 @@ pub fn run_scenes(
         config.seed = run.seed;
         let scene = Scene::build(&config);
         let rig = &scene.rig;
-        let geometry = StereoGeometry {
-            fx: rig.left.intrinsics.fx,
-            fy: rig.left.intrinsics.fy,
-            cx: rig.left.intrinsics.cx,
-            cy: rig.left.intrinsics.cy,
-            baseline: rig.baseline,
-        };
+        let geometry = StereoGeometry::of_pair(&rig.left.intrinsics, rig.baseline);
         for index in 0..run.frames {
             let frames = render(&scene, index);
             let t = &frames.truth;
