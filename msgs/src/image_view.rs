@@ -288,13 +288,13 @@ pub fn bgra8_from_rgb(header: Header, img: &RgbImage) -> Image {
 
 /// A mono8 Image message from a grey buffer.
 pub fn from_luma8(header: Header, img: &GrayImage) -> Image {
-    packed(
-        header,
-        img.width(),
-        img.height(),
-        Encoding::Mono8,
-        img.as_raw().clone(),
-    )
+    mono8(header, img.width(), img.height(), img.as_raw().clone())
+}
+
+/// A mono8 Image message of `width`·`height` bytes, row-major.
+pub fn mono8(header: Header, width: u32, height: u32, data: Vec<u8>) -> Image {
+    debug_assert_eq!(data.len(), (width * height) as usize, "one byte per pixel");
+    packed(header, width, height, Encoding::Mono8, data)
 }
 
 /// A 32FC1 Image message (little-endian) from a float buffer.

@@ -1,11 +1,51 @@
 //! `plantstereo_msgs` (Rust module `plantstereo`): our own messages — the plant's per-frame traits from
-//! the cloud node, and the online evaluation's per-frame metrics.
+//! the cloud node, and the online evaluation's per-frame metrics — and the values of the stereo node's
+//! per-pixel source image.
 
 use serde::{Deserialize, Serialize};
 
 use crate::geometry_msgs::Vector3;
 use crate::ros_message;
 use crate::std_msgs::Header;
+
+/// Where a pixel of the stereo node's dense disparity came from: the values of its mono8 source image
+/// (`/plantstereo/stereo/confidence`), made by the stereo node, read by the cloud node and drawn by
+/// `rerun_node`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum StereoSource {
+    /// No disparity.
+    None = 0,
+    /// Found by matching.
+    Matched = 1,
+    /// Continued from the last matched surface of the row at the image's right border.
+    Border = 2,
+    /// Interpolated between matched pixels of one surface (weak texture, rejected matches).
+    Interpolated = 3,
+    /// On the ground's plane, where the hole's side is ground.
+    Plane = 4,
+}
+
+impl StereoSource {
+    /// The sources of a disparity, in value order.
+    pub const WITH_DISPARITY: [StereoSource; 4] = [
+        StereoSource::Matched,
+        StereoSource::Border,
+        StereoSource::Interpolated,
+        StereoSource::Plane,
+    ];
+
+    /// The name parameters use (`sources:=matched,plane`).
+    pub fn name(self) -> &'static str {
+        match self {
+            StereoSource::None => "none",
+            StereoSource::Matched => "matched",
+            StereoSource::Border => "border",
+            StereoSource::Interpolated => "interpolated",
+            StereoSource::Plane => "plane",
+        }
+    }
+}
 
 /// `plantstereo_msgs/msg/PlantTraits`. Lengths in metres, areas in m², in the header's frame (ZED-left
 /// optical); the ground plane is normal·p + ground_offset = 0, normal towards the camera.

@@ -3,7 +3,7 @@
 
 use plantstereo_msgs::geometry_msgs::Vector3;
 use plantstereo_msgs::image_view::ImageView;
-use plantstereo_msgs::plantstereo::PlantTraits;
+use plantstereo_msgs::plantstereo::{PlantTraits, StereoSource};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 
@@ -71,14 +71,12 @@ pub fn geometry(disparity: &DisparityImage, info: &CameraInfo) -> StereoGeometry
     }
 }
 
-/// Which sources of a dense stereo disparity are kept (`/plantstereo/stereo/confidence`, mono8:
-/// 1 matched, 2 border fill, 3 interpolated, 4 ground plane).
+/// Which sources of a dense stereo disparity are kept (`/plantstereo/stereo/confidence`, mono8
+/// [`StereoSource`] values).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Sources(u8);
 
 impl Sources {
-    const NAMES: [(&'static str, u8); 4] = [("matched", 1), ("border", 2), ("interpolated", 3), ("plane", 4)];
-
     pub fn keeps(self, source: u8) -> bool {
         source < 8 && self.0 & (1 << source) != 0
     }
@@ -91,10 +89,15 @@ impl std::str::FromStr for Sources {
     fn from_str(text: &str) -> Result<Self, String> {
         let mut mask = 0u8;
         for name in text.split(',').map(str::trim).filter(|n| !n.is_empty()) {
-            let (_, code) = Self::NAMES.iter().find(|(n, _)| *n == name).ok_or_else(|| {
-                format!("'{name}' is not a disparity source: expected matched, border, interpolated or plane")
-            })?;
-            mask |= 1 << code;
+            let source = StereoSource::WITH_DISPARITY
+                .into_iter()
+                .find(|s| s.name() == name)
+                .ok_or_else(|| {
+                    format!(
+                        "'{name}' is not a disparity source: expected matched, border, interpolated or plane"
+                    )
+                })?;
+            mask |= 1 << source as u8;
         }
         if mask == 0 {
             return Err("no source named: expected a list of matched, border, interpolated, plane".into());

@@ -228,12 +228,8 @@ fn main() -> anyhow::Result<()> {
             let presets = presets
                 .iter()
                 .map(|name| {
-                    plantstereo_sim::PlantKind::ALL
-                        .into_iter()
-                        .find(|k| k.name() == name.as_str())
-                        .with_context(|| {
-                            format!("preset '{name}': expected tomato, spinach, pepper or pumpkin")
-                        })
+                    name.parse::<plantstereo_sim::PlantKind>()
+                        .map_err(anyhow::Error::msg)
                 })
                 .collect::<anyhow::Result<Vec<_>>>()?;
             let run = scene::SceneRun {

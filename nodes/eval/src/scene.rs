@@ -69,19 +69,32 @@ pub struct PixelScores {
     pub plant: Evaluation,
 }
 
+/// The truth over each set of pixels scored, made once per pair: every surface pixel, those both
+/// cameras see, the plant pixels both see (NaN outside the set).
+pub struct PixelSets<'a> {
+    pub all: &'a [f32],
+    pub both: Vec<f32>,
+    pub plant: Vec<f32>,
+}
+
+impl<'a> PairTruth<'a> {
+    pub fn sets(&self) -> PixelSets<'a> {
+        PixelSets {
+            all: self.disparity,
+            both: self.masked(|k| self.seen_by_both(k)),
+            plant: self.masked(|k| self.seen_by_both(k) && self.labels[k] == 2),
+        }
+    }
+}
+
 /// Scores `estimate` over the pixels both cameras see, every surface pixel, and the plant pixels
 /// both cameras see.
-pub fn score_pixels(
-    estimate: &[f32],
-    truth: &PairTruth,
-) -> Result<PixelScores, crate::metrics::SizeMismatch> {
+pub fn score_pixels(estimate: &[f32], sets: &PixelSets) -> Result<PixelScores, crate::metrics::SizeMismatch> {
     let protocol = scene_protocol();
-    let both = truth.masked(|k| truth.seen_by_both(k));
-    let plant = truth.masked(|k| truth.seen_by_both(k) && truth.labels[k] == 2);
     Ok(PixelScores {
-        both: evaluate(estimate, &both, &protocol)?,
-        all: evaluate(estimate, truth.disparity, &protocol)?,
-        plant: evaluate(estimate, &plant, &protocol)?,
+        both: evaluate(estimate, &sets.both, &protocol)?,
+        all: evaluate(estimate, sets.all, &protocol)?,
+        plant: evaluate(estimate, &sets.plant, &protocol)?,
     })
 }
 
@@ -121,6 +134,7 @@ impl TrueSurfaces {
     pub fn new(
         left: &RgbImage,
         truth: &PairTruth,
+        sets: &PixelSets,
         geometry: &StereoGeometry,
     ) -> Result<Self, plantstereo_cloud::CloudError> {
         let (w, h) = (truth.width, truth.height);
@@ -131,10 +145,7 @@ impl TrueSurfaces {
             let labels: Vec<Label> = cloud.pixel.iter().map(|&k| truth.label(k as usize)).collect();
             plant_traits(cloud, &labels, plane.as_ref(), &TraitParams::default())
         };
-        let (whole, seen) = (
-            traits(&cloud),
-            traits(&cloud_of(&truth.masked(|k| truth.seen_by_both(k)))?),
-        );
+        let (whole, seen) = (traits(&cloud), traits(&cloud_of(&sets.both)?));
         let mut grid: std::collections::HashMap<[i64; 3], Vec<[f32; 3]>> = Default::default();
         for p in &cloud.xyz {
             grid.entry(cell(*p)).or_default().push(*p);
@@ -453,12 +464,13 @@ pub fn run_scenes(
                 labels: &t.labels,
                 first_column: window.min_disparity.max(0) as usize,
             };
-            let surfaces = TrueSurfaces::new(&frames.left, &truth, &geometry)
+            let sets = truth.sets();
+            let surfaces = TrueSurfaces::new(&frames.left, &truth, &sets, &geometry)
                 .with_context(|| format!("the true surfaces of {} frame {index}", preset.name()))?;
             for (m, method) in methods.iter().enumerate() {
                 let at = || format!("{} on {} frame {index}", method.name(), preset.name());
                 let estimate = method.estimate(preset, &frames, window).with_context(at)?;
-                let pixels = score_pixels(&estimate, &truth).with_context(at)?;
+                let pixels = score_pixels(&estimate, &sets).with_context(at)?;
                 let cloud =
                     score_cloud(&estimate, &frames.left, &truth, &geometry, &surfaces).with_context(at)?;
                 totals[m].add(&pixels, cloud);
@@ -501,7 +513,7 @@ mod tests {
             first_column: 0,
         };
         let estimate = [2.0, f32::NAN, 6.0, 2.5];
-        let s = score_pixels(&estimate, &truth).unwrap();
+        let s = score_pixels(&estimate, &truth.sets()).unwrap();
         let (both, all, plant) = (s.both.metrics(), s.all.metrics(), s.plant.metrics());
         assert_eq!((both.gt_pixels, all.gt_pixels, plant.gt_pixels), (3, 4, 1));
         // Over both: errors 0, 4, 0.5 → bad-1 1/3, bad-3 1/3; over all the invalid one counts d* = 2.
@@ -514,8 +526,8 @@ mod tests {
             first_column: 3,
             ..truth
         };
-        let s = score_pixels(&estimate, &from_column_3).unwrap();
+        let s = score_pixels(&estimate, &from_column_3.sets()).unwrap();
         assert_eq!(s.both.metrics().gt_pixels, 1);
-        assert!(score_pixels(&estimate[..3], &truth).is_err());
+        assert!(score_pixels(&estimate[..3], &truth.sets()).is_err());
     }
 }

@@ -7,7 +7,7 @@
 
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::image_view::ImageView;
-use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
+use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, StereoSource};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use rerun::blueprint::{
@@ -105,10 +105,26 @@ impl Scene {
         rec.log_static(
             SOURCE_PATH,
             &rerun::AnnotationContext::new([
-                (1, "matched", rerun::Rgba32::from_unmultiplied_rgba(0, 0, 0, 0)),
-                (2, "border fill", rerun::Rgba32::from_rgb(255, 160, 0)),
-                (3, "interpolated", rerun::Rgba32::from_rgb(0, 170, 255)),
-                (4, "ground plane", rerun::Rgba32::from_rgb(160, 110, 60)),
+                (
+                    StereoSource::Matched as u16,
+                    "matched",
+                    rerun::Rgba32::from_unmultiplied_rgba(0, 0, 0, 0),
+                ),
+                (
+                    StereoSource::Border as u16,
+                    "border fill",
+                    rerun::Rgba32::from_rgb(255, 160, 0),
+                ),
+                (
+                    StereoSource::Interpolated as u16,
+                    "interpolated",
+                    rerun::Rgba32::from_rgb(0, 170, 255),
+                ),
+                (
+                    StereoSource::Plane as u16,
+                    "ground plane",
+                    rerun::Rgba32::from_rgb(160, 110, 60),
+                ),
             ]),
         )?;
         Ok(Scene {

@@ -47,6 +47,18 @@ impl PlantKind {
     }
 }
 
+impl std::str::FromStr for PlantKind {
+    type Err = String;
+
+    /// A preset by its name.
+    fn from_str(name: &str) -> Result<Self, String> {
+        PlantKind::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| format!("unknown plant '{name}': expected spinach, tomato, pepper or pumpkin"))
+    }
+}
+
 /// How the Mech-Mind camera marks pixels without depth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

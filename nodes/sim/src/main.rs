@@ -132,11 +132,7 @@ fn main() -> anyhow::Result<()> {
             config.frames.count = frames.unwrap_or(config.frames.count);
             let plants = plants
                 .iter()
-                .map(|p| {
-                    PlantKind::ALL.into_iter().find(|k| k.name() == p).ok_or_else(|| {
-                        anyhow::anyhow!("unknown plant '{p}': expected spinach, tomato, pepper or pumpkin")
-                    })
-                })
+                .map(|p| p.parse::<PlantKind>().map_err(anyhow::Error::msg))
                 .collect::<anyhow::Result<Vec<_>>>()?;
             let [train, validation, test] = split[..] else {
                 anyhow::bail!("--split needs three shares (training,validation,testing), got {split:?}");

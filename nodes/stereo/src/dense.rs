@@ -11,20 +11,7 @@ use image::RgbImage;
 use crate::DisparityMap;
 
 /// Where a pixel's disparity came from (the values of the published mono8 source image).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum Source {
-    /// No disparity.
-    None = 0,
-    /// Found by matching.
-    Matched = 1,
-    /// Continued from the last matched surface of the row at the image's right border.
-    Border = 2,
-    /// Interpolated between matched pixels of one surface (weak texture, rejected matches).
-    Interpolated = 3,
-    /// On the ground's plane, where the hole's side is ground.
-    Plane = 4,
-}
+pub use plantstereo_msgs::plantstereo::StereoSource as Source;
 
 /// A plane of the scene in disparity space, d = a·x + b·y + c (1/Z of a plane is linear in the
 /// image, and d = f·B/Z).

@@ -205,15 +205,12 @@ fn match_pair(pair: &[Image], left_info: &CameraInfo, right_info: &CameraInfo, h
                 let filled =
                     pool.install(|| plantstereo_stereo::dense::densify(&map, &l, &r, &Default::default()));
                 map = filled.map;
-                source = Some(Image {
-                    header: pair[0].header.clone(),
-                    height: map.height as u32,
-                    width: map.width as u32,
-                    encoding: "mono8".into(),
-                    is_bigendian: 0,
-                    step: map.width as u32,
-                    data: filled.source,
-                });
+                source = Some(plantstereo_msgs::image_view::mono8(
+                    pair[0].header.clone(),
+                    map.width as u32,
+                    map.height as u32,
+                    filled.source,
+                ));
             }
             Ok((
                 to_message(&map, pair[0].header.clone(), &rig, window, invalid),

@@ -532,7 +532,7 @@ fn row_paths<const N: usize>(
 
 /// A row's working buffers: the cell of a path that has not started, zeros (no base), the first
 /// sweep's sums (`w·D`), one pixel's total, and the in-row path's current and next cells.
-struct RowBuffers {
+struct RowBuffers<'a> {
     start: Vec<u16>,
     zeros: Vec<u16>,
     sums: Vec<u16>,
@@ -544,31 +544,27 @@ struct RowBuffers {
     /// The columns the paths run over (`CostInputs::columns`).
     columns: std::ops::Range<usize>,
     /// With colour-adaptive P2: the left image and the P2 per colour step.
-    guide: Option<P2Guide>,
+    guide: Option<P2Guide<'a>>,
     /// The row being aggregated and the one its vertical paths come from (none on the first).
     row: usize,
     prev_row: Option<usize>,
 }
 
 /// Colour-adaptive P2: the left image's RGB bytes and P2 for each largest channel step 0–255.
-struct P2Guide {
-    rgb: Vec<u8>,
+struct P2Guide<'a> {
+    rgb: &'a [u8],
     w: usize,
     table: [u16; 256],
 }
 
-impl P2Guide {
-    fn new(rgb: &[u8], w: usize, params: &SgmParams) -> Self {
+impl<'a> P2Guide<'a> {
+    fn new(rgb: &'a [u8], w: usize, params: &SgmParams) -> Self {
         let tau = params.p2_colour_scale as f64;
         let table = std::array::from_fn(|step| {
             let scaled = params.p2 as f64 * tau / (tau + step as f64);
             (scaled.round() as u16).max(params.p1)
         });
-        P2Guide {
-            rgb: rgb.to_vec(),
-            w,
-            table,
-        }
+        P2Guide { rgb, w, table }
     }
 
     /// P2 between pixel (x, y) and its predecessor (fx, fy).
@@ -583,8 +579,8 @@ impl P2Guide {
     }
 }
 
-impl RowBuffers {
-    fn new(inputs: &CostInputs, params: &SgmParams) -> Self {
+impl<'a> RowBuffers<'a> {
+    fn new(inputs: &CostInputs<'a>, params: &SgmParams) -> Self {
         let (w, nd) = (inputs.w, inputs.window.num_disparities);
         RowBuffers {
             start: start_cell(nd),
