@@ -1,7 +1,8 @@
 //! SGM and BM against OpenCV's StereoSGBM / StereoBM on the same simulated 1046×606 pair, window and
 //! parameters, with 1 and 2 threads, in one run (OpenCV through ../shared/bench/opencv_baseline.py in
 //! the workspace's .venv). Prints time ratios, our peak heap, and accuracy side by side.
-//! Run: `cargo bench -p plantstereo_stereo`.
+//! Run: `cargo bench -p plantstereo_stereo --bench vs_opencv [-- sgm5 sgm8 bm]` (the names pick matchers;
+//! none runs all three).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
@@ -53,6 +54,15 @@ impl Matcher {
             Matcher::Sgm(Paths::Eight) => "SGM 8 paths",
             Matcher::Sgm(_) => "SGM",
             Matcher::Bm => "BM block 15",
+        }
+    }
+
+    /// The name that picks it on the command line.
+    fn key(self) -> &'static str {
+        match self {
+            Matcher::Sgm(Paths::Eight) => "sgm8",
+            Matcher::Sgm(_) => "sgm5",
+            Matcher::Bm => "bm",
         }
     }
 
@@ -134,7 +144,11 @@ fn main() {
         "cv EPE",
         "cv den"
     );
-    let matchers = [Matcher::Sgm(Paths::Five), Matcher::Sgm(Paths::Eight), Matcher::Bm];
+    // Arguments that are not flags (cargo passes `--bench`) pick matchers by key.
+    let picked: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let matchers = [Matcher::Sgm(Paths::Five), Matcher::Sgm(Paths::Eight), Matcher::Bm]
+        .into_iter()
+        .filter(|m| picked.is_empty() || picked.iter().any(|p| p == m.key()));
     for matcher in matchers {
         for window in [full, auto] {
             for threads in [1, 2] {

@@ -99,36 +99,47 @@ pub fn census(image: &RgbImage, reversed: bool) -> Vec<u32> {
 }
 
 /// Birchfield–Tomasi inputs of one image row, per channel (0–2 prefiltered, 3–5 raw): the value and the
-/// minimum and maximum over its half-sample neighbourhood, as bytes in structure-of-arrays form so that
-/// the disparity loops run 32 lanes a vector.
+/// minimum and maximum over its half-sample neighbourhood, as 18 byte planes of the row's width
+/// (structure of arrays, plane 3·channel + 0 value, 1 minimum, 2 maximum), so that the disparity loops
+/// run 32 lanes a vector.
 #[derive(Default)]
 struct RowSpans {
-    value: [Vec<u8>; 6],
-    low: [Vec<u8>; 6],
-    high: [Vec<u8>; 6],
+    w: usize,
+    planes: Vec<u8>,
 }
 
+/// Planes of a `RowSpans`: value, minimum and maximum of six channels.
+const PLANES: usize = 18;
+
 impl RowSpans {
+    /// Plane `p` (3·channel + part).
+    #[inline(always)]
+    fn plane(&self, p: usize) -> &[u8] {
+        &self.planes[p * self.w..(p + 1) * self.w]
+    }
+
     /// Fills the spans of one row; `reversed` stores it right-to-left, so that walking disparities up
-    /// walks memory forwards. The buffers are reused from row to row.
+    /// walks memory forwards. The buffer is reused from row to row.
     fn fill(&mut self, filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool, cap: u8) {
         let w = filtered.len();
+        self.w = w;
+        self.planes.resize(PLANES * w, 0);
         if w == 0 {
             return;
         }
         for ch in 0..6 {
-            let (value, low, high) = (&mut self.value[ch], &mut self.low[ch], &mut self.high[ch]);
-            value.clear();
-            value.extend((0..w).map(|i| {
-                let x = if reversed { w - 1 - i } else { i };
-                if ch < 3 {
-                    filtered[x][ch]
-                } else {
-                    raw[x][ch - 3]
+            let (value, spans) = self.planes[3 * ch * w..3 * (ch + 1) * w].split_at_mut(w);
+            let (low, high) = spans.split_at_mut(w);
+            let (source, c) = if ch < 3 { (filtered, ch) } else { (raw, ch - 3) };
+            if reversed {
+                for (v, p) in value.iter_mut().zip(source.iter().rev()) {
+                    *v = p[c];
                 }
-            }));
-            low.resize(w, 0);
-            high.resize(w, 0);
+            } else {
+                for (v, p) in value.iter_mut().zip(source) {
+                    *v = p[c];
+                }
+            }
             // The half-samples towards both neighbours (a border pixel is its own neighbour); the
             // neighbourhood is symmetric, so storage order does not matter.
             let span = |a: u8, c: u8, b: u8| {
@@ -159,14 +170,6 @@ impl RowSpans {
     }
 }
 
-/// The pixel costs of the block's columns, in a ring: the working memory of one task of a row.
-#[derive(Default)]
-struct ColumnRing {
-    /// Cells of `D` pixel costs, and the column each holds.
-    cells: Vec<u16>,
-    column: Vec<usize>,
-}
-
 /// One channel's Birchfield–Tomasi dissimilarity: the left pixel's value and half-sample range
 /// against a right pixel's. max(0, a − b) is a saturating difference on unsigned values.
 #[inline(always)]
@@ -176,45 +179,40 @@ fn bt((lv, llo, lhi): (u8, u8, u8), (v, lo, hi): (u8, u8, u8)) -> u8 {
     d1.min(d2)
 }
 
-/// A pixel's six channels (value, half-sample minimum, maximum) and, for the right image, the spans of
-/// the right pixels of consecutive disparities.
-type LeftChannels = [(u8, u8, u8); 6];
-type RightChannels<'a> = [[&'a [u8]; 3]; 6];
-
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{LeftChannels, RightChannels};
+    use super::{RowSpans, PLANES};
 
     /// Disparities per step: one 256-bit vector of bytes.
     pub const STEP: usize = 32;
 
-    /// The costs of the first `steps · STEP` disparities into `cell`, 32 at a time over all six
-    /// channels. Two Sobel channels, and the three quartered raw ones, stay below 256 (4·63 and 189),
-    /// so bytes hold their sums; the third Sobel channel and the sums are widened to 16 bits.
+    /// The costs of `steps · STEP` consecutive right pixels from `start` (of the reversed right row)
+    /// against the left pixel's planes `left` into `cell`, 32 at a time over all six channels. Two
+    /// Sobel channels, and the three quartered raw ones, stay below 256 (4·63 and 189), so bytes hold
+    /// their sums; the third Sobel channel and the sums are widened to 16 bits.
     ///
     /// # Safety
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub unsafe fn cost_steps(left: &LeftChannels, right: &RightChannels, cell: &mut [u16], steps: usize) {
+    pub unsafe fn cost_steps(left: &[u8; PLANES], right: &RowSpans, start: usize, cell: &mut [u16], steps: usize) {
+        let (w, n) = (right.w, steps * STEP);
+        // Every load and store below is within these bounds.
+        assert!(start + n <= w && right.planes.len() >= PLANES * w && cell.len() >= n);
         let splat = |v: u8| _mm256_set1_epi8(v as i8);
-        let mut l = [[_mm256_setzero_si256(); 3]; 6];
-        for (l, &(v, lo, hi)) in l.iter_mut().zip(left) {
-            *l = [splat(v), splat(lo), splat(hi)];
-        }
+        let l: [__m256i; PLANES] = std::array::from_fn(|p| splat(left[p]));
+        let base = right.planes.as_ptr().wrapping_add(start);
         let quarter_mask = splat(0x3f);
         for step in 0..steps {
             let i = step * STEP;
             let channel = |ch: usize| {
-                let load = |s: &[u8]| {
-                    let lanes = &s[i..i + STEP];
-                    // SAFETY: `lanes` holds 32 bytes; unaligned loads are allowed.
-                    unsafe { _mm256_loadu_si256(lanes.as_ptr().cast()) }
-                };
-                let (v, lo, hi) = (load(right[ch][0]), load(right[ch][1]), load(right[ch][2]));
-                let [lv, llo, lhi] = l[ch];
+                // SAFETY: plane p's bytes start..start + n are inside `planes` (asserted above), and
+                // i + STEP ≤ n; unaligned loads are allowed.
+                let load = |p: usize| unsafe { _mm256_loadu_si256(base.add(p * w + i).cast()) };
+                let (v, lo, hi) = (load(3 * ch), load(3 * ch + 1), load(3 * ch + 2));
+                let (lv, llo, lhi) = (l[3 * ch], l[3 * ch + 1], l[3 * ch + 2]);
                 let d1 = _mm256_max_epu8(_mm256_subs_epu8(lv, hi), _mm256_subs_epu8(lo, lv));
                 let d2 = _mm256_max_epu8(_mm256_subs_epu8(v, lhi), _mm256_subs_epu8(llo, v));
                 _mm256_min_epu8(d1, d2)
@@ -240,9 +238,8 @@ mod avx2 {
                     _mm256_add_epi16(widen(sobel, upper), widen(third, upper)),
                     widen(raw, upper),
                 );
-                let out = &mut cell[i + h * 16..i + h * 16 + 16];
-                // SAFETY: `out` holds 16 u16 values; unaligned stores are allowed.
-                unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), sum) };
+                // SAFETY: i + 16·h + 16 ≤ n ≤ cell.len(); unaligned stores are allowed.
+                unsafe { _mm256_storeu_si256(cell.as_mut_ptr().add(i + h * 16).cast(), sum) };
             }
         }
     }
@@ -262,42 +259,29 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
     let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
     let len = inputs.feasible(x);
     cell[len..nd].fill(inputs.infeasible_cost());
-    let mut left: LeftChannels = [(0, 0, 0); 6];
-    let mut right: RightChannels = [[&[]; 3]; 6];
-    for ch in 0..6 {
-        left[ch] = (l.value[ch][x], l.low[ch][x], l.high[ch][x]);
-        let span = start..start + len;
-        right[ch] = [
-            &r.value[ch][span.clone()],
-            &r.low[ch][span.clone()],
-            &r.high[ch][span],
-        ];
-    }
+    let left: [u8; PLANES] = std::array::from_fn(|p| l.plane(p)[x]);
     let cell = &mut cell[..len];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if inputs.avx2.is_some() && len >= avx2::STEP {
         let steps = len / avx2::STEP;
         // SAFETY: an `Avx2` exists only where the CPU supports AVX2.
-        unsafe { avx2::cost_steps(&left, &right, cell, steps) };
+        unsafe { avx2::cost_steps(&left, r, start, cell, steps) };
         // The disparities left over: one more step ending at the last one (the overlap is rewritten
         // with the same values).
         if !len.is_multiple_of(avx2::STEP) {
             let last = len - avx2::STEP;
-            for spans in right.iter_mut() {
-                for s in spans.iter_mut() {
-                    *s = &s[last..];
-                }
-            }
             // SAFETY: as above.
-            unsafe { avx2::cost_steps(&left, &right, &mut cell[last..], 1) };
+            unsafe { avx2::cost_steps(&left, r, start + last, &mut cell[last..], 1) };
         }
         done = len;
     }
     for (i, c) in cell.iter_mut().enumerate().skip(done) {
         let mut sum = 0u16;
         for ch in 0..6 {
-            let d = bt(left[ch], (right[ch][0][i], right[ch][1][i], right[ch][2][i]));
+            let at = |part: usize| r.plane(3 * ch + part)[start + i];
+            let left = (left[3 * ch], left[3 * ch + 1], left[3 * ch + 2]);
+            let d = bt(left, (at(0), at(1), at(2)));
             sum += if ch < 3 { d } else { d >> 2 } as u16;
         }
         *c = sum;
@@ -340,12 +324,15 @@ impl RowSource<'_> {
 }
 
 /// The pixel costs of the row `source` describes, summed horizontally over the block, for the columns
-/// from `x0` on into `out` (a whole number of `D`-value cells): each column's pixel costs are made
-/// once into a ring of a block of columns.
+/// from `x0` on into `out` (a whole number of `D`-value cells): the pixel costs of every column the
+/// block sums read are made once into `cells`, the working memory of one task of a row.
 #[inline(always)]
-fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u16], ring: &mut ColumnRing) {
+fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u16], cells: &mut Vec<u16>) {
     let nd = inputs.window.num_disparities;
-    let columns = inputs.columns();
+    let n = out.len() / nd;
+    if n == 0 {
+        return;
+    }
     let block = inputs.block.max(1);
     if block == 1 {
         for (i, cell) in out.chunks_exact_mut(nd).enumerate() {
@@ -353,37 +340,36 @@ fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u
         }
         return;
     }
-    // The block's columns are ≤ block consecutive ones, so with a power-of-two ring of at least a
-    // block of slots, column & mask is a free slot.
-    let slots = block.next_power_of_two();
-    let mask = slots - 1;
-    ring.cells.resize(slots * nd, 0);
-    ring.column.clear();
-    ring.column.resize(slots, usize::MAX);
-    let half = (block / 2) as i64;
-    for (i, cell) in out.chunks_exact_mut(nd).enumerate() {
-        let x = x0 + i;
-        // The block's columns, the matched range's border ones repeated (as OpenCV).
-        let (first, last) = (columns.start as i64, columns.end as i64 - 1);
-        let columns = (-half..=half).map(|dx| (x as i64 + dx).clamp(first, last) as usize);
-        for column in columns.clone() {
-            let slot = column & mask;
-            if ring.column[slot] != column {
-                source.cell(inputs, column, &mut ring.cells[slot * nd..(slot + 1) * nd]);
-                ring.column[slot] = column;
+    // The block's columns, the matched range's border ones repeated (as OpenCV).
+    let columns = inputs.columns();
+    let half = block / 2;
+    let (first, last) = (columns.start, columns.end - 1);
+    let lo = x0.saturating_sub(half).max(first);
+    let hi = (x0 + n - 1 + half).min(last);
+    cells.resize((hi - lo + 1) * nd, 0);
+    for (c, cell) in (lo..=hi).zip(cells.chunks_exact_mut(nd)) {
+        source.cell(inputs, c, cell);
+    }
+    let cell_of = |x: isize| {
+        let c = x.clamp(first as isize, last as isize) as usize - lo;
+        &cells[c * nd..(c + 1) * nd]
+    };
+    let half = half as isize;
+    for (i, out) in out.chunks_exact_mut(nd).enumerate() {
+        let x = (x0 + i) as isize;
+        let (a, b) = (cell_of(x - half), cell_of(x - half + 1));
+        if block == 3 {
+            let c = cell_of(x + 1);
+            for (((o, a), b), c) in out.iter_mut().zip(a).zip(b).zip(c) {
+                *o = a + b + c;
             }
+            continue;
         }
-        let cells = &ring.cells;
-        let mut sources = columns.map(|c| &cells[(c & mask) * nd..((c & mask) + 1) * nd]);
-        let (a, b) = (
-            sources.next().expect("block ≥ 3"),
-            sources.next().expect("block ≥ 3"),
-        );
-        for ((o, a), b) in cell.iter_mut().zip(a).zip(b) {
+        for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
             *o = a + b;
         }
-        for src in sources {
-            for (o, s) in cell.iter_mut().zip(src) {
+        for dx in -half + 2..=half {
+            for (o, s) in out.iter_mut().zip(cell_of(x + dx)) {
                 *o += *s;
             }
         }
@@ -422,8 +408,8 @@ fn block_row(inputs: &CostInputs, y: usize, spans: &mut (RowSpans, RowSpans), ou
     out[columns.start * nd..columns.end * nd]
         .par_chunks_mut(COLUMNS_PER_TASK * nd)
         .enumerate()
-        .for_each_init(ColumnRing::default, |ring, (task, out)| {
-            block_columns_fast(inputs, source, columns.start + task * COLUMNS_PER_TASK, out, ring)
+        .for_each_init(Vec::new, |cells, (task, out)| {
+            block_columns_fast(inputs, source, columns.start + task * COLUMNS_PER_TASK, out, cells)
         });
 }
 
@@ -514,8 +500,8 @@ impl CostInputs<'_> {
 }
 
 crate::simd::multiversion! {
-    fn block_columns_fast(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u16], ring: &mut ColumnRing) {
-        block_columns(inputs, source, x0, out, ring)
+    fn block_columns_fast(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u16], cells: &mut Vec<u16>) {
+        block_columns(inputs, source, x0, out, cells)
     }
 }
 

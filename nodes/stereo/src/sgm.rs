@@ -123,7 +123,10 @@ impl Default for SgmParams {
 /// a minimum), so every disparity is updated by the same branch-free expression.
 const PAD: u16 = u16::MAX;
 
-/// One path's costs over a row: `w` padded cells of `D + 2` values, and each pixel's minimum.
+/// One path's costs over a row: `w + 2` padded cells of `D + 2` values, and each cell's minimum. Cell
+/// x + 1 holds column x. Cells never written (the two at the ends, and columns outside the matched
+/// ones) stay start cells: the predecessor of a path that has not started, of minimum 0, whose update
+/// gives the cost itself. So no pixel of a sweep is a border case.
 struct PathRow {
     values: Vec<u16>,
     least: Vec<u16>,
@@ -131,243 +134,330 @@ struct PathRow {
 
 impl PathRow {
     fn new(w: usize, nd: usize) -> Self {
-        let mut values = vec![0u16; w * (nd + 2)];
+        let mut values = vec![0u16; (w + 2) * (nd + 2)];
         for cell in values.chunks_exact_mut(nd + 2) {
             (cell[0], cell[nd + 1]) = (PAD, PAD);
         }
         PathRow {
             values,
-            least: vec![0u16; w],
+            least: vec![0u16; w + 2],
+        }
+    }
+
+    fn fits(&self, w: usize, nd: usize) -> bool {
+        self.values.len() == (w + 2) * (nd + 2) && self.least.len() == w + 2
+    }
+}
+
+/// Where one path of a sweep reads its predecessors and writes its costs.
+enum PathIo<'a> {
+    /// A path from the previous row: pixel x's predecessor is column x + `offset` (−1, 0, 1) of `prev`.
+    Rows {
+        prev: &'a PathRow,
+        cur: &'a mut PathRow,
+        offset: isize,
+    },
+    /// An in-row path: the predecessor is the pixel the sweep did just before (`offset` −1 going
+    /// right, +1 going left), in the same row of cells.
+    InRow { row: &'a mut PathRow, offset: isize },
+}
+
+impl PathIo<'_> {
+    fn offset(&self) -> isize {
+        match self {
+            PathIo::Rows { offset, .. } | PathIo::InRow { offset, .. } => *offset,
+        }
+    }
+
+    /// Pixel x's predecessor cell and minimum, and its own cell and minimum to write (`nd` values a
+    /// cell plus padding).
+    #[inline(always)]
+    fn cells(&mut self, x: usize, nd: usize) -> (&[u16], u16, &mut [u16], &mut u16) {
+        let (cell, at, from) = (nd + 2, x + 1, (x as isize + 1 + self.offset()) as usize);
+        match self {
+            PathIo::Rows { prev, cur, .. } => (
+                &prev.values[from * cell..(from + 1) * cell],
+                prev.least[from],
+                &mut cur.values[at * cell..(at + 1) * cell],
+                &mut cur.least[at],
+            ),
+            PathIo::InRow { row, .. } => {
+                let PathRow { values, least } = &mut **row;
+                let from_least = least[from];
+                if from < at {
+                    let (before, rest) = values.split_at_mut(at * cell);
+                    let prev = &before[from * cell..(from + 1) * cell];
+                    (prev, from_least, &mut rest[..cell], &mut least[at])
+                } else {
+                    let (before, rest) = values.split_at_mut(from * cell);
+                    let own = &mut before[at * cell..(at + 1) * cell];
+                    (&rest[..cell], from_least, own, &mut least[at])
+                }
+            }
         }
     }
 }
 
-/// The padded cell of a path that has not started (minimum 0): the first update gives the cost itself.
-fn start_cell(nd: usize) -> Vec<u16> {
-    let mut cell = vec![0u16; nd + 2];
-    (cell[0], cell[nd + 1]) = (PAD, PAD);
-    cell
-}
-
-/// One pixel of `N` paths: for each path j, L_j(d) = C(d) + min(L'_j(d), L'_j(d±1) + P1, min L'_j + P2)
-/// − min L'_j from its predecessor's padded cell `prev[j]` and minimum `prev_least[j]`, written into the
-/// padded cell `out[j]`; `total(d)` becomes `base(d)` plus the N new costs. Returns the new minima.
-/// One loop over the disparities for all paths, on 16-bit lanes.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn update<const N: usize>(
-    cost: &[u16],
-    prev: [&[u16]; N],
-    prev_least: [u16; N],
-    out: [&mut [u16]; N],
-    base: &[u16],
-    total: &mut [u16],
-    (p1, p2): (u16, [u16; N]),
-    avx2: Option<Avx2>,
-) -> [u16; N] {
-    let nd = cost.len();
-    let mut jump = prev_least;
-    for (j, p2) in jump.iter_mut().zip(p2) {
-        *j = j.saturating_add(p2);
-    }
-    // Whole vectors first (AVX2 intrinsics where the CPU has them, else portable lanes), then the
-    // disparities left over one at a time, by the same formula.
-    let vectors = nd / LANES * LANES;
-    let mut out = out;
-    #[cfg(target_arch = "x86_64")]
-    let least = if avx2.is_some() {
-        // SAFETY: an `Avx2` exists only where the CPU supports AVX2.
-        unsafe {
-            path_avx2::steps(
-                cost,
-                &prev,
-                &jump,
-                &prev_least,
-                &mut out,
-                base,
-                total,
-                p1,
-                nd / LANES,
-            )
-        }
-    } else {
-        portable_steps(
-            cost,
-            &prev,
-            &jump,
-            &prev_least,
-            &mut out,
-            base,
-            total,
-            p1,
-            nd / LANES,
-        )
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let least = {
-        let _ = avx2;
-        portable_steps(
-            cost,
-            &prev,
-            &jump,
-            &prev_least,
-            &mut out,
-            base,
-            total,
-            p1,
-            nd / LANES,
-        )
-    };
-    scalar_tail(
-        cost,
-        prev,
-        prev_least,
-        out,
-        base,
-        total,
-        (p1, jump),
-        vectors,
-        least,
-    )
-}
-
-/// The vector part of `update` in portable lanes: `steps` vectors of 16 disparities. Returns each
-/// path's minimum over them.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn portable_steps<const N: usize>(
-    cost: &[u16],
-    prev: &[&[u16]; N],
-    jump: &[u16; N],
-    prev_least: &[u16; N],
-    out: &mut [&mut [u16]; N],
-    base: &[u16],
-    total: &mut [u16],
+/// One sweep of `N` paths over a row's matched columns, left to right or right to left: for each
+/// pixel x and path j with predecessor p, L_j(x, d) = C(x, d) + min(L_j(p, d), L_j(p, d ± 1) + P1,
+/// min L_j(p) + P2) − min L_j(p), and `out`(x, d) = `base`(x, d) + Σ_j L_j(x, d), saturating.
+struct Sweep<'s, 'g, const N: usize> {
+    w: usize,
+    nd: usize,
+    columns: std::ops::Range<usize>,
+    leftwards: bool,
+    /// Pixel costs, base and output of the row: `[x·D + k]`.
+    cost: &'s [u16],
+    base: Option<&'s [u16]>,
+    out: &'s mut [u16],
+    paths: [PathIo<'s>; N],
     p1: u16,
-    steps: usize,
-) -> [u16; N] {
-    let mut least_lanes = [U16s::splat(u16::MAX); N];
-    let p1_lanes = U16s::splat(p1);
-    for k in (0..steps * LANES).step_by(LANES) {
-        let c = U16s::load(&cost[k..]);
-        let mut sum = U16s::load(&base[k..]);
-        for j in 0..N {
-            let (lo, mid, hi) = (
-                U16s::load(&prev[j][k..]),
-                U16s::load(&prev[j][k + 1..]),
-                U16s::load(&prev[j][k + 2..]),
-            );
-            // min(lo + P1, hi + P1) = min(lo, hi) + P1, saturating.
-            let best = mid
-                .min(lo.min(hi).saturating_add(p1_lanes))
-                .min(U16s::splat(jump[j]));
-            // best ≥ min L', so the difference never underflows.
-            let v = c.saturating_add(best.wrapping_sub(U16s::splat(prev_least[j])));
-            v.store(&mut out[j][k + 1..]);
-            least_lanes[j] = least_lanes[j].min(v);
-            sum = sum.saturating_add(v);
-        }
-        sum.store(&mut total[k..]);
-    }
-    let mut least = [u16::MAX; N];
-    for (l, lanes) in least.iter_mut().zip(least_lanes) {
-        *l = lanes.reduce_min();
-    }
-    least
+    p2: u16,
+    /// With colour-adaptive P2: the left image; the row and the one the vertical paths come from.
+    guide: Option<&'s P2Guide<'g>>,
+    row: usize,
+    prev_row: usize,
 }
 
-/// `update` for the disparities from `from` on, one at a time, folding their minima into `least`.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn scalar_tail<const N: usize>(
-    cost: &[u16],
-    prev: [&[u16]; N],
-    prev_least: [u16; N],
-    out: [&mut [u16]; N],
-    base: &[u16],
-    total: &mut [u16],
-    (p1, jump): (u16, [u16; N]),
-    from: usize,
-    mut least: [u16; N],
-) -> [u16; N] {
-    for k in from..cost.len() {
-        let c = cost[k];
-        let mut sum = base[k];
-        for j in 0..N {
-            let (lo, mid, hi) = (prev[j][k], prev[j][k + 1], prev[j][k + 2]);
-            let best = mid.min(lo.min(hi).saturating_add(p1)).min(jump[j]);
-            let v = c.saturating_add(best - prev_least[j]);
-            out[j][k + 1] = v;
-            least[j] = least[j].min(v);
-            sum = sum.saturating_add(v);
+impl<const N: usize> Sweep<'_, '_, N> {
+    /// Asserts that every cell the sweep touches is inside its buffers: the kernels index by it.
+    fn check(&self) {
+        let (w, nd) = (self.w, self.nd);
+        let span = self.columns.end * nd;
+        assert!(self.columns.end <= w && nd > 0);
+        assert!(self.cost.len() >= span && self.out.len() >= span);
+        assert!(self.base.is_none_or(|b| b.len() >= span));
+        for path in &self.paths {
+            match path {
+                PathIo::Rows { prev, cur, offset } => {
+                    assert!(prev.fits(w, nd) && cur.fits(w, nd) && (-1..=1).contains(offset))
+                }
+                PathIo::InRow { row, offset } => {
+                    assert!(row.fits(w, nd) && *offset == if self.leftwards { 1 } else { -1 })
+                }
+            }
         }
-        total[k] = sum;
+        if let Some(g) = self.guide {
+            assert!(g.rgb.len() >= 3 * g.w * (self.row.max(self.prev_row) + 1) && g.w == w);
+        }
     }
-    least
+
+    /// Pixel x's columns in sweep order.
+    fn order(&self) -> impl Iterator<Item = usize> {
+        let (start, end, leftwards) = (self.columns.start, self.columns.end, self.leftwards);
+        (0..end - start).map(move |i| if leftwards { end - 1 - i } else { start + i })
+    }
+
+    /// Each path's P2 at x: from the colour step to its predecessor with a guide, else constant (where
+    /// the predecessor is a start cell P2 does not matter).
+    #[inline(always)]
+    fn p2_at(&self, x: usize, from: &[(isize, usize); N]) -> [u16; N] {
+        let Some(g) = self.guide else {
+            return [self.p2; N];
+        };
+        from.map(|(offset, row)| {
+            let f = (x as isize + offset).clamp(0, self.w as isize - 1) as usize;
+            g.p2(self.row, x, row, f)
+        })
+    }
+
+    /// Each path's predecessor offset and row (for `p2_at`).
+    fn predecessors(&self) -> [(isize, usize); N] {
+        std::array::from_fn(|j| match &self.paths[j] {
+            PathIo::Rows { offset, .. } => (*offset, self.prev_row),
+            PathIo::InRow { offset, .. } => (*offset, self.row),
+        })
+    }
+
+    /// Runs the sweep, calling `each(x, out of x)` after every pixel: with the AVX2 kernel when the
+    /// CPU has it, else in portable lanes (the same values).
+    #[inline(always)]
+    fn run(&mut self, avx2: Option<Avx2>, each: impl FnMut(usize, &[u16])) {
+        self.check();
+        #[cfg(target_arch = "x86_64")]
+        if avx2.is_some() {
+            // SAFETY: an `Avx2` exists only where the CPU supports AVX2; `check` passed.
+            unsafe { sweep_avx2::run(self, each) };
+            return;
+        }
+        let _ = avx2;
+        self.run_portable(each);
+    }
+
+    /// The sweep in portable lanes and safe indexing.
+    fn run_portable(&mut self, mut each: impl FnMut(usize, &[u16])) {
+        let nd = self.nd;
+        let vectors = nd / LANES * LANES;
+        let from = self.predecessors();
+        let p1 = U16s::splat(self.p1);
+        let order: Vec<usize> = self.order().collect();
+        for x in order {
+            let p2 = self.p2_at(x, &from);
+            let span = x * nd..(x + 1) * nd;
+            let cost = &self.cost[span.clone()];
+            let base = self.base.map(|b| &b[span.clone()]);
+            let out = &mut self.out[span];
+            let mut cells = self.paths.each_mut().map(|p| p.cells(x, nd));
+            let mut least = [u16::MAX; N];
+            for k in (0..vectors).step_by(LANES) {
+                let c = U16s::load(&cost[k..]);
+                let mut sum = base.map_or(U16s::splat(0), |b| U16s::load(&b[k..]));
+                for (j, (prev, prev_least, cur, _)) in cells.iter_mut().enumerate() {
+                    let (lo, mid, hi) = (
+                        U16s::load(&prev[k..]),
+                        U16s::load(&prev[k + 1..]),
+                        U16s::load(&prev[k + 2..]),
+                    );
+                    // min(lo + P1, hi + P1) = min(lo, hi) + P1, saturating.
+                    let jump = U16s::splat(prev_least.saturating_add(p2[j]));
+                    let best = mid.min(lo.min(hi).saturating_add(p1)).min(jump);
+                    // best ≥ min L', so the difference never underflows.
+                    let v = c.saturating_add(best.wrapping_sub(U16s::splat(*prev_least)));
+                    v.store(&mut cur[k + 1..]);
+                    least[j] = least[j].min(v.reduce_min());
+                    sum = sum.saturating_add(v);
+                }
+                sum.store(&mut out[k..]);
+            }
+            for k in vectors..nd {
+                let mut sum = base.map_or(0, |b| b[k]);
+                for (j, (prev, prev_least, cur, _)) in cells.iter_mut().enumerate() {
+                    let jump = prev_least.saturating_add(p2[j]);
+                    let best = prev[k + 1]
+                        .min(prev[k].min(prev[k + 2]).saturating_add(self.p1))
+                        .min(jump);
+                    let v = cost[k].saturating_add(best - *prev_least);
+                    cur[k + 1] = v;
+                    least[j] = least[j].min(v);
+                    sum = sum.saturating_add(v);
+                }
+                out[k] = sum;
+            }
+            for ((.., own_least), l) in cells.iter_mut().zip(least) {
+                **own_least = l;
+            }
+            each(x, out);
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
-mod path_avx2 {
+mod sweep_avx2 {
     use std::arch::x86_64::*;
 
+    use super::{PathIo, Sweep};
     use crate::simd::avx2::lane_min;
     use crate::simd::LANES;
 
-    /// The vector part of `update` with AVX2 intrinsics: `steps` vectors of 16 disparities. Returns
-    /// each path's minimum over them.
+    /// `Sweep::run` with AVX2 intrinsics over raw pointers into the sweep's buffers.
     ///
     /// # Safety
-    /// The CPU must support AVX2.
-    #[allow(clippy::too_many_arguments)]
+    /// The CPU must support AVX2, and `sweep.check()` must have passed: every cell read or written
+    /// below (columns x of the matched range, predecessors x ± 1, `D + 2` values a cell, `D` a pixel)
+    /// is then inside its buffer.
     #[target_feature(enable = "avx2")]
-    #[inline]
-    pub unsafe fn steps<const N: usize>(
-        cost: &[u16],
-        prev: &[&[u16]; N],
-        jump: &[u16; N],
-        prev_least: &[u16; N],
-        out: &mut [&mut [u16]; N],
-        base: &[u16],
-        total: &mut [u16],
-        p1: u16,
-        steps: usize,
-    ) -> [u16; N] {
-        let n = steps * LANES;
-        // Every access below is within lanes 0..n (the padded cells: 0..n + 2), checked once here.
-        assert!(cost.len() >= n && base.len() >= n && total.len() >= n);
-        assert!(prev.iter().all(|c| c.len() >= n + 2) && out.iter().all(|c| c.len() >= n + 2));
+    pub unsafe fn run<const N: usize>(sweep: &mut Sweep<N>, mut each: impl FnMut(usize, &[u16])) {
+        let nd = sweep.nd;
+        let cell = nd + 2;
+        let vectors = nd / LANES * LANES;
+        let from = sweep.predecessors();
+        let order: Vec<usize> = sweep.order().collect();
+        let (cost, base, out) = (
+            sweep.cost.as_ptr(),
+            sweep.base.map(|b| b.as_ptr()),
+            sweep.out.as_mut_ptr(),
+        );
+        // Each path's predecessor and own cells and minima. An in-row path reads and writes one row,
+        // through pointers from its one mutable borrow (different cells: x ± 1 and x).
+        let mut prev_values = [std::ptr::null::<u16>(); N];
+        let mut prev_least = [std::ptr::null::<u16>(); N];
+        let mut cur_values = [std::ptr::null_mut::<u16>(); N];
+        let mut cur_least = [std::ptr::null_mut::<u16>(); N];
+        for (j, path) in sweep.paths.iter_mut().enumerate() {
+            (cur_values[j], cur_least[j]) = match path {
+                PathIo::Rows { prev, cur, .. } => {
+                    (prev_values[j], prev_least[j]) = (prev.values.as_ptr(), prev.least.as_ptr());
+                    (cur.values.as_mut_ptr(), cur.least.as_mut_ptr())
+                }
+                PathIo::InRow { row, .. } => {
+                    let (values, least) = (row.values.as_mut_ptr(), row.least.as_mut_ptr());
+                    (prev_values[j], prev_least[j]) = (values.cast_const(), least.cast_const());
+                    (values, least)
+                }
+            };
+        }
         let splat = |v: u16| _mm256_set1_epi16(v as i16);
-        let p1 = splat(p1);
-        let (mut jumps, mut leasts) = ([splat(0); N], [splat(0); N]);
-        for j in 0..N {
-            (jumps[j], leasts[j]) = (splat(jump[j]), splat(prev_least[j]));
-        }
-        let (jump, prev_least) = (jumps, leasts);
-        let mut least = [splat(u16::MAX); N];
-        // SAFETY (all loads and stores): k + LANES ≤ n, and + 2 within the padded cells, as asserted.
-        let load = |s: &[u16], at: usize| unsafe { _mm256_loadu_si256(s.as_ptr().add(at).cast()) };
-        for k in (0..n).step_by(LANES) {
-            let c = load(cost, k);
-            let mut sum = load(base, k);
-            for j in 0..N {
-                let (lo, mid, hi) = (load(prev[j], k), load(prev[j], k + 1), load(prev[j], k + 2));
-                let best = _mm256_min_epu16(
-                    _mm256_min_epu16(mid, _mm256_adds_epu16(_mm256_min_epu16(lo, hi), p1)),
-                    jump[j],
-                );
-                // best ≥ min L', so the difference never underflows.
-                let v = _mm256_adds_epu16(c, _mm256_sub_epi16(best, prev_least[j]));
-                unsafe { _mm256_storeu_si256(out[j].as_mut_ptr().add(k + 1).cast(), v) };
-                least[j] = _mm256_min_epu16(least[j], v);
-                sum = _mm256_adds_epu16(sum, v);
+        let p1 = splat(sweep.p1);
+        for x in order {
+            let p2 = sweep.p2_at(x, &from);
+            // SAFETY (every pointer below): x is a matched column and its predecessor within x ± 1,
+            // so cells x + 1 and x + 1 + offset are among the w + 2 of each row; the pixel's D values
+            // and the cells' D + 2 are inside the buffers, as `check` asserted.
+            unsafe {
+                let (c, o) = (cost.add(x * nd), out.add(x * nd));
+                let b = base.map(|b| b.add(x * nd));
+                let mut prev = [std::ptr::null::<u16>(); N];
+                let mut own = [std::ptr::null_mut::<u16>(); N];
+                let (mut jump, mut floor) = ([splat(0); N], [splat(0); N]);
+                let mut floor_scalar = [0u16; N];
+                for j in 0..N {
+                    let f = (x as isize + 1 + from[j].0) as usize;
+                    prev[j] = prev_values[j].add(f * cell);
+                    own[j] = cur_values[j].add((x + 1) * cell);
+                    floor_scalar[j] = *prev_least[j].add(f);
+                    floor[j] = splat(floor_scalar[j]);
+                    jump[j] = splat(floor_scalar[j].saturating_add(p2[j]));
+                }
+                let load = |p: *const u16| _mm256_loadu_si256(p.cast());
+                let mut least = [splat(u16::MAX); N];
+                for k in (0..vectors).step_by(LANES) {
+                    let cv = load(c.add(k));
+                    let mut sum = match b {
+                        Some(b) => load(b.add(k)),
+                        None => _mm256_setzero_si256(),
+                    };
+                    for j in 0..N {
+                        let p = prev[j].add(k);
+                        let (lo, mid, hi) = (load(p), load(p.add(1)), load(p.add(2)));
+                        let best = _mm256_min_epu16(
+                            _mm256_min_epu16(mid, _mm256_adds_epu16(_mm256_min_epu16(lo, hi), p1)),
+                            jump[j],
+                        );
+                        // best ≥ min L', so the difference never underflows.
+                        let v = _mm256_adds_epu16(cv, _mm256_sub_epi16(best, floor[j]));
+                        _mm256_storeu_si256(own[j].add(k + 1).cast(), v);
+                        least[j] = _mm256_min_epu16(least[j], v);
+                        sum = _mm256_adds_epu16(sum, v);
+                    }
+                    _mm256_storeu_si256(o.add(k).cast(), sum);
+                }
+                let mut minima = [u16::MAX; N];
+                if vectors > 0 {
+                    for (m, &l) in minima.iter_mut().zip(&least) {
+                        *m = lane_min(l);
+                    }
+                }
+                for k in vectors..nd {
+                    let mut sum = b.map_or(0, |b| *b.add(k));
+                    for j in 0..N {
+                        let p = prev[j].add(k);
+                        let jump = floor_scalar[j].saturating_add(p2[j]);
+                        let best = (*p.add(1))
+                            .min((*p).min(*p.add(2)).saturating_add(sweep.p1))
+                            .min(jump);
+                        let v = (*c.add(k)).saturating_add(best - floor_scalar[j]);
+                        *own[j].add(k + 1) = v;
+                        minima[j] = minima[j].min(v);
+                        sum = sum.saturating_add(v);
+                    }
+                    *o.add(k) = sum;
+                }
+                for j in 0..N {
+                    *cur_least[j].add(x + 1) = minima[j];
+                }
+                each(x, std::slice::from_raw_parts(o, nd));
             }
-            unsafe { _mm256_storeu_si256(total.as_mut_ptr().add(k).cast(), sum) };
         }
-        let mut minima = [0u16; N];
-        for (m, &v) in minima.iter_mut().zip(&least) {
-            *m = lane_min(v);
-        }
-        minima
     }
 }
 
@@ -378,167 +468,118 @@ enum Sink<'a> {
     Winners(&'a mut RowWinners),
 }
 
-impl Sink<'_> {
-    /// Takes pixel `x`'s summed costs.
-    #[inline(always)]
-    fn take(&mut self, x: usize, total: &[u16], params: &SgmParams) {
-        let nd = total.len();
-        match self {
-            Sink::Sums(out) => out[x * nd..(x + 1) * nd].copy_from_slice(total),
-            Sink::Winners(winners) => winners.take(x, total, params),
-        }
-    }
-}
-
-/// One row of one pass: the paths from the previous row (`prev` → `cur`, predecessor offsets
-/// `offsets`) and, when `horizontal`, the two in-row ones, added to `base` (the first pass's sums, in
-/// two-pass modes) and handed to `sink`. As OpenCV: a left-to-right sweep advances the left-to-right
-/// path with the vertical ones into `sums`, then a right-to-left sweep adds the last path and hands
-/// each pixel over while its costs are in cache. `N` counts the paths of the first sweep.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
+/// One row of one pass: the paths from the previous row (`vertical`) and, when `horizontal`, the two
+/// in-row ones, added to `base` (the first pass's sums, in two-pass modes) and handed to `sink`. As
+/// OpenCV: a left-to-right sweep advances the left-to-right path with the vertical ones into `sums`,
+/// then a right-to-left sweep adds the last path and hands each pixel over while its costs are in
+/// cache. `N` counts the paths of the first sweep.
 fn row_paths<const N: usize>(
     cost: &[u16],
     rows: &mut RowBuffers,
     vertical: &mut VerticalPaths,
     horizontal: bool,
-    first: bool,
     base: Option<&[u16]>,
     sink: &mut Sink,
     params: &SgmParams,
 ) {
-    let nd = rows.total.len();
-    let (x_lo, x_hi) = (rows.columns.start, rows.columns.end);
-    let cell = nd + 2;
-    let in_row = horizontal as usize;
     let RowBuffers {
-        start,
-        zeros,
+        w,
+        nd,
         sums,
-        total,
-        path,
-        next,
+        totals,
+        in_row,
         avx2,
+        columns,
         guide,
         row,
         prev_row,
-        ..
     } = rows;
-    let (row, prev_row) = (*row, *prev_row);
-    let avx2 = *avx2;
-    let (prev, cur, offsets) = (&vertical.prev, &mut vertical.cur, vertical.offsets);
-    // P2 of each path at x (and for the right-to-left path), from the colour step to its predecessor.
-    let p2_at = |x: usize, in_row_from: Option<usize>| -> [u16; N] {
-        let Some(g) = guide.as_ref() else {
-            return [params.p2; N];
-        };
-        let mut p2 = [params.p2; N];
-        if let Some(f) = in_row_from {
-            p2[0] = g.p2(row, x, row, f);
-        }
-        if let Some(prev_row) = prev_row {
-            for (j, &offset) in offsets.iter().enumerate() {
-                let f = (x as i64 + offset).clamp(0, g.w as i64 - 1) as usize;
-                p2[in_row + j] = g.p2(row, x, prev_row, f);
-            }
-        }
-        p2
+    let (w, nd, avx2, row) = (*w, *nd, *avx2, *row);
+    let prev_row = prev_row.unwrap_or(row);
+    let guide = guide.as_ref();
+    let (mut winners, mut sums_out) = match sink {
+        Sink::Sums(out) => (None, Some(&mut **out)),
+        Sink::Winners(winners) => (Some(&mut **winners), None),
     };
-    let mut least_in_row = 0u16;
-    for x in x_lo..x_hi {
-        // Path j's predecessor: x − 1 on this row for the in-row path, else on the previous row; a
-        // path that has not started (at the matched columns' borders) takes the start cell and
-        // minimum 0.
-        let mut prev_cells: [&[u16]; N] = [start.as_slice(); N];
-        let mut prev_least = [0u16; N];
-        if horizontal && x > x_lo {
-            (prev_cells[0], prev_least[0]) = (path.as_slice(), least_in_row);
+    let mut take = |x: usize, total: &[u16]| {
+        if let Some(w) = winners.as_deref_mut() {
+            w.take(x, total, params)
         }
-        if !first {
-            for (j, (&offset, row)) in offsets.iter().zip(prev).enumerate() {
-                let f = x as i64 + offset;
-                if (x_lo as i64..x_hi as i64).contains(&f) {
-                    let f = f as usize;
-                    prev_cells[in_row + j] = &row.values[f * cell..(f + 1) * cell];
-                    prev_least[in_row + j] = row.least[f];
-                }
-            }
-        }
-        let mut next_in_row = Some(next.as_mut_slice());
-        let mut cur_cells = cur.iter_mut().map(|r| &mut r.values[x * cell..(x + 1) * cell]);
-        let out: [&mut [u16]; N] = std::array::from_fn(|j| {
-            if j < in_row {
-                next_in_row.take().expect("one in-row path")
-            } else {
-                cur_cells.next().expect("a row per vertical path")
+    };
+    let VerticalPaths { prev, cur, offsets } = vertical;
+    {
+        let mut in_row_path = horizontal.then_some(&mut *in_row);
+        let mut vertical_paths = prev.iter().zip(cur.iter_mut()).zip(offsets.iter());
+        let paths = std::array::from_fn(|_| match in_row_path.take() {
+            Some(row) => PathIo::InRow { row, offset: -1 },
+            None => {
+                let ((prev, cur), &offset) = vertical_paths.next().expect("a row per vertical path");
+                PathIo::Rows { prev, cur, offset }
             }
         });
-        let span = x * nd..(x + 1) * nd;
-        let base = base.map_or(zeros.as_slice(), |b| &b[span.clone()]);
-        let in_row_from = (horizontal && x > x_lo).then(|| x - 1);
-        let least = update::<N>(
-            &cost[span.clone()],
-            prev_cells,
-            prev_least,
-            out,
+        // Without in-row paths this sweep is the last: it writes where the sink wants the sums.
+        let out: &mut [u16] = match (horizontal, sums_out.as_deref_mut()) {
+            (false, Some(own)) => own,
+            _ => sums,
+        };
+        let mut sweep = Sweep::<N> {
+            w,
+            nd,
+            columns: columns.clone(),
+            leftwards: false,
+            cost,
             base,
-            &mut sums[span],
-            (params.p1, p2_at(x, in_row_from)),
-            avx2,
-        );
-        for (j, l) in least.into_iter().enumerate() {
-            if j < in_row {
-                least_in_row = l;
-            } else {
-                cur[j - in_row].least[x] = l;
-            }
-        }
+            out,
+            paths,
+            p1: params.p1,
+            p2: params.p2,
+            guide,
+            row,
+            prev_row,
+        };
         if horizontal {
-            std::mem::swap(path, next);
+            sweep.run(avx2, |_, _| {});
+        } else {
+            sweep.run(avx2, &mut take);
         }
     }
-    std::mem::swap(&mut vertical.prev, &mut vertical.cur);
+    std::mem::swap(prev, cur);
     if !horizontal {
-        for x in x_lo..x_hi {
-            sink.take(x, &sums[x * nd..(x + 1) * nd], params);
-        }
         return;
     }
-    for x in (x_lo..x_hi).rev() {
-        let (from, from_least) = if x + 1 == x_hi {
-            (start.as_slice(), 0)
-        } else {
-            (path.as_slice(), least_in_row)
-        };
-        let span = x * nd..(x + 1) * nd;
-        let p2 = match guide.as_ref() {
-            Some(g) if x + 1 < x_hi => g.p2(row, x, row, x + 1),
-            _ => params.p2,
-        };
-        least_in_row = update::<1>(
-            &cost[span.clone()],
-            [from],
-            [from_least],
-            [next],
-            &sums[span],
-            total,
-            (params.p1, [p2]),
-            avx2,
-        )[0];
-        std::mem::swap(path, next);
-        sink.take(x, total, params);
+    let out: &mut [u16] = match sums_out {
+        Some(own) => own,
+        None => totals,
+    };
+    Sweep::<1> {
+        w,
+        nd,
+        columns: columns.clone(),
+        leftwards: true,
+        cost,
+        base: Some(sums),
+        out,
+        paths: [PathIo::InRow {
+            row: in_row,
+            offset: 1,
+        }],
+        p1: params.p1,
+        p2: params.p2,
+        guide,
+        row,
+        prev_row: row,
     }
+    .run(avx2, take);
 }
 
-/// A row's working buffers: the cell of a path that has not started, zeros (no base), the first
-/// sweep's sums (`w·D`), one pixel's total, and the in-row path's current and next cells.
+/// A row's working buffers: the first sweep's sums and the last one's totals (`w·D` each), and the
+/// in-row paths' cells (both directions use one row: a pixel's cell is read only by its successor).
 struct RowBuffers<'a> {
-    start: Vec<u16>,
-    zeros: Vec<u16>,
+    w: usize,
+    nd: usize,
     sums: Vec<u16>,
-    total: Vec<u16>,
-    path: Vec<u16>,
-    next: Vec<u16>,
+    totals: Vec<u16>,
+    in_row: PathRow,
     /// Whether the CPU has AVX2, for the path kernel.
     avx2: Option<Avx2>,
     /// The columns the paths run over (`CostInputs::columns`).
@@ -583,12 +624,11 @@ impl<'a> RowBuffers<'a> {
     fn new(inputs: &CostInputs<'a>, params: &SgmParams) -> Self {
         let (w, nd) = (inputs.w, inputs.window.num_disparities);
         RowBuffers {
-            start: start_cell(nd),
-            zeros: vec![0; nd],
+            w,
+            nd,
             sums: vec![0; w * nd],
-            total: vec![0; nd],
-            path: start_cell(nd),
-            next: start_cell(nd),
+            totals: vec![0; w * nd],
+            in_row: PathRow::new(w, nd),
             avx2: inputs.avx2,
             columns: inputs.columns(),
             guide: inputs
@@ -601,29 +641,17 @@ impl<'a> RowBuffers<'a> {
     }
 }
 
-macro_rules! row_paths_for {
-    ($($name:ident = $n:literal),*) => {$(
-        crate::simd::multiversion! {
-            #[allow(clippy::too_many_arguments)]
-            fn $name(cost: &[u16], rows: &mut RowBuffers, vertical: &mut VerticalPaths, horizontal: bool, first: bool, base: Option<&[u16]>, sink: &mut Sink, params: &SgmParams) {
-                row_paths::<$n>(cost, rows, vertical, horizontal, first, base, sink, params)
-            }
-        }
-    )*};
-}
-
-row_paths_for!(row_paths_1 = 1, row_paths_2 = 2, row_paths_3 = 3, row_paths_4 = 4);
-
 /// The paths that come from the previous row, for a whole row: their current and previous rows of
-/// padded cells, and the x offset of each path's predecessor (−1, 0 or 1).
+/// padded cells, and the x offset of each path's predecessor (−1, 0 or 1). Made fresh for each pass:
+/// the first row's predecessors are start cells.
 struct VerticalPaths {
     prev: Vec<PathRow>,
     cur: Vec<PathRow>,
-    offsets: &'static [i64],
+    offsets: &'static [isize],
 }
 
 impl VerticalPaths {
-    fn new(w: usize, nd: usize, offsets: &'static [i64]) -> Self {
+    fn new(w: usize, nd: usize, offsets: &'static [isize]) -> Self {
         let rows = || offsets.iter().map(|_| PathRow::new(w, nd)).collect();
         VerticalPaths {
             prev: rows(),
@@ -634,22 +662,20 @@ impl VerticalPaths {
 }
 
 /// Advances every path of a pass by one row and hands the sums on (see `row_paths`).
-#[allow(clippy::too_many_arguments)]
 fn advance(
     cost: &[u16],
     rows: &mut RowBuffers,
     vertical: &mut VerticalPaths,
     horizontal: bool,
-    first: bool,
     base: Option<&[u16]>,
     sink: &mut Sink,
     params: &SgmParams,
 ) {
     match vertical.offsets.len() + horizontal as usize {
-        1 => row_paths_1(cost, rows, vertical, horizontal, first, base, sink, params),
-        2 => row_paths_2(cost, rows, vertical, horizontal, first, base, sink, params),
-        3 => row_paths_3(cost, rows, vertical, horizontal, first, base, sink, params),
-        4 => row_paths_4(cost, rows, vertical, horizontal, first, base, sink, params),
+        1 => row_paths::<1>(cost, rows, vertical, horizontal, base, sink, params),
+        2 => row_paths::<2>(cost, rows, vertical, horizontal, base, sink, params),
+        3 => row_paths::<3>(cost, rows, vertical, horizontal, base, sink, params),
+        4 => row_paths::<4>(cost, rows, vertical, horizontal, base, sink, params),
         n => unreachable!("{n} paths in one sweep: passes have 1 or 3 vertical paths"),
     }
 }
@@ -659,14 +685,14 @@ fn advance(
 struct Pass {
     downwards: bool,
     horizontal: bool,
-    offsets: &'static [i64],
+    offsets: &'static [isize],
 }
 
 impl Paths {
     fn passes(self) -> &'static [Pass] {
-        const DIAGONALS: &[i64] = &[-1, 0, 1];
-        const VERTICAL: &[i64] = &[0];
-        const fn pass(downwards: bool, offsets: &'static [i64]) -> Pass {
+        const DIAGONALS: &[isize] = &[-1, 0, 1];
+        const VERTICAL: &[isize] = &[0];
+        const fn pass(downwards: bool, offsets: &'static [isize]) -> Pass {
             Pass {
                 downwards,
                 horizontal: downwards,
@@ -714,12 +740,12 @@ impl Batch {
 
 /// One pass over the image: the rows in the pass's order, each one's costs made on another worker
 /// while the rows before it are aggregated (the two halves of the work are about equal, so two threads
-/// take about half the time of one). `step(y, cost, rows, paths, first)` advances the paths over a row.
+/// take about half the time of one). `step(y, cost, rows, paths)` advances the paths over a row.
 fn run_pass(
     inputs: &CostInputs,
     params: &SgmParams,
     pass: &Pass,
-    mut step: impl FnMut(usize, &[u16], &mut RowBuffers, &mut VerticalPaths, bool) + Send,
+    mut step: impl FnMut(usize, &[u16], &mut RowBuffers, &mut VerticalPaths) + Send,
 ) {
     let (w, h, nd) = (inputs.w, inputs.h, inputs.window.num_disparities);
     let stride = w * nd;
@@ -750,7 +776,7 @@ fn run_pass(
                         true => Some(y - 1),
                         false => Some(y + 1),
                     };
-                    step(y, cost, &mut rows, &mut vertical, y == order[0]);
+                    step(y, cost, &mut rows, &mut vertical);
                 }
             },
         );
@@ -764,10 +790,10 @@ fn aggregate(inputs: &CostInputs, p: &SgmParams, mut finish: impl FnMut(usize, &
     match p.paths.passes() {
         [pass] => {
             let mut winners = RowWinners::new(inputs);
-            run_pass(inputs, p, pass, |y, cost, rows, vertical, first| {
+            run_pass(inputs, p, pass, |y, cost, rows, vertical| {
                 winners.clear();
                 let mut sink = Sink::Winners(&mut winners);
-                advance(cost, rows, vertical, pass.horizontal, first, None, &mut sink, p);
+                advance(cost, rows, vertical, pass.horizontal, None, &mut sink, p);
                 finish(y, &mut winners);
             });
         }
@@ -801,7 +827,7 @@ fn aggregate_two_way(
         let mut winners = RowWinners::new(inputs);
         let mut own = vec![0u16; w * nd];
         let lock = |y: usize| kept[y].lock().unwrap_or_else(|e| e.into_inner());
-        run_pass(inputs, p, pass, |y, cost, rows, vertical, first| {
+        run_pass(inputs, p, pass, |y, cost, rows, vertical| {
             let horizontal = pass.horizontal;
             winners.clear();
             let other = lock(y).take();
@@ -813,7 +839,6 @@ fn aggregate_two_way(
                     rows,
                     vertical,
                     horizontal,
-                    first,
                     Some(&other),
                     &mut sink,
                     p,
@@ -821,7 +846,7 @@ fn aggregate_two_way(
                 free.lock().unwrap_or_else(|e| e.into_inner()).push(other);
             } else {
                 let mut sink = Sink::Sums(&mut own);
-                advance(cost, rows, vertical, horizontal, first, None, &mut sink, p);
+                advance(cost, rows, vertical, horizontal, None, &mut sink, p);
                 let mut slot = lock(y);
                 match slot.take() {
                     None => {
@@ -1320,51 +1345,138 @@ mod tests {
         assert!(lone.data.iter().all(|d| d.is_nan()), "{:?}", lone.data);
     }
 
-    #[test]
-    fn the_path_kernel_agrees_with_the_portable_lanes() {
-        let mut rng = crate::TestRng(3);
+    /// A row of random path costs over `columns` (start cells elsewhere).
+    fn random_path_row(rng: &mut crate::TestRng, w: usize, nd: usize, columns: std::ops::Range<usize>) -> PathRow {
+        let mut row = PathRow::new(w, nd);
+        for x in columns {
+            let cell = &mut row.values[(x + 1) * (nd + 2)..(x + 2) * (nd + 2)];
+            for v in &mut cell[1..=nd] {
+                *v = ((rng.next() >> 33) % 5000) as u16;
+            }
+            row.least[x + 1] = *cell[1..=nd].iter().min().unwrap();
+        }
+        row
+    }
+
+    /// One sweep of `N` paths (an in-row one first when `in_row`) on random rows: the output row, the
+    /// paths' new rows and what `each` saw, in order.
+    #[allow(clippy::type_complexity)]
+    fn random_sweep<const N: usize>(
+        seed: u64,
+        nd: usize,
+        in_row: bool,
+        leftwards: bool,
+        avx2: Option<Avx2>,
+    ) -> (Vec<u16>, Vec<(Vec<u16>, Vec<u16>)>, Vec<(usize, Vec<u16>)>) {
+        let (w, columns) = (40, 3..37);
+        let mut rng = crate::TestRng(seed);
         let mut next = |range: u64| ((rng.next() >> 33) % range) as u16;
+        let cost: Vec<u16> = (0..w * nd).map(|_| next(3000)).collect();
+        let base: Vec<u16> = (0..w * nd).map(|_| next(60000)).collect();
+        let rgb: Vec<u8> = (0..3 * w * 3).map(|_| next(256) as u8).collect();
+        let params = SgmParams {
+            p2_colour_scale: 10,
+            ..SgmParams::default()
+        };
+        let guide = P2Guide::new(&rgb, w, &params);
+        let mut rng = crate::TestRng(seed + 1);
+        let prev: Vec<PathRow> = (0..N).map(|_| random_path_row(&mut rng, w, nd, columns.clone())).collect();
+        let mut cur: Vec<PathRow> = (0..N).map(|_| random_path_row(&mut rng, w, nd, columns.clone())).collect();
+        let mut own = random_path_row(&mut rng, w, nd, columns.clone());
+        let mut out = vec![0u16; w * nd];
+        let mut seen = Vec::new();
+        {
+            let mut own = in_row.then_some(&mut own);
+            let mut rows = prev.iter().zip(cur.iter_mut()).zip([-1isize, 0, 1].into_iter().cycle());
+            let paths = std::array::from_fn(|_| match own.take() {
+                Some(row) => PathIo::InRow {
+                    row,
+                    offset: if leftwards { 1 } else { -1 },
+                },
+                None => {
+                    let ((prev, cur), offset) = rows.next().unwrap();
+                    PathIo::Rows { prev, cur, offset }
+                }
+            });
+            Sweep::<N> {
+                w,
+                nd,
+                columns,
+                leftwards,
+                cost: &cost,
+                base: (seed % 2 == 0).then_some(base.as_slice()),
+                out: &mut out,
+                paths,
+                p1: 216,
+                p2: 864,
+                guide: (seed % 3 != 0).then_some(&guide),
+                row: 2,
+                prev_row: 1,
+            }
+            .run(avx2, |x, total| seen.push((x, total.to_vec())));
+        }
+        let mut rows: Vec<(Vec<u16>, Vec<u16>)> = cur.into_iter().map(|r| (r.values, r.least)).collect();
+        rows.push((own.values, own.least));
+        (out, rows, seen)
+    }
+
+    #[test]
+    fn the_sweep_kernel_agrees_with_the_portable_lanes() {
         let avx2 = Avx2::detect();
         for nd in [16usize, 45, 96, 256] {
-            for _ in 0..50 {
-                let cost: Vec<u16> = (0..nd).map(|_| next(3000)).collect();
-                let base: Vec<u16> = (0..nd).map(|_| next(60000)).collect();
-                let cells: Vec<Vec<u16>> = (0..4)
-                    .map(|_| {
-                        let mut c = start_cell(nd);
-                        for v in &mut c[1..=nd] {
-                            *v = next(5000);
-                        }
-                        c
-                    })
-                    .collect();
-                let least: [u16; 4] = std::array::from_fn(|j| *cells[j][1..=nd].iter().min().unwrap());
-                let prev: [&[u16]; 4] = std::array::from_fn(|j| cells[j].as_slice());
-                let run = |vector: Option<Avx2>| {
-                    let mut out: Vec<Vec<u16>> = (0..4).map(|_| start_cell(nd)).collect();
-                    let mut total = vec![0u16; nd];
-                    let [a, b, c, d] = &mut out[..] else {
-                        unreachable!()
-                    };
-                    let minima = update::<4>(
-                        &cost,
-                        prev,
-                        least,
-                        [a, b, c, d],
-                        &base,
-                        &mut total,
-                        (216, [864, 216, 500, 864]),
-                        vector,
-                    );
-                    (out, total, minima)
-                };
-                let (scalar, lanes) = (run(None), run(avx2));
-                assert_eq!(scalar, lanes, "nd {nd}");
-                assert!(
-                    scalar.1.contains(&u16::MAX) || scalar.1.iter().any(|&t| t > 10000),
-                    "sums are exercised"
-                );
+            for seed in 0..6 {
+                let forward = |a| random_sweep::<4>(seed, nd, true, false, a);
+                let backward = |a| random_sweep::<1>(seed, nd, true, true, a);
+                let vertical = |a| random_sweep::<3>(seed, nd, false, false, a);
+                let (portable, lanes) = (forward(None), forward(avx2));
+                assert_eq!(portable, lanes, "4 paths, nd {nd}, seed {seed}");
+                assert_eq!(backward(None), backward(avx2), "leftwards, nd {nd}, seed {seed}");
+                assert_eq!(vertical(None), vertical(avx2), "vertical, nd {nd}, seed {seed}");
+                // Every matched column was handed over once, in order, and the sums saturate somewhere.
+                let xs: Vec<usize> = portable.2.iter().map(|(x, _)| *x).collect();
+                assert_eq!(xs, (3..37).collect::<Vec<_>>());
+                let (_, back_rows, back_seen) = backward(None);
+                assert_eq!(back_seen.first().map(|s| s.0), Some(36));
+                assert_ne!(back_rows[1].0, PathRow::new(40, nd).values, "the in-row path wrote");
+                if seed % 2 == 0 {
+                    assert!(portable.0.contains(&u16::MAX), "sums saturate with a large base");
+                }
             }
         }
+    }
+
+    #[test]
+    fn a_sweep_step_is_the_sgm_recurrence() {
+        // One pixel, two disparities, a vertical path whose predecessor holds (10, 50) of minimum 10:
+        // L(0) = C(0) + min(10, 50 + P1, 10 + P2) − 10, L(1) = C(1) + min(50, 10 + P1, 10 + P2) − 10.
+        let (w, nd) = (1, 2);
+        let mut prev = PathRow::new(w, nd);
+        prev.values[(nd + 2) + 1..(nd + 2) + 3].copy_from_slice(&[10, 50]);
+        prev.least[1] = 10;
+        let mut cur = PathRow::new(w, nd);
+        let mut out = vec![0u16; 2];
+        Sweep::<1> {
+            w,
+            nd,
+            columns: 0..1,
+            leftwards: false,
+            cost: &[7, 3],
+            base: Some(&[100, 200]),
+            out: &mut out,
+            paths: [PathIo::Rows {
+                prev: &prev,
+                cur: &mut cur,
+                offset: 0,
+            }],
+            p1: 20,
+            p2: 30,
+            guide: None,
+            row: 0,
+            prev_row: 0,
+        }
+        .run(Avx2::detect(), |_, _| {});
+        assert_eq!(&cur.values[(nd + 2)..2 * (nd + 2)], &[PAD, 7, 3 + 20, PAD]);
+        assert_eq!(cur.least[1], 7);
+        assert_eq!(out, vec![107, 223]);
     }
 }
