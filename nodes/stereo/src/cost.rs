@@ -5,7 +5,7 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
-use crate::simd::Avx2;
+use crate::simd::{Avx2, U16s, LANES};
 use crate::{Borders, Window};
 
 /// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders;
@@ -24,34 +24,43 @@ pub(crate) fn clipped_sobel(samples: &[u8], w: usize, h: usize, channels: usize,
     let stride = w * channels;
     out.par_chunks_mut(stride.max(1))
         .enumerate()
-        .for_each(|(y, out)| {
+        .for_each_init(Vec::new, |column, (y, out)| {
             let row = |y: usize| &samples[y * stride..(y + 1) * stride];
-            let (above, at, below) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
-            // The vertical [1 2 1] of every sample, then its difference two pixels apart.
-            let column: Vec<i16> = above
+            let rows = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+            sobel_row(rows, channels, cap as i16, column, out);
+        });
+}
+
+crate::simd::multiversion! {
+    /// One row of `clipped_sobel` from the rows above, at and below; `column` is working memory.
+    fn sobel_row(rows: (&[u8], &[u8], &[u8]), channels: usize, cap: i16, column: &mut Vec<i16>, out: &mut [u8]) {
+        let (above, at, below) = rows;
+        let n = at.len();
+        // The vertical [1 2 1] of every sample, then its difference two pixels apart.
+        column.clear();
+        column.extend(
+            above
                 .iter()
                 .zip(at)
                 .zip(below)
-                .map(|((&a, &b), &c)| a as i16 + 2 * b as i16 + c as i16)
-                .collect();
-            let clip = |d: i16| (d.clamp(-cap as i16, cap as i16) + cap as i16) as u8;
-            if w >= 3 {
-                let inner = out[channels..channels * (w - 1)].iter_mut();
-                for ((v, &right), &left) in inner
-                    .zip(&column[2 * channels..])
-                    .zip(&column[..channels * (w - 2)])
-                {
-                    *v = clip(right - left);
-                }
+                .map(|((&a, &b), &c)| a as i16 + 2 * b as i16 + c as i16),
+        );
+        let clip = |d: i16| (d.clamp(-cap, cap) + cap) as u8;
+        if n >= 3 * channels {
+            let inner = out[channels..n - channels].iter_mut();
+            for ((v, &right), &left) in inner.zip(&column[2 * channels..]).zip(&column[..n - 2 * channels]) {
+                *v = clip(right - left);
             }
-            // The borders, where the missing neighbour is the pixel itself.
-            for x in [0, w - 1] {
-                let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-                for c in 0..channels {
-                    out[channels * x + c] = clip(column[channels * xp + c] - column[channels * xm + c]);
-                }
+        }
+        // The borders, where the missing neighbour is the pixel itself.
+        let w = n / channels.max(1);
+        for x in [0, w.saturating_sub(1)] {
+            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w.saturating_sub(1)));
+            for c in 0..channels {
+                out[channels * x + c] = clip(column[channels * xp + c] - column[channels * xm + c]);
             }
-        });
+        }
+    }
 }
 
 /// The raw pixels, in the layout `CostImages::BirchfieldTomasi` takes (`left_raw`, `right_raw`).
@@ -106,6 +115,8 @@ pub fn census(image: &RgbImage, reversed: bool) -> Vec<u32> {
 struct RowSpans {
     w: usize,
     planes: Vec<u8>,
+    /// The left row's planes per pixel (the bytes one pixel's costs need, together).
+    by_pixel: Vec<[u8; PLANES]>,
 }
 
 /// Planes of a `RowSpans`: value, minimum and maximum of six channels.
@@ -116,6 +127,12 @@ impl RowSpans {
     #[inline(always)]
     fn plane(&self, p: usize) -> &[u8] {
         &self.planes[p * self.w..(p + 1) * self.w]
+    }
+
+    /// Pixel x's bytes of every plane (a row filled in order, not reversed).
+    #[inline(always)]
+    fn pixel(&self, x: usize) -> [u8; PLANES] {
+        self.by_pixel[x]
     }
 
     /// Fills the spans of one row; `reversed` stores it right-to-left, so that walking disparities up
@@ -167,6 +184,15 @@ impl RowSpans {
                 (low[i], high[i]) = span(a, value[i], b);
             }
         }
+        self.by_pixel.clear();
+        if !reversed {
+            self.by_pixel.resize(w, [0; PLANES]);
+            for (p, plane) in self.planes.chunks_exact(w).enumerate() {
+                for (bytes, &v) in self.by_pixel.iter_mut().zip(plane) {
+                    bytes[p] = v;
+                }
+            }
+        }
     }
 }
 
@@ -202,7 +228,10 @@ mod avx2 {
         // Every load and store below is within these bounds.
         assert!(start + n <= w && right.planes.len() >= PLANES * w && cell.len() >= n);
         let splat = |v: u8| _mm256_set1_epi8(v as i8);
-        let l: [__m256i; PLANES] = std::array::from_fn(|p| splat(left[p]));
+        let mut l = [_mm256_setzero_si256(); PLANES];
+        for (l, &v) in l.iter_mut().zip(left) {
+            *l = splat(v);
+        }
         let base = right.planes.as_ptr().wrapping_add(start);
         let quarter_mask = splat(0x3f);
         for step in 0..steps {
@@ -259,7 +288,7 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
     let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
     let len = inputs.feasible(x);
     cell[len..nd].fill(inputs.infeasible_cost());
-    let left: [u8; PLANES] = std::array::from_fn(|p| l.plane(p)[x]);
+    let left = l.pixel(x);
     let cell = &mut cell[..len];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
@@ -357,22 +386,33 @@ fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u
     let half = half as isize;
     for (i, out) in out.chunks_exact_mut(nd).enumerate() {
         let x = (x0 + i) as isize;
-        let (a, b) = (cell_of(x - half), cell_of(x - half + 1));
         if block == 3 {
-            let c = cell_of(x + 1);
-            for (((o, a), b), c) in out.iter_mut().zip(a).zip(b).zip(c) {
-                *o = a + b + c;
-            }
-            continue;
-        }
-        for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
-            *o = a + b;
-        }
-        for dx in -half + 2..=half {
-            for (o, s) in out.iter_mut().zip(cell_of(x + dx)) {
-                *o += *s;
+            add_cells([cell_of(x - 1), cell_of(x), cell_of(x + 1)], false, out);
+        } else {
+            out.copy_from_slice(cell_of(x - half));
+            for dx in -half + 1..=half {
+                add_cells([cell_of(x + dx)], true, out);
             }
         }
+    }
+}
+
+/// `out` = the element-wise sum of `sources` (each `out.len()` values), plus `out` itself when
+/// `accumulate`; 16 lanes at a time. Block sums of pixel costs stay far below 2¹⁶.
+#[inline(always)]
+fn add_cells<const N: usize>(sources: [&[u16]; N], accumulate: bool, out: &mut [u16]) {
+    let n = out.len();
+    let vectors = n / LANES * LANES;
+    for k in (0..vectors).step_by(LANES) {
+        let mut sum = if accumulate { U16s::load(&out[k..]) } else { U16s::splat(0) };
+        for s in sources {
+            sum = sum.wrapping_add(U16s::load(&s[k..]));
+        }
+        sum.store(&mut out[k..]);
+    }
+    for k in vectors..n {
+        let start = if accumulate { out[k] } else { 0 };
+        out[k] = sources.iter().fold(start, |sum, s| sum.wrapping_add(s[k]));
     }
 }
 

@@ -158,8 +158,9 @@ enum PathIo<'a> {
         offset: isize,
     },
     /// An in-row path: the predecessor is the pixel the sweep did just before (`offset` −1 going
-    /// right, +1 going left), in the same row of cells.
-    InRow { row: &'a mut PathRow, offset: isize },
+    /// right, +1 going left), in a ring of two cells (`PathRow::new(0, D)`): pixel x's cell is
+    /// (x + 1) mod 2. The sweep makes its first predecessor a start cell.
+    InRow { ring: &'a mut PathRow, offset: isize },
 }
 
 impl PathIo<'_> {
@@ -169,11 +170,21 @@ impl PathIo<'_> {
         }
     }
 
+    /// The cells of pixel x's predecessor and its own: for rows, column + 1; for the ring, mod 2.
+    #[inline(always)]
+    fn slots(&self, x: usize) -> (usize, usize) {
+        let (from, at) = ((x as isize + 1 + self.offset()) as usize, x + 1);
+        match self {
+            PathIo::Rows { .. } => (from, at),
+            PathIo::InRow { .. } => (from & 1, at & 1),
+        }
+    }
+
     /// Pixel x's predecessor cell and minimum, and its own cell and minimum to write (`nd` values a
     /// cell plus padding).
     #[inline(always)]
     fn cells(&mut self, x: usize, nd: usize) -> (&[u16], u16, &mut [u16], &mut u16) {
-        let (cell, at, from) = (nd + 2, x + 1, (x as isize + 1 + self.offset()) as usize);
+        let (cell, (from, at)) = (nd + 2, self.slots(x));
         match self {
             PathIo::Rows { prev, cur, .. } => (
                 &prev.values[from * cell..(from + 1) * cell],
@@ -181,8 +192,8 @@ impl PathIo<'_> {
                 &mut cur.values[at * cell..(at + 1) * cell],
                 &mut cur.least[at],
             ),
-            PathIo::InRow { row, .. } => {
-                let PathRow { values, least } = &mut **row;
+            PathIo::InRow { ring, .. } => {
+                let PathRow { values, least } = &mut **ring;
                 let from_least = least[from];
                 if from < at {
                     let (before, rest) = values.split_at_mut(at * cell);
@@ -210,6 +221,8 @@ struct Sweep<'s, 'g, const N: usize> {
     cost: &'s [u16],
     base: Option<&'s [u16]>,
     out: &'s mut [u16],
+    /// `out` is one cell, rewritten for every pixel (for an `each` that takes each pixel at once).
+    out_cell: bool,
     paths: [PathIo<'s>; N],
     p1: u16,
     p2: u16,
@@ -225,15 +238,15 @@ impl<const N: usize> Sweep<'_, '_, N> {
         let (w, nd) = (self.w, self.nd);
         let span = self.columns.end * nd;
         assert!(self.columns.end <= w && nd > 0);
-        assert!(self.cost.len() >= span && self.out.len() >= span);
+        assert!(self.cost.len() >= span && self.out.len() >= if self.out_cell { nd } else { span });
         assert!(self.base.is_none_or(|b| b.len() >= span));
         for path in &self.paths {
             match path {
                 PathIo::Rows { prev, cur, offset } => {
                     assert!(prev.fits(w, nd) && cur.fits(w, nd) && (-1..=1).contains(offset))
                 }
-                PathIo::InRow { row, offset } => {
-                    assert!(row.fits(w, nd) && *offset == if self.leftwards { 1 } else { -1 })
+                PathIo::InRow { ring, offset } => {
+                    assert!(ring.fits(0, nd) && *offset == if self.leftwards { 1 } else { -1 })
                 }
             }
         }
@@ -242,10 +255,13 @@ impl<const N: usize> Sweep<'_, '_, N> {
         }
     }
 
-    /// Pixel x's columns in sweep order.
-    fn order(&self) -> impl Iterator<Item = usize> {
-        let (start, end, leftwards) = (self.columns.start, self.columns.end, self.leftwards);
-        (0..end - start).map(move |i| if leftwards { end - 1 - i } else { start + i })
+    /// The `i`-th column of the sweep (i < the number of matched columns).
+    #[inline(always)]
+    fn column(&self, i: usize) -> usize {
+        match self.leftwards {
+            true => self.columns.end - 1 - i,
+            false => self.columns.start + i,
+        }
     }
 
     /// Each path's P2 at x: from the colour step to its predecessor with a guide, else constant (where
@@ -274,6 +290,21 @@ impl<const N: usize> Sweep<'_, '_, N> {
     #[inline(always)]
     fn run(&mut self, avx2: Option<Avx2>, each: impl FnMut(usize, &[u16])) {
         self.check();
+        // An in-row path starts afresh: its first pixel's predecessor is a start cell.
+        let first = if self.leftwards {
+            self.columns.end.checked_sub(1)
+        } else {
+            Some(self.columns.start)
+        };
+        let nd = self.nd;
+        for path in &mut self.paths {
+            if let (Some(x), PathIo::InRow { .. }) = (first, &*path) {
+                let (from, _) = path.slots(x);
+                let PathIo::InRow { ring, .. } = path else { unreachable!() };
+                ring.values[from * (nd + 2) + 1..(from + 1) * (nd + 2) - 1].fill(0);
+                ring.least[from] = 0;
+            }
+        }
         #[cfg(target_arch = "x86_64")]
         if avx2.is_some() {
             // SAFETY: an `Avx2` exists only where the CPU supports AVX2; `check` passed.
@@ -290,13 +321,16 @@ impl<const N: usize> Sweep<'_, '_, N> {
         let vectors = nd / LANES * LANES;
         let from = self.predecessors();
         let p1 = U16s::splat(self.p1);
-        let order: Vec<usize> = self.order().collect();
-        for x in order {
+        for i in 0..self.columns.len() {
+            let x = self.column(i);
             let p2 = self.p2_at(x, &from);
             let span = x * nd..(x + 1) * nd;
             let cost = &self.cost[span.clone()];
             let base = self.base.map(|b| &b[span.clone()]);
-            let out = &mut self.out[span];
+            let out = match self.out_cell {
+                true => &mut self.out[..nd],
+                false => &mut self.out[span],
+            };
             let mut cells = self.paths.each_mut().map(|p| p.cells(x, nd));
             let mut least = [u16::MAX; N];
             for k in (0..vectors).step_by(LANES) {
@@ -361,7 +395,6 @@ mod sweep_avx2 {
         let cell = nd + 2;
         let vectors = nd / LANES * LANES;
         let from = sweep.predecessors();
-        let order: Vec<usize> = sweep.order().collect();
         let (cost, base, out) = (
             sweep.cost.as_ptr(),
             sweep.base.map(|b| b.as_ptr()),
@@ -373,14 +406,16 @@ mod sweep_avx2 {
         let mut prev_least = [std::ptr::null::<u16>(); N];
         let mut cur_values = [std::ptr::null_mut::<u16>(); N];
         let mut cur_least = [std::ptr::null_mut::<u16>(); N];
+        let ring: [bool; N] = std::array::from_fn(|j| matches!(sweep.paths[j], PathIo::InRow { .. }));
+        let out_cell = sweep.out_cell;
         for (j, path) in sweep.paths.iter_mut().enumerate() {
             (cur_values[j], cur_least[j]) = match path {
                 PathIo::Rows { prev, cur, .. } => {
                     (prev_values[j], prev_least[j]) = (prev.values.as_ptr(), prev.least.as_ptr());
                     (cur.values.as_mut_ptr(), cur.least.as_mut_ptr())
                 }
-                PathIo::InRow { row, .. } => {
-                    let (values, least) = (row.values.as_mut_ptr(), row.least.as_mut_ptr());
+                PathIo::InRow { ring, .. } => {
+                    let (values, least) = (ring.values.as_mut_ptr(), ring.least.as_mut_ptr());
                     (prev_values[j], prev_least[j]) = (values.cast_const(), least.cast_const());
                     (values, least)
                 }
@@ -388,22 +423,26 @@ mod sweep_avx2 {
         }
         let splat = |v: u16| _mm256_set1_epi16(v as i16);
         let p1 = splat(sweep.p1);
-        for x in order {
+        for i in 0..sweep.columns.len() {
+            let x = sweep.column(i);
             let p2 = sweep.p2_at(x, &from);
             // SAFETY (every pointer below): x is a matched column and its predecessor within x ± 1,
             // so cells x + 1 and x + 1 + offset are among the w + 2 of each row; the pixel's D values
             // and the cells' D + 2 are inside the buffers, as `check` asserted.
             unsafe {
-                let (c, o) = (cost.add(x * nd), out.add(x * nd));
+                let (c, o) = (cost.add(x * nd), out.add(if out_cell { 0 } else { x * nd }));
                 let b = base.map(|b| b.add(x * nd));
                 let mut prev = [std::ptr::null::<u16>(); N];
                 let mut own = [std::ptr::null_mut::<u16>(); N];
+                let mut at = [0usize; N];
                 let (mut jump, mut floor) = ([splat(0); N], [splat(0); N]);
                 let mut floor_scalar = [0u16; N];
                 for j in 0..N {
-                    let f = (x as isize + 1 + from[j].0) as usize;
+                    let (f, a) = ((x as isize + 1 + from[j].0) as usize, x + 1);
+                    let (f, a) = if ring[j] { (f & 1, a & 1) } else { (f, a) };
+                    at[j] = a;
                     prev[j] = prev_values[j].add(f * cell);
-                    own[j] = cur_values[j].add((x + 1) * cell);
+                    own[j] = cur_values[j].add(a * cell);
                     floor_scalar[j] = *prev_least[j].add(f);
                     floor[j] = splat(floor_scalar[j]);
                     jump[j] = splat(floor_scalar[j].saturating_add(p2[j]));
@@ -453,7 +492,7 @@ mod sweep_avx2 {
                     *o.add(k) = sum;
                 }
                 for j in 0..N {
-                    *cur_least[j].add(x + 1) = minima[j];
+                    *cur_least[j].add(at[j]) = minima[j];
                 }
                 each(x, std::slice::from_raw_parts(o, nd));
             }
@@ -486,7 +525,7 @@ fn row_paths<const N: usize>(
         w,
         nd,
         sums,
-        totals,
+        total,
         in_row,
         avx2,
         columns,
@@ -511,16 +550,17 @@ fn row_paths<const N: usize>(
         let mut in_row_path = horizontal.then_some(&mut *in_row);
         let mut vertical_paths = prev.iter().zip(cur.iter_mut()).zip(offsets.iter());
         let paths = std::array::from_fn(|_| match in_row_path.take() {
-            Some(row) => PathIo::InRow { row, offset: -1 },
+            Some(ring) => PathIo::InRow { ring, offset: -1 },
             None => {
                 let ((prev, cur), &offset) = vertical_paths.next().expect("a row per vertical path");
                 PathIo::Rows { prev, cur, offset }
             }
         });
         // Without in-row paths this sweep is the last: it writes where the sink wants the sums.
-        let out: &mut [u16] = match (horizontal, sums_out.as_deref_mut()) {
-            (false, Some(own)) => own,
-            _ => sums,
+        let (out, out_cell): (&mut [u16], bool) = match (horizontal, sums_out.as_deref_mut()) {
+            (false, Some(own)) => (own, false),
+            (false, None) => (total, true),
+            (true, _) => (sums, false),
         };
         let mut sweep = Sweep::<N> {
             w,
@@ -530,6 +570,7 @@ fn row_paths<const N: usize>(
             cost,
             base,
             out,
+            out_cell,
             paths,
             p1: params.p1,
             p2: params.p2,
@@ -547,9 +588,9 @@ fn row_paths<const N: usize>(
     if !horizontal {
         return;
     }
-    let out: &mut [u16] = match sums_out {
-        Some(own) => own,
-        None => totals,
+    let (out, out_cell): (&mut [u16], bool) = match sums_out {
+        Some(own) => (own, false),
+        None => (total, true),
     };
     Sweep::<1> {
         w,
@@ -559,8 +600,9 @@ fn row_paths<const N: usize>(
         cost,
         base: Some(sums),
         out,
+        out_cell,
         paths: [PathIo::InRow {
-            row: in_row,
+            ring: in_row,
             offset: 1,
         }],
         p1: params.p1,
@@ -572,13 +614,13 @@ fn row_paths<const N: usize>(
     .run(avx2, take);
 }
 
-/// A row's working buffers: the first sweep's sums and the last one's totals (`w·D` each), and the
-/// in-row paths' cells (both directions use one row: a pixel's cell is read only by its successor).
+/// A row's working buffers: the first sweep's sums (`w·D`), the cell of one pixel's totals, and the
+/// in-row paths' ring of two cells (both directions use it).
 struct RowBuffers<'a> {
     w: usize,
     nd: usize,
     sums: Vec<u16>,
-    totals: Vec<u16>,
+    total: Vec<u16>,
     in_row: PathRow,
     /// Whether the CPU has AVX2, for the path kernel.
     avx2: Option<Avx2>,
@@ -627,8 +669,8 @@ impl<'a> RowBuffers<'a> {
             w,
             nd,
             sums: vec![0; w * nd],
-            totals: vec![0; w * nd],
-            in_row: PathRow::new(w, nd),
+            total: vec![0; nd],
+            in_row: PathRow::new(0, nd),
             avx2: inputs.avx2,
             columns: inputs.columns(),
             guide: inputs
@@ -1168,36 +1210,47 @@ fn median9<const L: usize>(mut v: [[f32; L]; 9]) -> [f32; L] {
 /// Removes connected regions (4-neighbours differing by ≤ `range`) of at most `max_size` pixels, as
 /// OpenCV's filterSpeckles.
 pub fn filter_speckles(map: &mut DisparityMap, max_size: usize, range: f32) {
-    let (w, h) = (map.width, map.height);
-    let mut label = vec![0u32; w * h];
-    let mut next = 0u32;
-    let mut stack = Vec::new();
+    let (w, n) = (map.width, map.width * map.height);
+    let mut seen = vec![false; n];
+    // Pixels to visit with their column (no division per pixel), and the region's pixels while it is
+    // small enough to be removed.
+    let mut stack: Vec<(usize, usize)> = Vec::new();
     let mut region = Vec::new();
-    for start in 0..w * h {
-        if label[start] != 0 || !map.data[start].is_finite() {
+    for start in 0..n {
+        if seen[start] || !map.data[start].is_finite() {
             continue;
         }
-        next += 1;
-        label[start] = next;
-        stack.push(start);
+        seen[start] = true;
+        stack.push((start, start % w));
         region.clear();
-        while let Some(p) = stack.pop() {
-            region.push(p);
-            let (x, y) = (p % w, p / w);
-            let neighbours = [
-                (x > 0).then(|| p - 1),
-                (x + 1 < w).then(|| p + 1),
-                (y > 0).then(|| p - w),
-                (y + 1 < h).then(|| p + w),
-            ];
-            for q in neighbours.into_iter().flatten() {
-                if label[q] == 0 && map.data[q].is_finite() && (map.data[q] - map.data[p]).abs() <= range {
-                    label[q] = next;
-                    stack.push(q);
+        let mut size = 0usize;
+        while let Some((p, x)) = stack.pop() {
+            size += 1;
+            if size <= max_size {
+                region.push(p);
+            }
+            let d = map.data[p];
+            let mut visit = |q: usize, qx: usize| {
+                let e = map.data[q];
+                if !seen[q] && e.is_finite() && (e - d).abs() <= range {
+                    seen[q] = true;
+                    stack.push((q, qx));
                 }
+            };
+            if x > 0 {
+                visit(p - 1, x - 1);
+            }
+            if x + 1 < w {
+                visit(p + 1, x + 1);
+            }
+            if p >= w {
+                visit(p - w, x);
+            }
+            if p + w < n {
+                visit(p + w, x);
             }
         }
-        if region.len() <= max_size {
+        if size <= max_size {
             for &p in &region {
                 map.data[p] = f32::NAN;
             }
@@ -1382,15 +1435,18 @@ mod tests {
         let mut rng = crate::TestRng(seed + 1);
         let prev: Vec<PathRow> = (0..N).map(|_| random_path_row(&mut rng, w, nd, columns.clone())).collect();
         let mut cur: Vec<PathRow> = (0..N).map(|_| random_path_row(&mut rng, w, nd, columns.clone())).collect();
-        let mut own = random_path_row(&mut rng, w, nd, columns.clone());
-        let mut out = vec![0u16; w * nd];
+        // The ring holds whatever the last sweep left: the sweep must start it afresh.
+        let mut own = PathRow::new(0, nd);
+        own.values.iter_mut().for_each(|v| *v = ((rng.next() >> 33) % 5000) as u16);
+        let out_cell = seed % 4 == 1;
+        let mut out = vec![0u16; if out_cell { nd } else { w * nd }];
         let mut seen = Vec::new();
         {
             let mut own = in_row.then_some(&mut own);
             let mut rows = prev.iter().zip(cur.iter_mut()).zip([-1isize, 0, 1].into_iter().cycle());
             let paths = std::array::from_fn(|_| match own.take() {
-                Some(row) => PathIo::InRow {
-                    row,
+                Some(ring) => PathIo::InRow {
+                    ring,
                     offset: if leftwards { 1 } else { -1 },
                 },
                 None => {
@@ -1406,6 +1462,7 @@ mod tests {
                 cost: &cost,
                 base: (seed % 2 == 0).then_some(base.as_slice()),
                 out: &mut out,
+                out_cell,
                 paths,
                 p1: 216,
                 p2: 864,
@@ -1435,9 +1492,8 @@ mod tests {
                 // Every matched column was handed over once, in order, and the sums saturate somewhere.
                 let xs: Vec<usize> = portable.2.iter().map(|(x, _)| *x).collect();
                 assert_eq!(xs, (3..37).collect::<Vec<_>>());
-                let (_, back_rows, back_seen) = backward(None);
+                let (_, _, back_seen) = backward(None);
                 assert_eq!(back_seen.first().map(|s| s.0), Some(36));
-                assert_ne!(back_rows[1].0, PathRow::new(40, nd).values, "the in-row path wrote");
                 if seed % 2 == 0 {
                     assert!(portable.0.contains(&u16::MAX), "sums saturate with a large base");
                 }
@@ -1463,6 +1519,7 @@ mod tests {
             cost: &[7, 3],
             base: Some(&[100, 200]),
             out: &mut out,
+            out_cell: false,
             paths: [PathIo::Rows {
                 prev: &prev,
                 cur: &mut cur,
@@ -1478,5 +1535,42 @@ mod tests {
         assert_eq!(&cur.values[(nd + 2)..2 * (nd + 2)], &[PAD, 7, 3 + 20, PAD]);
         assert_eq!(cur.least[1], 7);
         assert_eq!(out, vec![107, 223]);
+    }
+
+    #[test]
+    fn an_in_row_path_starts_at_the_first_pixel_and_follows_the_one_before() {
+        // Two pixels, two disparities, costs (5, 9) and (8, 1), the ring full of stale values: pixel 0
+        // starts the path (L = C), pixel 1 follows it: L(0) = 8 + min(5, 9 + P1, 5 + P2) − 5 = 8,
+        // L(1) = 1 + min(9, 5 + P1, 5 + P2) − 5 = 1 + 9 − 5 = 5 (P1 20, P2 30).
+        let nd = 2;
+        for avx2 in [None, Avx2::detect()] {
+            let mut ring = PathRow::new(0, nd);
+            ring.values.iter_mut().for_each(|v| *v = 3);
+            ring.least.fill(3);
+            let mut out = vec![0u16; 4];
+            let mut seen = Vec::new();
+            Sweep::<1> {
+                w: 2,
+                nd,
+                columns: 0..2,
+                leftwards: false,
+                cost: &[5, 9, 8, 1],
+                base: None,
+                out: &mut out,
+                out_cell: false,
+                paths: [PathIo::InRow {
+                    ring: &mut ring,
+                    offset: -1,
+                }],
+                p1: 20,
+                p2: 30,
+                guide: None,
+                row: 0,
+                prev_row: 0,
+            }
+            .run(avx2, |x, total| seen.push((x, total.to_vec())));
+            assert_eq!(out, vec![5, 9, 8, 5]);
+            assert_eq!(seen, vec![(0, vec![5, 9]), (1, vec![8, 5])]);
+        }
     }
 }
