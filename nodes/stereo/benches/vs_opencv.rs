@@ -41,6 +41,10 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 
+/// Runs of each matcher, ours and OpenCV's; times are the fastest of them (the least disturbed on a
+/// shared VM: medians moved by ±10 % from run to run).
+const REPEATS: usize = 5;
+
 #[derive(Clone, Copy)]
 enum Matcher {
     Sgm(Paths),
@@ -126,7 +130,7 @@ fn main() {
         num_disparities: 256,
     };
     println!(
-        "1046×606 simulated spinach pair; times are medians of 3; accuracy valid-only over 0 < d* < 256"
+        "1046×606 simulated spinach pair; times are the fastest of 5; accuracy valid-only over 0 < d* < 256"
     );
     println!(
         "{:<12} {:<8} {:>3} {:>8} {:>8} {:>6} {:>8} | {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6}",
@@ -159,7 +163,7 @@ fn main() {
                 let mut times = Vec::new();
                 let mut peak = 0;
                 let mut map = None;
-                for _ in 0..3 {
+                for _ in 0..REPEATS {
                     let before = IN_USE.load(Ordering::Relaxed);
                     PEAK.store(before, Ordering::Relaxed);
                     let started = Instant::now();
@@ -173,7 +177,7 @@ fn main() {
                     .arg(root.join("../shared/bench/opencv_baseline.py"))
                     .args([dir.join("left.png"), dir.join("right.png"), dir.join("gt.tiff")])
                     .args(matcher.opencv_args())
-                    .args(["--threads", &threads.to_string(), "--repeat", "3"])
+                    .args(["--threads", &threads.to_string(), "--repeat", &REPEATS.to_string()])
                     .args(["--min-disp", &window.min_disparity.to_string()])
                     .args(["--num-disp", &window.num_disparities.to_string()])
                     .args(["--invalid-value", "0", "--out"])
@@ -192,7 +196,7 @@ fn main() {
                         )
                     });
                 let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-                let cv_time = number(&json["time_s_median"]);
+                let cv_time = number(&json["time_s_min"]);
                 // OpenCV's disparities scored as ours (0 = none).
                 let (w, h, data) = plantstereo_msgs::float_tiff::read(&dir.join("cv.tiff")).unwrap();
                 let cv_map = DisparityMap {
@@ -213,9 +217,9 @@ fn main() {
                         window.min_disparity + window.num_disparities as i32
                     ),
                     threads,
-                    times[1],
+                    times[0],
                     cv_time,
-                    times[1] / cv_time,
+                    times[0] / cv_time,
                     peak as f64 / 1e6,
                     bad3,
                     epe,

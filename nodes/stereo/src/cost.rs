@@ -63,9 +63,11 @@ crate::simd::multiversion! {
     }
 }
 
-/// The raw pixels, in the layout `CostImages::BirchfieldTomasi` takes (`left_raw`, `right_raw`).
-pub fn raw(image: &RgbImage) -> Vec<[u8; 3]> {
-    image.pixels().map(|p| p.0).collect()
+/// The raw pixels, in the layout `CostImages::BirchfieldTomasi` takes (`left_raw`, `right_raw`): the
+/// image's own bytes, three a pixel.
+pub fn raw(image: &RgbImage) -> &[[u8; 3]] {
+    let pixels = image.width() as usize * image.height() as usize;
+    image.as_raw()[..3 * pixels].as_chunks::<3>().0
 }
 
 /// OpenCV's grey conversion (BT.601 weights in fixed point).
@@ -669,8 +671,8 @@ mod tests {
         let images = CostImages::BirchfieldTomasi {
             left: &pl,
             right: &pr,
-            left_raw: &rl,
-            right_raw: &rr,
+            left_raw: rl,
+            right_raw: rr,
             cap,
         };
         streamed(images, (w, h), window, block, avx2)

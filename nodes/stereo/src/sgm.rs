@@ -1091,8 +1091,8 @@ pub fn compute(
             let images = CostImages::BirchfieldTomasi {
                 left: &pl,
                 right: &pr,
-                left_raw: &rl,
-                right_raw: &rr,
+                left_raw: rl,
+                right_raw: rr,
                 cap,
             };
             aggregate(&inputs(images), params, &mut finish);

@@ -221,23 +221,22 @@ pub mod avx2 {
         let starts = (0..nd - LANES).step_by(LANES).chain(std::iter::once(nd - LANES));
         // SAFETY: every start is ≤ nd − LANES.
         let load = |at: usize| unsafe { _mm256_loadu_si256(s.as_ptr().add(at).cast()) };
-        let mut least = _mm256_set1_epi16(-1);
+        // Each lane's least value and the first index holding it (a lower value replaces it: min
+        // differs from the lane's least), in one pass without branches.
+        let lanes = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let (mut least, mut first) = (_mm256_set1_epi16(-1), _mm256_setzero_si256());
         for at in starts.clone() {
-            least = _mm256_min_epu16(least, load(at));
+            let lower = _mm256_min_epu16(least, load(at));
+            let same = _mm256_cmpeq_epi16(lower, least);
+            let index = _mm256_add_epi16(lanes, _mm256_set1_epi16(at as i16));
+            first = _mm256_blendv_epi8(index, first, same);
+            least = lower;
         }
         let best = lane_min(least);
-        // The first index holding it: the lowest set lane of the first vector that has one.
-        let target = _mm256_set1_epi16(best as i16);
-        let mut k = 0;
-        for at in starts.clone() {
-            let hits = _mm256_movemask_epi8(_mm256_cmpeq_epi16(load(at), target)) as u32;
-            if hits != 0 {
-                k = at + hits.trailing_zeros() as usize / 2;
-                break;
-            }
-        }
+        // The first index overall: the least index among the lanes that hold the best value.
+        let holds = _mm256_cmpeq_epi16(least, _mm256_set1_epi16(best as i16));
+        let k = lane_min(_mm256_or_si256(first, _mm256_andnot_si256(holds, _mm256_set1_epi16(-1)))) as usize;
         // Every cost with the winner and its neighbours set to the maximum.
-        let lanes = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
         let (near_low, near_high) = (_mm256_set1_epi16(k as i16 - 1), _mm256_set1_epi16(k as i16 + 1));
         let mut others = _mm256_set1_epi16(-1);
         for at in starts {

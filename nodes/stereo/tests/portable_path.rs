@@ -18,8 +18,8 @@ fn costs(
         images: CostImages::BirchfieldTomasi {
             left: &pl,
             right: &pr,
-            left_raw: &rl,
-            right_raw: &rr,
+            left_raw: rl,
+            right_raw: rr,
             cap: 15,
         },
         w,
