@@ -397,18 +397,11 @@ pub fn photometric_check(
         .par_chunks(w)
         .enumerate()
         .flat_map_iter(|(y, row)| {
+            let (lo, hi) = window_extremes(row, reach);
             let mut out = Vec::new();
             for x in 0..w {
                 let d = row[x];
-                if !d.is_finite() {
-                    continue;
-                }
-                let span = &row[x.saturating_sub(reach)..(x + reach + 1).min(w)];
-                let (lo, hi) = span
-                    .iter()
-                    .filter(|d| d.is_finite())
-                    .fold((f32::MAX, f32::MIN), |(lo, hi), &d| (lo.min(d), hi.max(d)));
-                if hi - lo > 2.0 && error(x, y, d) as u64 > limit {
+                if d.is_finite() && hi[x] - lo[x] > 2.0 && error(x, y, d) as u64 > limit {
                     out.push(y * w + x);
                 }
             }
@@ -419,6 +412,42 @@ pub fn photometric_check(
         map.data[k] = f32::NAN;
     }
     rejected.len()
+}
+
+/// The least and largest finite value of `row` within `reach` of each position (the window clipped to
+/// the row; `f32::MAX` and `f32::MIN` where it holds none), in O(1) a position: van Herk / Gil–Werman
+/// running extremes over blocks of the window's length.
+fn window_extremes(row: &[f32], reach: usize) -> (Vec<f32>, Vec<f32>) {
+    let w = row.len();
+    let span = 2 * reach + 1;
+    let low = |d: f32| if d.is_finite() { d } else { f32::MAX };
+    let high = |d: f32| if d.is_finite() { d } else { f32::MIN };
+    // Padded by `reach` on both sides so every window is `span` long: position x's window is
+    // padded[x..x + span].
+    let n = w + 2 * reach;
+    let at = |i: usize| if i >= reach && i < reach + w { row[i - reach] } else { f32::NAN };
+    let (mut prefix, mut suffix) = (vec![(0f32, 0f32); n], vec![(0f32, 0f32); n]);
+    for i in 0..n {
+        let v = at(i);
+        prefix[i] = match i % span {
+            0 => (low(v), high(v)),
+            _ => (prefix[i - 1].0.min(low(v)), prefix[i - 1].1.max(high(v))),
+        };
+    }
+    for i in (0..n).rev() {
+        let v = at(i);
+        suffix[i] = match (i + 1) % span == 0 || i + 1 == n {
+            true => (low(v), high(v)),
+            false => (suffix[i + 1].0.min(low(v)), suffix[i + 1].1.max(high(v))),
+        };
+    }
+    // A window starting at i ends at i + span − 1: the suffix of i's block and the prefix of the next.
+    (0..w)
+        .map(|x| {
+            let (a, b) = (suffix[x], prefix[x + span - 1]);
+            (a.0.min(b.0), a.1.max(b.1))
+        })
+        .unzip()
 }
 
 /// The ground plane on one row.
@@ -731,6 +760,26 @@ fn refine(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn window_extremes_are_the_finite_extremes_within_reach() {
+        let mut rng = crate::TestRng(17);
+        for (w, reach) in [(1usize, 0usize), (7, 0), (5, 16), (40, 1), (100, 16), (33, 16), (34, 16)] {
+            let row: Vec<f32> = (0..w)
+                .map(|_| match rng.next() % 5 {
+                    0 => f32::NAN,
+                    k => (rng.next() % 300) as f32 / 4.0 + k as f32,
+                })
+                .collect();
+            let (lo, hi) = window_extremes(&row, reach);
+            for x in 0..w {
+                let span = &row[x.saturating_sub(reach)..(x + reach + 1).min(w)];
+                let finite = span.iter().copied().filter(|d| d.is_finite());
+                let expected = (finite.clone().fold(f32::MAX, f32::min), finite.fold(f32::MIN, f32::max));
+                assert_eq!((lo[x], hi[x]), expected, "w {w}, reach {reach}, x {x}");
+            }
+        }
+    }
 
     fn map(width: usize, rows: &[Vec<f32>]) -> DisparityMap {
         DisparityMap {
