@@ -5,7 +5,7 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
-use crate::simd::{Avx2, U16s, LANES};
+use crate::simd::Avx2;
 use crate::{Borders, Window};
 
 /// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders;
@@ -117,8 +117,6 @@ pub fn census(image: &RgbImage, reversed: bool) -> Vec<u32> {
 struct RowSpans {
     w: usize,
     planes: Vec<u8>,
-    /// The left row's planes per pixel (the bytes one pixel's costs need, together).
-    by_pixel: Vec<[u8; PLANES]>,
 }
 
 /// Planes of a `RowSpans`: value, minimum and maximum of six channels.
@@ -131,11 +129,6 @@ impl RowSpans {
         &self.planes[p * self.w..(p + 1) * self.w]
     }
 
-    /// Pixel x's bytes of every plane (a row filled in order, not reversed).
-    #[inline(always)]
-    fn pixel(&self, x: usize) -> [u8; PLANES] {
-        self.by_pixel[x]
-    }
 
     /// Fills the spans of one row; `reversed` stores it right-to-left, so that walking disparities up
     /// walks memory forwards. The buffer is reused from row to row.
@@ -186,15 +179,6 @@ impl RowSpans {
                 (low[i], high[i]) = span(a, value[i], b);
             }
         }
-        self.by_pixel.clear();
-        if !reversed {
-            self.by_pixel.resize(w, [0; PLANES]);
-            for (p, plane) in self.planes.chunks_exact(w).enumerate() {
-                for (bytes, &v) in self.by_pixel.iter_mut().zip(plane) {
-                    bytes[p] = v;
-                }
-            }
-        }
     }
 }
 
@@ -217,7 +201,7 @@ mod avx2 {
     pub const STEP: usize = 32;
 
     /// The costs of `steps · STEP` consecutive right pixels from `start` (of the reversed right row)
-    /// against the left pixel's planes `left` into `cell`, 32 at a time over all six channels. Two
+    /// against left pixel `x`'s planes into `cell`, 32 at a time over all six channels. Two
     /// Sobel channels, and the three quartered raw ones, stay below 256 (4·63 and 189), so bytes hold
     /// their sums; the third Sobel channel and the sums are widened to 16 bits.
     ///
@@ -225,14 +209,22 @@ mod avx2 {
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub unsafe fn cost_steps(left: &[u8; PLANES], right: &RowSpans, start: usize, cell: &mut [u16], steps: usize) {
+    pub unsafe fn cost_steps(
+        (left, x): (&RowSpans, usize),
+        right: &RowSpans,
+        start: usize,
+        cell: &mut [u16],
+        steps: usize,
+    ) {
         let (w, n) = (right.w, steps * STEP);
         // Every load and store below is within these bounds.
         assert!(start + n <= w && right.planes.len() >= PLANES * w && cell.len() >= n);
+        assert!(x < left.w && left.planes.len() >= PLANES * left.w);
         let splat = |v: u8| _mm256_set1_epi8(v as i8);
         let mut l = [_mm256_setzero_si256(); PLANES];
-        for (l, &v) in l.iter_mut().zip(left) {
-            *l = splat(v);
+        for (p, l) in l.iter_mut().enumerate() {
+            // SAFETY: p < PLANES and x < left.w, asserted above.
+            *l = splat(unsafe { *left.planes.as_ptr().add(p * left.w + x) });
         }
         let base = right.planes.as_ptr().wrapping_add(start);
         let quarter_mask = splat(0x3f);
@@ -290,20 +282,19 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
     let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
     let len = inputs.feasible(x);
     cell[len..nd].fill(inputs.infeasible_cost());
-    let left = l.pixel(x);
     let cell = &mut cell[..len];
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if inputs.avx2.is_some() && len >= avx2::STEP {
         let steps = len / avx2::STEP;
         // SAFETY: an `Avx2` exists only where the CPU supports AVX2.
-        unsafe { avx2::cost_steps(&left, r, start, cell, steps) };
+        unsafe { avx2::cost_steps((l, x), r, start, cell, steps) };
         // The disparities left over: one more step ending at the last one (the overlap is rewritten
         // with the same values).
         if !len.is_multiple_of(avx2::STEP) {
             let last = len - avx2::STEP;
             // SAFETY: as above.
-            unsafe { avx2::cost_steps(&left, r, start + last, &mut cell[last..], 1) };
+            unsafe { avx2::cost_steps((l, x), r, start + last, &mut cell[last..], 1) };
         }
         done = len;
     }
@@ -311,8 +302,8 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
         let mut sum = 0u16;
         for ch in 0..6 {
             let at = |part: usize| r.plane(3 * ch + part)[start + i];
-            let left = (left[3 * ch], left[3 * ch + 1], left[3 * ch + 2]);
-            let d = bt(left, (at(0), at(1), at(2)));
+            let lp = |part: usize| l.plane(3 * ch + part)[x];
+            let d = bt((lp(0), lp(1), lp(2)), (at(0), at(1), at(2)));
             sum += if ch < 3 { d } else { d >> 2 } as u16;
         }
         *c = sum;
@@ -389,32 +380,18 @@ fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u
     for (i, out) in out.chunks_exact_mut(nd).enumerate() {
         let x = (x0 + i) as isize;
         if block == 3 {
-            add_cells([cell_of(x - 1), cell_of(x), cell_of(x + 1)], false, out);
-        } else {
-            out.copy_from_slice(cell_of(x - half));
-            for dx in -half + 1..=half {
-                add_cells([cell_of(x + dx)], true, out);
+            let (a, b, c) = (cell_of(x - 1), cell_of(x), cell_of(x + 1));
+            for (((o, a), b), c) in out.iter_mut().zip(a).zip(b).zip(c) {
+                *o = a + b + c;
+            }
+            continue;
+        }
+        out.copy_from_slice(cell_of(x - half));
+        for dx in -half + 1..=half {
+            for (o, s) in out.iter_mut().zip(cell_of(x + dx)) {
+                *o += s;
             }
         }
-    }
-}
-
-/// `out` = the element-wise sum of `sources` (each `out.len()` values), plus `out` itself when
-/// `accumulate`; 16 lanes at a time. Block sums of pixel costs stay far below 2¹⁶.
-#[inline(always)]
-fn add_cells<const N: usize>(sources: [&[u16]; N], accumulate: bool, out: &mut [u16]) {
-    let n = out.len();
-    let vectors = n / LANES * LANES;
-    for k in (0..vectors).step_by(LANES) {
-        let mut sum = if accumulate { U16s::load(&out[k..]) } else { U16s::splat(0) };
-        for s in sources {
-            sum = sum.wrapping_add(U16s::load(&s[k..]));
-        }
-        sum.store(&mut out[k..]);
-    }
-    for k in vectors..n {
-        let start = if accumulate { out[k] } else { 0 };
-        out[k] = sources.iter().fold(start, |sum, s| sum.wrapping_add(s[k]));
     }
 }
 
@@ -453,19 +430,6 @@ fn block_row(inputs: &CostInputs, y: usize, spans: &mut (RowSpans, RowSpans), ou
         .for_each_init(Vec::new, |cells, (task, out)| {
             block_columns_fast(inputs, source, columns.start + task * COLUMNS_PER_TASK, out, cells)
         });
-}
-
-/// `out` = the element-wise sum of `sources` (at least two), in as few passes as it takes.
-#[inline(always)]
-fn sum_into(sources: &[&[u16]], out: &mut [u16]) {
-    for ((o, a), b) in out.iter_mut().zip(sources[0]).zip(sources[1]) {
-        *o = a + b;
-    }
-    for src in &sources[2..] {
-        for (o, s) in out.iter_mut().zip(src.iter()) {
-            *o += *s;
-        }
-    }
 }
 
 /// The images a cost is made from.
@@ -549,10 +513,21 @@ crate::simd::multiversion! {
 
 crate::simd::multiversion! {
     fn vertical_sum(sources: &[&[u16]], out: &mut [u16]) {
-        if sources.len() == 1 {
-            out.copy_from_slice(sources[0]);
-        } else {
-            sum_into(sources, out);
+        match sources {
+            [a, b, c] => {
+                for (((o, a), b), c) in out.iter_mut().zip(*a).zip(*b).zip(*c) {
+                    *o = a + b + c;
+                }
+            }
+            [first, rest @ ..] => {
+                out.copy_from_slice(first);
+                for s in rest {
+                    for (o, s) in out.iter_mut().zip(*s) {
+                        *o += s;
+                    }
+                }
+            }
+            [] => out.fill(0),
         }
     }
 }
