@@ -41,9 +41,40 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 
-/// Runs of each matcher, ours and OpenCV's; times are the fastest of them (the least disturbed on a
-/// shared VM: medians moved by ±10 % from run to run).
+/// Runs of each matcher in a round, ours and OpenCV's, and rounds; times are the fastest of all (the
+/// least disturbed on a shared VM, where medians moved by ±10 % from run to run).
 const REPEATS: usize = 5;
+const ROUNDS: usize = 3;
+
+/// One run of the OpenCV harness (`REPEATS` timed runs after a warm-up): its JSON line.
+fn opencv(root: &Path, dir: &Path, matcher: Matcher, window: Window, threads: usize) -> serde_json::Value {
+    let out = Command::new(root.join(".venv/bin/python"))
+        .arg(root.join("../shared/bench/opencv_baseline.py"))
+        .args([dir.join("left.png"), dir.join("right.png"), dir.join("gt.tiff")])
+        .args(matcher.opencv_args())
+        .args([
+            "--threads",
+            &threads.to_string(),
+            "--repeat",
+            &REPEATS.to_string(),
+        ])
+        .args(["--min-disp", &window.min_disparity.to_string()])
+        .args(["--num-disp", &window.num_disparities.to_string()])
+        .args(["--invalid-value", "0", "--out"])
+        .arg(dir.join("cv.tiff"))
+        .output()
+        .expect("run ../shared/bench/opencv_baseline.py (scripts/setup-python installs OpenCV)");
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok())
+        .unwrap_or_else(|| {
+            panic!(
+                "no JSON from the OpenCV harness: {}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        })
+}
 
 #[derive(Clone, Copy)]
 enum Matcher {
@@ -130,7 +161,7 @@ fn main() {
         num_disparities: 256,
     };
     println!(
-        "1046×606 simulated spinach pair; times are the fastest of 5; accuracy valid-only over 0 < d* < 256"
+        "1046×606 simulated spinach pair; times are the fastest of 3 rounds × 5; accuracy valid-only over 0 < d* < 256"
     );
     println!(
         "{:<12} {:<8} {:>3} {:>8} {:>8} {:>6} {:>8} | {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6}",
@@ -160,43 +191,21 @@ fn main() {
                     .num_threads(threads)
                     .build()
                     .unwrap();
-                let mut times = Vec::new();
-                let mut peak = 0;
-                let mut map = None;
-                for _ in 0..REPEATS {
-                    let before = IN_USE.load(Ordering::Relaxed);
-                    PEAK.store(before, Ordering::Relaxed);
-                    let started = Instant::now();
-                    map = Some(pool.install(|| matcher.run(&frames, window)));
-                    times.push(started.elapsed().as_secs_f64());
-                    peak = PEAK.load(Ordering::Relaxed) - before;
+                let (mut ours, mut cv_time, mut peak, mut map) = (f64::INFINITY, f64::INFINITY, 0, None);
+                // Rounds of ours then OpenCV's, so that a disturbed stretch of time hits both sides.
+                for _ in 0..ROUNDS {
+                    for _ in 0..REPEATS {
+                        let before = IN_USE.load(Ordering::Relaxed);
+                        PEAK.store(before, Ordering::Relaxed);
+                        let started = Instant::now();
+                        map = Some(pool.install(|| matcher.run(&frames, window)));
+                        ours = ours.min(started.elapsed().as_secs_f64());
+                        peak = PEAK.load(Ordering::Relaxed) - before;
+                    }
+                    let json = opencv(&root, &dir, matcher, window, threads);
+                    cv_time = cv_time.min(json["time_s_min"].as_f64().unwrap_or(f64::NAN));
                 }
-                times.sort_by(f64::total_cmp);
                 let (bad3, epe, density) = score(map.as_ref().unwrap(), truth);
-                let out = Command::new(root.join(".venv/bin/python"))
-                    .arg(root.join("../shared/bench/opencv_baseline.py"))
-                    .args([dir.join("left.png"), dir.join("right.png"), dir.join("gt.tiff")])
-                    .args(matcher.opencv_args())
-                    .args(["--threads", &threads.to_string(), "--repeat", &REPEATS.to_string()])
-                    .args(["--min-disp", &window.min_disparity.to_string()])
-                    .args(["--num-disp", &window.num_disparities.to_string()])
-                    .args(["--invalid-value", "0", "--out"])
-                    .arg(dir.join("cv.tiff"))
-                    .output()
-                    .expect("run ../shared/bench/opencv_baseline.py (scripts/setup-python installs OpenCV)");
-                let text = String::from_utf8_lossy(&out.stdout);
-                let json: serde_json::Value = text
-                    .lines()
-                    .rev()
-                    .find_map(|l| serde_json::from_str(l).ok())
-                    .unwrap_or_else(|| {
-                        panic!(
-                            "no JSON from the OpenCV harness: {}",
-                            String::from_utf8_lossy(&out.stderr)
-                        )
-                    });
-                let number = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-                let cv_time = number(&json["time_s_min"]);
                 // OpenCV's disparities scored as ours (0 = none).
                 let (w, h, data) = plantstereo_msgs::float_tiff::read(&dir.join("cv.tiff")).unwrap();
                 let cv_map = DisparityMap {
@@ -217,9 +226,9 @@ fn main() {
                         window.min_disparity + window.num_disparities as i32
                     ),
                     threads,
-                    times[0],
+                    ours,
                     cv_time,
-                    times[0] / cv_time,
+                    ours / cv_time,
                     peak as f64 / 1e6,
                     bad3,
                     epe,

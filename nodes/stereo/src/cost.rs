@@ -129,7 +129,6 @@ impl RowSpans {
         &self.planes[p * self.w..(p + 1) * self.w]
     }
 
-
     /// Fills the spans of one row; `reversed` stores it right-to-left, so that walking disparities up
     /// walks memory forwards. The buffer is reused from row to row.
     fn fill(&mut self, filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool, cap: u8) {
@@ -428,7 +427,13 @@ fn block_row(inputs: &CostInputs, y: usize, spans: &mut (RowSpans, RowSpans), ou
         .par_chunks_mut(COLUMNS_PER_TASK * nd)
         .enumerate()
         .for_each_init(Vec::new, |cells, (task, out)| {
-            block_columns_fast(inputs, source, columns.start + task * COLUMNS_PER_TASK, out, cells)
+            block_columns_fast(
+                inputs,
+                source,
+                columns.start + task * COLUMNS_PER_TASK,
+                out,
+                cells,
+            )
         });
 }
 

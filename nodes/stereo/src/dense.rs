@@ -425,7 +425,13 @@ fn window_extremes(row: &[f32], reach: usize) -> (Vec<f32>, Vec<f32>) {
     // Padded by `reach` on both sides so every window is `span` long: position x's window is
     // padded[x..x + span].
     let n = w + 2 * reach;
-    let at = |i: usize| if i >= reach && i < reach + w { row[i - reach] } else { f32::NAN };
+    let at = |i: usize| {
+        if i >= reach && i < reach + w {
+            row[i - reach]
+        } else {
+            f32::NAN
+        }
+    };
     let (mut prefix, mut suffix) = (vec![(0f32, 0f32); n], vec![(0f32, 0f32); n]);
     for i in 0..n {
         let v = at(i);
@@ -764,7 +770,15 @@ mod tests {
     #[test]
     fn window_extremes_are_the_finite_extremes_within_reach() {
         let mut rng = crate::TestRng(17);
-        for (w, reach) in [(1usize, 0usize), (7, 0), (5, 16), (40, 1), (100, 16), (33, 16), (34, 16)] {
+        for (w, reach) in [
+            (1usize, 0usize),
+            (7, 0),
+            (5, 16),
+            (40, 1),
+            (100, 16),
+            (33, 16),
+            (34, 16),
+        ] {
             let row: Vec<f32> = (0..w)
                 .map(|_| match rng.next() % 5 {
                     0 => f32::NAN,
@@ -775,7 +789,10 @@ mod tests {
             for x in 0..w {
                 let span = &row[x.saturating_sub(reach)..(x + reach + 1).min(w)];
                 let finite = span.iter().copied().filter(|d| d.is_finite());
-                let expected = (finite.clone().fold(f32::MAX, f32::min), finite.fold(f32::MIN, f32::max));
+                let expected = (
+                    finite.clone().fold(f32::MAX, f32::min),
+                    finite.fold(f32::MIN, f32::max),
+                );
                 assert_eq!((lo[x], hi[x]), expected, "w {w}, reach {reach}, x {x}");
             }
         }

@@ -300,7 +300,9 @@ impl<const N: usize> Sweep<'_, '_, N> {
         for path in &mut self.paths {
             if let (Some(x), PathIo::InRow { .. }) = (first, &*path) {
                 let (from, _) = path.slots(x);
-                let PathIo::InRow { ring, .. } = path else { unreachable!() };
+                let PathIo::InRow { ring, .. } = path else {
+                    unreachable!()
+                };
                 ring.values[from * (nd + 2) + 1..(from + 1) * (nd + 2) - 1].fill(0);
                 ring.least[from] = 0;
             }
@@ -876,15 +878,7 @@ fn aggregate_two_way(
             if let Some(other) = other {
                 // Second here: the other pass's sums are the base.
                 let mut sink = Sink::Winners(&mut winners);
-                advance(
-                    cost,
-                    rows,
-                    vertical,
-                    horizontal,
-                    Some(&other),
-                    &mut sink,
-                    p,
-                );
+                advance(cost, rows, vertical, horizontal, Some(&other), &mut sink, p);
                 free.lock().unwrap_or_else(|e| e.into_inner()).push(other);
             } else {
                 let mut sink = Sink::Sums(&mut own);
@@ -1399,7 +1393,12 @@ mod tests {
     }
 
     /// A row of random path costs over `columns` (start cells elsewhere).
-    fn random_path_row(rng: &mut crate::TestRng, w: usize, nd: usize, columns: std::ops::Range<usize>) -> PathRow {
+    fn random_path_row(
+        rng: &mut crate::TestRng,
+        w: usize,
+        nd: usize,
+        columns: std::ops::Range<usize>,
+    ) -> PathRow {
         let mut row = PathRow::new(w, nd);
         for x in columns {
             let cell = &mut row.values[(x + 1) * (nd + 2)..(x + 2) * (nd + 2)];
@@ -1433,17 +1432,26 @@ mod tests {
         };
         let guide = P2Guide::new(&rgb, w, &params);
         let mut rng = crate::TestRng(seed + 1);
-        let prev: Vec<PathRow> = (0..N).map(|_| random_path_row(&mut rng, w, nd, columns.clone())).collect();
-        let mut cur: Vec<PathRow> = (0..N).map(|_| random_path_row(&mut rng, w, nd, columns.clone())).collect();
+        let prev: Vec<PathRow> = (0..N)
+            .map(|_| random_path_row(&mut rng, w, nd, columns.clone()))
+            .collect();
+        let mut cur: Vec<PathRow> = (0..N)
+            .map(|_| random_path_row(&mut rng, w, nd, columns.clone()))
+            .collect();
         // The ring holds whatever the last sweep left: the sweep must start it afresh.
         let mut own = PathRow::new(0, nd);
-        own.values.iter_mut().for_each(|v| *v = ((rng.next() >> 33) % 5000) as u16);
+        own.values
+            .iter_mut()
+            .for_each(|v| *v = ((rng.next() >> 33) % 5000) as u16);
         let out_cell = seed % 4 == 1;
         let mut out = vec![0u16; if out_cell { nd } else { w * nd }];
         let mut seen = Vec::new();
         {
             let mut own = in_row.then_some(&mut own);
-            let mut rows = prev.iter().zip(cur.iter_mut()).zip([-1isize, 0, 1].into_iter().cycle());
+            let mut rows = prev
+                .iter()
+                .zip(cur.iter_mut())
+                .zip([-1isize, 0, 1].into_iter().cycle());
             let paths = std::array::from_fn(|_| match own.take() {
                 Some(ring) => PathIo::InRow {
                     ring,
@@ -1460,13 +1468,13 @@ mod tests {
                 columns,
                 leftwards,
                 cost: &cost,
-                base: (seed % 2 == 0).then_some(base.as_slice()),
+                base: seed.is_multiple_of(2).then_some(base.as_slice()),
                 out: &mut out,
                 out_cell,
                 paths,
                 p1: 216,
                 p2: 864,
-                guide: (seed % 3 != 0).then_some(&guide),
+                guide: (!seed.is_multiple_of(3)).then_some(&guide),
                 row: 2,
                 prev_row: 1,
             }

@@ -235,7 +235,10 @@ pub mod avx2 {
         let best = lane_min(least);
         // The first index overall: the least index among the lanes that hold the best value.
         let holds = _mm256_cmpeq_epi16(least, _mm256_set1_epi16(best as i16));
-        let k = lane_min(_mm256_or_si256(first, _mm256_andnot_si256(holds, _mm256_set1_epi16(-1)))) as usize;
+        let k = lane_min(_mm256_or_si256(
+            first,
+            _mm256_andnot_si256(holds, _mm256_set1_epi16(-1)),
+        )) as usize;
         // Every cost with the winner and its neighbours set to the maximum.
         let (near_low, near_high) = (_mm256_set1_epi16(k as i16 - 1), _mm256_set1_epi16(k as i16 + 1));
         let mut others = _mm256_set1_epi16(-1);
