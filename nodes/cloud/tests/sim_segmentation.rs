@@ -11,6 +11,7 @@ use plantstereo_stereo::window::{value_range, window_for};
 
 /// The registration and depth of a simulated scene, shared with the registration tests.
 #[path = "../../register/tests/support/mod.rs"]
+#[allow(dead_code)] // the straightforward registration is for the register crate's own tests
 mod support;
 
 /// Registered disparity of frame 0 through the registration library (the scene's true extrinsics).

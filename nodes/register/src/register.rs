@@ -169,6 +169,34 @@ struct Mapped {
     inv_z: f32,
 }
 
+/// A depth row mapped into ZED-left, as arrays (so the per-pixel loops vectorise): pixel coordinates
+/// and 1/Z, 0 where the depth is invalid.
+#[derive(Debug, Clone)]
+struct MappedRow {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    inv_z: Vec<f32>,
+}
+
+impl MappedRow {
+    fn new(n: usize) -> Self {
+        MappedRow {
+            x: vec![0.0; n],
+            y: vec![0.0; n],
+            inv_z: vec![0.0; n],
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, u: usize) -> Mapped {
+        Mapped {
+            x: self.x[u],
+            y: self.y[u],
+            inv_z: self.inv_z[u],
+        }
+    }
+}
+
 impl Registration {
     pub fn new(
         depth_camera: Pinhole,
@@ -188,8 +216,9 @@ impl Registration {
         }
     }
 
-    /// Eqs. 2–4 for depth row `v` into `out`: P = R·K⁻¹·(u, v, 1)·Z + t, stepping the ray along the row.
-    fn map_row(&self, depth: &[f32], v: usize, out: &mut [Mapped]) {
+    /// Eqs. 2–4 for depth row `v` into `out`: P = R·K⁻¹·(u, v, 1)·Z + t, the ray of column u being the
+    /// row's first ray plus u steps. Branch-free, so it vectorises.
+    fn map_row(&self, depth: &[f32], v: usize, out: &mut MappedRow) {
         let c = &self.depth_camera;
         let r = self.mech_to_zed.rotation.to_rotation_matrix();
         let start = r * Vector3::new(-c.cx / c.fx, (v as f64 - c.cy) / c.fy, 1.0);
@@ -201,22 +230,21 @@ impl Registration {
             self.zed.cx as f32,
             self.zed.cy as f32,
         );
-        let (mut rx, mut ry, mut rz) = (start.x as f32, start.y as f32, start.z as f32);
-        let (sx, sy, sz) = (step.x as f32, step.y as f32, step.z as f32);
+        let (r0, s) = (start.cast::<f32>(), step.cast::<f32>());
         let (tx, ty, tz) = (t.x as f32, t.y as f32, t.z as f32);
-        for (z, m) in depth[v * c.width..(v + 1) * c.width].iter().zip(out.iter_mut()) {
+        let depth = &depth[v * c.width..(v + 1) * c.width];
+        let n = depth.len();
+        let (xs, ys, inv_zs) = (&mut out.x[..n], &mut out.y[..n], &mut out.inv_z[..n]);
+        for u in 0..n {
+            let (z, k) = (depth[u], u as i32 as f32);
+            let (rx, ry, rz) = (r0.x + k * s.x, r0.y + k * s.y, r0.z + k * s.z);
             let pz = rz * z + tz;
-            *m = if pz > 0.0 {
-                let inv = 1.0 / pz;
-                Mapped {
-                    x: fx * (rx * z + tx) * inv + cx,
-                    y: fy * (ry * z + ty) * inv + cy,
-                    inv_z: inv,
-                }
-            } else {
-                Mapped::default() // NaN depth gives pz = NaN, which fails the test too
-            };
-            (rx, ry, rz) = (rx + sx, ry + sy, rz + sz);
+            let inv = 1.0 / pz;
+            // NaN depth gives pz = NaN, which fails the test too.
+            let valid = pz > 0.0;
+            xs[u] = if valid { fx * (rx * z + tx) * inv + cx } else { 0.0 };
+            ys[u] = if valid { fy * (ry * z + ty) * inv + cy } else { 0.0 };
+            inv_zs[u] = if valid { inv } else { 0.0 };
         }
     }
 
@@ -234,15 +262,15 @@ impl Registration {
         let (w, h) = (self.zed.width, self.zed.height);
         // The z-buffer holds 1/Z (0 = empty): the nearest surface has the largest value.
         let mut zbuf = vec![0.0f32; w * h];
-        let mut above = vec![Mapped::default(); cam.width];
-        let mut below = vec![Mapped::default(); cam.width];
+        let (mut above, mut below) = (MappedRow::new(cam.width), MappedRow::new(cam.width));
+        let mut quads = Vec::new();
         self.map_row(&depth.data, 0, &mut above);
         for v in 0..cam.height {
             match mode {
                 Mode::Nearest => splat_row(&above, w, h, &mut zbuf),
                 Mode::Mesh if v + 1 < cam.height => {
                     self.map_row(&depth.data, v + 1, &mut below);
-                    self.mesh_rows(&above, &below, &mut zbuf);
+                    self.mesh_rows(&above, &below, &mut quads, &mut zbuf);
                     std::mem::swap(&mut above, &mut below);
                     continue;
                 }
@@ -269,17 +297,18 @@ impl Registration {
         })
     }
 
-    /// The triangles of the quads between two mapped depth rows.
-    fn mesh_rows(&self, above: &[Mapped], below: &[Mapped], zbuf: &mut [f32]) {
+    /// The triangles of the quads between two mapped depth rows (`quads`: working memory).
+    fn mesh_rows(&self, above: &MappedRow, below: &MappedRow, quads: &mut Vec<usize>, zbuf: &mut [f32]) {
         let (w, h) = (self.zed.width as i64, self.zed.height as i64);
         let max_ratio = 1.0 + self.max_jump as f32;
         let lo = |p: f32, q: f32| if p < q { p } else { q };
         let hi = |p: f32, q: f32| if p > q { p } else { q };
-        for u in 0..above.len() - 1 {
-            let (a, b, c, d) = (above[u], above[u + 1], below[u], below[u + 1]);
+        // Most quads are smaller than a ZED pixel and hold no pixel centre: find the others first.
+        candidate_quads(above, below, quads);
+        for &u in quads.iter() {
+            let (a, b, c, d) = (above.at(u), above.at(u + 1), below.at(u), below.at(u + 1));
             if a.inv_z > 0.0 && b.inv_z > 0.0 && c.inv_z > 0.0 && d.inv_z > 0.0 {
-                // The common case: a whole quad, usually smaller than a ZED pixel. Find the pixel centres
-                // inside its bounds (mostly none, sometimes one) before any triangle set-up.
+                // The common case: a whole quad, holding a pixel centre or two.
                 let x0 = ceil_i(lo(lo(a.x, b.x), lo(c.x, d.x))).max(0);
                 let x1 = floor_i(hi(hi(a.x, b.x), hi(c.x, d.x))).min(w - 1);
                 if x0 > x1 {
@@ -330,6 +359,42 @@ impl Registration {
     }
 }
 
+/// The quads between two mapped rows (quad u: columns u and u + 1) that can hold a ZED pixel centre,
+/// into `out`: three or more valid corners (the triangles drawn) whose x and y ranges each hold an
+/// integer (⌊max⌋ ≥ min). A branch-free pass over the row first, then the few marked quads.
+fn candidate_quads(above: &MappedRow, below: &MappedRow, out: &mut Vec<usize>) {
+    let n = above.x.len().saturating_sub(1);
+    let lo = |p: f32, q: f32| if p < q { p } else { q };
+    let hi = |p: f32, q: f32| if p > q { p } else { q };
+    // ⌊max⌋ ≥ min; far outside the image max is clamped to ±FAR, which keeps a quad on the far side
+    // (the rasteriser clips it).
+    let holds_integer = |min: f32, max: f32| floor_f(max.clamp(-FAR, FAR)) >= min;
+    let (ax, bx, cx, dx) = (&above.x[..n], &above.x[1..=n], &below.x[..n], &below.x[1..=n]);
+    let (ay, by, cy, dy) = (&above.y[..n], &above.y[1..=n], &below.y[..n], &below.y[1..=n]);
+    let (az, bz, cz, dz) = (
+        &above.inv_z[..n],
+        &above.inv_z[1..=n],
+        &below.inv_z[..n],
+        &below.inv_z[1..=n],
+    );
+    let mut marks = vec![0u8; n];
+    for u in 0..n {
+        let valid = (az[u] > 0.0) as u8 + (bz[u] > 0.0) as u8 + (cz[u] > 0.0) as u8 + (dz[u] > 0.0) as u8;
+        // Invalid corners are at (0, 0); the ranges then span from there, which keeps the quad.
+        let x = holds_integer(
+            lo(lo(ax[u], bx[u]), lo(cx[u], dx[u])),
+            hi(hi(ax[u], bx[u]), hi(cx[u], dx[u])),
+        );
+        let y = holds_integer(
+            lo(lo(ay[u], by[u]), lo(cy[u], dy[u])),
+            hi(hi(ay[u], by[u]), hi(cy[u], dy[u])),
+        );
+        marks[u] = (valid >= 3 && x && y) as u8;
+    }
+    out.clear();
+    out.extend(marks.iter().enumerate().filter(|(_, &m)| m != 0).map(|(u, _)| u));
+}
+
 /// The perspective-correct 1/Z at (px, py) if that point lies in the triangle (1/Z is linear in screen
 /// space for a planar triangle). A little slack keeps points on shared edges from falling between two.
 #[inline(always)]
@@ -347,6 +412,21 @@ fn inside(tri: [Mapped; 3], px: f32, py: f32) -> Option<f32> {
     (la >= EDGE && lb >= EDGE && lc >= EDGE).then_some(la * a.inv_z + lb * b.inv_z + lc * c.inv_z)
 }
 
+/// Beyond this (px) a coordinate is far outside any image: clamping to it keeps every ⌊⌋ that matters
+/// exact in f32.
+const FAR: f32 = (1 << 20) as f32;
+
+/// ⌊x⌋ in f32 arithmetic for |x| ≤ `FAR`: adding and removing 1.5·2²³ rounds to the nearest integer
+/// (the FPU's mode), then one down where that rounded up. No libm call (`f32::floor` is one on
+/// baseline x86-64) and no branch, so loops over it vectorise.
+#[inline(always)]
+fn floor_f(x: f32) -> f32 {
+    const ROUND: f32 = 12_582_912.0;
+    let r = (x + ROUND) - ROUND;
+    // Arithmetic, not a select: half the points round up, and a branch would guess wrong that often.
+    r - (r > x) as u8 as f32
+}
+
 /// ⌊x⌋ without a libm call (`f32::floor` is one on baseline x86-64); exact for |x| < 2³¹.
 #[inline(always)]
 fn floor_i(x: f32) -> i64 {
@@ -362,8 +442,8 @@ fn ceil_i(x: f32) -> i64 {
 }
 
 /// `nearest`: each mapped point into its nearest pixel, the nearest surface winning.
-fn splat_row(row: &[Mapped], w: usize, h: usize, zbuf: &mut [f32]) {
-    for p in row {
+fn splat_row(row: &MappedRow, w: usize, h: usize, zbuf: &mut [f32]) {
+    for p in (0..row.x.len()).map(|u| row.at(u)) {
         if p.inv_z > 0.0 {
             let (x, y) = (floor_i(p.x + 0.5), floor_i(p.y + 0.5));
             if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {

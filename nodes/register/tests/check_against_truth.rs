@@ -14,6 +14,7 @@ use plantstereo_stereo::matcher::MatcherConfig;
 use plantstereo_stereo::window::{value_range, window_for};
 
 #[path = "support/mod.rs"]
+#[allow(dead_code)] // the straightforward registration is for sim_accuracy and the benchmark
 mod support;
 
 /// Mean |Δ(x, y)| (px) between the depth points mapped by `a` and by `b` (every 7th depth pixel).

@@ -51,3 +51,37 @@ fn mesh_registration_is_dense_and_subpixel_exact() {
         );
     }
 }
+
+#[test]
+fn the_fast_rasteriser_fills_what_the_straightforward_one_does() {
+    // Ours (f32, rows streamed, quads without a pixel centre skipped) against every point in f64 and
+    // every triangle over its bounding box, on a tomato frame: the same pixels filled, and all but a few
+    // depth-edge pixels (where f32 and f64 z-fight between two surfaces) within 0.001 px.
+    let mut config = SceneConfig::default();
+    config.scene.plant = PlantKind::Tomato;
+    let scene = Scene::build(&config);
+    let frames = render(&scene, 0);
+    let (reg, depth) = support::registration_and_depth(&scene, &frames);
+    for mode in [Mode::Mesh, Mode::Nearest] {
+        let ours = reg.register(&depth, mode).unwrap().disparity;
+        let plain = support::straightforward(&reg, &depth, mode);
+        let filled = ours.iter().filter(|d| d.is_finite()).count();
+        let one_side = ours
+            .iter()
+            .zip(&plain)
+            .filter(|(p, q)| p.is_finite() != q.is_finite())
+            .count();
+        let apart = ours
+            .iter()
+            .zip(&plain)
+            .filter(|(p, q)| p.is_finite() && q.is_finite() && (*p - *q).abs() > 1e-3)
+            .count();
+        eprintln!("{mode:?}: {filled} filled, {one_side} by one only, {apart} more than 0.001 px apart");
+        assert!(filled > ours.len() / 2, "{mode:?} filled {filled}");
+        assert!(
+            one_side <= filled / 10_000,
+            "{mode:?}: {one_side} pixels filled by one only"
+        );
+        assert!(apart <= filled / 5_000, "{mode:?}: {apart} pixels apart");
+    }
+}
