@@ -285,10 +285,11 @@ impl Registration {
             .iter()
             .map(|&iz| if iz > 0.0 { 1.0 / iz } else { f32::NAN })
             .collect();
-        let disparity = zbuf
-            .iter()
-            .map(|&iz| if iz > 0.0 { fb * iz } else { f32::NAN })
-            .collect();
+        // The z-buffer becomes the disparity (its pages are already there).
+        let mut disparity = zbuf;
+        for d in &mut disparity {
+            *d = if *d > 0.0 { fb * *d } else { f32::NAN };
+        }
         Ok(Registered {
             width: w,
             height: h,
