@@ -297,11 +297,15 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
         }
         done = len;
     }
+    if done == len {
+        return;
+    }
+    let left: [u8; PLANES] = std::array::from_fn(|p| l.plane(p)[x]);
     for (i, c) in cell.iter_mut().enumerate().skip(done) {
         let mut sum = 0u16;
         for ch in 0..6 {
             let at = |part: usize| r.plane(3 * ch + part)[start + i];
-            let lp = |part: usize| l.plane(3 * ch + part)[x];
+            let lp = |part: usize| left[3 * ch + part];
             let d = bt((lp(0), lp(1), lp(2)), (at(0), at(1), at(2)));
             sum += if ch < 3 { d } else { d >> 2 } as u16;
         }
