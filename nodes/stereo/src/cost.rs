@@ -133,6 +133,7 @@ impl RowSpans {
     /// walks memory forwards. The buffer is reused from row to row.
     fn fill(&mut self, filtered: &[[u8; 3]], raw: &[[u8; 3]], reversed: bool, cap: u8) {
         let w = filtered.len();
+        assert_eq!(raw.len(), w, "the raw row has the prefiltered one's width");
         self.w = w;
         self.planes.resize(PLANES * w, 0);
         if w == 0 {
@@ -205,7 +206,8 @@ mod avx2 {
     /// their sums; the third Sobel channel and the sums are widened to 16 bits.
     ///
     /// # Safety
-    /// The CPU must support AVX2.
+    /// The CPU must support AVX2. Every load and store is inside `left`, `right` and `cell`: the
+    /// asserts at the top check that for any arguments (with overflow-checked arithmetic).
     #[target_feature(enable = "avx2")]
     #[inline]
     pub unsafe fn cost_steps(
@@ -215,10 +217,12 @@ mod avx2 {
         cell: &mut [u16],
         steps: usize,
     ) {
-        let (w, n) = (right.w, steps * STEP);
+        let w = right.w;
+        let n = steps.checked_mul(STEP).expect("steps of 32 bytes fit in memory");
         // Every load and store below is within these bounds.
-        assert!(start + n <= w && right.planes.len() >= PLANES * w && cell.len() >= n);
-        assert!(x < left.w && left.planes.len() >= PLANES * left.w);
+        let fits = |len: usize, w: usize| PLANES.checked_mul(w).is_some_and(|all| len >= all);
+        assert!(start.checked_add(n).is_some_and(|end| end <= w) && cell.len() >= n);
+        assert!(fits(right.planes.len(), w) && x < left.w && fits(left.planes.len(), left.w));
         let splat = |v: u8| _mm256_set1_epi8(v as i8);
         let mut l = [_mm256_setzero_si256(); PLANES];
         for (p, l) in l.iter_mut().enumerate() {
@@ -277,7 +281,8 @@ fn pixel_cell(inputs: &CostInputs, (l, r): (&RowSpans, &RowSpans), x: usize, cel
     // In the matched columns the right pixels x − min − k of the first `len` disparities are inside
     // the image (all of them but near the left border with full borders); in the reversed right row
     // they sit at index (w − 1 − x + min) + k.
-    debug_assert!(inputs.columns().contains(&x));
+    // Checked (not only in debug builds): the right pixels' index below is in the row only then.
+    assert!(inputs.columns().contains(&x), "column {x} is not matched");
     let start = (w as i64 - 1 - x as i64 + window.min_disparity as i64) as usize;
     let len = inputs.feasible(x);
     cell[len..nd].fill(inputs.infeasible_cost());

@@ -419,6 +419,8 @@ pub fn photometric_check(
 /// running extremes over blocks of the window's length.
 fn window_extremes(row: &[f32], reach: usize) -> (Vec<f32>, Vec<f32>) {
     let w = row.len();
+    // A window reaching past the row on both sides is the whole row.
+    let reach = reach.min(w);
     let span = 2 * reach + 1;
     let low = |d: f32| if d.is_finite() { d } else { f32::MAX };
     let high = |d: f32| if d.is_finite() { d } else { f32::MIN };
@@ -778,6 +780,7 @@ mod tests {
             (100, 16),
             (33, 16),
             (34, 16),
+            (6, 1 << 40),
         ] {
             let row: Vec<f32> = (0..w)
                 .map(|_| match rng.next() % 5 {

@@ -126,7 +126,8 @@ const PAD: u16 = u16::MAX;
 /// One path's costs over a row: `w + 2` padded cells of `D + 2` values, and each cell's minimum. Cell
 /// x + 1 holds column x. Cells never written (the two at the ends, and columns outside the matched
 /// ones) stay start cells: the predecessor of a path that has not started, of minimum 0, whose update
-/// gives the cost itself. So no pixel of a sweep is a border case.
+/// gives the cost itself. So no pixel of a sweep is a border case. (`PathRow::new(0, D)`: the two
+/// cells of an in-row path's ring, `PathIo::InRow`.)
 struct PathRow {
     values: Vec<u16>,
     least: Vec<u16>,
@@ -144,8 +145,12 @@ impl PathRow {
         }
     }
 
+    /// Whether this is a row of `w + 2` cells for `nd` disparities (overflow-checked: the sweep kernel
+    /// indexes by it).
     fn fits(&self, w: usize, nd: usize) -> bool {
-        self.values.len() == (w + 2) * (nd + 2) && self.least.len() == w + 2
+        let cells = w.checked_add(2);
+        let values = cells.and_then(|c| nd.checked_add(2).and_then(|cell| c.checked_mul(cell)));
+        values == Some(self.values.len()) && cells == Some(self.least.len())
     }
 }
 
@@ -236,7 +241,11 @@ impl<const N: usize> Sweep<'_, '_, N> {
     /// Asserts that every cell the sweep touches is inside its buffers: the kernels index by it.
     fn check(&self) {
         let (w, nd) = (self.w, self.nd);
-        let span = self.columns.end * nd;
+        let span = self
+            .columns
+            .end
+            .checked_mul(nd)
+            .expect("a row of costs fits in memory");
         assert!(self.columns.end <= w && nd > 0);
         assert!(self.cost.len() >= span && self.out.len() >= if self.out_cell { nd } else { span });
         assert!(self.base.is_none_or(|b| b.len() >= span));
@@ -1410,6 +1419,15 @@ mod tests {
         row
     }
 
+    /// The matched columns of `random_sweep`'s 40-pixel row: inside it, or (every third seed) all of it.
+    fn sweep_columns(seed: u64) -> std::ops::Range<usize> {
+        if seed % 3 == 2 {
+            0..40
+        } else {
+            3..37
+        }
+    }
+
     /// One sweep of `N` paths (an in-row one first when `in_row`) on random rows: the output row, the
     /// paths' new rows and what `each` saw, in order.
     #[allow(clippy::type_complexity)]
@@ -1420,7 +1438,7 @@ mod tests {
         leftwards: bool,
         avx2: Option<Avx2>,
     ) -> (Vec<u16>, Vec<(Vec<u16>, Vec<u16>)>, Vec<(usize, Vec<u16>)>) {
-        let (w, columns) = (40, 3..37);
+        let (w, columns) = (40, sweep_columns(seed));
         let mut rng = crate::TestRng(seed);
         let mut next = |range: u64| ((rng.next() >> 33) % range) as u16;
         let cost: Vec<u16> = (0..w * nd).map(|_| next(3000)).collect();
@@ -1440,9 +1458,11 @@ mod tests {
             .collect();
         // The ring holds whatever the last sweep left: the sweep must start it afresh.
         let mut own = PathRow::new(0, nd);
-        own.values
-            .iter_mut()
-            .for_each(|v| *v = ((rng.next() >> 33) % 5000) as u16);
+        for cell in own.values.chunks_exact_mut(nd + 2) {
+            cell[1..=nd]
+                .iter_mut()
+                .for_each(|v| *v = ((rng.next() >> 33) % 5000) as u16);
+        }
         let out_cell = seed % 4 == 1;
         let mut out = vec![0u16; if out_cell { nd } else { w * nd }];
         let mut seen = Vec::new();
@@ -1488,7 +1508,7 @@ mod tests {
     #[test]
     fn the_sweep_kernel_agrees_with_the_portable_lanes() {
         let avx2 = Avx2::detect();
-        for nd in [16usize, 45, 96, 256] {
+        for nd in [5usize, 16, 45, 96, 256] {
             for seed in 0..6 {
                 let forward = |a| random_sweep::<4>(seed, nd, true, false, a);
                 let backward = |a| random_sweep::<1>(seed, nd, true, true, a);
@@ -1499,9 +1519,10 @@ mod tests {
                 assert_eq!(vertical(None), vertical(avx2), "vertical, nd {nd}, seed {seed}");
                 // Every matched column was handed over once, in order, and the sums saturate somewhere.
                 let xs: Vec<usize> = portable.2.iter().map(|(x, _)| *x).collect();
-                assert_eq!(xs, (3..37).collect::<Vec<_>>());
+                let columns = sweep_columns(seed);
+                assert_eq!(xs, columns.clone().collect::<Vec<_>>());
                 let (_, _, back_seen) = backward(None);
-                assert_eq!(back_seen.first().map(|s| s.0), Some(36));
+                assert_eq!(back_seen.first().map(|s| s.0), Some(columns.end - 1));
                 if seed % 2 == 0 {
                     assert!(portable.0.contains(&u16::MAX), "sums saturate with a large base");
                 }
@@ -1553,7 +1574,9 @@ mod tests {
         let nd = 2;
         for avx2 in [None, Avx2::detect()] {
             let mut ring = PathRow::new(0, nd);
-            ring.values.iter_mut().for_each(|v| *v = 3);
+            for cell in ring.values.chunks_exact_mut(nd + 2) {
+                cell[1..=nd].fill(3);
+            }
             ring.least.fill(3);
             let mut out = vec![0u16; 4];
             let mut seen = Vec::new();

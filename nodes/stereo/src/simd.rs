@@ -294,5 +294,15 @@ mod tests {
             }
         }
         assert_eq!(checked, 9 * 300);
+        // Saturated costs everywhere (a path that never found a match): the first index, no rival.
+        for len in [16usize, 45] {
+            let s = vec![u16::MAX; len];
+            let expected = Pick {
+                best: u16::MAX,
+                index: 0,
+                rival: u16::MAX,
+            };
+            assert_eq!((portable_pick(&s), pick(&s, avx2)), (expected, expected));
+        }
     }
 }
