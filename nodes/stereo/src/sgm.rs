@@ -664,11 +664,15 @@ impl<'a> P2Guide<'a> {
     /// P2 between pixel (x, y) and its predecessor (fx, fy).
     #[inline(always)]
     fn p2(&self, y: usize, x: usize, fy: usize, fx: usize) -> u16 {
-        let (a, b) = (3 * (y * self.w + x), 3 * (fy * self.w + fx));
-        let step = (0..3)
-            .map(|c| self.rgb[a + c].abs_diff(self.rgb[b + c]))
-            .max()
-            .unwrap_or(0);
+        let pixel = |y: usize, x: usize| -> &[u8; 3] {
+            let at = 3 * (y * self.w + x);
+            self.rgb[at..at + 3].try_into().expect("three bytes")
+        };
+        let (a, b) = (pixel(y, x), pixel(fy, fx));
+        let step = a[0]
+            .abs_diff(b[0])
+            .max(a[1].abs_diff(b[1]))
+            .max(a[2].abs_diff(b[2]));
         self.table[step as usize]
     }
 }
