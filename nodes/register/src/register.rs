@@ -263,14 +263,14 @@ impl Registration {
         // The z-buffer holds 1/Z (0 = empty): the nearest surface has the largest value.
         let mut zbuf = vec![0.0f32; w * h];
         let (mut above, mut below) = (MappedRow::new(cam.width), MappedRow::new(cam.width));
-        let mut quads = Vec::new();
+        let mut scratch = QuadScratch::default();
         self.map_row(&depth.data, 0, &mut above);
         for v in 0..cam.height {
             match mode {
                 Mode::Nearest => splat_row(&above, w, h, &mut zbuf),
                 Mode::Mesh if v + 1 < cam.height => {
                     self.map_row(&depth.data, v + 1, &mut below);
-                    self.mesh_rows(&above, &below, &mut quads, &mut zbuf);
+                    self.mesh_rows(&above, &below, &mut scratch, &mut zbuf);
                     std::mem::swap(&mut above, &mut below);
                     continue;
                 }
@@ -298,30 +298,28 @@ impl Registration {
         })
     }
 
-    /// The triangles of the quads between two mapped depth rows (`quads`: working memory).
-    fn mesh_rows(&self, above: &MappedRow, below: &MappedRow, quads: &mut Vec<usize>, zbuf: &mut [f32]) {
+    /// The triangles of the quads between two mapped depth rows (`scratch`: working memory).
+    fn mesh_rows(&self, above: &MappedRow, below: &MappedRow, scratch: &mut QuadScratch, zbuf: &mut [f32]) {
         let (w, h) = (self.zed.width as i64, self.zed.height as i64);
         let max_ratio = 1.0 + self.max_jump as f32;
-        let lo = |p: f32, q: f32| if p < q { p } else { q };
-        let hi = |p: f32, q: f32| if p > q { p } else { q };
         // Most quads are smaller than a ZED pixel and hold no pixel centre: find the others first.
-        candidate_quads(above, below, quads);
-        for &u in quads.iter() {
+        candidate_quads(above, below, scratch);
+        for &u in &scratch.quads {
             let (a, b, c, d) = (above.at(u), above.at(u + 1), below.at(u), below.at(u + 1));
             if a.inv_z > 0.0 && b.inv_z > 0.0 && c.inv_z > 0.0 && d.inv_z > 0.0 {
                 // The common case: a whole quad, holding a pixel centre or two.
-                let x0 = ceil_i(lo(lo(a.x, b.x), lo(c.x, d.x))).max(0);
-                let x1 = floor_i(hi(hi(a.x, b.x), hi(c.x, d.x))).min(w - 1);
+                let x0 = ceil_i(min4(a.x, b.x, c.x, d.x)).max(0);
+                let x1 = floor_i(max4(a.x, b.x, c.x, d.x)).min(w - 1);
                 if x0 > x1 {
                     continue;
                 }
-                let y0 = ceil_i(lo(lo(a.y, b.y), lo(c.y, d.y))).max(0);
-                let y1 = floor_i(hi(hi(a.y, b.y), hi(c.y, d.y))).min(h - 1);
+                let y0 = ceil_i(min4(a.y, b.y, c.y, d.y)).max(0);
+                let y1 = floor_i(max4(a.y, b.y, c.y, d.y)).min(h - 1);
                 if y0 > y1 {
                     continue;
                 }
-                let near = hi(hi(a.inv_z, b.inv_z), hi(c.inv_z, d.inv_z));
-                let far = lo(lo(a.inv_z, b.inv_z), lo(c.inv_z, d.inv_z));
+                let near = max4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
+                let far = min4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
                 if near <= far * max_ratio {
                     for y in y0..=y1 {
                         for x in x0..=x1 {
@@ -360,13 +358,32 @@ impl Registration {
     }
 }
 
-/// The quads between two mapped rows (quad u: columns u and u + 1) that can hold a ZED pixel centre,
-/// into `out`: three or more valid corners (the triangles drawn) whose x and y ranges each hold an
-/// integer (⌊max⌋ ≥ min). A branch-free pass over the row first, then the few marked quads.
-fn candidate_quads(above: &MappedRow, below: &MappedRow, out: &mut Vec<usize>) {
-    let n = above.x.len().saturating_sub(1);
+/// Working memory of `mesh_rows`, kept from row to row: each quad's mark and the marked quads.
+#[derive(Default)]
+struct QuadScratch {
+    marks: Vec<u8>,
+    quads: Vec<usize>,
+}
+
+/// The least of four mapped values (finite: a valid point's coordinate or 1/Z, or 0).
+#[inline(always)]
+fn min4(a: f32, b: f32, c: f32, d: f32) -> f32 {
     let lo = |p: f32, q: f32| if p < q { p } else { q };
+    lo(lo(a, b), lo(c, d))
+}
+
+/// The largest of four mapped values.
+#[inline(always)]
+fn max4(a: f32, b: f32, c: f32, d: f32) -> f32 {
     let hi = |p: f32, q: f32| if p > q { p } else { q };
+    hi(hi(a, b), hi(c, d))
+}
+
+/// The quads between two mapped rows (quad u: columns u and u + 1) that can hold a ZED pixel centre,
+/// into `scratch.quads`: three or more valid corners (the triangles drawn) whose x and y ranges each hold an
+/// integer (⌊max⌋ ≥ min). A branch-free pass over the row first, then the few marked quads.
+fn candidate_quads(above: &MappedRow, below: &MappedRow, scratch: &mut QuadScratch) {
+    let n = above.x.len().saturating_sub(1);
     // ⌊max⌋ ≥ min; far outside the image max is clamped to ±FAR, which keeps a quad on the far side
     // (the rasteriser clips it).
     let holds_integer = |min: f32, max: f32| floor_f(max.clamp(-FAR, FAR)) >= min;
@@ -378,22 +395,19 @@ fn candidate_quads(above: &MappedRow, below: &MappedRow, out: &mut Vec<usize>) {
         &below.inv_z[..n],
         &below.inv_z[1..=n],
     );
-    let mut marks = vec![0u8; n];
+    let marks = &mut scratch.marks;
+    marks.clear();
+    marks.resize(n, 0);
     for u in 0..n {
         let valid = (az[u] > 0.0) as u8 + (bz[u] > 0.0) as u8 + (cz[u] > 0.0) as u8 + (dz[u] > 0.0) as u8;
         // Invalid corners are at (0, 0); the ranges then span from there, which keeps the quad.
-        let x = holds_integer(
-            lo(lo(ax[u], bx[u]), lo(cx[u], dx[u])),
-            hi(hi(ax[u], bx[u]), hi(cx[u], dx[u])),
-        );
-        let y = holds_integer(
-            lo(lo(ay[u], by[u]), lo(cy[u], dy[u])),
-            hi(hi(ay[u], by[u]), hi(cy[u], dy[u])),
-        );
+        let x = holds_integer(min4(ax[u], bx[u], cx[u], dx[u]), max4(ax[u], bx[u], cx[u], dx[u]));
+        let y = holds_integer(min4(ay[u], by[u], cy[u], dy[u]), max4(ay[u], by[u], cy[u], dy[u]));
         marks[u] = (valid >= 3 && x && y) as u8;
     }
-    out.clear();
-    out.extend(marks.iter().enumerate().filter(|(_, &m)| m != 0).map(|(u, _)| u));
+    scratch.quads.clear();
+    let marked = marks.iter().enumerate().filter(|(_, &m)| m != 0);
+    scratch.quads.extend(marked.map(|(u, _)| u));
 }
 
 /// The perspective-correct 1/Z at (px, py) if that point lies in the triangle (1/Z is linear in screen

@@ -385,21 +385,39 @@ fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u
         &cells[c * nd..(c + 1) * nd]
     };
     let half = half as isize;
+    let mut sources = Vec::with_capacity(block);
     for (i, out) in out.chunks_exact_mut(nd).enumerate() {
         let x = (x0 + i) as isize;
         if block == 3 {
-            let (a, b, c) = (cell_of(x - 1), cell_of(x), cell_of(x + 1));
-            for (((o, a), b), c) in out.iter_mut().zip(a).zip(b).zip(c) {
-                *o = a + b + c;
-            }
+            // The common block without the list of sources.
+            sum_into(&[cell_of(x - 1), cell_of(x), cell_of(x + 1)], out);
             continue;
         }
-        out.copy_from_slice(cell_of(x - half));
-        for dx in -half + 1..=half {
-            for (o, s) in out.iter_mut().zip(cell_of(x + dx)) {
-                *o += s;
+        sources.clear();
+        sources.extend((-half..=half).map(|dx| cell_of(x + dx)));
+        sum_into(&sources, out);
+    }
+}
+
+/// `out` = the element-wise sum of `sources` (each `out.len()` values), three of them (a block of 3)
+/// in one pass. Block sums of pixel costs stay far below 2¹⁶.
+#[inline(always)]
+fn sum_into(sources: &[&[u16]], out: &mut [u16]) {
+    match sources {
+        [a, b, c] => {
+            for (((o, a), b), c) in out.iter_mut().zip(*a).zip(*b).zip(*c) {
+                *o = a + b + c;
             }
         }
+        [first, rest @ ..] => {
+            out.copy_from_slice(first);
+            for s in rest {
+                for (o, s) in out.iter_mut().zip(*s) {
+                    *o += s;
+                }
+            }
+        }
+        [] => out.fill(0),
     }
 }
 
@@ -527,22 +545,7 @@ crate::simd::multiversion! {
 
 crate::simd::multiversion! {
     fn vertical_sum(sources: &[&[u16]], out: &mut [u16]) {
-        match sources {
-            [a, b, c] => {
-                for (((o, a), b), c) in out.iter_mut().zip(*a).zip(*b).zip(*c) {
-                    *o = a + b + c;
-                }
-            }
-            [first, rest @ ..] => {
-                out.copy_from_slice(first);
-                for s in rest {
-                    for (o, s) in out.iter_mut().zip(*s) {
-                        *o += s;
-                    }
-                }
-            }
-            [] => out.fill(0),
-        }
+        sum_into(sources, out)
     }
 }
 

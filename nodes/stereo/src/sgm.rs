@@ -154,6 +154,28 @@ impl PathRow {
     }
 }
 
+/// The cells of pixel x's predecessor (offset −1, 0, 1) and its own: in a row of cells column + 1, in
+/// an in-row path's ring (mod 2).
+#[inline(always)]
+fn path_slots(x: usize, offset: isize, ring: bool) -> (usize, usize) {
+    let (from, at) = ((x as isize + 1 + offset) as usize, x + 1);
+    if ring {
+        (from & 1, at & 1)
+    } else {
+        (from, at)
+    }
+}
+
+/// One disparity of the path recurrence, from the predecessor's costs at d − 1, d, d + 1:
+/// C + min(L'(d), min(L'(d − 1), L'(d + 1)) + P1, jump) − floor, where jump = min L' + P2 and
+/// floor = min L' (best ≥ floor, so the difference never underflows). The vector kernels do the same
+/// lane by lane.
+#[inline(always)]
+fn path_cost(c: u16, (lo, mid, hi): (u16, u16, u16), p1: u16, jump: u16, floor: u16) -> u16 {
+    let best = mid.min(lo.min(hi).saturating_add(p1)).min(jump);
+    c.saturating_add(best - floor)
+}
+
 /// Where one path of a sweep reads its predecessors and writes its costs.
 enum PathIo<'a> {
     /// A path from the previous row: pixel x's predecessor is column x + `offset` (−1, 0, 1) of `prev`.
@@ -175,14 +197,10 @@ impl PathIo<'_> {
         }
     }
 
-    /// The cells of pixel x's predecessor and its own: for rows, column + 1; for the ring, mod 2.
+    /// The cells of pixel x's predecessor and its own (`path_slots`).
     #[inline(always)]
     fn slots(&self, x: usize) -> (usize, usize) {
-        let (from, at) = ((x as isize + 1 + self.offset()) as usize, x + 1);
-        match self {
-            PathIo::Rows { .. } => (from, at),
-            PathIo::InRow { .. } => (from & 1, at & 1),
-        }
+        path_slots(x, self.offset(), matches!(self, PathIo::InRow { .. }))
     }
 
     /// Pixel x's predecessor cell and minimum, and its own cell and minimum to write (`nd` values a
@@ -368,10 +386,8 @@ impl<const N: usize> Sweep<'_, '_, N> {
                 let mut sum = base.map_or(0, |b| b[k]);
                 for (j, (prev, prev_least, cur, _)) in cells.iter_mut().enumerate() {
                     let jump = prev_least.saturating_add(p2[j]);
-                    let best = prev[k + 1]
-                        .min(prev[k].min(prev[k + 2]).saturating_add(self.p1))
-                        .min(jump);
-                    let v = cost[k].saturating_add(best - *prev_least);
+                    let around = (prev[k], prev[k + 1], prev[k + 2]);
+                    let v = path_cost(cost[k], around, self.p1, jump, *prev_least);
                     cur[k + 1] = v;
                     least[j] = least[j].min(v);
                     sum = sum.saturating_add(v);
@@ -390,7 +406,7 @@ impl<const N: usize> Sweep<'_, '_, N> {
 mod sweep_avx2 {
     use std::arch::x86_64::*;
 
-    use super::{PathIo, Sweep};
+    use super::{path_cost, path_slots, PathIo, Sweep};
     use crate::simd::avx2::lane_min;
     use crate::simd::LANES;
 
@@ -449,8 +465,7 @@ mod sweep_avx2 {
                 let (mut jump, mut floor) = ([splat(0); N], [splat(0); N]);
                 let mut floor_scalar = [0u16; N];
                 for j in 0..N {
-                    let (f, a) = ((x as isize + 1 + from[j].0) as usize, x + 1);
-                    let (f, a) = if ring[j] { (f & 1, a & 1) } else { (f, a) };
+                    let (f, a) = path_slots(x, from[j].0, ring[j]);
                     at[j] = a;
                     prev[j] = prev_values[j].add(f * cell);
                     own[j] = cur_values[j].add(a * cell);
@@ -492,10 +507,8 @@ mod sweep_avx2 {
                     for j in 0..N {
                         let p = prev[j].add(k);
                         let jump = floor_scalar[j].saturating_add(p2[j]);
-                        let best = (*p.add(1))
-                            .min((*p).min(*p.add(2)).saturating_add(sweep.p1))
-                            .min(jump);
-                        let v = (*c.add(k)).saturating_add(best - floor_scalar[j]);
+                        let around = (*p, *p.add(1), *p.add(2));
+                        let v = path_cost(*c.add(k), around, sweep.p1, jump, floor_scalar[j]);
                         *own[j].add(k + 1) = v;
                         minima[j] = minima[j].min(v);
                         sum = sum.saturating_add(v);
