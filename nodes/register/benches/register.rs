@@ -7,6 +7,7 @@
 use std::time::Instant;
 
 #[path = "../tests/support/mod.rs"]
+#[allow(dead_code)] // the tests use the rest
 mod support;
 
 use plantstereo_register::Mode;

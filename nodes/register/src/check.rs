@@ -56,6 +56,9 @@ pub struct TileShift {
     /// Mean truncated residual at the best shift (px).
     pub cost: f32,
     pub pixels: usize,
+    /// The tile: ZED-left columns `x.0..x.1`, rows `y.0..y.1`.
+    pub x: (usize, usize),
+    pub y: (usize, usize),
 }
 
 /// The measured registration error.
@@ -98,6 +101,11 @@ pub fn misalignment(
             (pixels.len() >= params.min_pixels)
                 .then(|| align_tile(registered, w, h, &pixels, params))
                 .flatten()
+                .map(|t| TileShift {
+                    x: (x0, x1),
+                    y: (y0, y1),
+                    ..t
+                })
         })
         .collect();
     if tiles.is_empty() {
@@ -225,6 +233,8 @@ fn align_tile(
         dd: -offset,
         cost,
         pixels: pixels.len(),
+        x: (0, w),
+        y: (0, h),
     })
 }
 

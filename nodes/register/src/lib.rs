@@ -2,10 +2,12 @@
 //! report), registration of depth onto ZED-left (eqs. 2–5), one depth image from messages to messages
 //! (`frame`), the registration error measured against stereo (`check`), and the output messages.
 
+pub mod align;
 pub mod calib;
 pub mod check;
 pub mod frame;
 pub mod messages;
+pub mod refine;
 pub mod register;
 
 pub use register::{

@@ -7,30 +7,12 @@
 
 use nalgebra::{Isometry3, Vector3};
 use plantstereo_register::check::{misalignment, CheckParams};
-use plantstereo_register::register::map_point;
 use plantstereo_register::{Mode, Registration};
 use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
-use plantstereo_stereo::matcher::MatcherConfig;
-use plantstereo_stereo::window::{value_range, window_for};
 
 #[path = "support/mod.rs"]
-#[allow(dead_code)] // the straightforward registration is for sim_accuracy and the benchmark
+#[allow(dead_code)] // each test uses some of it
 mod support;
-
-/// Mean |Δ(x, y)| (px) between the depth points mapped by `a` and by `b` (every 7th depth pixel).
-fn true_error(a: &Registration, b: &Registration, depth: &plantstereo_register::DepthMetres) -> f64 {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (k, z) in depth.data.iter().enumerate().step_by(7) {
-        if !z.is_finite() {
-            continue;
-        }
-        let (u, v) = ((k % depth.width) as f64, (k / depth.width) as f64);
-        let (pa, pb) = (map_point(a, u, v, *z as f64), map_point(b, u, v, *z as f64));
-        sum += (pa.0 - pb.0).hypot(pa.1 - pb.1);
-        n += 1;
-    }
-    sum / n as f64
-}
 
 /// Spearman's rank correlation.
 fn rank_correlation(pairs: &[(f64, f64)]) -> f64 {
@@ -51,7 +33,6 @@ fn rank_correlation(pairs: &[(f64, f64)]) -> f64 {
 
 #[test]
 fn the_measured_error_tracks_the_true_one() {
-    let sgm = MatcherConfig::default_sgm();
     let mut pairs = Vec::new();
     let mut state = 11u64;
     let mut uniform = move || {
@@ -66,16 +47,7 @@ fn the_measured_error_tracks_the_true_one() {
         let scene = Scene::build(&config);
         let frames = render(&scene, 0);
         let (reg, depth) = support::registration_and_depth(&scene, &frames);
-        let window = window_for(value_range(&frames.truth.disparity).unwrap(), 8.0, 16);
-        // The reference: stereo's matches that pass the photometric check (what dense mode marks
-        // matched); raw SGM's edges stand out 1–2 px (foreground fattening) and so would the error.
-        let mut stereo = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &sgm).unwrap();
-        plantstereo_stereo::dense::photometric_check(
-            &mut stereo,
-            &frames.left,
-            &frames.right,
-            &Default::default(),
-        );
+        let stereo = support::checked_stereo(&frames);
         let (w, h) = (reg.zed.width, reg.zed.height);
         for step in 0..8 {
             let scale = step as f64 / 7.0;
@@ -95,7 +67,7 @@ fn the_measured_error_tracks_the_true_one() {
                 .expect("plants in view")
                 .error_px;
             let seconds = started.elapsed().as_secs_f64();
-            let truth = true_error(&reg, &moved, &depth);
+            let truth = support::true_error(&reg, &moved, &depth);
             eprintln!("{kind:?} step {step}: true {truth:.2} px, measured {measured:.2} px ({seconds:.3} s)");
             pairs.push((truth, measured));
         }

@@ -1,6 +1,7 @@
 //! Registration against the simulator's exact truth: valid-only EPE and density over the ZED-left pixels
 //! the Mech-Mind also sees, for every plant preset, in `mesh` and `nearest` modes.
 
+#[allow(dead_code)] // each test uses some of it
 mod support;
 
 use plantstereo_register::Mode;

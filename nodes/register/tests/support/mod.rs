@@ -110,3 +110,37 @@ pub fn straightforward(
         .map(|&iz| if iz > 0.0 { (fb * iz) as f32 } else { f32::NAN })
         .collect()
 }
+
+/// Mean |Δ(x, y)| (px) between the depth points mapped by `a` and by `b` (every 7th depth pixel): the
+/// registration error of `b` when `a` is the truth.
+pub fn true_error(a: &Registration, b: &Registration, depth: &DepthMetres) -> f64 {
+    use plantstereo_register::register::map_point;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (k, z) in depth.data.iter().enumerate().step_by(7) {
+        if !z.is_finite() {
+            continue;
+        }
+        let (u, v) = ((k % depth.width) as f64, (k / depth.width) as f64);
+        let (pa, pb) = (map_point(a, u, v, *z as f64), map_point(b, u, v, *z as f64));
+        sum += (pa.0 - pb.0).hypot(pa.1 - pb.1);
+        n += 1;
+    }
+    sum / n as f64
+}
+
+/// The stereo reference the registration is checked against: SGM (node defaults) over the frame's
+/// true disparity range, only its matches that pass the photometric check (what dense mode marks
+/// matched; raw SGM's edges stand out 1–2 px, foreground fattening). NaN elsewhere.
+pub fn checked_stereo(frames: &FrameSet) -> plantstereo_stereo::DisparityMap {
+    use plantstereo_stereo::window::{value_range, window_for};
+    let sgm = plantstereo_stereo::matcher::MatcherConfig::default_sgm();
+    let window = window_for(value_range(&frames.truth.disparity).unwrap(), 8.0, 16);
+    let mut stereo = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &sgm).unwrap();
+    plantstereo_stereo::dense::photometric_check(
+        &mut stereo,
+        &frames.left,
+        &frames.right,
+        &Default::default(),
+    );
+    stereo
+}
