@@ -113,6 +113,7 @@ pub fn all_definitions() -> Vec<&'static MsgDef> {
         rosgraph_msgs::Clock::DEF,
         plantstereo::PlantTraits::DEF,
         plantstereo::EvalMetrics::DEF,
+        plantstereo::RegistrationCheck::DEF,
     ]
 }
 

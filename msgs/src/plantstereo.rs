@@ -96,3 +96,35 @@ ros_message!(
     "std_msgs/Header header\nfloat64[] thresholds\nfloat64[] bad_counted\nfloat64[] bad_valid_only\nfloat64 epe_counted\nfloat64 rmse_counted\nfloat64 epe_valid_only\nfloat64 rmse_valid_only\nfloat64 density\nuint32 gt_pixels\nuint32 frames\n",
     [Header]
 );
+
+/// `plantstereo_msgs/msg/RegistrationCheck`: one depth frame's registration error as the register node
+/// measures it against the ZED (stereo's confident disparity and the views' photometric consistency),
+/// and what online refinement did with it. Stamped as the depth image, in the ZED-left frame.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RegistrationCheck {
+    pub header: Header,
+    /// False when the frame gave no estimate (`status` says why); `error_px` is then NaN.
+    pub measured: bool,
+    /// Mean ZED-left image motion of the depth points from the transform in use to the one that fits
+    /// the ZED's data (px).
+    pub error_px: f64,
+    /// Depth points tried and those that fit, and the fit's median residual (ln grey level).
+    pub points: u32,
+    pub inliers: u32,
+    pub median_residual: f64,
+    /// Whether refinement is on, and what this frame did: "moved 0.82 px", "gathering 2 of 3",
+    /// "held: …", or why no estimate was made.
+    pub refining: bool,
+    pub status: String,
+    /// The depth camera → ZED-left transform registering the next depth images.
+    pub transform: crate::geometry_msgs::Transform,
+    /// Seconds the check took.
+    pub seconds: f64,
+}
+ros_message!(
+    RegistrationCheck,
+    "plantstereo_msgs/msg/RegistrationCheck",
+    "std_msgs/Header header\nbool measured\nfloat64 error_px\nuint32 points\nuint32 inliers\nfloat64 median_residual\nbool refining\nstring status\ngeometry_msgs/Transform transform\nfloat64 seconds\n",
+    [Header, crate::geometry_msgs::Transform]
+);

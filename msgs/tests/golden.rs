@@ -62,6 +62,7 @@ golden_tests! {
     golden_clock: plantstereo_msgs::rosgraph_msgs::Clock,
     golden_plant_traits: plantstereo_msgs::plantstereo::PlantTraits,
     golden_eval_metrics: plantstereo_msgs::plantstereo::EvalMetrics,
+    golden_registration_check: plantstereo_msgs::plantstereo::RegistrationCheck,
 }
 
 #[test]

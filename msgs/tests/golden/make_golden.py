@@ -38,9 +38,21 @@ float64 density
 uint32 gt_pixels
 uint32 frames
 """
+REGISTRATION_CHECK = """std_msgs/Header header
+bool measured
+float64 error_px
+uint32 points
+uint32 inliers
+float64 median_residual
+bool refining
+string status
+geometry_msgs/Transform transform
+float64 seconds
+"""
 for store in (HUMBLE, JAZZY):
     store.register(get_types_from_msg(PLANT_TRAITS, "plantstereo_msgs/msg/PlantTraits"))
     store.register(get_types_from_msg(EVAL_METRICS, "plantstereo_msgs/msg/EvalMetrics"))
+    store.register(get_types_from_msg(REGISTRATION_CHECK, "plantstereo_msgs/msg/RegistrationCheck"))
 
 
 def build(ts, name, values):
@@ -127,6 +139,12 @@ SAMPLES = {
         "plant_height": 0.1677, "canopy_area": 0.0123, "footprint_area": 0.0201,
         "plant_points": 51234, "ground_points": 320000,
         "ground_normal": {"x": 0.01, "y": -0.5, "z": -0.866}, "ground_offset": 0.47, "ground_found": True,
+    },
+    "plantstereo_msgs/msg/RegistrationCheck": {
+        "header": header(1700000000, 250000000, "zed_left_camera_optical_frame"),
+        "measured": True, "error_px": 1.375, "points": 131072, "inliers": 98304, "median_residual": 0.015625,
+        "refining": True, "status": "moved 0.50 px",
+        "transform": TRANSFORM_STAMPED["transform"], "seconds": 0.3125,
     },
     "tf2_msgs/msg/TFMessage": {"transforms": [TRANSFORM_STAMPED, {**TRANSFORM_STAMPED, "child_frame_id": "b"}]},
 }

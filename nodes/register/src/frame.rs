@@ -80,6 +80,8 @@ pub struct Inputs {
     left: Option<CameraInfo>,
     right: Option<CameraInfo>,
     pub tf: TfBuffer,
+    /// The refined depth camera → ZED-left transform, used in place of the tf tree's or the file's.
+    pub refined: Option<Isometry3<f64>>,
     /// The unit auto decided, once.
     unit: Option<DepthUnit>,
     last_depth_size: Option<(u32, u32)>,
@@ -176,9 +178,10 @@ impl Inputs {
                         .join(", "),
                 })?,
         };
-        let depth_to_left = match extrinsics {
-            Extrinsics::File(t, _) => *t,
-            Extrinsics::Tf => {
+        let depth_to_left = match (self.refined, extrinsics) {
+            (Some(t), _) => t,
+            (None, Extrinsics::File(t, _)) => *t,
+            (None, Extrinsics::Tf) => {
                 let depth_frame = if depth.header.frame_id.is_empty() {
                     &info.header.frame_id
                 } else {
@@ -209,9 +212,29 @@ impl Inputs {
     }
 }
 
+/// A registered depth image: its messages, the share of ZED-left it covers, and with `keep` what the
+/// online check compares with the ZED.
+pub struct Processed {
+    pub messages: RegisteredMessages,
+    pub density: f64,
+    pub kept: Option<Kept>,
+}
+
+/// What the online check needs of a registered depth image.
+pub struct Kept {
+    pub stamp: Time,
+    /// The ZED-left frame the disparity is in, and the depth image's frame.
+    pub zed_frame: String,
+    pub depth_frame: String,
+    pub registration: Registration,
+    pub depth: crate::DepthMetres,
+    /// The registered disparity on ZED-left, NaN where empty.
+    pub disparity: Vec<f32>,
+}
+
 /// Registers a prepared depth image: disparity, depth and camera_info on ZED-left, stamped with the
-/// depth image's stamp in the ZED-left frame.
-pub fn process(prepared: &Prepared, settings: &Settings) -> Result<(RegisteredMessages, f64), FrameError> {
+/// depth image's stamp in the ZED-left frame; `keep` also returns the depth and the disparity.
+pub fn process(prepared: &Prepared, settings: &Settings, keep: bool) -> Result<Processed, FrameError> {
     let Prepared {
         depth,
         registration,
@@ -230,5 +253,18 @@ pub fn process(prepared: &Prepared, settings: &Settings) -> Result<(RegisteredMe
         (settings.min_depth, settings.max_depth),
         settings.invalid_value,
     );
-    Ok((messages, out.density()))
+    let density = out.density();
+    let kept = keep.then(|| Kept {
+        stamp: depth.header.stamp,
+        zed_frame: left.header.frame_id.clone(),
+        depth_frame: depth.header.frame_id.clone(),
+        registration: registration.clone(),
+        depth: metres,
+        disparity: out.disparity,
+    });
+    Ok(Processed {
+        messages,
+        density,
+        kept,
+    })
 }

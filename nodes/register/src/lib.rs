@@ -7,6 +7,7 @@ pub mod calib;
 pub mod check;
 pub mod frame;
 pub mod messages;
+pub mod online;
 pub mod refine;
 pub mod register;
 

@@ -1,18 +1,27 @@
 //! The registration node's wiring: depth image, camera_infos and tf in; registered disparity, depth and
-//! camera_info out. Registration runs off the event loop, the newest depth image first.
+//! camera_info out. Registration runs off the event loop, the newest depth image first; with `check` or
+//! `refine`, so does the check of each registered frame against the ZED's views and stereo.
 
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
+use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::geometry_msgs::{Transform, TransformStamped};
+use plantstereo_msgs::plantstereo::RegistrationCheck;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
+use plantstereo_msgs::std_msgs::Header;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_register::align::{AlignParams, Alignment};
 use plantstereo_register::calib::CalibrationFile;
 use plantstereo_register::frame::{self, Extrinsics, Inputs, Settings};
-use plantstereo_register::messages::RegisteredMessages;
+use plantstereo_register::online::{self, CheckError, Pairing, ZedMessages};
+use plantstereo_register::refine::{RefineParams, Refiner, Step};
+use plantstereo_register::Registration;
 use plantstereo_register::{DepthUnit, Mode};
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
-use plantstereo_runtime::{qos, Drivers, Publish, RosNode, TfListener, Throttle};
+use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, TfListener, Throttle};
 use serde::Deserialize;
 
 /// Node parameters (`-p name:=value` or `--params-file`).
@@ -34,6 +43,14 @@ struct Params {
     invalid_value: f64,
     /// Warn when the ZED publishes but no depth image came for this long (s).
     depth_timeout: f64,
+    /// Measure each registered frame's error against the ZED (its views, and stereo's matches: the
+    /// stereo node with `dense: true`) and publish it on /plantstereo/registered/check.
+    check: bool,
+    /// Also correct the depth camera → ZED-left transform online from those measurements, publish it
+    /// on /plantstereo/registered/refined_transform (latched) and register with it.
+    refine: bool,
+    /// A depth image and the ZED messages closer than this (s) are checked against each other.
+    check_slop: f64,
 }
 
 impl Default for Params {
@@ -48,8 +65,67 @@ impl Default for Params {
             calibration_file: String::new(),
             invalid_value: -1.0,
             depth_timeout: 3.0,
+            check: false,
+            refine: false,
+            check_slop: 0.02,
         }
     }
+}
+
+/// The ZED messages the check compares with, in their sync order.
+enum ZedPart {
+    Left(Image),
+    Right(Image),
+    Disparity(DisparityImage),
+    Source(Image),
+}
+
+impl ZedPart {
+    fn index(&self) -> usize {
+        match self {
+            ZedPart::Left(_) => 0,
+            ZedPart::Right(_) => 1,
+            ZedPart::Disparity(_) => 2,
+            ZedPart::Source(_) => 3,
+        }
+    }
+
+    fn stamp(&self) -> Time {
+        match self {
+            ZedPart::Left(i) | ZedPart::Right(i) | ZedPart::Source(i) => i.header.stamp,
+            ZedPart::Disparity(d) => d.header.stamp,
+        }
+    }
+
+    /// A synchronised set (one of each, in index order) as messages.
+    fn messages(set: Vec<ZedPart>) -> Option<ZedMessages> {
+        let mut parts = set.into_iter();
+        match (parts.next(), parts.next(), parts.next(), parts.next()) {
+            (
+                Some(ZedPart::Left(left)),
+                Some(ZedPart::Right(right)),
+                Some(ZedPart::Disparity(disparity)),
+                Some(ZedPart::Source(source)),
+            ) => Some(ZedMessages {
+                left,
+                right,
+                disparity,
+                source,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// One finished check: the frame's header (depth stamp, ZED-left frame), its depth frame, what it
+/// found, what it was registered with, the points a step is measured on, and its cost.
+struct Checked {
+    header: Header,
+    depth_frame: String,
+    alignment: Result<Alignment, CheckError>,
+    registration: Registration,
+    probes: Vec<nalgebra::Point3<f64>>,
+    seconds: f64,
 }
 
 enum Info {
@@ -58,7 +134,7 @@ enum Info {
     Right(CameraInfo),
 }
 
-type Outcome = Result<(RegisteredMessages, f64), frame::FrameError>;
+type Outcome = Result<frame::Processed, frame::FrameError>;
 
 pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut node = RosNode::new("register", &ros)?;
@@ -96,6 +172,47 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     // reader loses the whole image to one lost fragment); keep a few, so a busy moment drops none.
     let depth_sub = node.subscribe_matching::<Image>(depth_topics.depth, 4).await?;
     let depth_name = node.resolve(depth_topics.depth)?;
+    anyhow::ensure!(
+        params.check_slop > 0.0,
+        "parameter check_slop: need > 0 s, got {}",
+        params.check_slop
+    );
+    let checking = params.check || params.refine;
+    // The check's inputs: the ZED's views and stereo's disparity and sources (latest-first like the
+    // stereo node's own: a late image is no use).
+    let check_subs = if checking {
+        Some((
+            node.subscribe::<Image>(zed.left_image, qos::sensor_data())?,
+            node.subscribe::<Image>(zed.right_image, qos::sensor_data())?,
+            node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?,
+            node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5))?,
+        ))
+    } else {
+        None
+    };
+    let check_pub = checking
+        .then(|| node.publisher::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(5)))
+        .transpose()?;
+    let refined_pub = params
+        .refine
+        .then(|| node.publisher::<TransformStamped>(ours::REFINED_TRANSFORM, qos::latched()))
+        .transpose()?;
+    let mut zed_parts = inputs::merge(match &check_subs {
+        Some((left, right, disparity, source)) => vec![
+            inputs::tagged(left, ZedPart::Left),
+            inputs::tagged(right, ZedPart::Right),
+            inputs::tagged(disparity, ZedPart::Disparity),
+            inputs::tagged(source, ZedPart::Source),
+        ],
+        None => vec![],
+    });
+    // Stereo publishes a pair's disparity and sources stamped as its left image, up to a second after
+    // it: the views wait for it in queues of 15 (1 s at the ZED's 15 Hz).
+    let mut zed_sync: ApproximateTimeSync<ZedPart> = ApproximateTimeSync::new(4, 0.01, 15);
+    let mut pairing = Pairing::new(params.check_slop, 2);
+    let mut checks: NewestWins<Checked> = NewestWins::new();
+    let mut refiner: Option<Refiner> = None;
+    let align_params = AlignParams::default();
 
     let mut depth_stream = inputs::tagged(&depth_sub, |d| d);
     let mut infos = futures::stream::select_all([
@@ -118,26 +235,51 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let (mut last_depth, mut last_zed) = (Instant::now(), None::<Instant>);
     let mut watchdog = tokio::time::interval(Duration::from_secs(1));
     let mut shutdown = inputs::shutdown();
+    // Publishes a registered frame; returns what the check keeps of it.
     let mut publish =
-        |outcome: Result<Outcome, tokio::task::JoinError>, throttle: &mut Throttle| match outcome {
-            Ok(Ok((m, density))) => {
-                for result in [
-                    disparity_pub.send(m.disparity),
-                    depth_pub.send(m.depth),
-                    info_pub.send(m.camera_info),
-                ] {
-                    if let Err(e) = result {
-                        throttle.warn("publish", e);
+        |outcome: Result<Outcome, tokio::task::JoinError>, throttle: &mut Throttle| -> Option<frame::Kept> {
+            match outcome {
+                Ok(Ok(processed)) => {
+                    let m = processed.messages;
+                    for result in [
+                        disparity_pub.send(m.disparity),
+                        depth_pub.send(m.depth),
+                        info_pub.send(m.camera_info),
+                    ] {
+                        if let Err(e) = result {
+                            throttle.warn("publish", e);
+                        }
                     }
+                    published += 1;
+                    if published == 1 {
+                        tracing::info!(density = processed.density, "first registered frame published");
+                    }
+                    processed.kept
                 }
-                published += 1;
-                if published == 1 {
-                    tracing::info!(density, "first registered frame published");
+                Ok(Err(e)) => {
+                    throttle.warn(e.kind(), e);
+                    None
+                }
+                Err(e) => {
+                    throttle.warn("registration", format!("registration task failed: {e}"));
+                    None
                 }
             }
-            Ok(Err(e)) => throttle.warn(e.kind(), e),
-            Err(e) => throttle.warn("registration", format!("registration task failed: {e}")),
         };
+    let submit_check = |checks: &mut NewestWins<Checked>, (frame, zed): (frame::Kept, ZedMessages)| {
+        checks.submit(move || {
+            let started = Instant::now();
+            let alignment = online::check(&frame, &zed, &align_params);
+            Checked {
+                header: Header::new(frame.stamp, frame.zed_frame.clone()),
+                depth_frame: frame.depth_frame.clone(),
+                alignment,
+                probes: online::motion_probes(&frame),
+                registration: frame.registration,
+                seconds: started.elapsed().as_secs_f64(),
+            }
+        })
+    };
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
@@ -163,20 +305,106 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                         if let Some(unit) = prepared.decided_unit {
                             tracing::info!(?unit, "depth_unit auto: the depth image's values are in {unit:?}");
                         }
-                        jobs.submit(move || frame::process(&prepared, &settings));
+                        jobs.submit(move || frame::process(&prepared, &settings, checking));
                     }
                     Err(e) => throttle.warn(e.kind(), e),
                 }
             },
-            outcome = jobs.finished() => publish(outcome, &mut throttle),
+            outcome = jobs.finished() => if let Some(pair) = publish(outcome, &mut throttle).and_then(|kept| pairing.add_frame(kept)) {
+                submit_check(&mut checks, pair);
+            },
+            Some(msg) = zed_parts.next() => {
+                let Some(part) = inputs::decoded(msg, &mut throttle, "a ZED image or stereo message") else { continue };
+                let (index, stamp) = (part.index(), part.stamp());
+                if let Some(pair) = zed_sync.push(index, stamp, part).and_then(ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
+                    submit_check(&mut checks, pair);
+                }
+            },
+            checked = checks.finished() => match checked {
+                Ok(checked) => {
+                    let report = finish_check(checked, params.refine, &mut refiner, &mut state, &mut throttle);
+                    if let (Some(p), Some(t)) = (&refined_pub, report.refined) {
+                        if let Err(e) = p.send(t) { throttle.warn("publish", e) }
+                    }
+                    if let Some(p) = &check_pub {
+                        if let Err(e) = p.send(report.message) { throttle.warn("publish", e) }
+                    }
+                }
+                Err(e) => throttle.warn("check", format!("check task failed: {e}")),
+            },
         }
     }
     let skipped = jobs.skipped();
     for outcome in jobs.drain().await {
         publish(outcome, &mut throttle);
     }
-    tracing::info!(published, skipped, "stopped");
+    tracing::info!(published, skipped, checks_skipped = checks.skipped(), "stopped");
     Ok(())
+}
+
+/// What a finished check publishes: its message, and the refined transform when it moved.
+struct CheckReport {
+    message: RegistrationCheck,
+    refined: Option<TransformStamped>,
+}
+
+/// Takes a finished check: with `refine`, hands it to the refiner (started from the transform the
+/// frame was registered with) and registers the next frames with the refined transform.
+fn finish_check(
+    checked: Checked,
+    refine: bool,
+    refiner: &mut Option<Refiner>,
+    state: &mut Inputs,
+    throttle: &mut Throttle,
+) -> CheckReport {
+    let Checked {
+        header,
+        depth_frame,
+        alignment,
+        registration,
+        probes,
+        seconds,
+    } = checked;
+    if let Err(CheckError::Evidence(e)) = &alignment {
+        throttle.warn("bad ZED messages", format!("registration check: {e}"));
+    }
+    let step = match (&alignment, refine) {
+        (_, false) | (Err(CheckError::Evidence(_)), true) => None,
+        (Ok(_) | Err(CheckError::Align(_)), true) => {
+            let refiner = refiner
+                .get_or_insert_with(|| Refiner::new(registration.mech_to_zed, RefineParams::default()));
+            let evidence = match &alignment {
+                Ok(a) => Ok(a),
+                Err(CheckError::Align(e)) => Err(e.clone()),
+                Err(CheckError::Evidence(_)) => unreachable!("matched above"),
+            };
+            Some(refiner.update(&registration, &probes, evidence))
+        }
+    };
+    let transform = refiner
+        .as_ref()
+        .map_or(registration.mech_to_zed, |r| r.transform());
+    let mut refined = None;
+    match &step {
+        Some(Step::Moved(px)) => {
+            state.refined = Some(transform);
+            tracing::debug!(moved_px = px, "refined the depth camera → ZED-left transform");
+            refined = Some(TransformStamped {
+                header: header.clone(),
+                child_frame_id: depth_frame,
+                transform: Transform::from_isometry(&transform),
+            });
+        }
+        Some(Step::Held(hold)) => throttle.warn(
+            "refinement held",
+            format!("refinement holds its last transform: {hold}"),
+        ),
+        _ => {}
+    }
+    CheckReport {
+        message: online::check_message(header, &alignment, step.as_ref(), &transform, seconds),
+        refined,
+    }
 }
 
 /// Reads and checks a calibration file.

@@ -186,6 +186,11 @@ pub mod ours {
     pub const REGISTERED_DISPARITY: &str = "/plantstereo/registered/disparity";
     pub const REGISTERED_DEPTH: &str = "/plantstereo/registered/depth";
     pub const REGISTERED_INFO: &str = "/plantstereo/registered/camera_info";
+    /// With `check: true` or `refine: true`: each depth frame's measured registration error
+    /// (`plantstereo_msgs/RegistrationCheck`), and with `refine: true` the refined depth camera →
+    /// ZED-left transform (`geometry_msgs/TransformStamped`, transient local: latched).
+    pub const REGISTRATION_CHECK: &str = "/plantstereo/registered/check";
+    pub const REFINED_TRANSFORM: &str = "/plantstereo/registered/refined_transform";
     pub const STEREO_DISPARITY: &str = "/plantstereo/stereo/disparity";
     /// With `dense: true`: where each stereo disparity came from (mono8: 0 none, 1 matched,
     /// 2 right-border fill, 3 interpolated, 4 ground plane), stamped as the disparity.

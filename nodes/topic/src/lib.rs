@@ -37,6 +37,10 @@ macro_rules! with_message_type {
                 type $M = plantstereo::EvalMetrics;
                 $body
             }
+            Some("plantstereo_msgs/msg/RegistrationCheck") => {
+                type $M = plantstereo::RegistrationCheck;
+                $body
+            }
             Some("plantstereo_msgs/msg/PlantTraits") => {
                 type $M = plantstereo::PlantTraits;
                 $body

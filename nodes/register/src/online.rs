@@ -1,0 +1,367 @@
+//! The online registration check from messages (#19): the ZED's views and stereo of one stamp
+//! validated into evidence, a registered depth frame paired with the ZED messages of the nearest stamp
+//! ([`Pairing`]), one pair checked ([`check`]) and reported as a `RegistrationCheck` message.
+
+use std::collections::VecDeque;
+
+use nalgebra::{Isometry3, Point3};
+use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::geometry_msgs::Transform;
+use plantstereo_msgs::image_view::{ImageError, ImageView};
+use plantstereo_msgs::plantstereo::{RegistrationCheck, StereoSource};
+use plantstereo_msgs::sensor_msgs::Image;
+use plantstereo_msgs::std_msgs::Header;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+
+use crate::align::{align, depth_points, AlignError, AlignParams, Alignment, Evidence, Views};
+use crate::frame::Kept;
+use crate::refine::Step;
+
+/// The ZED messages of one stamp: the rectified views, stereo's disparity and its per-pixel source
+/// (`/plantstereo/stereo/confidence`, the stereo node with `dense: true`).
+#[derive(Debug, Clone)]
+pub struct ZedMessages {
+    pub left: Image,
+    pub right: Image,
+    pub disparity: DisparityImage,
+    pub source: Image,
+}
+
+impl ZedMessages {
+    pub fn stamp(&self) -> Time {
+        self.disparity.header.stamp
+    }
+}
+
+/// Why the ZED messages cannot be compared with a registered frame.
+#[derive(Debug, thiserror::Error)]
+pub enum EvidenceError {
+    #[error("{what}: {0}", what = .1)]
+    Image(ImageError, &'static str),
+    #[error("{what} is {width}×{height}, the registered disparity {want_w}×{want_h}")]
+    Size {
+        what: &'static str,
+        width: u32,
+        height: u32,
+        want_w: usize,
+        want_h: usize,
+    },
+    #[error(
+        "the stereo source image is {0}: expected mono8 (the stereo node's /plantstereo/stereo/confidence)"
+    )]
+    SourceEncoding(String),
+}
+
+/// The ZED's evidence on the registered grid: grey views and stereo's matched disparities (NaN where
+/// stereo did not match: its fills are no evidence).
+pub struct ZedEvidence {
+    pub left: Vec<f32>,
+    pub right: Vec<f32>,
+    pub stereo: Vec<f32>,
+}
+
+impl ZedEvidence {
+    /// Validates the messages against a `width`×`height` registered grid.
+    pub fn from_messages(m: &ZedMessages, width: usize, height: usize) -> Result<Self, EvidenceError> {
+        let sized = |what: &'static str, image: &Image| {
+            if (image.width as usize, image.height as usize) == (width, height) {
+                Ok(())
+            } else {
+                Err(EvidenceError::Size {
+                    what,
+                    width: image.width,
+                    height: image.height,
+                    want_w: width,
+                    want_h: height,
+                })
+            }
+        };
+        let grey = |what: &'static str, image: &Image| -> Result<Vec<f32>, EvidenceError> {
+            sized(what, image)?;
+            let view = ImageView::new(image).map_err(|e| EvidenceError::Image(e, what))?;
+            let luma = view.to_luma8().map_err(|e| EvidenceError::Image(e, what))?;
+            Ok(luma.as_raw().iter().map(|v| *v as f32).collect())
+        };
+        let (left, right) = (
+            grey("the left image", &m.left)?,
+            grey("the right image", &m.right)?,
+        );
+        sized("the stereo disparity", &m.disparity.image)?;
+        let values = m
+            .disparity
+            .values()
+            .map_err(|e| EvidenceError::Image(e, "the stereo disparity"))?;
+        sized("the stereo source image", &m.source)?;
+        if m.source.encoding != "mono8" {
+            return Err(EvidenceError::SourceEncoding(m.source.encoding.clone()));
+        }
+        let source = ImageView::new(&m.source)
+            .map_err(|e| EvidenceError::Image(e, "the stereo source image"))?
+            .to_luma8()
+            .map_err(|e| EvidenceError::Image(e, "the stereo source image"))?;
+        let stereo = values
+            .as_raw()
+            .iter()
+            .zip(source.as_raw())
+            .map(|(d, s)| {
+                if *s == StereoSource::Matched as u8 {
+                    *d
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        Ok(ZedEvidence { left, right, stereo })
+    }
+}
+
+/// Why a pair gave no estimate: the ZED messages do not fit the frame, or the alignment found none.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    #[error(transparent)]
+    Evidence(#[from] EvidenceError),
+    #[error(transparent)]
+    Align(#[from] AlignError),
+}
+
+/// Checks a registered frame against the ZED messages paired with it (see [`crate::align`]).
+pub fn check(frame: &Kept, zed: &ZedMessages, params: &AlignParams) -> Result<Alignment, CheckError> {
+    let reg = &frame.registration;
+    let zed = ZedEvidence::from_messages(zed, reg.zed.width, reg.zed.height)?;
+    let evidence = Evidence {
+        registered: Some(&frame.disparity),
+        stereo: Some(&zed.stereo),
+        views: Some(Views {
+            left: &zed.left,
+            right: &zed.right,
+        }),
+    };
+    Ok(align(reg, &frame.depth, evidence, params)?)
+}
+
+/// The points a refinement step's image motion is measured on (every 16th depth pixel each way).
+pub fn motion_probes(frame: &Kept) -> Vec<Point3<f64>> {
+    depth_points(&frame.registration, &frame.depth, 16)
+}
+
+/// Pairs registered frames with the ZED messages of the nearest stamp within `slop`: each is used
+/// once; unpaired ones wait (the other side may come later: stereo runs behind the camera), the
+/// oldest dropped beyond `keep` a side.
+pub struct Pairing {
+    frames: VecDeque<Kept>,
+    zed: VecDeque<ZedMessages>,
+    slop_ns: i64,
+    keep: usize,
+}
+
+impl Pairing {
+    pub fn new(slop: f64, keep: usize) -> Self {
+        Pairing {
+            frames: VecDeque::new(),
+            zed: VecDeque::new(),
+            slop_ns: (slop * 1e9).round() as i64,
+            keep: keep.max(1),
+        }
+    }
+
+    /// Index of the entry nearest `stamp` within the slop.
+    fn nearest<T>(&self, queue: &VecDeque<T>, stamp: Time, stamp_of: impl Fn(&T) -> Time) -> Option<usize> {
+        queue
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (i, (stamp_of(e).as_nanos() - stamp.as_nanos()).abs()))
+            .filter(|(_, gap)| *gap <= self.slop_ns)
+            .min_by_key(|(_, gap)| *gap)
+            .map(|(i, _)| i)
+    }
+
+    pub fn add_frame(&mut self, frame: Kept) -> Option<(Kept, ZedMessages)> {
+        match self.nearest(&self.zed, frame.stamp, ZedMessages::stamp) {
+            Some(i) => Some((frame, self.zed.remove(i).expect("index found"))),
+            None => {
+                self.frames.push_back(frame);
+                if self.frames.len() > self.keep {
+                    self.frames.pop_front();
+                }
+                None
+            }
+        }
+    }
+
+    pub fn add_zed(&mut self, zed: ZedMessages) -> Option<(Kept, ZedMessages)> {
+        match self.nearest(&self.frames, zed.stamp(), |f| f.stamp) {
+            Some(i) => Some((self.frames.remove(i).expect("index found"), zed)),
+            None => {
+                self.zed.push_back(zed);
+                if self.zed.len() > self.keep {
+                    self.zed.pop_front();
+                }
+                None
+            }
+        }
+    }
+}
+
+/// The message reporting one check: `alignment` (or why there is none), what refinement did with it
+/// (`None`: refinement off), the transform in use afterwards, and the check's cost.
+pub fn check_message(
+    header: Header,
+    alignment: &Result<Alignment, CheckError>,
+    step: Option<&Step>,
+    transform: &Isometry3<f64>,
+    seconds: f64,
+) -> RegistrationCheck {
+    let status = match (alignment, step) {
+        (Err(why), _) => format!("no estimate: {why}"),
+        (Ok(_), None) => "measured".to_string(),
+        (Ok(_), Some(Step::Moved(px))) => format!("moved {px:.2} px"),
+        (Ok(_), Some(Step::Gathering { have, need })) => format!("gathering {have} of {need}"),
+        (Ok(_), Some(Step::Held(hold))) => format!("held: {hold}"),
+    };
+    let mut message = RegistrationCheck {
+        header,
+        measured: false,
+        error_px: f64::NAN,
+        refining: step.is_some(),
+        status,
+        transform: Transform::from_isometry(transform),
+        seconds,
+        ..Default::default()
+    };
+    if let Ok(a) = alignment {
+        message.measured = true;
+        message.error_px = a.error_px;
+        message.points = a.points as u32;
+        message.inliers = a.inliers as u32;
+        message.median_residual = a.median_residual;
+    }
+    message
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{DepthMetres, Pinhole, Registration};
+    use plantstereo_msgs::image_view::mono8;
+
+    fn kept(stamp_ms: i64) -> Kept {
+        let camera = Pinhole {
+            fx: 100.0,
+            fy: 100.0,
+            cx: 2.0,
+            cy: 2.0,
+            width: 4,
+            height: 4,
+        };
+        Kept {
+            stamp: Time::from_nanos(stamp_ms * 1_000_000),
+            zed_frame: "left".into(),
+            depth_frame: "depth".into(),
+            registration: Registration::new(camera, camera, Isometry3::identity(), 100.0, 0.1, 0.03),
+            depth: DepthMetres {
+                width: 4,
+                height: 4,
+                data: vec![1.0; 16],
+            },
+            disparity: vec![10.0; 16],
+        }
+    }
+
+    fn zed(stamp_ms: i64, source: u8) -> ZedMessages {
+        let header = Header::new(Time::from_nanos(stamp_ms * 1_000_000), "left");
+        let grey = mono8(header.clone(), 4, 4, (0..16).collect());
+        let values: Vec<f32> = (0..16).map(|k| k as f32).collect();
+        let meta = plantstereo_msgs::stereo_msgs::DisparityMeta {
+            f: 100.0,
+            t: 0.1,
+            min_disparity: 0.0,
+            max_disparity: 16.0,
+            delta_d: 0.0625,
+        };
+        let disparity = DisparityImage::from_map(header.clone(), 4, 4, &values, -1.0, meta);
+        ZedMessages {
+            left: grey.clone(),
+            right: grey,
+            disparity,
+            source: mono8(header, 4, 4, vec![source; 16]),
+        }
+    }
+
+    #[test]
+    fn frames_pair_with_the_nearest_zed_stamp_within_the_slop_once() {
+        let mut pairing = Pairing::new(0.010, 2);
+        // Stereo runs behind: the frame waits for its ZED messages.
+        assert!(pairing.add_frame(kept(1004)).is_none());
+        assert!(pairing.add_zed(zed(900, 1)).is_none(), "104 ms apart: no pair");
+        let (frame, z) = pairing.add_zed(zed(1000, 1)).expect("4 ms apart");
+        assert_eq!(
+            (frame.stamp, z.stamp()),
+            (Time::from_nanos(1_004_000_000), Time::from_nanos(1_000_000_000))
+        );
+        // Used once: the next frame near 1000 ms finds nothing but the 900 ms messages, too far.
+        assert!(pairing.add_frame(kept(1003)).is_none());
+        // The nearest of two within the slop.
+        assert!(pairing.add_zed(zed(1995, 1)).is_none());
+        assert!(pairing.add_zed(zed(2001, 1)).is_none());
+        let (_, z) = pairing.add_frame(kept(2003)).expect("within 10 ms");
+        assert_eq!(z.stamp(), Time::from_nanos(2_001_000_000));
+        // Bounded: of three waiting frames the oldest is dropped.
+        let mut pairing = Pairing::new(0.010, 2);
+        for t in [3000, 4000, 5000] {
+            assert!(pairing.add_frame(kept(t)).is_none());
+        }
+        assert!(pairing.add_zed(zed(3000, 1)).is_none(), "dropped");
+        assert!(pairing.add_zed(zed(4000, 1)).is_some());
+    }
+
+    #[test]
+    fn evidence_keeps_matched_disparities_and_names_what_does_not_fit() {
+        let e = ZedEvidence::from_messages(&zed(0, 1), 4, 4).unwrap();
+        assert_eq!(e.stereo[5], 5.0);
+        assert_eq!(e.left[7], 7.0);
+        let filled = ZedEvidence::from_messages(&zed(0, StereoSource::Interpolated as u8), 4, 4).unwrap();
+        assert!(filled.stereo.iter().all(|d| d.is_nan()), "fills are no evidence");
+        let err = ZedEvidence::from_messages(&zed(0, 1), 5, 4)
+            .err()
+            .unwrap()
+            .to_string();
+        assert_eq!(err, "the left image is 4×4, the registered disparity 5×4");
+        let mut m = zed(0, 1);
+        m.source.encoding = "mono16".into();
+        m.source.step = 8;
+        m.source.data = vec![0; 32];
+        let err = ZedEvidence::from_messages(&m, 4, 4).err().unwrap().to_string();
+        assert!(err.contains("mono16: expected mono8"), "{err}");
+    }
+
+    #[test]
+    fn the_message_says_what_the_frame_did() {
+        let t = Isometry3::translation(0.1, 0.0, 0.0);
+        let failed = Err(CheckError::Align(AlignError::FewPoints {
+            found: 3,
+            needed: 2000,
+        }));
+        let none = check_message(Header::default(), &failed, None, &t, 0.1);
+        assert!(!none.measured && none.error_px.is_nan());
+        assert!(
+            none.status.starts_with("no estimate: only 3 depth points"),
+            "{}",
+            none.status
+        );
+        assert_eq!(none.transform.translation.x, 0.1);
+        let a = Alignment {
+            transform: t,
+            error_px: 1.25,
+            points: 100,
+            inliers: 80,
+            median_residual: 0.02,
+            stereo_offset: None,
+            photometric: true,
+            iterations: 3,
+        };
+        let moved = check_message(Header::default(), &Ok(a), Some(&Step::Moved(0.5)), &t, 0.2);
+        assert!(moved.measured && moved.refining);
+        assert_eq!((moved.error_px, moved.points, moved.inliers), (1.25, 100, 80));
+        assert_eq!(moved.status, "moved 0.50 px");
+    }
+}
