@@ -1,0 +1,169 @@
+//! The registration check and online refinement over DDS (#19): a simulator bag is played into the
+//! stereo node (dense, for its per-pixel sources) and the register node with `refine: true` and a
+//! calibration file off by 0.4° and 4 mm; the node publishes a `RegistrationCheck` for the depth frames
+//! it could pair with stereo, measuring the misplacement, and a latched refined transform that lies
+//! closer to the true one than the file's.
+
+use std::process::Stdio;
+use std::time::Duration;
+
+use nalgebra::{Isometry3, Vector3};
+use plantstereo_bag::BagReader;
+use plantstereo_e2e::{
+    bin, heavy_dds_test, loopback, play_bag, scratch_with_bag, stop_node, stop_recorder, Guard,
+};
+use plantstereo_msgs::geometry_msgs::TransformStamped;
+use plantstereo_msgs::plantstereo::RegistrationCheck;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
+use plantstereo_msgs::tf2_msgs::TFMessage;
+use plantstereo_register::align::{depth_points, image_motion};
+use plantstereo_register::calib::CalibrationFile;
+use plantstereo_register::messages::registration_from_infos;
+use plantstereo_register::{depth_in_metres, DepthUnit};
+
+#[test]
+fn the_register_node_measures_and_refines_a_wrong_calibration() {
+    let _serial = heavy_dds_test();
+    // 2 Hz so that stereo matches every pair; the Mech-Mind every 3rd frame: 10 depth images.
+    let (dir, sim_bag) = scratch_with_bag(
+        "register_check",
+        "frames: {count: 28, rate_hz: 2, mech_every: 3}\n",
+    );
+    let input = BagReader::open(&sim_bag).unwrap();
+    let depths: Vec<(u64, Image)> = input.decoded("/mechmind/depth_map").unwrap();
+    let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
+    let (depth_info, left, right) = (
+        info("/mechmind/camera_info"),
+        info("/zed/zed_node/left/color/rect/camera_info"),
+        info("/zed/zed_node/right/color/rect/camera_info"),
+    );
+    let mut tf = plantstereo_runtime::TfBuffer::new();
+    for (_, m) in input.decoded::<TFMessage>("/tf_static").unwrap() {
+        tf.insert_static(&m);
+    }
+    let truth = tf
+        .lookup(
+            &left.header.frame_id,
+            &depths[0].1.header.frame_id,
+            Default::default(),
+        )
+        .unwrap();
+    let wrong = Isometry3::new(
+        Vector3::new(0.003, -0.002, 0.002),
+        Vector3::new(0.4, -0.5, 0.3).normalize() * 0.4f64.to_radians(),
+    ) * truth;
+    let calibration = dir.join("wrong.yaml");
+    std::fs::write(
+        &calibration,
+        CalibrationFile::from_transform(&wrong, None).to_yaml(),
+    )
+    .unwrap();
+    let reg = registration_from_infos(&depth_info, &left, &right, truth, 0.03).unwrap();
+    let depth = depth_in_metres(&depths[0].1, DepthUnit::Mm, 0.3, 1.5).unwrap();
+    let points = depth_points(&reg, &depth, 8);
+    let error_of = |t: &Isometry3<f64>| image_motion(&reg, &points, &truth, t);
+    let before = error_of(&wrong);
+    assert!(
+        before > 3.0,
+        "the perturbation misplaces the depth by {before} px"
+    );
+
+    let domain = 86;
+    let mut register = Guard(
+        loopback(bin("register"), domain)
+            .args(["--ros-args", "-p", "refine:=true", "-p"])
+            .arg(format!("calibration_file:={}", calibration.display()))
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let _stereo = plantstereo_e2e::spawn_node(
+        "stereo",
+        domain,
+        &[
+            "--ros-args",
+            "-p",
+            "min_disparity:=176",
+            "-p",
+            "num_disparities:=96",
+            "-p",
+            "dense:=true",
+        ],
+    );
+    let recorded = dir.join("checks");
+    let recorder = loopback(bin("bag"), domain)
+        .args(["record", "-o"])
+        .arg(&recorded)
+        .args([
+            "/plantstereo/registered/check",
+            "/plantstereo/registered/refined_transform",
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(play_bag(domain, &sim_bag, &["--delay", "4"])
+        .wait()
+        .unwrap()
+        .success());
+    std::thread::sleep(Duration::from_millis(4000)); // the last checks
+    stop_recorder(recorder);
+    let log = stop_node(&mut register);
+
+    let bag = BagReader::open(&recorded).unwrap();
+    let checks: Vec<(u64, RegistrationCheck)> = bag.decoded("/plantstereo/registered/check").unwrap();
+    let refined: Vec<(u64, TransformStamped)> =
+        bag.decoded("/plantstereo/registered/refined_transform").unwrap();
+    eprintln!(
+        "{}",
+        log.lines()
+            .filter(|l| l.contains("WARN"))
+            .take(5)
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    for (_, c) in &checks {
+        eprintln!(
+            "check {}.{:09}: measured {} error {:.2} px, {} / {} points, {} ({:.2} s), true error of its transform {:.2} px",
+            c.header.stamp.sec,
+            c.header.stamp.nanosec,
+            c.measured,
+            c.error_px,
+            c.inliers,
+            c.points,
+            c.status,
+            c.seconds,
+            error_of(&c.transform.to_isometry())
+        );
+    }
+    assert!(
+        checks.len() >= 5,
+        "a check for most of the {} depth frames, got {}: {log}",
+        depths.len(),
+        checks.len()
+    );
+    let depth_stamps: Vec<_> = depths.iter().map(|(_, d)| d.header.stamp).collect();
+    for (_, c) in &checks {
+        assert!(
+            depth_stamps.contains(&c.header.stamp),
+            "checks are stamped as their depth image"
+        );
+        assert_eq!(c.header.frame_id, "zed_left_camera_frame_optical");
+        assert!(c.refining);
+    }
+    // The first check measures the file's misplacement (within a factor of 2).
+    let first = &checks[0].1;
+    assert!(first.measured, "{first:?}");
+    assert!(
+        first.error_px > before / 2.0 && first.error_px < before * 2.0,
+        "measured {} px for a true {before:.2} px",
+        first.error_px
+    );
+    // Refinement moved, published the transform it uses, and that lies closer to the truth.
+    let (_, last) = refined.last().expect("a refined transform was published");
+    assert_eq!(last.child_frame_id, depths[0].1.header.frame_id);
+    assert_eq!(last.header.frame_id, "zed_left_camera_frame_optical");
+    let after = error_of(&last.transform.to_isometry());
+    eprintln!("true error: calibration file {before:.2} px, refined {after:.2} px");
+    assert!(after < before / 2.0, "refined {after:.2} px from {before:.2} px");
+    std::fs::remove_dir_all(dir).unwrap();
+}
