@@ -207,6 +207,36 @@ impl Aggregate {
     }
 }
 
+/// The register node's measured registration error over the run (its `RegistrationCheck`s): how far
+/// the ground truth the metrics score against is itself misplaced.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RegistrationErrors {
+    /// Checks received, and those that gave an estimate.
+    pub checks: u64,
+    pub measured: u64,
+    sum_px: f64,
+    pub last_px: Option<f64>,
+    pub max_px: Option<f64>,
+}
+
+impl RegistrationErrors {
+    /// Adds one check: its error when `measured`.
+    pub fn add(&mut self, measured: bool, error_px: f64) {
+        self.checks += 1;
+        if measured && error_px.is_finite() {
+            self.measured += 1;
+            self.sum_px += error_px;
+            self.last_px = Some(error_px);
+            self.max_px = Some(self.max_px.map_or(error_px, |m| m.max(error_px)));
+        }
+    }
+
+    /// Mean of the measured errors (px).
+    pub fn mean_px(&self) -> Option<f64> {
+        (self.measured > 0).then(|| self.sum_px / self.measured as f64)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,5 +276,19 @@ mod tests {
         assert!((all.pixel_weighted().unwrap().valid_only.epe - 17.0 / 6.0).abs() < 1e-12);
         assert!((all.image_mean().unwrap().valid_only.epe - 2.25).abs() < 1e-12);
         assert!(empty.metrics().valid_only.epe.is_nan());
+    }
+
+    #[test]
+    fn registration_errors_count_what_was_measured() {
+        let mut r = RegistrationErrors::default();
+        assert_eq!(r.mean_px(), None);
+        r.add(true, 3.0);
+        r.add(false, f64::NAN);
+        r.add(true, 1.0);
+        assert_eq!((r.checks, r.measured), (3, 2));
+        assert_eq!(
+            (r.mean_px(), r.last_px, r.max_px),
+            (Some(2.0), Some(1.0), Some(3.0))
+        );
     }
 }

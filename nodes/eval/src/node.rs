@@ -1,13 +1,14 @@
 //! The online evaluation node: the stereo disparity and the registered (depth-camera) disparity,
-//! approximately synced, scored per frame on `/plantstereo/eval/metrics`, with running summaries logged.
+//! approximately synced, scored per frame on `/plantstereo/eval/metrics`, with running summaries logged
+//! (with the register node's measured registration error when it publishes one).
 
 use std::time::Duration;
 
 use futures::StreamExt;
-use plantstereo_eval::metrics::{evaluate, Aggregate, Metrics, Protocol};
+use plantstereo_eval::metrics::{evaluate, Aggregate, Metrics, Protocol, RegistrationErrors};
 use plantstereo_eval::record::disparity_values;
 use plantstereo_msgs::builtin_interfaces::Time;
-use plantstereo_msgs::plantstereo::EvalMetrics;
+use plantstereo_msgs::plantstereo::{EvalMetrics, RegistrationCheck};
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
@@ -31,6 +32,9 @@ struct Params {
     depth_delay: f64,
     /// Log the running summary every this many frames.
     summary_every: u64,
+    /// Warn (rate-limited) when the register node measures a registration error above this (px): the
+    /// ground truth itself is that far off.
+    warn_registration_px: f64,
 }
 
 impl Default for Params {
@@ -42,6 +46,7 @@ impl Default for Params {
             slop: 0.03,
             depth_delay: 0.0,
             summary_every: 20,
+            warn_registration_px: 2.0,
         }
     }
 }
@@ -63,7 +68,17 @@ pub fn to_message(m: &Metrics, header: Header, frames: u32) -> EvalMetrics {
     }
 }
 
-fn log_summary(all: &Aggregate) {
+fn log_summary(all: &Aggregate, registration: &RegistrationErrors) {
+    if registration.checks > 0 {
+        tracing::info!(
+            checks = registration.checks,
+            measured = registration.measured,
+            mean_px = registration.mean_px(),
+            last_px = registration.last_px,
+            max_px = registration.max_px,
+            "registration error measured by the register node"
+        );
+    }
     if let Some(m) = all.pixel_weighted() {
         let bad3 = m
             .thresholds
@@ -91,6 +106,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let stereo = node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
     let registered = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::reliable(5))?;
     let publisher = node.publisher::<EvalMetrics>(ours::EVAL_METRICS, qos::reliable(10))?;
+    let check_sub = node.subscribe::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(10))?;
+    let mut checks = inputs::tagged(&check_sub, |c| c);
+    let mut registration = RegistrationErrors::default();
     let depth_delay_ns = (params.depth_delay * 1e9).round() as i64;
     let mut inputs = inputs::merge(vec![
         inputs::tagged(&stereo, |m| (0, m)),
@@ -111,6 +129,15 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 };
                 let Some(pair) = sync.push(index, stamp, msg) else { continue };
                 score(&pair, &protocol, &params, &mut all, &mut throttle, &publisher);
+                if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
+                    log_summary(&all, &registration);
+                }
+            },
+            Some(msg) = checks.next() => if let Some(check) = inputs::decoded(msg, &mut throttle, "a registration check") {
+                registration.add(check.measured, check.error_px);
+                if check.measured && check.error_px > params.warn_registration_px {
+                    throttle.warn("registration", format!("the register node measures a registration error of {:.2} px (over warn_registration_px {}): the ground truth is off by about that much", check.error_px, params.warn_registration_px));
+                }
             },
         }
     }
@@ -118,7 +145,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     if let Some(pair) = sync.flush() {
         score(&pair, &protocol, &params, &mut all, &mut throttle, &publisher);
     }
-    log_summary(&all);
+    log_summary(&all, &registration);
     tracing::info!(frames = all.images(), "stopped");
     Ok(())
 }
@@ -164,8 +191,5 @@ fn score(
     }
     if let Err(e) = publisher.send(to_message(&m, pair[0].header.clone(), all.images() as u32)) {
         throttle.warn("publish", e);
-    }
-    if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
-        log_summary(all);
     }
 }

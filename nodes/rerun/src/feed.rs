@@ -5,7 +5,7 @@
 use std::collections::{HashMap, VecDeque};
 use std::time::Instant;
 
-use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
+use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, RegistrationCheck};
 use plantstereo_msgs::sensor_msgs::{Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
@@ -22,6 +22,8 @@ pub enum Input {
     Cloud(CloudKind, PointCloud2),
     Traits(PlantTraits),
     Metrics(EvalMetrics),
+    /// The register node's measured registration error (`check` / `refine`).
+    Check(RegistrationCheck),
 }
 
 impl Input {
@@ -37,6 +39,7 @@ impl Input {
             Input::Cloud(CloudKind::Ground, _) => ours::CLOUD_GROUND,
             Input::Traits(_) => ours::TRAITS,
             Input::Metrics(_) => ours::EVAL_METRICS,
+            Input::Check(_) => ours::REGISTRATION_CHECK,
         }
     }
 
@@ -48,6 +51,7 @@ impl Input {
             Input::Cloud(_, m) => m.header.stamp.as_nanos(),
             Input::Traits(m) => m.header.stamp.as_nanos(),
             Input::Metrics(m) => m.header.stamp.as_nanos(),
+            Input::Check(m) => m.header.stamp.as_nanos(),
         }
     }
 }
@@ -158,6 +162,7 @@ pub fn log_job(scene: &mut Scene, job: Job, left: &'static str) -> Vec<String> {
             Input::Cloud(kind, m) => scene.cloud(*kind, m).map(|_| ()),
             Input::Traits(m) => scene.traits(m),
             Input::Metrics(m) => scene.metrics(m),
+            Input::Check(m) => scene.registration_check(m),
         };
         if let Err(e) = result {
             errors.push(format!("{topic}: {e:#}"));

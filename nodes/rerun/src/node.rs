@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
-use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
+use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, RegistrationCheck};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_rerun::feed::{log_job, Feed, Input};
@@ -70,6 +70,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     );
     let traits = node.subscribe::<PlantTraits>(ours::TRAITS, qos::reliable(10))?;
     let metrics = node.subscribe::<EvalMetrics>(ours::EVAL_METRICS, qos::reliable(10))?;
+    let checks = node.subscribe::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(10))?;
     let left_infos = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
     let mech_infos = node.subscribe_streamed_or_latched::<CameraInfo>(depth.topics().info)?;
     let tf_listener = TfListener::new(&mut node)?;
@@ -84,6 +85,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         inputs::tagged(&ground, |m| Input::Cloud(CloudKind::Ground, m)),
         inputs::tagged(&traits, Input::Traits),
         inputs::tagged(&metrics, Input::Metrics),
+        inputs::tagged(&checks, Input::Check),
     ]);
     let mut left_infos = plantstereo_runtime::dds::merged(&left_infos);
     let mut mech_infos = plantstereo_runtime::dds::merged(&mech_infos);

@@ -7,7 +7,7 @@
 
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::image_view::ImageView;
-use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, StereoSource};
+use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, RegistrationCheck, StereoSource};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use rerun::blueprint::{
@@ -315,6 +315,23 @@ impl Scene {
         Ok(())
     }
 
+    /// The register node's measured registration error (px) and the share of depth points that fit,
+    /// on the frames that gave an estimate.
+    pub fn registration_check(&self, msg: &RegistrationCheck) -> anyhow::Result<()> {
+        if !msg.measured {
+            return Ok(());
+        }
+        self.at(msg.header.stamp);
+        self.scalar("registration/error_px", msg.error_px)?;
+        if msg.points > 0 {
+            self.scalar(
+                "registration/inlier_share",
+                msg.inliers as f64 / msg.points as f64,
+            )?;
+        }
+        Ok(())
+    }
+
     /// A node's message rate (Hz) and latency behind the ZED image of the same stamp (ms), and the
     /// frames this node dropped to keep up.
     pub fn health(
@@ -372,6 +389,39 @@ mod tests {
                 .any(|c| c.starts_with("AnnotationContext")),
             "{entity:?}"
         );
+        std::fs::remove_file(path).unwrap();
+    }
+
+    #[test]
+    fn the_registration_error_is_plotted_where_it_was_measured() {
+        let path = std::env::temp_dir().join(format!("plantstereo-check-{}.rrd", std::process::id()));
+        let rec = rerun::RecordingStreamBuilder::new("plantstereo-test")
+            .save(&path)
+            .unwrap();
+        let scene = Scene::new(rec.clone(), SceneOptions::default()).unwrap();
+        let check = |sec, measured, error_px| RegistrationCheck {
+            header: plantstereo_msgs::std_msgs::Header::new(
+                plantstereo_msgs::builtin_interfaces::Time { sec, nanosec: 0 },
+                "left",
+            ),
+            measured,
+            error_px,
+            points: 200,
+            inliers: 150,
+            ..Default::default()
+        };
+        for c in [
+            check(1, true, 9.5),
+            check(2, false, f64::NAN),
+            check(3, true, 1.25),
+        ] {
+            scene.registration_check(&c).unwrap();
+        }
+        rec.flush_blocking().unwrap();
+        drop((scene, rec));
+        let summary = crate::inspect::summarize(&path).unwrap();
+        assert_eq!(summary["/registration/error_px"].scalars, [9.5, 1.25]);
+        assert_eq!(summary["/registration/inlier_share"].scalars, [0.75, 0.75]);
         std::fs::remove_file(path).unwrap();
     }
 }
