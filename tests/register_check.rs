@@ -167,3 +167,88 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     assert!(after < before / 2.0, "refined {after:.2} px from {before:.2} px");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn register_refine_on_a_recording_writes_a_closer_calibration() {
+    let (dir, sim_bag) = scratch_with_bag("register_refine_bag", "frames: {count: 20, mech_every: 2}\n");
+    let input = BagReader::open(&sim_bag).unwrap();
+    let depths: Vec<(u64, Image)> = input.decoded("/mechmind/depth_map").unwrap();
+    let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
+    let (depth_info, left, right) = (
+        info("/mechmind/camera_info"),
+        info("/zed/zed_node/left/color/rect/camera_info"),
+        info("/zed/zed_node/right/color/rect/camera_info"),
+    );
+    let mut tf = plantstereo_runtime::TfBuffer::new();
+    for (_, m) in input.decoded::<TFMessage>("/tf_static").unwrap() {
+        tf.insert_static(&m);
+    }
+    let truth = tf
+        .lookup(
+            &left.header.frame_id,
+            &depths[0].1.header.frame_id,
+            Default::default(),
+        )
+        .unwrap();
+    let wrong = Isometry3::new(
+        Vector3::new(-0.002, 0.003, 0.001),
+        Vector3::new(-0.2, 0.6, 0.4).normalize() * 0.35f64.to_radians(),
+    ) * truth;
+    let calibration = dir.join("wrong.yaml");
+    std::fs::write(
+        &calibration,
+        CalibrationFile::from_transform(&wrong, None).to_yaml(),
+    )
+    .unwrap();
+    let reg = registration_from_infos(&depth_info, &left, &right, truth, 0.03).unwrap();
+    let depth = depth_in_metres(&depths[0].1, DepthUnit::Mm, 0.3, 1.5).unwrap();
+    let points = depth_points(&reg, &depth, 8);
+    let error_of = |t: &Isometry3<f64>| image_motion(&reg, &points, &truth, t);
+
+    let refined = dir.join("refined.yaml");
+    let out = std::process::Command::new(bin("register"))
+        .args(["refine", "--bag"])
+        .arg(&sim_bag)
+        .arg("--calibration")
+        .arg(&calibration)
+        .arg("-o")
+        .arg(&refined)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{stdout}");
+    let file = CalibrationFile::parse(&std::fs::read_to_string(&refined).unwrap(), "refined.yaml").unwrap();
+    let (before, after) = (error_of(&wrong), error_of(&file.transform()));
+    eprintln!("true error: {before:.2} px → {after:.2} px");
+    assert!(
+        stdout.contains(&format!("of {}); transform moved by", depths.len())),
+        "every depth frame was used: {stdout}"
+    );
+    assert_eq!(
+        stdout.lines().filter(|l| l.contains(" ns  measured ")).count(),
+        depths.len(),
+        "a line per frame: {stdout}"
+    );
+    assert!(after < before / 2.0, "{before:.2} px → {after:.2} px");
+
+    // A recording without the depth topic says what it lacks.
+    let out = std::process::Command::new(bin("register"))
+        .args(["refine", "--drivers", "mecheye2.0", "--bag"])
+        .arg(&sim_bag)
+        .arg("-o")
+        .arg(dir.join("none.yaml"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("nothing to refine on: no depth image on /mechmind/depth_image"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -30,6 +30,21 @@ pub struct Settings {
     pub invalid_value: f32,
 }
 
+impl Default for Settings {
+    /// The node's defaults: mesh mode, unit decided from the values, 0.3–1.5 m, triangles across
+    /// relative jumps over 3 % not drawn, unregistered pixels −1.
+    fn default() -> Self {
+        Settings {
+            mode: Mode::Mesh,
+            depth_unit: DepthUnit::Auto,
+            min_depth: 0.3,
+            max_depth: 1.5,
+            max_jump: 0.03,
+            invalid_value: -1.0,
+        }
+    }
+}
+
 /// Where the depth camera's pose comes from.
 #[derive(Debug, Clone)]
 pub enum Extrinsics {

@@ -1,7 +1,9 @@
 //! `register`: the registration node (Mech-Mind depth → disparity on ZED-left), and its calibration
-//! tools: `register calib` (board poses → calibration file) and `register report` (reprojection errors).
+//! tools: `register calib` (board poses → calibration file), `register report` (reprojection errors)
+//! and `register refine --bag` (the online refinement over a recording → calibration file).
 
 mod node;
+mod refine_bag;
 
 use std::path::PathBuf;
 
@@ -40,6 +42,24 @@ enum Command {
         /// ZED-left K (rectified), row-major.
         #[arg(long, value_delimiter = ',', required = true)]
         k_zed: Vec<f64>,
+    },
+    /// Refine the depth camera → ZED-left transform on a recording, as `refine: true` does online, and
+    /// write it as a calibration file; prints the measured error of each depth frame.
+    Refine {
+        /// The rosbag2 (MCAP) recording: ZED images and camera_infos, depth images and camera_info.
+        #[arg(long)]
+        bag: PathBuf,
+        /// Start from this calibration file (default: the recording's /tf_static).
+        #[arg(long)]
+        calibration: Option<PathBuf>,
+        /// Driver releases whose topic names the recording has (zed5|zed4, mecheye2.3|mecheye2.0).
+        #[arg(long, default_value = "zed5,mecheye2.3")]
+        drivers: plantstereo_runtime::Drivers,
+        /// A depth image and ZED images closer than this (s) are one frame.
+        #[arg(long, default_value_t = 0.02)]
+        slop: f64,
+        #[arg(short, long)]
+        out: PathBuf,
     },
 }
 
@@ -144,6 +164,53 @@ fn main() -> anyhow::Result<()> {
                 "mean reprojection error {:.3} px over {} points",
                 errors.iter().sum::<f64>() / errors.len().max(1) as f64,
                 errors.len()
+            );
+            Ok(())
+        }
+        Some(Command::Refine {
+            bag,
+            calibration,
+            drivers,
+            slop,
+            out,
+        }) => {
+            let start_file = calibration.as_deref().map(node::load_calibration).transpose()?;
+            let bar = indicatif::ProgressBar::new_spinner();
+            let refined = refine_bag::refine_bag(&bag, start_file.as_ref(), drivers, slop, |f| {
+                let error = f.error_px.map_or("—".to_string(), |e| format!("{e:.2} px"));
+                let line = format!("{:>20} ns  measured {error:>9}  {}", f.stamp_ns, f.status);
+                if bar.is_hidden() {
+                    println!("{line}");
+                } else {
+                    bar.println(line);
+                    bar.tick();
+                }
+            })?;
+            bar.finish_and_clear();
+            let measured: Vec<f64> = refined.frames.iter().filter_map(|f| f.error_px).collect();
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+            let n = measured.len().min(3);
+            anyhow::ensure!(
+                n > 0,
+                "no frame of {} gave an estimate: see the statuses above",
+                bag.display()
+            );
+            let file = CalibrationFile {
+                depth_camera: start_file.and_then(|f| f.depth_camera),
+                ..CalibrationFile::from_transform(&refined.transform, None)
+            };
+            std::fs::write(&out, file.to_yaml())
+                .with_context(|| format!("cannot write {}", out.display()))?;
+            let change = refined.transform * refined.start.inverse();
+            println!(
+                "measured registration error: {:.2} px over the first {n} frames, {:.2} px over the last {n} ({} frames with an estimate of {}); transform moved by {:.3}° and {:.2} mm → {}",
+                mean(&measured[..n]),
+                mean(&measured[measured.len() - n..]),
+                measured.len(),
+                refined.frames.len(),
+                change.rotation.angle().to_degrees(),
+                change.translation.vector.norm() * 1e3,
+                out.display()
             );
             Ok(())
         }

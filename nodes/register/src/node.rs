@@ -55,15 +55,16 @@ struct Params {
 
 impl Default for Params {
     fn default() -> Self {
+        let s = Settings::default();
         Params {
             drivers: Drivers::default(),
-            mode: Mode::Mesh,
-            depth_unit: DepthUnit::Auto,
-            min_depth: 0.3,
-            max_depth: 1.5,
-            max_jump: 0.03,
+            mode: s.mode,
+            depth_unit: s.depth_unit,
+            min_depth: s.min_depth,
+            max_depth: s.max_depth,
+            max_jump: s.max_jump,
             calibration_file: String::new(),
-            invalid_value: -1.0,
+            invalid_value: s.invalid_value as f64,
             depth_timeout: 3.0,
             check: false,
             refine: false,

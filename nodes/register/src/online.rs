@@ -128,6 +128,15 @@ pub enum CheckError {
 pub fn check(frame: &Kept, zed: &ZedMessages, params: &AlignParams) -> Result<Alignment, CheckError> {
     let reg = &frame.registration;
     let zed = ZedEvidence::from_messages(zed, reg.zed.width, reg.zed.height)?;
+    Ok(check_evidence(frame, &zed, params)?)
+}
+
+/// Checks a registered frame against the ZED's evidence.
+pub fn check_evidence(
+    frame: &Kept,
+    zed: &ZedEvidence,
+    params: &AlignParams,
+) -> Result<Alignment, AlignError> {
     let evidence = Evidence {
         registered: Some(&frame.disparity),
         stereo: Some(&zed.stereo),
@@ -136,7 +145,7 @@ pub fn check(frame: &Kept, zed: &ZedMessages, params: &AlignParams) -> Result<Al
             right: &zed.right,
         }),
     };
-    Ok(align(reg, &frame.depth, evidence, params)?)
+    align(&frame.registration, &frame.depth, evidence, params)
 }
 
 /// The points a refinement step's image motion is measured on (every 16th depth pixel each way).
