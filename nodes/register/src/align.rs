@@ -1,14 +1,17 @@
-//! The depth camera's pose found from stereo (#19): the 6-DoF transform that puts the depth points on
-//! the stereo disparity surface, by Gauss–Newton on point-to-surface residuals in disparity space
-//! (d of the projected point minus stereo's d there, the surface's slope taken into account), robust
-//! to occlusions and stereo's blunders. The mean image motion from the transform in use to the one
-//! found is the registration error the node publishes.
+//! The depth camera's pose found from the ZED's data (#19): the 6-DoF transform under which the depth
+//! points fit the ZED, and the mean image motion to it from the transform in use — the registration
+//! error the node publishes.
 //!
-//! Why this signal: stereo's confident matches carry ~0.1 px noise over hundreds of thousands of pixels
-//! on every textured surface, while depth edges are few and stereo's are the least exact part (the
-//! tile-shift check, [`crate::check`], measured 1–3 px at the true transform on spinach). A wrong pose
-//! shows as disparity off the stereo surface wherever the surfaces are tilted differently — leaves,
-//! stems and the slanted ground pin all six degrees together. Measurements: `tests/refine_against_truth.rs`.
+//! Three stages from the transform in use: the motion undoing the tile check's shifts when they are
+//! large (its ±24 px search reaches where the others cannot); Gauss–Newton on the points' disparity
+//! against stereo's matched surface (slope taken into account, depth edges left out, a constant stereo
+//! offset as a seventh unknown); Gauss–Newton on photometric consistency (each point's ln grey level in
+//! the left view minus the right view's at its disparity). Why: stereo's matches are exact to ~0.1 px
+//! over most of the view but least exact at depth edges, which the photometric stage sees directly;
+//! the tile check alone read 1–3 px at the true transform on spinach. What none can see is a slide
+//! along the ground or a flat leaf (neither disparity nor the views' agreement change): only the plants'
+//! edges fix it, so flat plants keep a floor (spinach 1.9 px on the simulator; with its exact disparity
+//! in place of stereo, 0.01–0.06 px). Measurements: `tests/refine_against_truth.rs`.
 
 use nalgebra::{Isometry3, Matrix3, Matrix3x6, Point3, RowVector6, SMatrix, SVector, Vector3, Vector6};
 
@@ -108,7 +111,7 @@ impl Surface {
         let mut gx = vec![f32::NAN; w * h];
         let mut gy = vec![f32::NAN; w * h];
         for y in 1..h.saturating_sub(1) {
-            for x in 1..w - 1 {
+            for x in 1..w.saturating_sub(1) {
                 let k = y * w + x;
                 gx[k] = 0.5 * (d[k + 1] - d[k - 1]);
                 gy[k] = 0.5 * (d[k + w] - d[k - w]);

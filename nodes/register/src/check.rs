@@ -1,7 +1,6 @@
-//! The registration error measured from the data (#19): per tile of ZED-left, the image shift and the
-//! disparity offset that best align the registered disparity with the stereo disparity of the same
-//! frame; their mean shift is the error in ZED-left pixels (0 for a right calibration, up to stereo's
-//! own noise).
+//! The tile check (#19): per tile of ZED-left, the image shift and the disparity offset that best align
+//! the registered disparity with the stereo disparity of the same frame; their mean shift is an error in
+//! ZED-left pixels. Its ±24 px search makes it [`crate::align`]'s coarse stage.
 //!
 //! Why this signal: a wrong depth-camera pose moves every registered point across the image by a
 //! smooth field (a rotation shifts it nearly uniformly, a translation by parallax, a roll rotates it),
