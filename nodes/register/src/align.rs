@@ -38,8 +38,10 @@ pub struct AlignParams {
     pub edge_step: f32,
     /// The fit needs this many points on the stereo surface.
     pub min_points: usize,
-    /// The coarse stage runs when the tile check measures more than this (px).
+    /// The coarse stage runs when the tile check measures more than `coarse_px`, the stereo surface
+    /// stage (given the views) more than `geometric_px`.
     pub coarse_px: f64,
+    pub geometric_px: f64,
     /// The photometric stage's robust weighting (differences of ln grey level).
     pub photometric_huber: f64,
     pub photometric_cutoff: f64,
@@ -49,7 +51,7 @@ impl Default for AlignParams {
     fn default() -> Self {
         AlignParams {
             sample: 4,
-            iterations: 12,
+            iterations: 40,
             converged_px: 0.002,
             cutoff: 3.0,
             huber: 0.5,
@@ -58,6 +60,7 @@ impl Default for AlignParams {
             edge_step: 1.0,
             min_points: 2000,
             coarse_px: 1.5,
+            geometric_px: 1.5,
             photometric_huber: 0.01,
             photometric_cutoff: 0.1,
         }
@@ -334,6 +337,31 @@ fn undo_tile_shifts(
     Some(motion(&step) * reg.mech_to_zed)
 }
 
+/// The points (depth camera frame) that `reg`'s registered disparity `front` shows in ZED-left: those
+/// not more than 0.5 px of disparity behind the nearest surface at their pixel. A point the ZED-left
+/// does not see (hidden behind a leaf) looks like the leaf in the left view and like whatever is at its
+/// disparity in the right: no evidence, only bias.
+fn visible_in_left(reg: &Registration, points: &[Point3<f64>], front: &[f32]) -> Vec<Point3<f64>> {
+    let (w, h) = (reg.zed.width, reg.zed.height);
+    points
+        .iter()
+        .filter(|p| {
+            let q = reg.mech_to_zed * *p;
+            if q.z <= 0.0 {
+                return false;
+            }
+            let at = project(reg, &q);
+            let (x, y) = (at.x.round(), at.y.round());
+            if x < 0.0 || y < 0.0 || x as usize >= w || y as usize >= h {
+                return false;
+            }
+            let nearest = front[y as usize * w + x as usize] as f64;
+            !(nearest.is_finite() && at.z < nearest - 0.5)
+        })
+        .copied()
+        .collect()
+}
+
 /// Robust weighting: full weight within `huber`, down-weighted beyond, left out beyond `cutoff`.
 #[derive(Debug, Clone, Copy)]
 struct Robust {
@@ -493,16 +521,21 @@ fn align_parts(
         huber: params.huber,
         cutoff: params.cutoff,
     };
-    let coarse = match (registered, stereo) {
-        (Some(registered), Some(stereo)) => misalignment(registered, stereo, w, h, &CheckParams::default())
-            .filter(|m| m.error_px > params.coarse_px)
-            .and_then(|m| undo_tile_shifts(reg, &points, &m)),
+    let tiles = match (registered, stereo) {
+        (Some(registered), Some(stereo)) => misalignment(registered, stereo, w, h, &CheckParams::default()),
         _ => None,
     };
+    let coarse = tiles
+        .as_ref()
+        .filter(|m| m.error_px > params.coarse_px)
+        .and_then(|m| undo_tile_shifts(reg, &points, m));
     let from = coarse.unwrap_or(start);
+    // Near the transform the photometric stage alone: stereo's surface pulls the slide the views
+    // cannot see towards its own edge errors (spinach: 1.9 px at the true transform, 0.2 px without).
+    let skip_geometric = views.is_some() && tiles.as_ref().is_some_and(|m| m.error_px <= params.geometric_px);
     let mut fit = match surface {
-        Some(_) => Some(gauss_newton(reg, &points, from, robust, params, geometric)?),
-        None => None,
+        Some(_) if !skip_geometric => Some(gauss_newton(reg, &points, from, robust, params, geometric)?),
+        _ => None,
     };
     let stereo_offset = fit.as_ref().map(|f| -f.offset);
     if let Some(views) = views {
@@ -526,7 +559,11 @@ fn align_parts(
             cutoff: params.photometric_cutoff,
         };
         let from = fit.as_ref().map_or(start, |f| f.transform);
-        fit = Some(gauss_newton(reg, &points, from, robust, params, photometric)?);
+        let seen = match registered {
+            Some(front) => visible_in_left(reg, &points, front),
+            None => points.clone(),
+        };
+        fit = Some(gauss_newton(reg, &seen, from, robust, params, photometric)?);
     }
     let fit = fit.ok_or(AlignError::NothingToAlignWith)?;
     Ok(Alignment {
