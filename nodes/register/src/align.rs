@@ -2,16 +2,16 @@
 //! points fit the ZED, and the mean image motion to it from the transform in use — the registration
 //! error the node publishes.
 //!
-//! Three stages from the transform in use: the motion undoing the tile check's shifts when they are
-//! large (its ±24 px search reaches where the others cannot); Gauss–Newton on the points' disparity
+//! Stages from the transform in use: when the tile check reads over `coarse_px`, the motion undoing its
+//! shifts (its ±24 px search reaches where the others cannot) and Gauss–Newton on the points' disparity
 //! against stereo's matched surface (slope taken into account, depth edges left out, a constant stereo
-//! offset as a seventh unknown); Gauss–Newton on photometric consistency (each point's ln grey level in
-//! the left view minus the right view's at its disparity). Why: stereo's matches are exact to ~0.1 px
-//! over most of the view but least exact at depth edges, which the photometric stage sees directly;
-//! the tile check alone read 1–3 px at the true transform on spinach. What none can see is a slide
-//! along the ground or a flat leaf (neither disparity nor the views' agreement change): only the plants'
-//! edges fix it, so flat plants keep a floor (spinach 1.9 px on the simulator; with its exact disparity
-//! in place of stereo, 0.01–0.06 px). Measurements: `tests/refine_against_truth.rs`.
+//! offset as a seventh unknown); then Gauss–Newton on photometric consistency over the points ZED-left
+//! sees (each point's ln grey level in the left view minus the right view's at its disparity). Why:
+//! stereo's surface has the reach, the views have the exactness — a slide along the ground or a flat
+//! leaf changes neither disparity nor the views' agreement, only the plants' edges pin it, and there
+//! stereo is least exact (with its stage at the true transform spinach read 1.9 px, without 0.2 px; with
+//! the simulator's exact disparity in place of stereo 0.01–0.06 px). Measurements:
+//! `tests/refine_against_truth.rs`.
 
 use nalgebra::{Isometry3, Matrix3, Matrix3x6, Point3, RowVector6, SMatrix, SVector, Vector3, Vector6};
 
