@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir, scratch_with_bag, spawn_node,
-    stop_node, stop_recorder, workspace, Guard,
+    bin, dense_stereo_on_the_sim_window, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir,
+    scratch_with_bag, spawn_node, stop_node, stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::PlantTraits;
 
@@ -229,19 +229,7 @@ fn cloud_keeps_only_the_disparity_sources_asked_for() {
     use plantstereo_msgs::sensor_msgs::{Image, PointCloud2};
     let _serial = heavy_dds_test();
     let (dir, sim_bag) = scratch_with_bag("cloud-sources", "frames: {count: 3, rate_hz: 1}\n");
-    let stereo = spawn_node(
-        "stereo",
-        85,
-        &[
-            "--ros-args",
-            "-p",
-            "min_disparity:=176",
-            "-p",
-            "num_disparities:=96",
-            "-p",
-            "dense:=true",
-        ],
-    );
+    let stereo = dense_stereo_on_the_sim_window(85);
     // Every source, and only the matched pixels (its outputs renamed).
     let all = spawn_node("cloud", 85, &["--ros-args", "-p", "organised:=true"]);
     let mut matched = Guard(

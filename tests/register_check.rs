@@ -4,22 +4,41 @@
 //! it could pair with stereo, measuring the misplacement, and a latched refined transform that lies
 //! closer to the true one than the file's.
 
+use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::Duration;
 
 use nalgebra::{Isometry3, Vector3};
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, loopback, play_bag, scratch_with_bag, stop_node, stop_recorder, Guard,
+    bin, dense_stereo_on_the_sim_window, heavy_dds_test, loopback, play_bag, scratch_with_bag, sim_rig,
+    stop_node, stop_recorder, Guard, SimRig,
 };
 use plantstereo_msgs::geometry_msgs::TransformStamped;
 use plantstereo_msgs::plantstereo::RegistrationCheck;
-use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
-use plantstereo_msgs::tf2_msgs::TFMessage;
 use plantstereo_register::align::{depth_points, image_motion};
 use plantstereo_register::calib::CalibrationFile;
 use plantstereo_register::messages::registration_from_infos;
 use plantstereo_register::{depth_in_metres, DepthUnit};
+
+/// Writes a calibration file of `wrong` into `dir`; with it the true registration error of any
+/// transform (the mean ZED-left distance of the first depth image's points from where the true
+/// transform puts them).
+fn misplaced(dir: &Path, rig: &SimRig, wrong: &Isometry3<f64>) -> (PathBuf, impl Fn(&Isometry3<f64>) -> f64) {
+    let calibration = dir.join("wrong.yaml");
+    std::fs::write(
+        &calibration,
+        CalibrationFile::from_transform(wrong, None).to_yaml(),
+    )
+    .unwrap();
+    let reg = registration_from_infos(&rig.depth_info, &rig.left, &rig.right, rig.mech_to_zed, 0.03).unwrap();
+    let depth = depth_in_metres(&rig.depths[0].1, DepthUnit::Mm, 0.3, 1.5).unwrap();
+    let points = depth_points(&reg, &depth, 8);
+    let truth = rig.mech_to_zed;
+    (calibration, move |t: &Isometry3<f64>| {
+        image_motion(&reg, &points, &truth, t)
+    })
+}
 
 #[test]
 fn the_register_node_measures_and_refines_a_wrong_calibration() {
@@ -29,39 +48,13 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
         "register_check",
         "frames: {count: 28, rate_hz: 2, mech_every: 3}\n",
     );
-    let input = BagReader::open(&sim_bag).unwrap();
-    let depths: Vec<(u64, Image)> = input.decoded("/mechmind/depth_map").unwrap();
-    let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
-    let (depth_info, left, right) = (
-        info("/mechmind/camera_info"),
-        info("/zed/zed_node/left/color/rect/camera_info"),
-        info("/zed/zed_node/right/color/rect/camera_info"),
-    );
-    let mut tf = plantstereo_runtime::TfBuffer::new();
-    for (_, m) in input.decoded::<TFMessage>("/tf_static").unwrap() {
-        tf.insert_static(&m);
-    }
-    let truth = tf
-        .lookup(
-            &left.header.frame_id,
-            &depths[0].1.header.frame_id,
-            Default::default(),
-        )
-        .unwrap();
+    let rig = sim_rig(&sim_bag);
+    let (depths, truth) = (&rig.depths, rig.mech_to_zed);
     let wrong = Isometry3::new(
         Vector3::new(0.003, -0.002, 0.002),
         Vector3::new(0.4, -0.5, 0.3).normalize() * 0.4f64.to_radians(),
     ) * truth;
-    let calibration = dir.join("wrong.yaml");
-    std::fs::write(
-        &calibration,
-        CalibrationFile::from_transform(&wrong, None).to_yaml(),
-    )
-    .unwrap();
-    let reg = registration_from_infos(&depth_info, &left, &right, truth, 0.03).unwrap();
-    let depth = depth_in_metres(&depths[0].1, DepthUnit::Mm, 0.3, 1.5).unwrap();
-    let points = depth_points(&reg, &depth, 8);
-    let error_of = |t: &Isometry3<f64>| image_motion(&reg, &points, &truth, t);
+    let (calibration, error_of) = misplaced(&dir, &rig, &wrong);
     let before = error_of(&wrong);
     assert!(
         before > 3.0,
@@ -77,19 +70,7 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
             .spawn()
             .unwrap(),
     );
-    let _stereo = plantstereo_e2e::spawn_node(
-        "stereo",
-        domain,
-        &[
-            "--ros-args",
-            "-p",
-            "min_disparity:=176",
-            "-p",
-            "num_disparities:=96",
-            "-p",
-            "dense:=true",
-        ],
-    );
+    let _stereo = dense_stereo_on_the_sim_window(domain);
     let recorded = dir.join("checks");
     let recorder = loopback(bin("bag"), domain)
         .args(["record", "-o"])
@@ -171,39 +152,13 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
 #[test]
 fn register_refine_on_a_recording_writes_a_closer_calibration() {
     let (dir, sim_bag) = scratch_with_bag("register_refine_bag", "frames: {count: 20, mech_every: 2}\n");
-    let input = BagReader::open(&sim_bag).unwrap();
-    let depths: Vec<(u64, Image)> = input.decoded("/mechmind/depth_map").unwrap();
-    let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
-    let (depth_info, left, right) = (
-        info("/mechmind/camera_info"),
-        info("/zed/zed_node/left/color/rect/camera_info"),
-        info("/zed/zed_node/right/color/rect/camera_info"),
-    );
-    let mut tf = plantstereo_runtime::TfBuffer::new();
-    for (_, m) in input.decoded::<TFMessage>("/tf_static").unwrap() {
-        tf.insert_static(&m);
-    }
-    let truth = tf
-        .lookup(
-            &left.header.frame_id,
-            &depths[0].1.header.frame_id,
-            Default::default(),
-        )
-        .unwrap();
+    let rig = sim_rig(&sim_bag);
+    let (depths, truth) = (&rig.depths, rig.mech_to_zed);
     let wrong = Isometry3::new(
         Vector3::new(-0.002, 0.003, 0.001),
         Vector3::new(-0.2, 0.6, 0.4).normalize() * 0.35f64.to_radians(),
     ) * truth;
-    let calibration = dir.join("wrong.yaml");
-    std::fs::write(
-        &calibration,
-        CalibrationFile::from_transform(&wrong, None).to_yaml(),
-    )
-    .unwrap();
-    let reg = registration_from_infos(&depth_info, &left, &right, truth, 0.03).unwrap();
-    let depth = depth_in_metres(&depths[0].1, DepthUnit::Mm, 0.3, 1.5).unwrap();
-    let points = depth_points(&reg, &depth, 8);
-    let error_of = |t: &Isometry3<f64>| image_motion(&reg, &points, &truth, t);
+    let (calibration, error_of) = misplaced(&dir, &rig, &wrong);
 
     let refined = dir.join("refined.yaml");
     let out = std::process::Command::new(bin("register"))

@@ -7,11 +7,10 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, loopback, play_bag, scratch_with_bag, stop_node, stop_recorder, Guard,
+    bin, heavy_dds_test, loopback, play_bag, scratch_with_bag, sim_rig, stop_node, stop_recorder, Guard,
+    SimRig,
 };
-use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_msgs::tf2_msgs::TFMessage;
 use plantstereo_register::messages::{registration_from_infos, to_messages};
 use plantstereo_register::{depth_in_metres, DepthUnit, Mode};
 
@@ -57,25 +56,13 @@ fn registered_disparity_over_dds_matches_the_library() {
     );
 
     // The library on the same inputs.
-    let input = BagReader::open(&sim_bag).unwrap();
-    let depths: Vec<(u64, Image)> = input.decoded("/mechmind/depth_map").unwrap();
-    let info = |topic| input.decoded::<CameraInfo>(topic).unwrap().remove(0).1;
-    let (depth_info, left, right) = (
-        info("/mechmind/camera_info"),
-        info("/zed/zed_node/left/color/rect/camera_info"),
-        info("/zed/zed_node/right/color/rect/camera_info"),
-    );
-    let mut tf = plantstereo_runtime::TfBuffer::new();
-    for (_, m) in input.decoded::<TFMessage>("/tf_static").unwrap() {
-        tf.insert_static(&m);
-    }
-    let mech_to_zed = tf
-        .lookup(
-            &left.header.frame_id,
-            &depths[0].1.header.frame_id,
-            Default::default(),
-        )
-        .unwrap();
+    let SimRig {
+        depths,
+        depth_info,
+        left,
+        right,
+        mech_to_zed,
+    } = sim_rig(&sim_bag);
     let reg = registration_from_infos(&depth_info, &left, &right, mech_to_zed, 0.03).unwrap();
     let got: Vec<(u64, DisparityImage)> = BagReader::open(&recorded)
         .unwrap()

@@ -111,6 +111,17 @@ pub fn scratch_with_bag(name: &str, scene_yaml: &str) -> (PathBuf, PathBuf) {
 
 /// A stereo node searching the simulator's disparities (176..=271) in `domain`.
 pub fn stereo_on_the_sim_window(domain: u16) -> Guard {
+    sim_window_stereo(domain, false)
+}
+
+/// [`stereo_on_the_sim_window`] in dense mode: it also publishes each pixel's source
+/// (`/plantstereo/stereo/confidence`).
+pub fn dense_stereo_on_the_sim_window(domain: u16) -> Guard {
+    sim_window_stereo(domain, true)
+}
+
+fn sim_window_stereo(domain: u16, dense: bool) -> Guard {
+    let dense = format!("dense:={dense}");
     spawn_node(
         "stereo",
         domain,
@@ -120,8 +131,58 @@ pub fn stereo_on_the_sim_window(domain: u16) -> Guard {
             "min_disparity:=176",
             "-p",
             "num_disparities:=96",
+            "-p",
+            &dense,
         ],
     )
+}
+
+/// What a simulator bag says of its rig: the depth images, the depth camera's and the ZED's
+/// camera_infos, and the true depth camera → ZED-left transform composed from its `/tf_static`.
+pub struct SimRig {
+    pub depths: Vec<(u64, plantstereo_msgs::sensor_msgs::Image)>,
+    pub depth_info: plantstereo_msgs::sensor_msgs::CameraInfo,
+    pub left: plantstereo_msgs::sensor_msgs::CameraInfo,
+    pub right: plantstereo_msgs::sensor_msgs::CameraInfo,
+    pub mech_to_zed: nalgebra::Isometry3<f64>,
+}
+
+/// Reads a simulator bag's [`SimRig`] (current driver topic names).
+pub fn sim_rig(bag: &std::path::Path) -> SimRig {
+    use plantstereo_msgs::sensor_msgs::CameraInfo;
+    let input = plantstereo_bag::BagReader::open(bag).expect("open the simulator bag");
+    let depths: Vec<(u64, plantstereo_msgs::sensor_msgs::Image)> =
+        input.decoded("/mechmind/depth_map").expect("depth images");
+    let info = |topic| {
+        input
+            .decoded::<CameraInfo>(topic)
+            .expect("camera_info")
+            .remove(0)
+            .1
+    };
+    let (depth_info, left, right) = (
+        info("/mechmind/camera_info"),
+        info("/zed/zed_node/left/color/rect/camera_info"),
+        info("/zed/zed_node/right/color/rect/camera_info"),
+    );
+    let mut tf = plantstereo_runtime::TfBuffer::new();
+    for (_, m) in input
+        .decoded::<plantstereo_msgs::tf2_msgs::TFMessage>("/tf_static")
+        .expect("/tf_static")
+    {
+        tf.insert_static(&m);
+    }
+    let depth_frame = &depths[0].1.header.frame_id;
+    let mech_to_zed = tf
+        .lookup(&left.header.frame_id, depth_frame, Default::default())
+        .expect("the calibration's chain in /tf_static");
+    SimRig {
+        depths,
+        depth_info,
+        left,
+        right,
+        mech_to_zed,
+    }
 }
 
 /// The registration node and [`stereo_on_the_sim_window`], as the chain tests start them in `domain`;

@@ -121,23 +121,6 @@ fn refine(truth: &Registration, frames: &[Frame], start: Isometry3<f64>, steps: 
         .collect()
 }
 
-/// Spearman's rank correlation.
-fn rank_correlation(pairs: &[(f64, f64)]) -> f64 {
-    let ranks = |pick: fn(&(f64, f64)) -> f64| {
-        let mut order: Vec<usize> = (0..pairs.len()).collect();
-        order.sort_by(|&i, &j| pick(&pairs[i]).total_cmp(&pick(&pairs[j])));
-        let mut r = vec![0.0; pairs.len()];
-        for (rank, i) in order.into_iter().enumerate() {
-            r[i] = rank as f64;
-        }
-        r
-    };
-    let (a, b) = (ranks(|p| p.0), ranks(|p| p.1));
-    let n = pairs.len() as f64;
-    let d2: f64 = a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum();
-    1.0 - 6.0 * d2 / (n * (n * n - 1.0))
-}
-
 #[test]
 fn the_measured_error_tracks_the_true_one_on_every_preset() {
     let mut uniform = generator(5);
@@ -159,7 +142,7 @@ fn the_measured_error_tracks_the_true_one_on_every_preset() {
             pairs.push((actual, measured));
         }
     }
-    let rho = rank_correlation(&pairs);
+    let rho = support::rank_correlation(&pairs);
     eprintln!("rank correlation {rho:.3}");
     assert!(rho >= 0.9, "rank correlation {rho}");
     for &(actual, measured) in &pairs {

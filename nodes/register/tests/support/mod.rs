@@ -144,3 +144,20 @@ pub fn checked_stereo(frames: &FrameSet) -> plantstereo_stereo::DisparityMap {
     );
     stereo
 }
+
+/// Spearman's rank correlation.
+pub fn rank_correlation(pairs: &[(f64, f64)]) -> f64 {
+    let ranks = |pick: fn(&(f64, f64)) -> f64| {
+        let mut order: Vec<usize> = (0..pairs.len()).collect();
+        order.sort_by(|&i, &j| pick(&pairs[i]).total_cmp(&pick(&pairs[j])));
+        let mut r = vec![0.0; pairs.len()];
+        for (rank, i) in order.into_iter().enumerate() {
+            r[i] = rank as f64;
+        }
+        r
+    };
+    let (a, b) = (ranks(|p| p.0), ranks(|p| p.1));
+    let n = pairs.len() as f64;
+    let d2: f64 = a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum();
+    1.0 - 6.0 * d2 / (n * (n * n - 1.0))
+}
