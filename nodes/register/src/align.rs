@@ -5,8 +5,8 @@
 //! Stages from the transform in use: when the tile check reads over `coarse_px`, the motion undoing its
 //! shifts (its ±24 px search reaches where the others cannot) and Gauss–Newton on the points' disparity
 //! against stereo's matched surface (slope taken into account, depth edges left out, a constant stereo
-//! offset as a seventh unknown); then Gauss–Newton on photometric consistency over the points ZED-left
-//! sees (each point's ln grey level in the left view minus the right view's at its disparity). Why:
+//! offset as a seventh unknown); then Gauss–Newton on photometric consistency over the points both
+//! views see (each point's ln grey level in the left view minus the right view's at its disparity). Why:
 //! stereo's surface has the reach, the views have the exactness — a slide along the ground or a flat
 //! leaf changes neither disparity nor the views' agreement, only the plants' edges pin it, and there
 //! stereo is least exact (with its stage at the true transform spinach read 1.9 px, without 0.2 px; with
@@ -337,28 +337,58 @@ fn undo_tile_shifts(
     Some(motion(&step) * reg.mech_to_zed)
 }
 
-/// The points (depth camera frame) that `reg`'s registered disparity `front` shows in ZED-left: those
-/// not more than 0.5 px of disparity behind the nearest surface at their pixel. A point the ZED-left
-/// does not see (hidden behind a leaf) looks like the leaf in the left view and like whatever is at its
-/// disparity in the right: no evidence, only bias.
+/// The points (depth camera frame) both views see: not more than 0.5 px of disparity behind the nearest
+/// surface at their pixel — in ZED-left `reg`'s registered disparity `front`, in ZED-right the points'
+/// own nearest. A point a view does not see (hidden behind a leaf) looks like the leaf there: no
+/// evidence, only bias (pepper's estimates crept 0.48 px from the true transform over 30 frames with
+/// the left view's test alone, 0.04 px with both).
 fn visible_in_left(reg: &Registration, points: &[Point3<f64>], front: &[f32]) -> Vec<Point3<f64>> {
     let (w, h) = (reg.zed.width, reg.zed.height);
+    let pixel = |x: f64, y: f64| {
+        let (x, y) = (x.round(), y.round());
+        (x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < h).then(|| y as usize * w + x as usize)
+    };
+    let projected: Vec<Option<Vector3<f64>>> = points
+        .iter()
+        .map(|p| {
+            let q = reg.mech_to_zed * p;
+            (q.z > 0.0).then(|| project(reg, &q))
+        })
+        .collect();
+    // The right view's nearest disparity per pixel, from the points themselves, spread over 3×3 so
+    // that the sampling's gaps do not pass for holes.
+    let mut right = vec![f32::NEG_INFINITY; w * h];
+    {
+        for at in projected.iter().flatten() {
+            if let Some(k) = pixel(at.x - at.z, at.y) {
+                right[k] = right[k].max(at.z as f32);
+            }
+        }
+        let spread = right.clone();
+        for y in 0..h {
+            for x in 0..w {
+                let mut m = f32::NEG_INFINITY;
+                for yy in y.saturating_sub(1)..(y + 2).min(h) {
+                    for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                        m = m.max(spread[yy * w + xx]);
+                    }
+                }
+                right[y * w + x] = m;
+            }
+        }
+    }
     points
         .iter()
-        .filter(|p| {
-            let q = reg.mech_to_zed * *p;
-            if q.z <= 0.0 {
-                return false;
-            }
-            let at = project(reg, &q);
-            let (x, y) = (at.x.round(), at.y.round());
-            if x < 0.0 || y < 0.0 || x as usize >= w || y as usize >= h {
-                return false;
-            }
-            let nearest = front[y as usize * w + x as usize] as f64;
-            !(nearest.is_finite() && at.z < nearest - 0.5)
+        .zip(&projected)
+        .filter(|(_, at)| {
+            let Some(at) = at else { return false };
+            let Some(k) = pixel(at.x, at.y) else { return false };
+            let nearest = front[k] as f64;
+            let left_sees = !(nearest.is_finite() && at.z < nearest - 0.5);
+            let right_sees = pixel(at.x - at.z, at.y).is_some_and(|r| at.z >= right[r] as f64 - 0.5);
+            left_sees && right_sees
         })
-        .copied()
+        .map(|(p, _)| *p)
         .collect()
 }
 

@@ -178,13 +178,13 @@ fn refinement_brings_a_perturbed_transform_close_to_the_true_one_and_stays_there
                 .collect::<Vec<_>>()
                 .join(" ")
         );
-        // Measured: spinach 1.05, tomato 0.12, pepper 1.01, pumpkin 0.38 px (#19 asks for 0.2).
+        // Measured: spinach 0.63, tomato 0.13, pepper 1.18, pumpkin 0.55 px (#19 asks for 0.2).
         assert!(
             after <= 1.5 && after <= before / 5.0,
             "{kind:?}: {before:.2} px → {after:.3} px after 30 frames"
         );
-        // From the true transform it stays near it (measured after 30 frames: 0.10, 0.11, 0.48,
-        // 0.06 px; #19 asks for ≤ 0.1 px over 200).
+        // From the true transform it stays near it (measured, worst over 30 frames: 0.07, 0.01, 0.04,
+        // 0.14 px; #19 asks for ≤ 0.1 px over 200).
         let errors = refine(&truth, &frames, truth.mech_to_zed, 30);
         eprintln!(
             "{kind:?} from the true transform: {}",
