@@ -146,16 +146,15 @@ fn the_measured_error_tracks_the_true_one_on_every_preset() {
     eprintln!("rank correlation {rho:.3}");
     assert!(rho >= 0.9, "rank correlation {rho}");
     for &(actual, measured) in &pairs {
-        // Spinach's flat rosette reads up to 2 px for a right calibration (stereo's leaf edges; the
-        // views cannot tell a slide along the ground): above that, within a factor of 2.
-        if actual > 2.0 {
+        // Within a factor of 2 above 1.5 px (measured: above 1 px too, spinach's 1.24 px read as 0.63,
+        // ×1.97 — too close to assert on every machine); a right calibration reads 0.02–0.14 px.
+        if actual > 1.5 {
             assert!(
                 measured <= 2.0 * actual && measured >= actual / 2.0,
                 "true {actual}, measured {measured}"
             );
-        } else {
-            // The floor: what the alignment reads for a right (or nearly right) calibration.
-            assert!(measured <= 3.0, "true {actual}, measured {measured}");
+        } else if actual == 0.0 {
+            assert!(measured <= 0.3, "true transform, measured {measured}");
         }
     }
 }
