@@ -108,9 +108,8 @@ struct Surface {
 }
 
 impl Surface {
-    /// The surface of `d`, without the pixels within `band` px of a step over `step` px or of a
-    /// pixel without disparity (their slopes are NaN, so no sample there succeeds).
-    fn new(d: Vec<f32>, w: usize, h: usize, band: usize, step: f32) -> Self {
+    /// The surface of `d` (bilinear values and central-difference slopes; NaN where a neighbour is).
+    fn new(d: Vec<f32>, w: usize, h: usize) -> Self {
         let mut gx = vec![f32::NAN; w * h];
         let mut gy = vec![f32::NAN; w * h];
         for y in 1..h.saturating_sub(1) {
@@ -120,13 +119,19 @@ impl Surface {
                 gy[k] = 0.5 * (d[k + w] - d[k - w]);
             }
         }
-        let edge = edge_band(&d, w, h, band, step);
-        for (k, near) in edge.iter().enumerate() {
-            if *near {
-                gx[k] = f32::NAN;
+        Surface { d, gx, gy, w, h }
+    }
+
+    /// Leaves out the pixels within `band` px of a step over `step` px or of a pixel without disparity
+    /// (their slopes become NaN, so no sample there succeeds).
+    fn without_edges(mut self, band: usize, step: f32) -> Self {
+        let edge = edge_band(&self.d, self.w, self.h, band, step);
+        for (g, near) in self.gx.iter_mut().zip(edge) {
+            if near {
+                *g = f32::NAN;
             }
         }
-        Surface { d, gx, gy, w, h }
+        self
     }
 
     /// A view as logarithms of its grey levels, so that the views' different gains become the
@@ -135,7 +140,7 @@ impl Surface {
     /// true transform on the simulator; unsmoothed, 0.02–0.14 px).
     fn log_grey(grey: &[f32], w: usize, h: usize) -> Surface {
         let logs: Vec<f32> = grey.iter().map(|g| (g.max(0.0) + 1.0).ln()).collect();
-        Surface::new(logs, w, h, 0, f32::INFINITY)
+        Surface::new(logs, w, h)
     }
 
     /// (d, ∂d/∂x, ∂d/∂y) at (x, y), where all four neighbours have them.
@@ -222,7 +227,6 @@ pub(crate) fn project_with_motion_derivative(
 ) -> (Vector3<f64>, Matrix3x6<f64>) {
     let (fx, fy, fb) = (reg.zed.fx, reg.zed.fy, reg.focal * reg.baseline);
     let iz = 1.0 / p.z;
-    let at = Vector3::new(fx * p.x * iz + reg.zed.cx, fy * p.y * iz + reg.zed.cy, fb * iz);
     #[rustfmt::skip]
     let by_point = Matrix3::new(
         fx * iz, 0.0, -fx * p.x * iz * iz,
@@ -235,7 +239,7 @@ pub(crate) fn project_with_motion_derivative(
         0.0, 1.0, 0.0, -p.z, 0.0, p.x,
         0.0, 0.0, 1.0, p.y, -p.x, 0.0,
     );
-    (at, by_point * by_motion)
+    (project(reg, p), by_point * by_motion)
 }
 
 /// The projection alone.
@@ -342,7 +346,7 @@ fn undo_tile_shifts(
 /// own nearest. A point a view does not see (hidden behind a leaf) looks like the leaf there: no
 /// evidence, only bias (pepper's estimates crept 0.48 px from the true transform over 30 frames with
 /// the left view's test alone, 0.04 px with both).
-fn visible_in_left(reg: &Registration, points: &[Point3<f64>], front: &[f32]) -> Vec<Point3<f64>> {
+fn visible_in_both(reg: &Registration, points: &[Point3<f64>], front: &[f32]) -> Vec<Point3<f64>> {
     let (w, h) = (reg.zed.width, reg.zed.height);
     let pixel = |x: f64, y: f64| {
         let (x, y) = (x.round(), y.round());
@@ -357,24 +361,22 @@ fn visible_in_left(reg: &Registration, points: &[Point3<f64>], front: &[f32]) ->
         .collect();
     // The right view's nearest disparity per pixel, from the points themselves, spread over 3×3 so
     // that the sampling's gaps do not pass for holes.
-    let mut right = vec![f32::NEG_INFINITY; w * h];
-    {
-        for at in projected.iter().flatten() {
-            if let Some(k) = pixel(at.x - at.z, at.y) {
-                right[k] = right[k].max(at.z as f32);
-            }
+    let mut splatted = vec![f32::NEG_INFINITY; w * h];
+    for at in projected.iter().flatten() {
+        if let Some(k) = pixel(at.x - at.z, at.y) {
+            splatted[k] = splatted[k].max(at.z as f32);
         }
-        let spread = right.clone();
-        for y in 0..h {
-            for x in 0..w {
-                let mut m = f32::NEG_INFINITY;
-                for yy in y.saturating_sub(1)..(y + 2).min(h) {
-                    for xx in x.saturating_sub(1)..(x + 2).min(w) {
-                        m = m.max(spread[yy * w + xx]);
-                    }
+    }
+    let mut right = vec![f32::NEG_INFINITY; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let mut m = f32::NEG_INFINITY;
+            for yy in y.saturating_sub(1)..(y + 2).min(h) {
+                for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                    m = m.max(splatted[yy * w + xx]);
                 }
-                right[y * w + x] = m;
             }
+            right[y * w + x] = m;
         }
     }
     points
@@ -533,7 +535,7 @@ fn align_parts(
     let views_given = views.is_some();
     let surface = stereo.map(|s| {
         assert_eq!(s.len(), w * h, "stereo disparity of the ZED-left size");
-        Surface::new(s.to_vec(), w, h, params.edge_band, params.edge_step)
+        Surface::new(s.to_vec(), w, h).without_edges(params.edge_band, params.edge_step)
     });
     let points = depth_points(reg, depth, params.sample);
     let start = reg.mech_to_zed;
@@ -590,7 +592,7 @@ fn align_parts(
         };
         let from = fit.as_ref().map_or(start, |f| f.transform);
         let seen = match registered {
-            Some(front) => visible_in_left(reg, &points, front),
+            Some(front) => visible_in_both(reg, &points, front),
             None => points.clone(),
         };
         fit = Some(gauss_newton(reg, &seen, from, robust, params, photometric)?);

@@ -98,13 +98,8 @@ pub fn misalignment(
                 })
                 .collect();
             (pixels.len() >= params.min_pixels)
-                .then(|| align_tile(registered, w, h, &pixels, params))
+                .then(|| align_tile(registered, w, h, &pixels, ((x0, x1), (y0, y1)), params))
                 .flatten()
-                .map(|t| TileShift {
-                    x: (x0, x1),
-                    y: (y0, y1),
-                    ..t
-                })
         })
         .collect();
     if tiles.is_empty() {
@@ -191,13 +186,14 @@ fn shift_cost(
     Some(((sum + missing) / inside as f32, offset))
 }
 
-/// The best shift of one tile: a search every 2 px over ±reach, then every pixel around the best,
-/// then every quarter pixel within one pixel of that.
+/// The best shift of one tile (columns `x`, rows `y`; its compared `pixels`): a search every 2 px over
+/// ±reach, then every pixel around the best, then every quarter pixel within one pixel of that.
 fn align_tile(
     registered: &[f32],
     w: usize,
     h: usize,
     pixels: &[(i32, i32, f32)],
+    (x, y): ((usize, usize), (usize, usize)),
     params: &CheckParams,
 ) -> Option<TileShift> {
     let mut residuals = Vec::with_capacity(pixels.len());
@@ -232,8 +228,8 @@ fn align_tile(
         dd: -offset,
         cost,
         pixels: pixels.len(),
-        x: (0, w),
-        y: (0, h),
+        x,
+        y,
     })
 }
 

@@ -369,19 +369,17 @@ fn finish_check(
     if let Err(CheckError::Evidence(e)) = &alignment {
         throttle.warn("bad ZED messages", format!("registration check: {e}"));
     }
-    let step = match (&alignment, refine) {
-        (_, false) | (Err(CheckError::Evidence(_)), true) => None,
-        (Ok(_) | Err(CheckError::Align(_)), true) => {
-            let refiner = refiner
-                .get_or_insert_with(|| Refiner::new(registration.mech_to_zed, RefineParams::default()));
-            let evidence = match &alignment {
-                Ok(a) => Ok(a),
-                Err(CheckError::Align(e)) => Err(e.clone()),
-                Err(CheckError::Evidence(_)) => unreachable!("matched above"),
-            };
-            Some(refiner.update(&registration, &probes, evidence))
-        }
+    // Refinement learns from an alignment or its failure; ZED messages that do not fit teach nothing.
+    let evidence = match &alignment {
+        Ok(a) => Some(Ok(a)),
+        Err(CheckError::Align(e)) => Some(Err(e)),
+        Err(CheckError::Evidence(_)) => None,
     };
+    let step = evidence.filter(|_| refine).map(|evidence| {
+        refiner
+            .get_or_insert_with(|| Refiner::new(registration.mech_to_zed, RefineParams::default()))
+            .update(&registration, &probes, evidence)
+    });
     let transform = refiner
         .as_ref()
         .map_or(registration.mech_to_zed, |r| r.transform());

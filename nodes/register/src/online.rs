@@ -211,6 +211,16 @@ impl Pairing {
     }
 }
 
+/// What a check did, in words: why it gave no estimate, else what refinement did with it (`None`:
+/// refinement off, "measured").
+pub fn status<E: std::fmt::Display>(alignment: &Result<Alignment, E>, step: Option<&Step>) -> String {
+    match (alignment, step) {
+        (Err(why), _) => format!("no estimate: {why}"),
+        (Ok(_), None) => "measured".to_string(),
+        (Ok(_), Some(step)) => step.to_string(),
+    }
+}
+
 /// The message reporting one check: `alignment` (or why there is none), what refinement did with it
 /// (`None`: refinement off), the transform in use afterwards, and the check's cost.
 pub fn check_message(
@@ -220,19 +230,12 @@ pub fn check_message(
     transform: &Isometry3<f64>,
     seconds: f64,
 ) -> RegistrationCheck {
-    let status = match (alignment, step) {
-        (Err(why), _) => format!("no estimate: {why}"),
-        (Ok(_), None) => "measured".to_string(),
-        (Ok(_), Some(Step::Moved(px))) => format!("moved {px:.2} px"),
-        (Ok(_), Some(Step::Gathering { have, need })) => format!("gathering {have} of {need}"),
-        (Ok(_), Some(Step::Held(hold))) => format!("held: {hold}"),
-    };
     let mut message = RegistrationCheck {
         header,
         measured: false,
         error_px: f64::NAN,
         refining: step.is_some(),
-        status,
+        status: status(alignment, step),
         transform: Transform::from_isometry(transform),
         seconds,
         ..Default::default()

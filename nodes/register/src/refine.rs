@@ -70,6 +70,17 @@ pub enum Step {
     Held(Hold),
 }
 
+impl std::fmt::Display for Step {
+    /// As the `RegistrationCheck` status and `register refine --bag` report it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Step::Moved(px) => write!(f, "moved {px:.2} px"),
+            Step::Gathering { have, need } => write!(f, "gathering {have} of {need}"),
+            Step::Held(hold) => write!(f, "held: {hold}"),
+        }
+    }
+}
+
 /// The transform in use and the evidence gathered for it.
 #[derive(Debug, Clone)]
 pub struct Refiner {
@@ -103,7 +114,7 @@ impl Refiner {
         &mut self,
         reg: &Registration,
         points: &[Point3<f64>],
-        alignment: Result<&Alignment, AlignError>,
+        alignment: Result<&Alignment, &AlignError>,
     ) -> Step {
         let estimate = alignment.map_err(|e| Hold::NoAlignment(e.clone())).and_then(|a| {
             let max = if a.photometric {

@@ -16,7 +16,7 @@ use plantstereo_register::align::AlignParams;
 use plantstereo_register::calib::CalibrationFile;
 use plantstereo_register::frame::{self, Extrinsics, Inputs, Kept, Settings};
 use plantstereo_register::online::{self, ZedEvidence};
-use plantstereo_register::refine::{RefineParams, Refiner, Step};
+use plantstereo_register::refine::{RefineParams, Refiner};
 use plantstereo_runtime::drivers::Drivers;
 use plantstereo_stereo::matcher::MatcherConfig;
 use plantstereo_stereo::window::{value_range, window_for};
@@ -176,14 +176,9 @@ fn one_frame(
     let step = refiner.update(
         &kept.registration,
         &online::motion_probes(&kept),
-        alignment.as_ref().map_err(Clone::clone),
+        alignment.as_ref(),
     );
-    let status = match (&alignment, &step) {
-        (Err(e), _) => format!("no estimate: {e}"),
-        (_, Step::Moved(px)) => format!("moved {px:.2} px"),
-        (_, Step::Gathering { have, need }) => format!("gathering {have} of {need}"),
-        (_, Step::Held(hold)) => format!("held: {hold}"),
-    };
+    let status = online::status(&alignment, Some(&step));
     Ok((
         FrameReport {
             stamp_ns,

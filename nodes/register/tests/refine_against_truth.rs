@@ -115,7 +115,7 @@ fn refine(truth: &Registration, frames: &[Frame], start: Isometry3<f64>, steps: 
             let reg = with_transform(truth, refiner.transform());
             let alignment = aligned(&reg, frame);
             let probes = depth_points(&reg, &frame.depth, 16);
-            refiner.update(&reg, &probes, alignment.as_ref().map_err(Clone::clone));
+            refiner.update(&reg, &probes, alignment.as_ref());
             support::true_error(truth, &with_transform(truth, refiner.transform()), &frame.depth)
         })
         .collect()
@@ -209,9 +209,8 @@ fn refinement_holds_without_texture_depth_or_a_common_scene() {
     let start = truth.mech_to_zed;
     let probes = depth_points(&truth, &frame.depth, 16);
     let mut refiner = Refiner::new(start, RefineParams::default());
-    let mut feed = |alignment: Result<Alignment, AlignError>| {
-        refiner.update(&truth, &probes, alignment.as_ref().map_err(Clone::clone))
-    };
+    let mut feed =
+        |alignment: Result<Alignment, AlignError>| refiner.update(&truth, &probes, alignment.as_ref());
 
     // Flat grey views: stereo finds nothing, and the views alone carry no structure.
     let flat = vec![128.0f32; frame.left.len()];
