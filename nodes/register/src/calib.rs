@@ -179,6 +179,104 @@ pub struct Correspondence {
     pub zed_px: [f64; 2],
 }
 
+/// Depths around a corner within this radius (px) give its depth: the plane through them, evaluated at
+/// the corner, averages the depth camera's noise.
+const CORNER_DEPTH_RADIUS: f64 = 4.0;
+/// Fewer valid depths than this around a corner and it has no depth.
+const CORNER_DEPTH_MIN: usize = 12;
+
+/// Why a board corner has no correspondence.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoardCorrespondenceError {
+    #[error("{depth} corners found in the depth camera's image and {zed} in ZED-left: the same board has as many in both")]
+    Count { depth: usize, zed: usize },
+    #[error("corner {index} at depth pixel ({u:.1}, {v:.1}): {valid} valid depths within {radius} px, {min} needed")]
+    NoDepth {
+        index: usize,
+        u: f64,
+        v: f64,
+        valid: usize,
+        radius: f64,
+        min: usize,
+    },
+}
+
+/// The paper's corner-based registration test (Sec. IV-C) as correspondences: the board's corners found
+/// in the depth camera's 2D image (its pixels are the depth map's), each one's depth from the plane
+/// through the valid depths around it, and the same corner found in ZED-left.
+pub fn board_correspondences(
+    depth_corners: &[[f64; 2]],
+    depth: &crate::DepthMetres,
+    zed_corners: &[[f64; 2]],
+) -> Result<Vec<Correspondence>, BoardCorrespondenceError> {
+    if depth_corners.len() != zed_corners.len() {
+        return Err(BoardCorrespondenceError::Count {
+            depth: depth_corners.len(),
+            zed: zed_corners.len(),
+        });
+    }
+    depth_corners
+        .iter()
+        .zip(zed_corners)
+        .enumerate()
+        .map(|(index, (&[u, v], &zed_px))| {
+            let (depth_m, valid) = plane_depth(depth, u, v);
+            match depth_m {
+                Some(depth_m) => Ok(Correspondence {
+                    depth_px: [u, v],
+                    depth_m,
+                    zed_px,
+                }),
+                None => Err(BoardCorrespondenceError::NoDepth {
+                    index,
+                    u,
+                    v,
+                    valid,
+                    radius: CORNER_DEPTH_RADIUS,
+                    min: CORNER_DEPTH_MIN,
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The depth at (u, v) of the plane z = a + b·dx + c·dy fitted to the valid depths within
+/// [`CORNER_DEPTH_RADIUS`], and how many there were.
+fn plane_depth(depth: &crate::DepthMetres, u: f64, v: f64) -> (Option<f64>, usize) {
+    let r = CORNER_DEPTH_RADIUS;
+    let (x0, x1) = (
+        (u - r).ceil().max(0.0) as usize,
+        (u + r).floor().min(depth.width as f64 - 1.0),
+    );
+    let (y0, y1) = (
+        (v - r).ceil().max(0.0) as usize,
+        (v + r).floor().min(depth.height as f64 - 1.0),
+    );
+    if x1 < 0.0 || y1 < 0.0 {
+        return (None, 0);
+    }
+    let mut normal = Matrix3::<f64>::zeros();
+    let mut rhs = Vector3::<f64>::zeros();
+    let mut valid = 0;
+    for y in y0..=y1 as usize {
+        for x in x0..=x1 as usize {
+            let (dx, dy) = (x as f64 - u, y as f64 - v);
+            let z = depth.data[y * depth.width + x] as f64;
+            if dx * dx + dy * dy > r * r || !(z > 0.0 && z.is_finite()) {
+                continue;
+            }
+            let row = Vector3::new(1.0, dx, dy);
+            normal += row * row.transpose();
+            rhs += row * z;
+            valid += 1;
+        }
+    }
+    if valid < CORNER_DEPTH_MIN {
+        return (None, valid);
+    }
+    (normal.lu().solve(&rhs).map(|p| p.x), valid)
+}
+
 /// Reprojection error (px) of each correspondence through eqs. 2–4.
 pub fn reprojection_errors(
     points: &[Correspondence],
@@ -206,6 +304,42 @@ pub fn reprojection_errors(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn board_corners_take_the_depth_of_the_plane_around_them() {
+        // A tilted plane z = 0.6 + 0.001·x − 0.0005·y (m) with a hole.
+        let (width, height) = (40, 30);
+        let mut data: Vec<f32> = (0..width * height)
+            .map(|k| (0.6 + 0.001 * (k % width) as f64 - 0.0005 * (k / width) as f64) as f32)
+            .collect();
+        for y in 0..10 {
+            for x in 30..40 {
+                data[y * width + x] = f32::NAN;
+            }
+        }
+        let depth = crate::DepthMetres { width, height, data };
+        let points = board_correspondences(&[[10.3, 12.7]], &depth, &[[100.0, 50.0]]).unwrap();
+        let expected = 0.6 + 0.001 * 10.3 - 0.0005 * 12.7;
+        assert!(
+            (points[0].depth_m - expected).abs() < 1e-6,
+            "{}",
+            points[0].depth_m
+        );
+        assert_eq!(
+            (points[0].depth_px, points[0].zed_px),
+            ([10.3, 12.7], [100.0, 50.0])
+        );
+        let err = board_correspondences(&[[10.0, 10.0], [36.0, 3.0]], &depth, &[[0.0; 2]; 2]).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "corner 1 at depth pixel (36.0, 3.0): 0 valid depths within 4 px, 12 needed"
+        );
+        let err = board_correspondences(&[[10.0, 10.0]], &depth, &[]).unwrap_err();
+        assert!(
+            matches!(err, BoardCorrespondenceError::Count { depth: 1, zed: 0 }),
+            "{err}"
+        );
+    }
 
     fn pose(axis: Vector3<f64>, angle_deg: f64, t: [f64; 3]) -> BoardPose {
         BoardPose {

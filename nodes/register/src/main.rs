@@ -11,6 +11,7 @@ use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
 use plantstereo_register::calib::{self, BoardPose, CalibrationFile, Correspondence};
+use plantstereo_register::chessboard::{self, Pattern};
 use serde::Deserialize;
 
 #[derive(Parser)]
@@ -31,9 +32,25 @@ enum Command {
         #[arg(short, long)]
         out: PathBuf,
     },
-    /// Print per-point and mean reprojection errors of correspondences through a calibration.
+    /// Print per-point and mean reprojection errors of correspondences through a calibration; with
+    /// `--board`, of a chessboard's inner corners found in the depth camera's 2D image and in ZED-left
+    /// (the paper's registration test, Sec. IV-C).
     Report {
-        points: PathBuf,
+        /// Correspondences (YAML list of {depth_px, depth_m, zed_px}).
+        #[arg(required_unless_present = "board", conflicts_with = "board")]
+        points: Option<PathBuf>,
+        /// Inner corners of the board, ROWSxCOLS (the paper's: 8x11).
+        #[arg(long, requires_all = ["depth_image", "depth_map", "zed_image"])]
+        board: Option<Pattern>,
+        /// The depth camera's 2D image of the board, in the depth map's pixels (png).
+        #[arg(long)]
+        depth_image: Option<PathBuf>,
+        /// The depth map of the same capture (float32 tiff, mm or m: told from the values).
+        #[arg(long)]
+        depth_map: Option<PathBuf>,
+        /// The rectified ZED-left image of the board (png).
+        #[arg(long)]
+        zed_image: Option<PathBuf>,
         #[arg(long)]
         calibration: PathBuf,
         /// Depth camera K, row-major.
@@ -91,6 +108,54 @@ impl PoseText {
     }
 }
 
+/// The paper's corner correspondences from image files: the board found in the depth camera's 2D image
+/// and in ZED-left, each corner's depth from the depth map.
+fn board_points(
+    pattern: Pattern,
+    depth_image: &std::path::Path,
+    depth_map: &std::path::Path,
+    zed_image: &std::path::Path,
+) -> anyhow::Result<Vec<Correspondence>> {
+    let corners = |path: &std::path::Path| -> anyhow::Result<(Vec<[f64; 2]>, (u32, u32))> {
+        let grey = image::open(path)
+            .with_context(|| format!("cannot read image {}", path.display()))?
+            .to_luma32f();
+        let size = grey.dimensions();
+        let grey = chessboard::Grey {
+            width: size.0 as usize,
+            height: size.1 as usize,
+            data: grey.as_raw(),
+        };
+        let found = chessboard::detect(grey, pattern).with_context(|| format!("{}", path.display()))?;
+        Ok((found, size))
+    };
+    let (depth_corners, depth_size) = corners(depth_image)?;
+    let (zed_corners, _) = corners(zed_image)?;
+    let (width, height, data) = plantstereo_msgs::float_tiff::read(depth_map)
+        .with_context(|| format!("cannot read depth map {}", depth_map.display()))?;
+    anyhow::ensure!(
+        (width as u32, height as u32) == depth_size,
+        "depth map {} is {width}×{height}, its 2D image {} {}×{}: the corners are looked up in the depth map's pixels",
+        depth_map.display(),
+        depth_image.display(),
+        depth_size.0,
+        depth_size.1
+    );
+    let image = plantstereo_msgs::image_view::from_f32(
+        Default::default(),
+        &plantstereo_msgs::image_view::FloatImage::from_raw(width as u32, height as u32, data)
+            .context("depth map size")?,
+    );
+    let depth =
+        plantstereo_register::depth_in_metres(&image, plantstereo_register::DepthUnit::Auto, 0.05, 20.0)
+            .with_context(|| format!("depth map {}", depth_map.display()))?;
+    Ok(calib::board_correspondences(
+        &depth_corners,
+        &depth,
+        &zed_corners,
+    )?)
+}
+
 fn main() -> anyhow::Result<()> {
     let (cli, ros) = plantstereo_runtime::init::<Cli>("register");
     match cli.command {
@@ -131,6 +196,10 @@ fn main() -> anyhow::Result<()> {
         }
         Some(Command::Report {
             points,
+            board,
+            depth_image,
+            depth_map,
+            zed_image,
             calibration,
             k_depth,
             k_zed,
@@ -140,14 +209,30 @@ fn main() -> anyhow::Result<()> {
                 "--k-depth and --k-zed need 9 comma-separated values (row-major 3×3)"
             );
             let calib = node::load_calibration(&calibration)?;
-            let text = std::fs::read_to_string(&points)
-                .with_context(|| format!("cannot read {}", points.display()))?;
-            let points: Vec<Correspondence> = serde_yaml::from_str(&text).with_context(|| {
-                format!(
-                    "{}: expected a list of {{depth_px, depth_m, zed_px}}",
-                    points.display()
-                )
-            })?;
+            let (points, what) = match (points, board) {
+                (_, Some(pattern)) => {
+                    let required = |p: Option<PathBuf>| p.expect("clap requires it with --board");
+                    let points = board_points(
+                        pattern,
+                        &required(depth_image),
+                        &required(depth_map),
+                        &required(zed_image),
+                    )?;
+                    (points, format!("{pattern} board corners"))
+                }
+                (Some(points), None) => {
+                    let text = std::fs::read_to_string(&points)
+                        .with_context(|| format!("cannot read {}", points.display()))?;
+                    let points: Vec<Correspondence> = serde_yaml::from_str(&text).with_context(|| {
+                        format!(
+                            "{}: expected a list of {{depth_px, depth_m, zed_px}}",
+                            points.display()
+                        )
+                    })?;
+                    (points, "points".to_string())
+                }
+                (None, None) => unreachable!("clap requires points or --board"),
+            };
             let errors = calib::reprojection_errors(
                 &points,
                 &Matrix3::from_row_slice(&k_depth),
@@ -161,7 +246,7 @@ fn main() -> anyhow::Result<()> {
                 );
             }
             println!(
-                "mean reprojection error {:.3} px over {} points",
+                "mean reprojection error {:.3} px over {} {what}",
                 errors.iter().sum::<f64>() / errors.len().max(1) as f64,
                 errors.len()
             );

@@ -122,6 +122,9 @@ pub struct MechConfig {
     pub min_range_m: f64,
     pub max_range_m: f64,
     pub invalid: InvalidDepth,
+    /// Also render the Mech-Mind's 2D image (grey texture, in the depth camera's pixels), as the camera's
+    /// 2D capture gives it; the chessboard report detects the board's corners in it.
+    pub color_image: bool,
 }
 
 impl Default for MechConfig {
@@ -147,6 +150,7 @@ impl Default for MechConfig {
             min_range_m: 0.5,
             max_range_m: 1.0,
             invalid: InvalidDepth::Zero,
+            color_image: false,
         }
     }
 }
@@ -164,6 +168,33 @@ pub struct SceneLayout {
     pub plant_height_m: f64,
     pub pebbles: bool,
     pub pot: bool,
+    /// A chessboard held in front of the plant, as in the paper's registration test (Sec. IV-C).
+    pub board: Option<BoardConfig>,
+}
+
+/// A printed chessboard facing the Mech-Mind camera: its inner-corner grid centred on the camera's optical
+/// axis at `distance_m`, tilted about its own axes, with a white margin around the squares.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BoardConfig {
+    /// Inner corners: rows × columns (the paper's board has 8 × 11).
+    pub inner_corners: [u32; 2],
+    pub square_mm: f64,
+    /// From the Mech-Mind camera to the board's centre, along its optical axis (m).
+    pub distance_m: f64,
+    /// Rotation of the board about its row and column directions (degrees).
+    pub tilt_deg: [f64; 2],
+}
+
+impl Default for BoardConfig {
+    fn default() -> Self {
+        BoardConfig {
+            inner_corners: [8, 11],
+            square_mm: 15.0,
+            distance_m: 0.6,
+            tilt_deg: [8.0, -12.0],
+        }
+    }
 }
 
 impl Default for SceneLayout {
@@ -175,6 +206,7 @@ impl Default for SceneLayout {
             plant_height_m: 0.17,
             pebbles: true,
             pot: false,
+            board: None,
         }
     }
 }
@@ -346,6 +378,30 @@ impl SceneConfig {
         if self.frames.mech_every == 0 {
             return Err(("frames.mech_every", "must be ≥ 1".into()));
         }
+        if let Some(board) = &self.scene.board {
+            if board.inner_corners.iter().any(|&n| n < 2) {
+                return Err((
+                    "scene.board.inner_corners",
+                    format!("needs ≥ 2 corners each way, got {:?}", board.inner_corners),
+                ));
+            }
+            positive("scene.board.square_mm", board.square_mm)?;
+            if !(self.mech.min_range_m..=self.mech.max_range_m).contains(&board.distance_m) {
+                return Err((
+                    "scene.board.distance_m",
+                    format!(
+                        "{} m is outside the depth camera's range {}–{} m",
+                        board.distance_m, self.mech.min_range_m, self.mech.max_range_m
+                    ),
+                ));
+            }
+            if board.tilt_deg.iter().any(|t| !(t.abs() < 60.0)) {
+                return Err((
+                    "scene.board.tilt_deg",
+                    format!("must be within ±60°, got {:?}", board.tilt_deg),
+                ));
+            }
+        }
         if self.mech.min_range_m >= self.mech.max_range_m {
             return Err((
                 "mech.min_range_m",
@@ -408,6 +464,11 @@ mod tests {
             ("scene: {plant_height_m: 0.9}", "scene.plant_height_m"),
             ("frames: {rate_hz: 0}", "frames.rate_hz"),
             ("seed: [1, 2]", "seed"),
+            (
+                "scene: {board: {inner_corners: [1, 11]}}",
+                "scene.board.inner_corners",
+            ),
+            ("scene: {board: {distance_m: 2.0}}", "scene.board.distance_m"),
             ("{]", "(top level)"),
         ];
         for (text, field) in cases {

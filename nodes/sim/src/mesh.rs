@@ -11,6 +11,8 @@ pub enum Material {
     /// A leaf blade; the index varies its shade.
     Leaf(u16),
     Stem,
+    /// The printed chessboard of a calibration scene: black and white squares in board coordinates.
+    Board,
 }
 
 /// Per-pixel classes of the ground-truth label image.
@@ -21,6 +23,7 @@ pub enum Label {
     Ground = 1,
     Plant = 2,
     Pot = 3,
+    Board = 4,
 }
 
 impl Material {
@@ -29,6 +32,7 @@ impl Material {
             Material::Soil => Label::Ground,
             Material::Pot => Label::Pot,
             Material::Leaf(_) | Material::Stem => Label::Plant,
+            Material::Board => Label::Board,
         }
     }
 }

@@ -164,7 +164,7 @@ pub fn tf_static(scene: &Scene, stamp: Time) -> [TFMessage; 2] {
 }
 
 /// Saves a frame set as image files: left.png, right.png, disparity.tiff, labels.png, mech_depth_mm.tiff,
-/// and camera.yaml (the rectified left pinhole and the baseline: fx, fy, cx, cy, baseline in m).
+/// mech_color.png (when rendered), and camera.yaml (the rectified left pinhole and the baseline: fx, fy, cx, cy, baseline in m).
 pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let t = &frames.truth;
@@ -176,7 +176,7 @@ pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Resul
         t.height as u32,
         &t.disparity,
     )?;
-    let labels: Vec<u8> = t.labels.iter().map(|l| l * 80).collect();
+    let labels: Vec<u8> = t.labels.iter().map(|l| l * 60).collect();
     GrayImage::from_raw(t.width as u32, t.height as u32, labels)
         .expect("size")
         .save(dir.join("labels.png"))?;
@@ -187,6 +187,9 @@ pub fn save_frame(dir: &Path, frames: &FrameSet, scene: &Scene) -> anyhow::Resul
         m.height as u32,
         &frames.mech_depth_mm,
     )?;
+    if let Some(image) = &frames.mech_image {
+        image.save(dir.join("mech_color.png"))?;
+    }
     let l = &scene.rig.left.intrinsics;
     std::fs::write(
         dir.join("camera.yaml"),
@@ -218,7 +221,7 @@ pub fn split_of(index: u32, count: u32, ratios: [f64; 3]) -> &'static str {
 
 /// Writes frame set `frames` as entry `number` of `ROOT/<subset>/<split>/` in the PlantStereo layout:
 /// `left_view/`, `right_view/` (png), `disp_high_acc/` (float32 tiff, 0 = invalid), `disp/` (integer png),
-/// plus the simulator's `labels/` (png: 1 ground, 2 plant, 3 pot).
+/// plus the simulator's `labels/` (png: 1 ground, 2 plant, 3 pot, 4 board).
 pub fn write_dataset_entry(dir: &Path, number: u32, frames: &FrameSet) -> anyhow::Result<()> {
     let name = format!("{number:06}");
     for sub in ["left_view", "right_view", "disp", "disp_high_acc", "labels"] {

@@ -8,7 +8,7 @@ use crate::config::InvalidDepth;
 use crate::mesh::{Label, Material, Mesh};
 use crate::raster::{rasterize, Camera, Hit, ZBuffer};
 use crate::rng::{hash64, Rng};
-use crate::scene::{Scene, DETAIL_TEXEL_M, SOIL_TEXEL_M};
+use crate::scene::{board_blackness, Scene, DETAIL_TEXEL_M, SOIL_TEXEL_M};
 
 /// Exact ground truth on the ZED-left image, row-major at its size.
 #[derive(Debug, Clone)]
@@ -37,6 +37,9 @@ pub struct FrameSet {
     pub right: RgbImage,
     /// Mech-Mind depth in millimetres (invalid = 0 or NaN per the scene file), row-major.
     pub mech_depth_mm: Vec<f32>,
+    /// The Mech-Mind's 2D image in the depth camera's pixels, when the scene asks for it
+    /// (`mech.color_image`).
+    pub mech_image: Option<RgbImage>,
     pub truth: GroundTruth,
 }
 
@@ -80,6 +83,10 @@ pub fn render(scene: &Scene, index: u32) -> FrameSet {
     let mech = rasterize(&rig.mech, 1, &mesh.positions, &mesh.triangles);
     let projector = rasterize(&rig.projector, 1, &mesh.positions, &mesh.triangles);
     let mech_depth_mm = mech_depth(scene, &mesh, &mech, &projector, &mut rng.fork(3));
+    let mech_image = config.mech.color_image.then(|| {
+        let samples = rasterize(&rig.mech, ss, &mesh.positions, &mesh.triangles);
+        shade(scene, &mesh, &rig.mech, &samples, ss, 1.0, &mut rng.fork(4))
+    });
 
     let truth = ground_truth(scene, &mesh, &mech_depth_mm);
     FrameSet {
@@ -87,12 +94,14 @@ pub fn render(scene: &Scene, index: u32) -> FrameSet {
         left,
         right,
         mech_depth_mm,
+        mech_image,
         truth,
     }
 }
 
-/// Albedo (0–1 RGB) of a surface point.
-fn albedo(scene: &Scene, material: Material, uv: [f32; 2], tex: &Vector3<f64>) -> [f32; 3] {
+/// Albedo (0–1 RGB) of a surface point; `footprint` is the sample's size on the surface (m), over
+/// which sharp prints (the chessboard) are averaged, as a sensor pixel integrates them.
+fn albedo(scene: &Scene, material: Material, uv: [f32; 2], tex: &Vector3<f64>, footprint: f64) -> [f32; 3] {
     let detail = scene.detail.sample(
         (tex.x + 0.7 * tex.z) / DETAIL_TEXEL_M,
         (tex.y - 0.4 * tex.z) / DETAIL_TEXEL_M,
@@ -105,6 +114,14 @@ fn albedo(scene: &Scene, material: Material, uv: [f32; 2], tex: &Vector3<f64>) -
         }
         Material::Pot => [0.62 * detail, 0.33 * detail, 0.21 * detail],
         Material::Stem => [0.30 * detail, 0.45 * detail, 0.16 * detail],
+        Material::Board => {
+            let board = scene
+                .board
+                .as_ref()
+                .expect("a board material comes with the scene's board");
+            let black = board_blackness(board, uv[0] as f64, uv[1] as f64, footprint / board.square);
+            [0.85 - 0.79 * black as f32; 3]
+        }
         Material::Leaf(i) => {
             let h = hash64(i as u64 ^ scene.config.seed);
             let tone = 0.85 + 0.3 * ((h & 0xFF) as f32 / 255.0);
@@ -167,7 +184,9 @@ fn shade(
                         uv0[1] * (1.0 - b1 - b2) + uv1[1] * b1 + uv2[1] * b2,
                     ];
                     let tex = interpolate(mesh, hit, |k| Vector3::from(mesh.tex_pos[k].map(|v| v as f64)));
-                    let a = albedo(scene, mesh.materials[t], uv, &tex);
+                    let z = (camera.world_to_cam * nalgebra::Point3::from(p)).z;
+                    let footprint = z / (camera.intrinsics.fx * ss as f64);
+                    let a = albedo(scene, mesh.materials[t], uv, &tex, footprint);
                     let lit = (ambient + (1.0 - ambient) * n.dot(&light).max(0.0)) as f32;
                     for (s, a) in sum.iter_mut().zip(a) {
                         *s += a * lit;

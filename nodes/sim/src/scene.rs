@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::config::SceneConfig;
+use crate::config::{BoardConfig, SceneConfig};
 use crate::mesh::{Material, Mesh};
 use crate::noise::{fbm, value_noise, Texture};
 use crate::raster::{Camera, Pinhole};
@@ -123,6 +123,89 @@ impl Ground {
     }
 }
 
+/// A chessboard placed in the scene: its inner corner (0, 0) and the world directions of its columns
+/// and rows; corner (row r, column c) lies at `origin + (c·x + r·y)·square`.
+#[derive(Debug, Clone, Copy)]
+pub struct Board {
+    pub rows: usize,
+    pub cols: usize,
+    pub square: f64,
+    pub origin: Vector3<f64>,
+    pub x: Vector3<f64>,
+    pub y: Vector3<f64>,
+}
+
+impl Board {
+    /// White margin beyond the outer squares, in squares.
+    const MARGIN: f64 = 0.75;
+
+    fn place(config: &BoardConfig, rig: &Rig) -> Self {
+        let to_world = rig.mech_to_zed;
+        let (x0, y0) = (to_world.rotation * Vector3::x(), to_world.rotation * Vector3::y());
+        let tilt = Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(x0),
+            config.tilt_deg[0].to_radians(),
+        ) * Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(y0),
+            config.tilt_deg[1].to_radians(),
+        );
+        let (x, y) = (tilt * x0, tilt * y0);
+        let centre = to_world * Point3::new(0.0, 0.0, config.distance_m);
+        let [rows, cols] = config.inner_corners.map(|n| n as usize);
+        let square = config.square_mm * 1e-3;
+        let origin =
+            centre.coords - x * square * (cols - 1) as f64 / 2.0 - y * square * (rows - 1) as f64 / 2.0;
+        Board {
+            rows,
+            cols,
+            square,
+            origin,
+            x,
+            y,
+        }
+    }
+
+    /// The inner corners in world coordinates, row by row.
+    pub fn corners(&self) -> Vec<Vector3<f64>> {
+        (0..self.rows)
+            .flat_map(|r| (0..self.cols).map(move |c| (r, c)))
+            .map(|(r, c)| self.origin + (self.x * c as f64 + self.y * r as f64) * self.square)
+            .collect()
+    }
+
+    /// The board as a flat sheet: texture coordinates are board coordinates in squares (corner (0, 0) at
+    /// the origin), which the renderer turns into black and white.
+    fn mesh(&self) -> Mesh {
+        let (x_min, y_min) = (-1.0 - Self::MARGIN, -1.0 - Self::MARGIN);
+        let (x_max, y_max) = (self.cols as f64 + Self::MARGIN, self.rows as f64 + Self::MARGIN);
+        let mut mesh = Mesh::default();
+        mesh.add_sheet(Material::Board, 4, 4, |u, v| {
+            let (bx, by) = (x_min + u * (x_max - x_min), y_min + v * (y_max - y_min));
+            (
+                self.origin + (self.x * bx + self.y * by) * self.square,
+                [bx as f32, by as f32],
+            )
+        });
+        mesh
+    }
+}
+
+/// How black the board is over a square of side `width` (in squares) centred on board coordinates
+/// (bx, by) (in squares, corner (0, 0) at the origin): the squares inside the outer corners ±1
+/// alternate, square (−1, −1) black, and the margin beyond is white. The checker is the product of two
+/// square waves, so its box average is the product of theirs, each a difference of triangle waves.
+pub fn board_blackness(board: &Board, bx: f64, by: f64, width: f64) -> f64 {
+    let inside = (-1.0..board.cols as f64).contains(&bx) && (-1.0..board.rows as f64).contains(&by);
+    if !inside {
+        return 0.0;
+    }
+    // The primitive of the square wave that is +1 on [0, 1) and −1 on [1, 2).
+    let triangle = |x: f64| 1.0 - (x.rem_euclid(2.0) - 1.0).abs();
+    let h = (width / 2.0).max(1e-9);
+    let wave = |x: f64| (triangle(x + h) - triangle(x - h)) / (2.0 * h);
+    (1.0 + wave(bx) * wave(by)) / 2.0
+}
+
 /// Everything needed to render any frame of the scene.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -139,6 +222,8 @@ pub struct Scene {
     pub detail: Texture,
     /// The plant's true height above the ground (m).
     pub plant_height: f64,
+    /// The calibration chessboard, when the scene has one.
+    pub board: Option<Board>,
 }
 
 pub const SOIL_TEXEL_M: f64 = 0.0012;
@@ -194,6 +279,10 @@ impl Scene {
         for (tex, uv) in statics.tex_pos.iter_mut().zip(&statics.uvs) {
             *tex = [uv[0], uv[1], 0.0];
         }
+        let board = layout.board.as_ref().map(|b| Board::place(b, &rig));
+        if let Some(board) = &board {
+            statics.append(&board.mesh());
+        }
         let mut plant_rng = rng.fork(1);
         let mut plant = crate::plants::build(
             layout.plant,
@@ -237,6 +326,7 @@ impl Scene {
             soil,
             detail,
             plant_height,
+            board,
         }
     }
 
@@ -315,6 +405,35 @@ mod tests {
         );
         assert!((scene.plant_height - 0.17).abs() < 1e-9);
         assert!(scene.ground.up.z < 0.0, "ground faces the cameras");
+    }
+
+    #[test]
+    fn the_board_is_a_chessboard_averaged_over_the_footprint() {
+        let config: SceneConfig = SceneConfig::from_yaml("scene: {board: {}}", "b.yaml").unwrap();
+        let scene = Scene::build(&config);
+        let board = scene.board.unwrap();
+        assert_eq!(board.corners().len(), 88);
+        // Corner (0, 0) on the depth camera's axis side, 15 mm steps along rows and columns.
+        let c = board.corners();
+        assert!(
+            ((c[1] - c[0]).norm() - 0.015).abs() < 1e-12 && ((c[11] - c[0]).norm() - 0.015).abs() < 1e-12
+        );
+        let black = |x, y, width| board_blackness(&board, x, y, width);
+        let near = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        assert!(
+            near(black(-0.5, -0.5, 0.01), 1.0)
+                && near(black(0.5, -0.5, 0.01), 0.0)
+                && near(black(0.5, 0.5, 0.01), 1.0)
+        );
+        assert_eq!(
+            (black(-1.2, 0.5, 0.01), black(11.3, 3.5, 0.01)),
+            (0.0, 0.0),
+            "the margin is white"
+        );
+        // At a corner a footprint covers two black and two white quarters; across an edge, its share
+        // (three quarters of this one on black square (0, 0), one on white (−1, 0)).
+        assert!(near(black(0.0, 0.0, 0.2), 0.5));
+        assert!(near(black(0.05, 0.5, 0.2), 0.75));
     }
 
     #[test]
