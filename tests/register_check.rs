@@ -149,6 +149,46 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// Renders the chessboard scene (the same rig) into `dir/board`; its frame's directory.
+fn board_frame(dir: &Path) -> PathBuf {
+    let out = std::process::Command::new(bin("sim"))
+        .arg("--scene")
+        .arg(plantstereo_e2e::workspace().join("launch_configs/config/board_scene.yaml"))
+        .args(["render", "-o"])
+        .arg(dir.join("board"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    dir.join("board/000000")
+}
+
+/// `register report --board 8x11` on a rendered board frame through `calibration`: the mean error (px).
+fn board_report(frame: &Path, calibration: &Path, rig: &SimRig) -> f64 {
+    let k = |k: &[f64; 9]| k.map(|v| v.to_string()).join(",");
+    let out = std::process::Command::new(bin("register"))
+        .args(["report", "--board", "8x11", "--depth-image"])
+        .arg(frame.join("mech_color.png"))
+        .arg("--depth-map")
+        .arg(frame.join("mech_depth_mm.tiff"))
+        .arg("--zed-image")
+        .arg(frame.join("left.png"))
+        .arg("--calibration")
+        .arg(calibration)
+        .args(["--k-depth", &k(&rig.depth_info.k), "--k-zed", &k(&rig.left.k)])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(stdout.lines().filter(|l| l.contains("→ error")).count(), 88, "{stdout}");
+    let last = stdout.lines().last().unwrap();
+    let mean = last
+        .strip_prefix("mean reprojection error ")
+        .and_then(|rest| rest.split_once(" px over 88 8x11 board corners"))
+        .unwrap_or_else(|| panic!("{last}"))
+        .0;
+    mean.parse().unwrap()
+}
+
 #[test]
 fn register_refine_on_a_recording_writes_a_closer_calibration() {
     let (dir, sim_bag) = scratch_with_bag("register_refine_bag", "frames: {count: 20, mech_every: 2}\n");
@@ -190,6 +230,21 @@ fn register_refine_on_a_recording_writes_a_closer_calibration() {
         "a line per frame: {stdout}"
     );
     assert!(after < before / 2.0, "{before:.2} px → {after:.2} px");
+
+    // The paper's chessboard test on the same rig, through the file refined from and the refined one.
+    let board = board_frame(&dir);
+    let board_error = |calibration: &Path| board_report(&board, calibration, &rig);
+    let (board_before, board_after) = (board_error(&calibration), board_error(&refined));
+    let board_truth = {
+        let truth_file = dir.join("truth.yaml");
+        std::fs::write(&truth_file, CalibrationFile::from_transform(&truth, None).to_yaml()).unwrap();
+        board_error(&truth_file)
+    };
+    eprintln!(
+        "chessboard error (paper: 2.5 px): true calibration {board_truth:.2} px, start {board_before:.2} px, refined {board_after:.2} px"
+    );
+    assert!(board_truth < 0.1, "{board_truth:.3} px");
+    assert!(board_before > 3.0 && board_after < board_before / 2.0, "{board_before:.2} → {board_after:.2} px");
 
     // A recording without the depth topic says what it lacks.
     let out = std::process::Command::new(bin("register"))

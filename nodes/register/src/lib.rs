@@ -1,7 +1,8 @@
 //! The registration node's library: calibration (eq. 1, SO(3) averaging, calibration files, error
-//! report, the chessboard test's corners via `chessboard`), registration of depth onto ZED-left (eqs. 2–5), one depth image from messages to messages
-//! (`frame`), the output messages, and the registration error measured against the ZED (`check`'s
-//! tile shifts, `align`), refined online (`refine`) and checked from messages (`online`).
+//! report, the chessboard test's corners in `chessboard`), registration of depth onto ZED-left
+//! (eqs. 2–5), one depth image from messages to messages (`frame`), the output messages, and the
+//! registration error measured against the ZED (`check`'s tile shifts, `align`), refined online
+//! (`refine`) and checked from messages (`online`).
 
 pub mod align;
 pub mod calib;
