@@ -286,6 +286,16 @@ pub fn bgra8_from_rgb(header: Header, img: &RgbImage) -> Image {
     packed(header, img.width(), img.height(), Encoding::Bgra8, data)
 }
 
+/// A bgr8 Image message from an RGB buffer: what the Mech-Eye interface publishes for a 2D capture.
+pub fn bgr8_from_rgb(header: Header, img: &RgbImage) -> Image {
+    let data = img
+        .as_raw()
+        .chunks_exact(3)
+        .flat_map(|p| [p[2], p[1], p[0]])
+        .collect();
+    packed(header, img.width(), img.height(), Encoding::Bgr8, data)
+}
+
 /// A mono8 Image message from a grey buffer.
 pub fn from_luma8(header: Header, img: &GrayImage) -> Image {
     mono8(header, img.width(), img.height(), img.as_raw().clone())
@@ -453,6 +463,14 @@ mod tests {
             &RgbImage::from_raw(1, 1, vec![30, 20, 10]).unwrap(),
         );
         assert_eq!(ImageView::new(&img).unwrap().to_luma8().unwrap().as_raw(), &[22]);
+    }
+
+    #[test]
+    fn bgr8_messages_keep_the_colours() {
+        let rgb = RgbImage::from_raw(2, 1, vec![10, 20, 30, 200, 100, 0]).unwrap();
+        let msg = bgr8_from_rgb(Header::default(), &rgb);
+        assert_eq!((msg.encoding.as_str(), msg.step, &msg.data[..3]), ("bgr8", 6, &[30, 20, 10][..]));
+        assert_eq!(ImageView::new(&msg).unwrap().to_rgb8().unwrap(), rgb);
     }
 
     #[test]

@@ -254,15 +254,25 @@ pub(crate) fn project(reg: &Registration, p: &Point3<f64>) -> Vector3<f64> {
 
 /// The valid depth points of every `sample`-th depth pixel, in the depth camera's frame.
 pub fn depth_points(reg: &Registration, depth: &DepthMetres, sample: usize) -> Vec<Point3<f64>> {
+    sampled_points(reg, depth, sample).into_iter().map(|(p, _)| p).collect()
+}
+
+/// [`depth_points`] with each one's depth pixel index.
+fn sampled_points(reg: &Registration, depth: &DepthMetres, sample: usize) -> Vec<(Point3<f64>, usize)> {
     let c = &reg.depth_camera;
     let sample = sample.max(1);
     (0..depth.height)
         .step_by(sample)
         .flat_map(|v| (0..depth.width).step_by(sample).map(move |u| (u, v)))
         .filter_map(|(u, v)| {
-            let z = depth.data[v * depth.width + u] as f64;
-            (z.is_finite() && z > 0.0)
-                .then(|| Point3::new((u as f64 - c.cx) / c.fx * z, (v as f64 - c.cy) / c.fy * z, z))
+            let k = v * depth.width + u;
+            let z = depth.data[k] as f64;
+            (z.is_finite() && z > 0.0).then(|| {
+                (
+                    Point3::new((u as f64 - c.cx) / c.fx * z, (v as f64 - c.cy) / c.fy * z, z),
+                    k,
+                )
+            })
         })
         .collect()
 }
@@ -346,7 +356,7 @@ fn undo_tile_shifts(
 /// own nearest. A point a view does not see (hidden behind a leaf) looks like the leaf there: no
 /// evidence, only bias (pepper's estimates crept 0.48 px from the true transform over 30 frames with
 /// the left view's test alone, 0.04 px with both).
-fn visible_in_both(reg: &Registration, points: &[Point3<f64>], front: &[f32]) -> Vec<Point3<f64>> {
+fn visible_in_both(reg: &Registration, points: &[Point3<f64>], front: &[f32]) -> Vec<usize> {
     let (w, h) = (reg.zed.width, reg.zed.height);
     let pixel = |x: f64, y: f64| {
         let (x, y) = (x.round(), y.round());
@@ -379,9 +389,9 @@ fn visible_in_both(reg: &Registration, points: &[Point3<f64>], front: &[f32]) ->
             right[y * w + x] = m;
         }
     }
-    points
+    projected
         .iter()
-        .zip(&projected)
+        .enumerate()
         .filter(|(_, at)| {
             let Some(at) = at else { return false };
             let Some(k) = pixel(at.x, at.y) else { return false };
@@ -390,7 +400,7 @@ fn visible_in_both(reg: &Registration, points: &[Point3<f64>], front: &[f32]) ->
             let right_sees = pixel(at.x - at.z, at.y).is_some_and(|r| at.z >= right[r] as f64 - 0.5);
             left_sees && right_sees
         })
-        .map(|(p, _)| *p)
+        .map(|(i, _)| i)
         .collect()
 }
 
@@ -410,50 +420,56 @@ struct Fit {
     iterations: usize,
 }
 
-/// Gauss–Newton over the points for the motion and a constant offset of the residuals. `term` gives a
-/// point's residual (before the offset) and its derivative by the motion, from the point in ZED-left,
-/// its projection (x, y, d) and the projection's derivative by the motion; None leaves it out.
+/// Up to two residuals of one point, each with its derivative by the motion: one per channel (each
+/// channel has its own constant offset).
+type Terms = [Option<(f64, RowVector6<f64>)>; 2];
+
+/// Gauss–Newton over the points for the motion and a constant offset of each channel's residuals.
+/// `term` gives point `i`'s residuals (before the offsets) and their derivatives by the motion, from the
+/// point in ZED-left, its projection (x, y, d) and the projection's derivative by the motion.
 fn gauss_newton(
     reg: &Registration,
     points: &[Point3<f64>],
     start: Isometry3<f64>,
     robust: Robust,
     params: &AlignParams,
-    term: impl Fn(&Vector3<f64>, &Matrix3x6<f64>) -> Option<(f64, RowVector6<f64>)>,
+    term: impl Fn(usize, &Vector3<f64>, &Matrix3x6<f64>) -> Terms,
 ) -> Result<Fit, AlignError> {
     let probes: Vec<Point3<f64>> = points.iter().step_by(points.len() / 500 + 1).copied().collect();
     let mut transform = start;
     let mut residuals = Vec::with_capacity(points.len());
-    let (mut inliers, mut iterations, mut offset) = (0, 0, 0.0);
+    let (mut inliers, mut iterations, mut offset) = (0, 0, [0.0; 2]);
     for _ in 0..params.iterations {
         iterations += 1;
-        let mut normal = SMatrix::<f64, 7, 7>::zeros();
-        let mut rhs = SVector::<f64, 7>::zeros();
+        let mut normal = SMatrix::<f64, 8, 8>::zeros();
+        let mut rhs = SVector::<f64, 8>::zeros();
         residuals.clear();
-        for p in points {
+        for (i, p) in points.iter().enumerate() {
             let p = transform * p;
             if p.z <= 0.0 {
                 continue;
             }
             let (at, j) = project_with_motion_derivative(reg, &p);
-            let Some((r, by_motion)) = term(&at, &j) else {
-                continue;
-            };
-            let r = r - offset;
-            if r.abs() > robust.cutoff {
-                continue;
+            for (channel, found) in term(i, &at, &j).into_iter().enumerate() {
+                let Some((r, by_motion)) = found else {
+                    continue;
+                };
+                let r = r - offset[channel];
+                if r.abs() > robust.cutoff {
+                    continue;
+                }
+                let mut a = SVector::<f64, 8>::zeros();
+                a.fixed_rows_mut::<6>(0).copy_from(&by_motion.transpose());
+                a[6 + channel] = -1.0;
+                let weight = if r.abs() <= robust.huber {
+                    1.0
+                } else {
+                    robust.huber / r.abs()
+                };
+                normal += a * a.transpose() * weight;
+                rhs += a * (r * weight);
+                residuals.push(r.abs());
             }
-            let mut a = SVector::<f64, 7>::zeros();
-            a.fixed_rows_mut::<6>(0).copy_from(&by_motion.transpose());
-            a[6] = -1.0;
-            let weight = if r.abs() <= robust.huber {
-                1.0
-            } else {
-                robust.huber / r.abs()
-            };
-            normal += a * a.transpose() * weight;
-            rhs += a * (r * weight);
-            residuals.push(r.abs());
         }
         inliers = residuals.len();
         if inliers < params.min_points {
@@ -462,13 +478,20 @@ fn gauss_newton(
                 needed: params.min_points,
             });
         }
+        // A channel no point used keeps its offset (its row is only the damping).
+        for c in 6..8 {
+            if normal[(c, c)] == 0.0 {
+                normal[(c, c)] = 1.0;
+            }
+        }
         let damping = 1e-9 * normal.trace();
-        let solved = (normal + SMatrix::<f64, 7, 7>::identity() * damping)
+        let solved = (normal + SMatrix::<f64, 8, 8>::identity() * damping)
             .cholesky()
             .ok_or(AlignError::Degenerate)?
             .solve(&-rhs);
         let step: Vector6<f64> = solved.fixed_rows::<6>(0).into();
-        offset += solved[6];
+        offset[0] += solved[6];
+        offset[1] += solved[7];
         let next = motion(&step) * transform;
         let moved = image_motion(reg, &probes, &transform, &next);
         transform = next;
@@ -484,7 +507,7 @@ fn gauss_newton(
     };
     Ok(Fit {
         transform,
-        offset,
+        offset: offset[0],
         inliers,
         median_residual,
         iterations,
@@ -497,12 +520,14 @@ pub struct Views<'a> {
     pub right: &'a [f32],
 }
 
-/// What a frame offers to align with, all on the ZED-left grid (w×h): the disparity `reg` registered
-/// from the depth, stereo's confident disparity (NaN elsewhere), the rectified views as grey levels.
+/// What a frame offers to align with, on the ZED-left grid (w×h): the disparity `reg` registered
+/// from the depth, stereo's confident disparity (NaN elsewhere), the rectified views as grey levels;
+/// and on the depth image's grid, the depth camera's own 2D image of the same capture as grey levels.
 pub struct Evidence<'a> {
     pub registered: Option<&'a [f32]>,
     pub stereo: Option<&'a [f32]>,
     pub views: Option<Views<'a>>,
+    pub texture: Option<&'a [f32]>,
 }
 
 /// Finds the transform under which `depth`'s points fit the evidence, starting from `reg`'s transform:
@@ -519,25 +544,21 @@ pub fn align(
         registered,
         stereo,
         views,
+        texture,
     } = evidence;
-    align_parts(reg, depth, registered, stereo, views, params)
-}
-
-fn align_parts(
-    reg: &Registration,
-    depth: &DepthMetres,
-    registered: Option<&[f32]>,
-    stereo: Option<&[f32]>,
-    views: Option<Views>,
-    params: &AlignParams,
-) -> Result<Alignment, AlignError> {
     let (w, h) = (reg.zed.width, reg.zed.height);
     let views_given = views.is_some();
     let surface = stereo.map(|s| {
         assert_eq!(s.len(), w * h, "stereo disparity of the ZED-left size");
         Surface::new(s.to_vec(), w, h).without_edges(params.edge_band, params.edge_step)
     });
-    let points = depth_points(reg, depth, params.sample);
+    let sampled = sampled_points(reg, depth, params.sample);
+    let points: Vec<Point3<f64>> = sampled.iter().map(|(p, _)| *p).collect();
+    // Each point's ln grey level in the depth camera's own image.
+    let textures: Option<Vec<f64>> = texture.map(|t| {
+        assert_eq!(t.len(), depth.width * depth.height, "texture of the depth image's size");
+        sampled.iter().map(|(_, k)| (t[*k].max(0.0) as f64 + 1.0).ln()).collect()
+    });
     let start = reg.mech_to_zed;
     // Stereo's disparities may be off by a constant (its own calibration, sub-pixel bias): the offset,
     // so that it is not taken for a motion along the optical axis.
@@ -549,6 +570,7 @@ fn align_parts(
         // The point's disparity minus the surface's under its image motion.
         Some((at.z - d, j.row(2) - j.row(0) * gx - j.row(1) * gy))
     };
+    let geometric = |_: usize, at: &Vector3<f64>, j: &Matrix3x6<f64>| [geometric(at, j), None];
     let robust = Robust {
         huber: params.huber,
         cutoff: params.cutoff,
@@ -580,21 +602,31 @@ fn align_parts(
             Surface::log_grey(views.left, w, h),
             Surface::log_grey(views.right, w, h),
         );
-        let photometric = |at: &Vector3<f64>, j: &Matrix3x6<f64>| {
-            let (l, lx, ly) = left.at(at.x, at.y)?;
-            let (r, rx, ry) = right.at(at.x - at.z, at.y)?;
-            // ln grey level in the left view minus the right view's at the point's disparity.
-            Some((l - r, j.row(0) * (lx - rx) + j.row(1) * (ly - ry) + j.row(2) * rx))
+        let from = fit.as_ref().map_or(start, |f| f.transform);
+        let seen = match registered {
+            Some(front) => visible_in_both(reg, &points, front),
+            None => (0..points.len()).collect(),
+        };
+        let seen_textures: Option<Vec<f64>> = textures.map(|t| seen.iter().map(|&i| t[i]).collect());
+        let photometric = |i: usize, at: &Vector3<f64>, j: &Matrix3x6<f64>| {
+            let Some((l, lx, ly)) = left.at(at.x, at.y) else {
+                return [None, None];
+            };
+            // ln grey level in the left view minus the right view's at the point's disparity, and
+            // minus the depth camera's own at the point.
+            let views = right.at(at.x - at.z, at.y).map(|(r, rx, ry)| {
+                (l - r, j.row(0) * (lx - rx) + j.row(1) * (ly - ry) + j.row(2) * rx)
+            });
+            let texture = seen_textures
+                .as_ref()
+                .map(|t| (l - t[i], j.row(0) * lx + j.row(1) * ly));
+            [views, texture]
         };
         let robust = Robust {
             huber: params.photometric_huber,
             cutoff: params.photometric_cutoff,
         };
-        let from = fit.as_ref().map_or(start, |f| f.transform);
-        let seen = match registered {
-            Some(front) => visible_in_both(reg, &points, front),
-            None => points.clone(),
-        };
+        let seen: Vec<Point3<f64>> = seen.iter().map(|&i| points[i]).collect();
         fit = Some(gauss_newton(reg, &seen, from, robust, params, photometric)?);
     }
     let fit = fit.ok_or(AlignError::NothingToAlignWith)?;

@@ -51,6 +51,9 @@ struct Params {
     refine: bool,
     /// A depth image and the ZED messages closer than this (s) are checked against each other.
     check_slop: f64,
+    /// The depth camera's 2D image (`/mechmind/color_image`) closer than this (s) to a depth image is
+    /// its texture in the check (the interface stamps each image when it publishes it).
+    texture_slop: f64,
 }
 
 impl Default for Params {
@@ -69,6 +72,7 @@ impl Default for Params {
             check: false,
             refine: false,
             check_slop: 0.02,
+            texture_slop: 0.2,
         }
     }
 }
@@ -119,8 +123,10 @@ impl ZedPart {
 }
 
 /// One finished check: the frame's header (depth stamp, ZED-left frame), its depth frame, what it
-/// found, what it was registered with, the points a step is measured on, and its cost.
+/// found, what it was registered with, the points a step is measured on, and its cost; why the depth
+/// camera's 2D image was left out, if it was.
 struct Checked {
+    texture_error: Option<String>,
     header: Header,
     depth_frame: String,
     alignment: Result<Alignment, CheckError>,
@@ -191,6 +197,12 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     } else {
         None
     };
+    // The depth camera's 2D images, kept for the depth images they belong to.
+    let texture_sub = checking
+        .then(|| node.subscribe::<Image>(depth_topics.color, qos::reliable(2)))
+        .transpose()?;
+    let mut textures: std::collections::VecDeque<Image> = Default::default();
+    let texture_slop_ns = (params.texture_slop.max(0.0) * 1e9) as i64;
     let check_pub = checking
         .then(|| node.publisher::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(5)))
         .transpose()?;
@@ -267,11 +279,27 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 }
             }
         };
-    let submit_check = |checks: &mut NewestWins<Checked>, (frame, zed): (frame::Kept, ZedMessages)| {
+    let mut texture_stream = match &texture_sub {
+        Some(sub) => inputs::tagged(sub, |i| i).boxed(),
+        None => futures::stream::pending().boxed(),
+    };
+    let submit_check = |checks: &mut NewestWins<Checked>,
+                        textures: &std::collections::VecDeque<Image>,
+                        (frame, zed): (frame::Kept, ZedMessages)| {
+        let t = frame.stamp.as_nanos();
+        let texture = textures
+            .iter()
+            .filter(|i| (i.header.stamp.as_nanos() - t).abs() <= texture_slop_ns)
+            .min_by_key(|i| (i.header.stamp.as_nanos() - t).abs())
+            .cloned();
         checks.submit(move || {
             let started = Instant::now();
-            let alignment = online::check(&frame, &zed, &align_params);
+            let texture = texture.map(|t| online::texture_grey(&t, frame.depth.width, frame.depth.height));
+            let texture_error = texture.as_ref().and_then(|t| t.as_ref().err()).map(|e| e.to_string());
+            let texture = texture.and_then(Result::ok);
+            let alignment = online::check(&frame, &zed, texture.as_deref(), &align_params);
             Checked {
+                texture_error,
                 header: Header::new(frame.stamp, frame.zed_frame.clone()),
                 depth_frame: frame.depth_frame.clone(),
                 alignment,
@@ -312,13 +340,19 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 }
             },
             outcome = jobs.finished() => if let Some(pair) = publish(outcome, &mut throttle).and_then(|kept| pairing.add_frame(kept)) {
-                submit_check(&mut checks, pair);
+                submit_check(&mut checks, &textures, pair);
+            },
+            Some(msg) = texture_stream.next() => if let Some(image) = inputs::decoded(msg, &mut throttle, "a 2D image") {
+                textures.push_back(image);
+                if textures.len() > 2 {
+                    textures.pop_front();
+                }
             },
             Some(msg) = zed_parts.next() => {
                 let Some(part) = inputs::decoded(msg, &mut throttle, "a ZED image or stereo message") else { continue };
                 let (index, stamp) = (part.index(), part.stamp());
                 if let Some(pair) = zed_sync.push(index, stamp, part).and_then(ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
-                    submit_check(&mut checks, pair);
+                    submit_check(&mut checks, &textures, pair);
                 }
             },
             checked = checks.finished() => match checked {
@@ -359,6 +393,7 @@ fn finish_check(
     throttle: &mut Throttle,
 ) -> CheckReport {
     let Checked {
+        texture_error,
         header,
         depth_frame,
         alignment,
@@ -366,6 +401,9 @@ fn finish_check(
         probes,
         seconds,
     } = checked;
+    if let Some(e) = texture_error {
+        throttle.warn("2D image", format!("registration check without the 2D image: {e}"));
+    }
     if let Err(CheckError::Evidence(e)) = &alignment {
         throttle.warn("bad ZED messages", format!("registration check: {e}"));
     }

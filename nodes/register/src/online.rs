@@ -50,6 +50,31 @@ pub enum EvidenceError {
         "the stereo source image is {0}: expected mono8 (the stereo node's /plantstereo/stereo/confidence)"
     )]
     SourceEncoding(String),
+    #[error("the depth camera's 2D image is {width}×{height}, its depth image {want_w}×{want_h}: only a 2D image in the depth image's pixels is compared (a separate 2D camera's is not)")]
+    TextureSize {
+        width: u32,
+        height: u32,
+        want_w: usize,
+        want_h: usize,
+    },
+}
+
+/// The depth camera's 2D image (any colour encoding) as grey levels on its depth image's
+/// `width`×`height` grid.
+pub fn texture_grey(image: &Image, width: usize, height: usize) -> Result<Vec<f32>, EvidenceError> {
+    if (image.width as usize, image.height as usize) != (width, height) {
+        return Err(EvidenceError::TextureSize {
+            width: image.width,
+            height: image.height,
+            want_w: width,
+            want_h: height,
+        });
+    }
+    let what = "the depth camera's 2D image";
+    let luma = ImageView::new(image)
+        .and_then(|v| v.to_luma8())
+        .map_err(|e| EvidenceError::Image(e, what))?;
+    Ok(luma.as_raw().iter().map(|v| *v as f32).collect())
 }
 
 /// The ZED's evidence on the registered grid: grey views and stereo's matched disparities (NaN where
@@ -124,17 +149,24 @@ pub enum CheckError {
     Align(#[from] AlignError),
 }
 
-/// Checks a registered frame against the ZED messages paired with it (see [`crate::align`]).
-pub fn check(frame: &Kept, zed: &ZedMessages, params: &AlignParams) -> Result<Alignment, CheckError> {
+/// Checks a registered frame against the ZED messages paired with it and the depth camera's 2D image
+/// as grey levels ([`texture_grey`]), when there is one (see [`crate::align`]).
+pub fn check(
+    frame: &Kept,
+    zed: &ZedMessages,
+    texture: Option<&[f32]>,
+    params: &AlignParams,
+) -> Result<Alignment, CheckError> {
     let reg = &frame.registration;
     let zed = ZedEvidence::from_messages(zed, reg.zed.width, reg.zed.height)?;
-    Ok(check_evidence(frame, &zed, params)?)
+    Ok(check_evidence(frame, &zed, texture, params)?)
 }
 
-/// Checks a registered frame against the ZED's evidence.
+/// Checks a registered frame against the ZED's evidence (and the depth camera's 2D image).
 pub fn check_evidence(
     frame: &Kept,
     zed: &ZedEvidence,
+    texture: Option<&[f32]>,
     params: &AlignParams,
 ) -> Result<Alignment, AlignError> {
     let evidence = Evidence {
@@ -144,6 +176,7 @@ pub fn check_evidence(
             left: &zed.left,
             right: &zed.right,
         }),
+        texture,
     };
     align(&frame.registration, &frame.depth, evidence, params)
 }

@@ -1,7 +1,8 @@
 //! `register refine --bag`: online refinement run over a recording. Each depth image is registered with
 //! the transform in use, stereo is matched on the ZED pair of its stamp (SGM at the node's defaults, its
-//! matches that pass the photometric check), the frame is checked and handed to the refiner; the
-//! refined transform is written as a calibration file.
+//! matches that pass the photometric check), the frame is checked (with the depth camera's 2D image of
+//! its stamp when recorded) and handed to the refiner; the refined transform is written as a
+//! calibration file.
 
 use std::collections::VecDeque;
 use std::path::Path;
@@ -55,85 +56,56 @@ pub fn refine_bag(
         Some(c) => Extrinsics::File(c.transform(), c.depth_camera.clone()),
         None => Extrinsics::Tf,
     };
-    let mut inputs = Inputs::default();
-    let (mut lefts, mut rights) = (VecDeque::<Image>::new(), VecDeque::<Image>::new());
-    let mut pending = VecDeque::<Image>::new();
-    let mut refiner: Option<Refiner> = None;
-    let mut frames = Vec::new();
-    let mut start = None;
-    let slop_ns = (slop * 1e9).round() as i64;
-    let mut first_error: Option<anyhow::Error> = None;
+    let mut run = Run {
+        inputs: Inputs::default(),
+        lefts: VecDeque::new(),
+        rights: VecDeque::new(),
+        textures: VecDeque::new(),
+        pending: VecDeque::new(),
+        refiner: None,
+        frames: Vec::new(),
+        start: None,
+        first_error: None,
+        slop_ns: (slop * 1e9).round() as i64,
+    };
+    let keep = |queue: &mut VecDeque<Image>, image: Image, size: usize| {
+        queue.push_back(image);
+        if queue.len() > size {
+            queue.pop_front();
+        }
+    };
     reader.visit(|_, m| {
         let topic = m.topic.as_str();
         if topic == depth_topics.info {
-            inputs.depth_info(m.decode::<CameraInfo>()?);
+            run.inputs.depth_info(m.decode::<CameraInfo>()?);
         } else if topic == zed.left_info {
-            inputs.left_info(m.decode::<CameraInfo>()?);
+            run.inputs.left_info(m.decode::<CameraInfo>()?);
         } else if topic == zed.right_info {
-            inputs.right_info(m.decode::<CameraInfo>()?);
+            run.inputs.right_info(m.decode::<CameraInfo>()?);
         } else if topic == "/tf_static" {
-            inputs.tf.insert_static(&m.decode::<TFMessage>()?);
-        } else if topic == zed.left_image || topic == zed.right_image {
-            let side = if topic == zed.left_image {
-                &mut lefts
-            } else {
-                &mut rights
-            };
-            side.push_back(m.decode::<Image>()?);
-            if side.len() > KEEP_IMAGES {
-                side.pop_front();
-            }
+            run.inputs.tf.insert_static(&m.decode::<TFMessage>()?);
+        } else if topic == zed.left_image {
+            keep(&mut run.lefts, m.decode::<Image>()?, KEEP_IMAGES);
+        } else if topic == zed.right_image {
+            keep(&mut run.rights, m.decode::<Image>()?, KEEP_IMAGES);
+        } else if topic == depth_topics.color {
+            keep(&mut run.textures, m.decode::<Image>()?, 2);
         } else if topic == depth_topics.depth {
-            pending.push_back(m.decode::<Image>()?);
-            if pending.len() > 3 {
-                pending.pop_front();
-            }
+            keep(&mut run.pending, m.decode::<Image>()?, 3);
         } else {
             return Ok(true);
         }
-        // Every waiting depth image whose ZED pair has come.
-        while let Some(depth) = pending.front() {
-            let t = depth.header.stamp.as_nanos();
-            let near = |images: &VecDeque<Image>| {
-                images
-                    .iter()
-                    .filter(|i| (i.header.stamp.as_nanos() - t).abs() <= slop_ns)
-                    .min_by_key(|i| (i.header.stamp.as_nanos() - t).abs())
-                    .cloned()
-            };
-            let (Some(left), Some(right)) = (near(&lefts), near(&rights)) else {
-                break;
-            };
-            let depth = pending.pop_front().expect("front exists");
-            inputs.refined = refiner.as_ref().map(Refiner::transform);
-            let report = match one_frame(
-                &mut inputs,
-                depth,
-                &left,
-                &right,
-                &settings,
-                &extrinsics,
-                &mut refiner,
-            ) {
-                Ok((report, transform)) => {
-                    start.get_or_insert(transform);
-                    report
-                }
-                Err(e) => {
-                    let report = FrameReport {
-                        stamp_ns: t,
-                        error_px: None,
-                        status: format!("skipped: {e:#}"),
-                    };
-                    first_error.get_or_insert(e);
-                    report
-                }
-            };
-            progress(&report);
-            frames.push(report);
-        }
+        run.drain(Some(m.log_time_ns as i64), &settings, &extrinsics, &mut progress);
         Ok(true)
     })?;
+    run.drain(None, &settings, &extrinsics, &mut progress);
+    let Run {
+        refiner,
+        start,
+        frames,
+        first_error,
+        ..
+    } = run;
     let (Some(refiner), Some(start)) = (refiner, start) else {
         let why = first_error.map_or_else(
             || {
@@ -153,13 +125,88 @@ pub fn refine_bag(
     })
 }
 
-/// One depth frame: registered, stereo matched on its ZED pair, checked and handed to the refiner.
-/// Returns its report and the transform it was registered with.
+/// The run's state between the recording's messages.
+struct Run {
+    inputs: Inputs,
+    lefts: VecDeque<Image>,
+    rights: VecDeque<Image>,
+    /// The depth camera's 2D images.
+    textures: VecDeque<Image>,
+    /// Depth images waiting for their ZED pair (and 2D image).
+    pending: VecDeque<Image>,
+    refiner: Option<Refiner>,
+    frames: Vec<FrameReport>,
+    start: Option<Isometry3<f64>>,
+    first_error: Option<anyhow::Error>,
+    slop_ns: i64,
+}
+
+impl Run {
+    /// Runs every waiting depth image whose ZED pair has come. One without a 2D image within the slop
+    /// waits for it until the recording is past its stamp by the slop (`now`, log time; None: the end).
+    fn drain(
+        &mut self,
+        now: Option<i64>,
+        settings: &Settings,
+        extrinsics: &Extrinsics,
+        progress: &mut impl FnMut(&FrameReport),
+    ) {
+        while let Some(depth) = self.pending.front() {
+            let t = depth.header.stamp.as_nanos();
+            let slop_ns = self.slop_ns;
+            let near = |images: &VecDeque<Image>| {
+                images
+                    .iter()
+                    .filter(|i| (i.header.stamp.as_nanos() - t).abs() <= slop_ns)
+                    .min_by_key(|i| (i.header.stamp.as_nanos() - t).abs())
+                    .cloned()
+            };
+            let (Some(left), Some(right)) = (near(&self.lefts), near(&self.rights)) else {
+                break;
+            };
+            let texture = near(&self.textures);
+            if texture.is_none() && now.is_some_and(|now| now <= t + slop_ns) {
+                break;
+            }
+            let depth = self.pending.pop_front().expect("front exists");
+            self.inputs.refined = self.refiner.as_ref().map(Refiner::transform);
+            let report = match one_frame(
+                &mut self.inputs,
+                depth,
+                [&left, &right],
+                texture.as_ref(),
+                settings,
+                extrinsics,
+                &mut self.refiner,
+            ) {
+                Ok((report, transform)) => {
+                    self.start.get_or_insert(transform);
+                    report
+                }
+                Err(e) => {
+                    let report = FrameReport {
+                        stamp_ns: t,
+                        error_px: None,
+                        status: format!("skipped: {e:#}"),
+                    };
+                    self.first_error.get_or_insert(e);
+                    report
+                }
+            };
+            progress(&report);
+            self.frames.push(report);
+        }
+    }
+}
+
+/// One depth frame: registered, stereo matched on its ZED pair, checked (with the depth camera's 2D
+/// image when there is one) and handed to the refiner. Returns its report and the transform it was
+/// registered with.
 fn one_frame(
     inputs: &mut Inputs,
     depth: Image,
-    left: &Image,
-    right: &Image,
+    [left, right]: [&Image; 2],
+    texture: Option<&Image>,
     settings: &Settings,
     extrinsics: &Extrinsics,
     refiner: &mut Option<Refiner>,
@@ -170,7 +217,13 @@ fn one_frame(
         .kept
         .expect("kept when asked");
     let zed = stereo_evidence(&kept, left, right)?;
-    let alignment = online::check_evidence(&kept, &zed, &AlignParams::default());
+    // A 2D image that is not in the depth image's pixels is left out, and the status says so.
+    let (texture, texture_note) = match texture.map(|t| online::texture_grey(t, kept.depth.width, kept.depth.height)) {
+        Some(Ok(grey)) => (Some(grey), String::new()),
+        Some(Err(e)) => (None, format!(" (2D image left out: {e})")),
+        None => (None, String::new()),
+    };
+    let alignment = online::check_evidence(&kept, &zed, texture.as_deref(), &AlignParams::default());
     let used = kept.registration.mech_to_zed;
     let refiner = refiner.get_or_insert_with(|| Refiner::new(used, RefineParams::default()));
     let step = refiner.update(
@@ -178,7 +231,7 @@ fn one_frame(
         &online::motion_probes(&kept),
         alignment.as_ref(),
     );
-    let status = online::status(&alignment, Some(&step));
+    let status = online::status(&alignment, Some(&step)) + &texture_note;
     Ok((
         FrameReport {
             stamp_ns,

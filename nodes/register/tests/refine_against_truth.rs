@@ -1,9 +1,10 @@
-//! The alignment (`align::align`: stereo's surface, then the views' photometric consistency) and the
-//! refinement built on it (`refine::Refiner`) against the simulator's true transform, on all four plant
-//! presets. The measured error (mean ZED-left motion to the aligned transform) against the true one
-//! (the depth points through the true vs the transform in use); refinement over frames from
-//! perturbations of up to 0.5° and 5 mm (random axes), each frame registered, aligned and handed to the
-//! refiner as the node does; and what holds the transform (no texture, no depth, a scene change).
+//! The alignment (`align::align`: stereo's surface, then the views' and the depth camera's 2D image's
+//! photometric consistency) and the refinement built on it (`refine::Refiner`) against the simulator's
+//! true transform, on all four plant presets. The measured error (mean ZED-left motion to the aligned
+//! transform) against the true one (the depth points through the true vs the transform in use);
+//! refinement over frames from perturbations of up to 0.5° and 5 mm (random axes), each frame
+//! registered, aligned and handed to the refiner as the node does, and 200 frames from the true
+//! transform; and what holds the transform (no texture, no depth, a scene change).
 
 use nalgebra::{Isometry3, Vector3};
 use plantstereo_register::align::{align, depth_points, AlignError, AlignParams, Alignment, Evidence, Views};
@@ -22,12 +23,14 @@ const PRESETS: [PlantKind; 4] = [
     PlantKind::Pumpkin,
 ];
 
-/// A rendered frame: depth, the checked stereo disparity and the views as grey levels.
+/// A rendered frame: depth, the checked stereo disparity and the views as grey levels, and the depth
+/// camera's 2D image as grey levels.
 struct Frame {
     depth: DepthMetres,
     stereo: Vec<f32>,
     left: Vec<f32>,
     right: Vec<f32>,
+    texture: Vec<f32>,
 }
 
 impl Frame {
@@ -51,6 +54,7 @@ fn scene_frames(kind: PlantKind, seed: u64, count: u32) -> (Registration, Vec<Fr
     let mut config = SceneConfig::default();
     config.scene.plant = kind;
     config.seed = seed;
+    config.mech.color_image = true;
     let scene = Scene::build(&config);
     let mut truth = None;
     let frames = (0..count)
@@ -63,6 +67,7 @@ fn scene_frames(kind: PlantKind, seed: u64, count: u32) -> (Registration, Vec<Fr
                 stereo: support::checked_stereo(&frames).data,
                 left: grey(&frames.left),
                 right: grey(&frames.right),
+                texture: grey(frames.mech_image.as_ref().expect("rendered")),
             }
         })
         .collect();
@@ -82,6 +87,7 @@ fn aligned(reg: &Registration, frame: &Frame) -> Result<Alignment, AlignError> {
         registered: Some(&registered),
         stereo: Some(&frame.stereo),
         views: Some(frame.views()),
+        texture: Some(&frame.texture),
     };
     align(reg, &frame.depth, evidence, &AlignParams::default())
 }
@@ -146,15 +152,14 @@ fn the_measured_error_tracks_the_true_one_on_every_preset() {
     eprintln!("rank correlation {rho:.3}");
     assert!(rho >= 0.9, "rank correlation {rho}");
     for &(actual, measured) in &pairs {
-        // Within a factor of 2 above 1.5 px (measured: above 1 px too, spinach's 1.24 px read as 0.63,
-        // ×1.97 — too close to assert on every machine); a right calibration reads 0.02–0.14 px.
-        if actual > 1.5 {
+        // #19: within a factor of 2 above 1 px; a right calibration reads near zero.
+        if actual > 1.0 {
             assert!(
                 measured <= 2.0 * actual && measured >= actual / 2.0,
                 "true {actual}, measured {measured}"
             );
         } else if actual == 0.0 {
-            assert!(measured <= 0.3, "true transform, measured {measured}");
+            assert!(measured <= 0.1, "true transform, measured {measured}");
         }
     }
 }
@@ -177,25 +182,21 @@ fn refinement_brings_a_perturbed_transform_close_to_the_true_one_and_stays_there
                 .collect::<Vec<_>>()
                 .join(" ")
         );
-        // Measured: spinach 0.63, tomato 0.13, pepper 1.18, pumpkin 0.55 px (#19 asks for 0.2).
         assert!(
-            after <= 1.5 && after <= before / 5.0,
+            after <= 0.2,
             "{kind:?}: {before:.2} px → {after:.3} px after 30 frames"
         );
-        // From the true transform it stays near it (measured, worst over 30 frames: 0.07, 0.01, 0.04,
-        // 0.14 px; #19 asks for ≤ 0.1 px over 200).
-        let errors = refine(&truth, &frames, truth.mech_to_zed, 30);
-        eprintln!(
-            "{kind:?} from the true transform: {}",
-            errors
-                .iter()
-                .map(|e| format!("{e:.2}"))
-                .collect::<Vec<_>>()
-                .join(" ")
-        );
+        // From the true transform it stays near it over 200 frames.
+        let started = std::time::Instant::now();
+        let errors = refine(&truth, &frames, truth.mech_to_zed, 200);
         let worst = errors.iter().copied().fold(0.0, f64::max);
+        eprintln!(
+            "{kind:?} from the true transform, 200 frames: worst {worst:.3} px, last {:.3} px ({:.2} s a frame)",
+            errors.last().unwrap(),
+            started.elapsed().as_secs_f64() / 200.0
+        );
         assert!(
-            worst <= 0.6,
+            worst <= 0.1,
             "{kind:?}: from the true transform up to {worst:.3} px"
         );
     }
@@ -223,6 +224,7 @@ fn refinement_holds_without_texture_depth_or_a_common_scene() {
         registered: None,
         stereo: Some(&nothing),
         views: Some(grey_views),
+        texture: None,
     };
     let step = feed(align(&truth, &frame.depth, evidence, &AlignParams::default()));
     assert!(
@@ -241,6 +243,7 @@ fn refinement_holds_without_texture_depth_or_a_common_scene() {
         registered: None,
         stereo: Some(&frame.stereo),
         views: Some(frame.views()),
+        texture: None,
     };
     let step = feed(align(&truth, &dropped, evidence, &AlignParams::default()));
     assert!(
@@ -256,6 +259,7 @@ fn refinement_holds_without_texture_depth_or_a_common_scene() {
         registered: Some(&registered),
         stereo: Some(&other[0].stereo),
         views: Some(other[0].views()),
+        texture: None,
     };
     let changed = align(&truth, &frame.depth, evidence, &AlignParams::default());
     let step = feed(changed);

@@ -130,6 +130,8 @@ pub struct DepthTopics {
     pub depth: &'static str,
     /// Shared by every image the camera captures: the 2D camera's intrinsics follow a 2D capture.
     pub info: &'static str,
+    /// The 2D capture (BGR8): `create_publisher<Image>("/mechmind/color_image", 1)` in both releases.
+    pub color: &'static str,
 }
 
 impl ZedDriver {
@@ -167,10 +169,12 @@ impl DepthDriver {
             DepthDriver::MechEye2_3 => DepthTopics {
                 depth: "/mechmind/depth_map",
                 info: "/mechmind/camera_info",
+                color: "/mechmind/color_image",
             },
             DepthDriver::MechEye2_0 => DepthTopics {
                 depth: "/mechmind/depth_image",
                 info: "/mechmind/camera_info",
+                color: "/mechmind/color_image",
             },
         }
     }

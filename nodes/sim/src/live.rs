@@ -33,6 +33,12 @@ pub async fn run(
     let right_info = node.publisher(zed.right_info, stream.clone())?;
     let depth = node.publisher(mech.depth, qos::reliable(1))?;
     let depth_info = node.publisher(mech.info, qos::reliable(1))?;
+    let color = scene
+        .config
+        .mech
+        .color_image
+        .then(|| node.publisher(mech.color, qos::reliable(1)))
+        .transpose()?;
     let gt_disparity = node.publisher(topics::GT_DISPARITY, stream.clone())?;
     let gt_depth = node.publisher(topics::GT_DEPTH, stream.clone())?;
     let gt_labels = node.publisher(topics::GT_LABELS, stream.clone())?;
@@ -69,6 +75,9 @@ pub async fn run(
                 if set.index % scene.config.frames.mech_every == 0 {
                     depth_info.send(m.mech_info)?;
                     depth.send(m.mech_depth)?;
+                    if let (Some(publisher), Some(image)) = (&color, m.mech_color) {
+                        publisher.send(image)?;
+                    }
                 }
                 gt_disparity.send(m.gt_disparity)?;
                 gt_depth.send(m.gt_depth)?;

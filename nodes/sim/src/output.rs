@@ -36,6 +36,9 @@ pub struct FrameMessages {
     pub right_info: CameraInfo,
     pub mech_depth: Image,
     pub mech_info: CameraInfo,
+    /// The depth camera's 2D image (BGR8, as the Mech-Eye interface publishes it), when rendered; in
+    /// the depth image's pixels, stamped as it.
+    pub mech_color: Option<Image>,
     pub gt_disparity: DisparityImage,
     pub gt_depth: Image,
     pub gt_labels: Image,
@@ -99,6 +102,10 @@ impl FrameMessages {
             right_info: camera_info(&rig.right, zed_right_frame, -rig.focal * rig.baseline, zed_stamp),
             mech_depth: image_view::from_f32(Header::new(mech_stamp, mech_frame), &mech_depth),
             mech_info,
+            mech_color: frames
+                .mech_image
+                .as_ref()
+                .map(|image| image_view::bgr8_from_rgb(Header::new(mech_stamp, mech_frame), image)),
             gt_disparity: DisparityImage {
                 header: left_header.clone(),
                 image: image_view::from_f32(left_header.clone(), &disparity),

@@ -99,6 +99,9 @@ pub fn write_bag(config: &SceneConfig, dir: &Path, compression: Compression) -> 
             if frames.index % config.frames.mech_every == 0 {
                 put!(depth.info, mech_ns, m.mech_info);
                 put!(depth.depth, mech_ns, m.mech_depth);
+                if let Some(color) = &m.mech_color {
+                    put!(depth.color, mech_ns, *color);
+                }
             }
             put!(topics::GT_DISPARITY, t, m.gt_disparity);
             put!(topics::GT_DEPTH, t, m.gt_depth);
