@@ -2,7 +2,9 @@
 //! stereo node (dense, for its per-pixel sources) and the register node with `refine: true` and a
 //! calibration file off by 0.4° and 4 mm; the node publishes a `RegistrationCheck` for the depth frames
 //! it could pair with stereo, measuring the misplacement, and a latched refined transform that lies
-//! closer to the true one than the file's.
+//! closer to the true one than the file's (with the depth camera's 2D image, within 0.2 px), which
+//! rclpy reads, latched; offline, `register refine --bag`, and the paper's chessboard test before and
+//! after.
 
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
@@ -11,8 +13,8 @@ use std::time::Duration;
 use nalgebra::{Isometry3, Vector3};
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, dense_stereo_on_the_sim_window, heavy_dds_test, loopback, play_bag, scratch_with_bag, sim_rig,
-    stop_node, stop_recorder, Guard, SimRig,
+    bin, dense_stereo_on_the_sim_window, heavy_dds_test, json_lines, loopback, play_bag, python,
+    scratch_with_bag, sim_rig, stop_node, stop_recorder, workspace, Guard, SimRig,
 };
 use plantstereo_msgs::geometry_msgs::TransformStamped;
 use plantstereo_msgs::plantstereo::RegistrationCheck;
@@ -46,7 +48,7 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     // 2 Hz so that stereo matches every pair; the Mech-Mind every 3rd frame: 10 depth images.
     let (dir, sim_bag) = scratch_with_bag(
         "register_check",
-        "frames: {count: 28, rate_hz: 2, mech_every: 3}\n",
+        "frames: {count: 28, rate_hz: 2, mech_every: 3}\nmech: {color_image: true}\n",
     );
     let rig = sim_rig(&sim_bag);
     let (depths, truth) = (&rig.depths, rig.mech_to_zed);
@@ -82,13 +84,28 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    assert!(play_bag(domain, &sim_bag, &["--delay", "4"])
-        .wait()
-        .unwrap()
-        .success());
-    std::thread::sleep(Duration::from_millis(4000)); // the last checks
+    // Paced by the checks: each depth frame (with its 2D image) is checked before the next is played,
+    // however fast this machine matches.
+    let paced = [
+        "--delay",
+        "4",
+        "--pace-after",
+        "/mechmind/color_image",
+        "--pace-by",
+        "/plantstereo/registered/check",
+    ];
+    assert!(play_bag(domain, &sim_bag, &paced).wait().unwrap().success());
+    std::thread::sleep(Duration::from_millis(1000));
     stop_recorder(recorder);
+    // ROS 2 itself (rclpy on Fast DDS), joining late, reads the latched refined transform.
+    let peer = loopback(python(), domain)
+        .arg(workspace().join("tests/python/latched_transform.py"))
+        .arg("/plantstereo/registered/refined_transform")
+        .output()
+        .unwrap();
     let log = stop_node(&mut register);
+    assert!(peer.status.success(), "{}", String::from_utf8_lossy(&peer.stderr));
+    let from_rclpy = json_lines(&peer.stdout).remove(0);
 
     let bag = BagReader::open(&recorded).unwrap();
     let checks: Vec<(u64, RegistrationCheck)> = bag.decoded("/plantstereo/registered/check").unwrap();
@@ -116,12 +133,7 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
             error_of(&c.transform.to_isometry())
         );
     }
-    assert!(
-        checks.len() >= 5,
-        "a check for most of the {} depth frames, got {}: {log}",
-        depths.len(),
-        checks.len()
-    );
+    assert_eq!(checks.len(), depths.len(), "a check for every depth frame: {log}");
     let depth_stamps: Vec<_> = depths.iter().map(|(_, d)| d.header.stamp).collect();
     for (_, c) in &checks {
         assert!(
@@ -145,7 +157,37 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     assert_eq!(last.header.frame_id, "zed_left_camera_frame_optical");
     let after = error_of(&last.transform.to_isometry());
     eprintln!("true error: calibration file {before:.2} px, refined {after:.2} px");
-    assert!(after < before / 2.0, "refined {after:.2} px from {before:.2} px");
+    // With the depth camera's 2D image (the scene renders it) the refinement reaches the truth.
+    assert!(after < 0.2, "refined {after:.2} px from {before:.2} px");
+    let (t, r) = (&last.transform.translation, &last.transform.rotation);
+    assert_eq!(
+        (&from_rclpy["stamp"], &from_rclpy["frame"], &from_rclpy["child"]),
+        (
+            &serde_json::json!([last.header.stamp.sec, last.header.stamp.nanosec]),
+            &serde_json::json!("zed_left_camera_frame_optical"),
+            &serde_json::json!(last.child_frame_id),
+        ),
+        "rclpy reads the last refined transform, latched: {from_rclpy}"
+    );
+    // The same doubles (JSON text parsed back may differ in the last bit).
+    let values = |key: &str| -> Vec<f64> {
+        from_rclpy[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    for (got, sent) in values("translation")
+        .into_iter()
+        .chain(values("rotation"))
+        .zip([t.x, t.y, t.z, r.x, r.y, r.z, r.w])
+    {
+        assert!(
+            (got - sent).abs() < 1e-12,
+            "rclpy read {got}, the node sent {sent}"
+        );
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -153,7 +195,7 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
 fn board_frame(dir: &Path) -> PathBuf {
     let out = std::process::Command::new(bin("sim"))
         .arg("--scene")
-        .arg(plantstereo_e2e::workspace().join("launch_configs/config/board_scene.yaml"))
+        .arg(workspace().join("launch_configs/config/board_scene.yaml"))
         .args(["render", "-o"])
         .arg(dir.join("board"))
         .output()
@@ -178,8 +220,16 @@ fn board_report(frame: &Path, calibration: &Path, rig: &SimRig) -> f64 {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(stdout.lines().filter(|l| l.contains("→ error")).count(), 88, "{stdout}");
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        stdout.lines().filter(|l| l.contains("→ error")).count(),
+        88,
+        "{stdout}"
+    );
     let last = stdout.lines().last().unwrap();
     let mean = last
         .strip_prefix("mean reprojection error ")
@@ -237,14 +287,21 @@ fn register_refine_on_a_recording_writes_a_closer_calibration() {
     let (board_before, board_after) = (board_error(&calibration), board_error(&refined));
     let board_truth = {
         let truth_file = dir.join("truth.yaml");
-        std::fs::write(&truth_file, CalibrationFile::from_transform(&truth, None).to_yaml()).unwrap();
+        std::fs::write(
+            &truth_file,
+            CalibrationFile::from_transform(&truth, None).to_yaml(),
+        )
+        .unwrap();
         board_error(&truth_file)
     };
     eprintln!(
         "chessboard error (paper: 2.5 px): true calibration {board_truth:.2} px, start {board_before:.2} px, refined {board_after:.2} px"
     );
     assert!(board_truth < 0.1, "{board_truth:.3} px");
-    assert!(board_before > 3.0 && board_after < board_before / 2.0, "{board_before:.2} → {board_after:.2} px");
+    assert!(
+        board_before > 3.0 && board_after < board_before / 2.0,
+        "{board_before:.2} → {board_after:.2} px"
+    );
 
     // A recording without the depth topic says what it lacks.
     let out = std::process::Command::new(bin("register"))

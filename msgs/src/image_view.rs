@@ -469,7 +469,10 @@ mod tests {
     fn bgr8_messages_keep_the_colours() {
         let rgb = RgbImage::from_raw(2, 1, vec![10, 20, 30, 200, 100, 0]).unwrap();
         let msg = bgr8_from_rgb(Header::default(), &rgb);
-        assert_eq!((msg.encoding.as_str(), msg.step, &msg.data[..3]), ("bgr8", 6, &[30, 20, 10][..]));
+        assert_eq!(
+            (msg.encoding.as_str(), msg.step, &msg.data[..3]),
+            ("bgr8", 6, &[30, 20, 10][..])
+        );
         assert_eq!(ImageView::new(&msg).unwrap().to_rgb8().unwrap(), rgb);
     }
 

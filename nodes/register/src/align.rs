@@ -254,7 +254,10 @@ pub(crate) fn project(reg: &Registration, p: &Point3<f64>) -> Vector3<f64> {
 
 /// The valid depth points of every `sample`-th depth pixel, in the depth camera's frame.
 pub fn depth_points(reg: &Registration, depth: &DepthMetres, sample: usize) -> Vec<Point3<f64>> {
-    sampled_points(reg, depth, sample).into_iter().map(|(p, _)| p).collect()
+    sampled_points(reg, depth, sample)
+        .into_iter()
+        .map(|(p, _)| p)
+        .collect()
 }
 
 /// [`depth_points`] with each one's depth pixel index.
@@ -556,8 +559,15 @@ pub fn align(
     let points: Vec<Point3<f64>> = sampled.iter().map(|(p, _)| *p).collect();
     // Each point's ln grey level in the depth camera's own image.
     let textures: Option<Vec<f64>> = texture.map(|t| {
-        assert_eq!(t.len(), depth.width * depth.height, "texture of the depth image's size");
-        sampled.iter().map(|(_, k)| (t[*k].max(0.0) as f64 + 1.0).ln()).collect()
+        assert_eq!(
+            t.len(),
+            depth.width * depth.height,
+            "texture of the depth image's size"
+        );
+        sampled
+            .iter()
+            .map(|(_, k)| (t[*k].max(0.0) as f64 + 1.0).ln())
+            .collect()
     });
     let start = reg.mech_to_zed;
     // Stereo's disparities may be off by a constant (its own calibration, sub-pixel bias): the offset,
@@ -614,9 +624,9 @@ pub fn align(
             };
             // ln grey level in the left view minus the right view's at the point's disparity, and
             // minus the depth camera's own at the point.
-            let views = right.at(at.x - at.z, at.y).map(|(r, rx, ry)| {
-                (l - r, j.row(0) * (lx - rx) + j.row(1) * (ly - ry) + j.row(2) * rx)
-            });
+            let views = right
+                .at(at.x - at.z, at.y)
+                .map(|(r, rx, ry)| (l - r, j.row(0) * (lx - rx) + j.row(1) * (ly - ry) + j.row(2) * rx));
             let texture = seen_textures
                 .as_ref()
                 .map(|t| (l - t[i], j.row(0) * lx + j.row(1) * ly));

@@ -1,6 +1,7 @@
 //! The registration node's wiring: depth image, camera_infos and tf in; registered disparity, depth and
 //! camera_info out. Registration runs off the event loop, the newest depth image first; with `check` or
-//! `refine`, so does the check of each registered frame against the ZED's views and stereo.
+//! `refine`, so does the check of each registered frame against the ZED's views and stereo (and the
+//! depth camera's 2D image).
 
 use std::time::{Duration, Instant};
 
@@ -14,7 +15,7 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_register::align::{AlignParams, Alignment};
 use plantstereo_register::calib::CalibrationFile;
 use plantstereo_register::frame::{self, Extrinsics, Inputs, Settings};
-use plantstereo_register::online::{self, CheckError, Pairing, ZedMessages};
+use plantstereo_register::online::{self, CheckError, Pairing, Textures, ZedMessages};
 use plantstereo_register::refine::{RefineParams, Refiner, Step};
 use plantstereo_register::Registration;
 use plantstereo_register::{DepthUnit, Mode};
@@ -52,7 +53,8 @@ struct Params {
     /// A depth image and the ZED messages closer than this (s) are checked against each other.
     check_slop: f64,
     /// The depth camera's 2D image (`/mechmind/color_image`) closer than this (s) to a depth image is
-    /// its texture in the check (the interface stamps each image when it publishes it).
+    /// its texture in the check (the interface stamps each image when it publishes it); a depth frame
+    /// waits up to 1 s for it once the camera sends them.
     texture_slop: f64,
 }
 
@@ -201,8 +203,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let texture_sub = checking
         .then(|| node.subscribe::<Image>(depth_topics.color, qos::reliable(2)))
         .transpose()?;
-    let mut textures: std::collections::VecDeque<Image> = Default::default();
-    let texture_slop_ns = (params.texture_slop.max(0.0) * 1e9) as i64;
+    let mut textures = Textures::new(params.texture_slop, Duration::from_secs(1));
     let check_pub = checking
         .then(|| node.publisher::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(5)))
         .transpose()?;
@@ -283,19 +284,14 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         Some(sub) => inputs::tagged(sub, |i| i).boxed(),
         None => futures::stream::pending().boxed(),
     };
-    let submit_check = |checks: &mut NewestWins<Checked>,
-                        textures: &std::collections::VecDeque<Image>,
-                        (frame, zed): (frame::Kept, ZedMessages)| {
-        let t = frame.stamp.as_nanos();
-        let texture = textures
-            .iter()
-            .filter(|i| (i.header.stamp.as_nanos() - t).abs() <= texture_slop_ns)
-            .min_by_key(|i| (i.header.stamp.as_nanos() - t).abs())
-            .cloned();
+    let submit_check = |checks: &mut NewestWins<Checked>, (frame, zed, texture): online::Ready| {
         checks.submit(move || {
             let started = Instant::now();
             let texture = texture.map(|t| online::texture_grey(&t, frame.depth.width, frame.depth.height));
-            let texture_error = texture.as_ref().and_then(|t| t.as_ref().err()).map(|e| e.to_string());
+            let texture_error = texture
+                .as_ref()
+                .and_then(|t| t.as_ref().err())
+                .map(|e| e.to_string());
             let texture = texture.and_then(Result::ok);
             let alignment = online::check(&frame, &zed, texture.as_deref(), &align_params);
             Checked {
@@ -313,6 +309,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         tokio::select! {
             _ = &mut shutdown => break,
             _ = watchdog.tick() => {
+                if let Some(ready) = textures.expired(Instant::now()) {
+                    submit_check(&mut checks, ready);
+                }
                 let zed_running = last_zed.is_some_and(|t| t.elapsed() < Duration::from_secs(2));
                 let quiet = last_depth.elapsed().as_secs_f64();
                 if zed_running && quiet > params.depth_timeout {
@@ -340,19 +339,20 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 }
             },
             outcome = jobs.finished() => if let Some(pair) = publish(outcome, &mut throttle).and_then(|kept| pairing.add_frame(kept)) {
-                submit_check(&mut checks, &textures, pair);
-            },
-            Some(msg) = texture_stream.next() => if let Some(image) = inputs::decoded(msg, &mut throttle, "a 2D image") {
-                textures.push_back(image);
-                if textures.len() > 2 {
-                    textures.pop_front();
+                for ready in textures.pair(pair, Instant::now()) {
+                    submit_check(&mut checks, ready);
                 }
+            },
+            Some(msg) = texture_stream.next() => if let Some(ready) = inputs::decoded(msg, &mut throttle, "a 2D image").and_then(|image| textures.image(image)) {
+                submit_check(&mut checks, ready);
             },
             Some(msg) = zed_parts.next() => {
                 let Some(part) = inputs::decoded(msg, &mut throttle, "a ZED image or stereo message") else { continue };
                 let (index, stamp) = (part.index(), part.stamp());
                 if let Some(pair) = zed_sync.push(index, stamp, part).and_then(ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
-                    submit_check(&mut checks, &textures, pair);
+                    for ready in textures.pair(pair, Instant::now()) {
+                        submit_check(&mut checks, ready);
+                    }
                 }
             },
             checked = checks.finished() => match checked {
@@ -402,7 +402,10 @@ fn finish_check(
         seconds,
     } = checked;
     if let Some(e) = texture_error {
-        throttle.warn("2D image", format!("registration check without the 2D image: {e}"));
+        throttle.warn(
+            "2D image",
+            format!("registration check without the 2D image: {e}"),
+        );
     }
     if let Err(CheckError::Evidence(e)) = &alignment {
         throttle.warn("bad ZED messages", format!("registration check: {e}"));

@@ -244,6 +244,78 @@ impl Pairing {
     }
 }
 
+/// A pair ready to check, with the depth camera's 2D image of its stamp when there is one.
+pub type Ready = (Kept, ZedMessages, Option<Image>);
+
+/// The depth camera's 2D images for the checks. The Mech-Eye interface publishes a capture's depth
+/// before its 2D image, so once the camera has sent 2D images a pair without one waits for it (one
+/// pair at a time) until `wait` has passed; a camera that sends none never makes a pair wait.
+pub struct Textures {
+    images: VecDeque<Image>,
+    slop_ns: i64,
+    wait: std::time::Duration,
+    seen: bool,
+    parked: Option<(Kept, ZedMessages, std::time::Instant)>,
+}
+
+impl Textures {
+    /// Images within `slop` (s) of a depth image's stamp are its own.
+    pub fn new(slop: f64, wait: std::time::Duration) -> Self {
+        Textures {
+            images: VecDeque::new(),
+            slop_ns: (slop.max(0.0) * 1e9).round() as i64,
+            wait,
+            seen: false,
+            parked: None,
+        }
+    }
+
+    fn of(&self, stamp: Time) -> Option<Image> {
+        let t = stamp.as_nanos();
+        self.images
+            .iter()
+            .filter(|i| (i.header.stamp.as_nanos() - t).abs() <= self.slop_ns)
+            .min_by_key(|i| (i.header.stamp.as_nanos() - t).abs())
+            .cloned()
+    }
+
+    /// A pair is ready: what to check now (a pair parked before goes on without its image).
+    pub fn pair(&mut self, (frame, zed): (Kept, ZedMessages), now: std::time::Instant) -> Vec<Ready> {
+        let mut out: Vec<Ready> = self
+            .parked
+            .take()
+            .map(|(f, z, _)| (f, z, None))
+            .into_iter()
+            .collect();
+        match self.of(frame.stamp) {
+            Some(image) => out.push((frame, zed, Some(image))),
+            None if self.seen => self.parked = Some((frame, zed, now)),
+            None => out.push((frame, zed, None)),
+        }
+        out
+    }
+
+    /// A 2D image came: the parked pair, when it is its own.
+    pub fn image(&mut self, image: Image) -> Option<Ready> {
+        self.seen = true;
+        self.images.push_back(image);
+        if self.images.len() > 2 {
+            self.images.pop_front();
+        }
+        let stamp = self.parked.as_ref()?.0.stamp;
+        let image = self.of(stamp)?;
+        self.parked.take().map(|(f, z, _)| (f, z, Some(image)))
+    }
+
+    /// The parked pair, once it has waited `wait`: checked without an image.
+    pub fn expired(&mut self, now: std::time::Instant) -> Option<Ready> {
+        let (_, _, since) = self.parked.as_ref()?;
+        (now.duration_since(*since) >= self.wait)
+            .then(|| self.parked.take().map(|(f, z, _)| (f, z, None)))
+            .flatten()
+    }
+}
+
 /// What a check did, in words: why it gave no estimate, else what refinement did with it (`None`:
 /// refinement off, "measured").
 pub fn status<E: std::fmt::Display>(alignment: &Result<Alignment, E>, step: Option<&Step>) -> String {
@@ -288,6 +360,58 @@ mod tests {
     use super::*;
     use crate::{DepthMetres, Pinhole, Registration};
     use plantstereo_msgs::image_view::mono8;
+
+    #[test]
+    fn a_pair_waits_for_its_2d_image_once_the_camera_sends_them() {
+        use std::time::{Duration, Instant};
+        let texture = |stamp_ms: i64| {
+            mono8(
+                Header::new(Time::from_nanos(stamp_ms * 1_000_000), "c"),
+                4,
+                4,
+                vec![9; 16],
+            )
+        };
+        let t0 = Instant::now();
+        let mut textures = Textures::new(0.2, Duration::from_secs(1));
+        // No 2D image ever: checked at once, without one.
+        let ready = textures.pair((kept(100), zed(100, 0)), t0);
+        assert_eq!(ready.len(), 1);
+        assert!(ready[0].2.is_none());
+        // The camera sends them: an image before its depth pairs at once.
+        assert!(textures.image(texture(1000)).is_none());
+        let ready = textures.pair((kept(1004), zed(1004, 0)), t0);
+        assert_eq!(
+            ready[0].2.as_ref().map(|i| i.header.stamp),
+            Some(Time::from_nanos(1_000_000_000))
+        );
+        // A depth whose image comes after it waits, then gets it.
+        assert!(textures.pair((kept(2000), zed(2000, 0)), t0).is_empty());
+        let (frame, _, image) = textures.image(texture(2030)).expect("the parked pair");
+        assert_eq!(
+            (frame.stamp, image.unwrap().header.stamp),
+            (Time::from_nanos(2_000_000_000), Time::from_nanos(2_030_000_000))
+        );
+        // An image that never comes: the pair goes on without it after the wait, or when the next pair comes.
+        assert!(textures.pair((kept(3000), zed(3000, 0)), t0).is_empty());
+        assert!(textures.expired(t0 + Duration::from_millis(500)).is_none());
+        let (frame, _, image) = textures
+            .expired(t0 + Duration::from_secs(1))
+            .expect("waited long enough");
+        assert_eq!(
+            (frame.stamp, image.is_none()),
+            (Time::from_nanos(3_000_000_000), true)
+        );
+        assert!(textures.pair((kept(4000), zed(4000, 0)), t0).is_empty());
+        let ready = textures.pair((kept(5000), zed(5000, 0)), t0);
+        assert_eq!(ready.len(), 1, "the earlier pair goes on, the new one waits");
+        assert_eq!(
+            (ready[0].0.stamp, ready[0].2.is_none()),
+            (Time::from_nanos(4_000_000_000), true)
+        );
+        // Another capture's image (outside the slop) is not the parked pair's.
+        assert!(textures.image(texture(5500)).is_none());
+    }
 
     fn kept(stamp_ms: i64) -> Kept {
         let camera = Pinhole {

@@ -218,11 +218,12 @@ fn one_frame(
         .expect("kept when asked");
     let zed = stereo_evidence(&kept, left, right)?;
     // A 2D image that is not in the depth image's pixels is left out, and the status says so.
-    let (texture, texture_note) = match texture.map(|t| online::texture_grey(t, kept.depth.width, kept.depth.height)) {
-        Some(Ok(grey)) => (Some(grey), String::new()),
-        Some(Err(e)) => (None, format!(" (2D image left out: {e})")),
-        None => (None, String::new()),
-    };
+    let (texture, texture_note) =
+        match texture.map(|t| online::texture_grey(t, kept.depth.width, kept.depth.height)) {
+            Some(Ok(grey)) => (Some(grey), String::new()),
+            Some(Err(e)) => (None, format!(" (2D image left out: {e})")),
+            None => (None, String::new()),
+        };
     let alignment = online::check_evidence(&kept, &zed, texture.as_deref(), &AlignParams::default());
     let used = kept.registration.mech_to_zed;
     let refiner = refiner.get_or_insert_with(|| Refiner::new(used, RefineParams::default()));

@@ -213,7 +213,8 @@ fn refinement_holds_without_texture_depth_or_a_common_scene() {
     let mut feed =
         |alignment: Result<Alignment, AlignError>| refiner.update(&truth, &probes, alignment.as_ref());
 
-    // Flat grey views: stereo finds nothing, and the views alone carry no structure.
+    // Flat grey views: stereo finds nothing, and neither the views nor the depth camera's 2D image
+    // against them carry structure.
     let flat = vec![128.0f32; frame.left.len()];
     let nothing = vec![f32::NAN; frame.stereo.len()];
     let grey_views = Views {
@@ -224,7 +225,7 @@ fn refinement_holds_without_texture_depth_or_a_common_scene() {
         registered: None,
         stereo: Some(&nothing),
         views: Some(grey_views),
-        texture: None,
+        texture: Some(&frame.texture),
     };
     let step = feed(align(&truth, &frame.depth, evidence, &AlignParams::default()));
     assert!(
@@ -253,13 +254,14 @@ fn refinement_holds_without_texture_depth_or_a_common_scene() {
         ),
         "{step:?}"
     );
-    // A scene change between the depth and the ZED capture: this depth, another scene's views.
+    // A scene change between the depth and the ZED capture: this depth (and its 2D image), another
+    // scene's views.
     let registered = truth.register(&frame.depth, Mode::Mesh).unwrap().disparity;
     let evidence = Evidence {
         registered: Some(&registered),
         stereo: Some(&other[0].stereo),
         views: Some(other[0].views()),
-        texture: None,
+        texture: Some(&frame.texture),
     };
     let changed = align(&truth, &frame.depth, evidence, &AlignParams::default());
     let step = feed(changed);
