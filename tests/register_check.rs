@@ -159,6 +159,16 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     eprintln!("true error: calibration file {before:.2} px, refined {after:.2} px");
     // With the depth camera's 2D image (the scene renders it) the refinement reaches the truth.
     assert!(after < 0.2, "refined {after:.2} px from {before:.2} px");
+    // The paper's chessboard test through the online refined transform.
+    let refined_file = dir.join("refined_online.yaml");
+    std::fs::write(
+        &refined_file,
+        CalibrationFile::from_transform(&last.transform.to_isometry(), None).to_yaml(),
+    )
+    .unwrap();
+    let board = board_report(&board_frame(&dir), &refined_file, &rig);
+    eprintln!("chessboard error (paper: 2.5 px) through the online refined transform: {board:.3} px");
+    assert!(board < 0.1, "{board:.3} px");
     let (t, r) = (&last.transform.translation, &last.transform.rotation);
     assert_eq!(
         (&from_rclpy["stamp"], &from_rclpy["frame"], &from_rclpy["child"]),
