@@ -116,7 +116,7 @@ fn board_points(
     depth_map: &std::path::Path,
     zed_image: &std::path::Path,
 ) -> anyhow::Result<Vec<Correspondence>> {
-    let corners = |path: &std::path::Path| -> anyhow::Result<(Vec<[f64; 2]>, (u32, u32))> {
+    let corners = |path: &std::path::Path| -> anyhow::Result<Vec<[f64; 2]>> {
         let grey = image::open(path)
             .with_context(|| format!("cannot read image {}", path.display()))?
             .to_luma32f();
@@ -126,11 +126,10 @@ fn board_points(
             height: size.1 as usize,
             data: grey.as_raw(),
         };
-        let found = chessboard::detect(grey, pattern).with_context(|| format!("{}", path.display()))?;
-        Ok((found, size))
+        chessboard::detect(grey, pattern).with_context(|| format!("{}", path.display()))
     };
-    let (depth_corners, depth_size) = corners(depth_image)?;
-    let (zed_corners, _) = corners(zed_image)?;
+    let (depth_corners, zed_corners) = (corners(depth_image)?, corners(zed_image)?);
+    let depth_size = image::image_dimensions(depth_image)?;
     let (width, height, data) = plantstereo_msgs::float_tiff::read(depth_map)
         .with_context(|| format!("cannot read depth map {}", depth_map.display()))?;
     anyhow::ensure!(

@@ -395,7 +395,7 @@ impl SceneConfig {
                     ),
                 ));
             }
-            if board.tilt_deg.iter().any(|t| !(t.abs() < 60.0)) {
+            if !board.tilt_deg.iter().all(|t| t.abs() < 60.0) {
                 return Err((
                     "scene.board.tilt_deg",
                     format!("must be within ±60°, got {:?}", board.tilt_deg),
