@@ -96,7 +96,7 @@ fn the_install_is_an_ament_package_and_runs_the_demo() {
     );
     assert_eq!(
         found["config"],
-        serde_json::json!(["demo_scene.yaml", "nodes.yaml"])
+        serde_json::json!(["board_scene.yaml", "demo_scene.yaml", "nodes.yaml"])
     );
 
     // The setup file puts the prefix on AMENT_PREFIX_PATH and bin/ on PATH, once however often sourced.

@@ -6,11 +6,13 @@
 //! shifts (its ±24 px search reaches where the others cannot) and Gauss–Newton on the points' disparity
 //! against stereo's matched surface (slope taken into account, depth edges left out, a constant stereo
 //! offset as a seventh unknown); then Gauss–Newton on photometric consistency over the points both
-//! views see (each point's ln grey level in the left view minus the right view's at its disparity). Why:
-//! stereo's surface has the reach, the views have the exactness — a slide along the ground or a flat
-//! leaf changes neither disparity nor the views' agreement, only the plants' edges pin it, and there
-//! stereo is least exact (with its stage at the true transform spinach read 1.9 px, without 0.2 px; with
-//! the simulator's exact disparity in place of stereo 0.01–0.06 px). Measurements:
+//! views see, in two channels with an offset each: each point's ln grey level in the left view minus the
+//! right view's at its disparity, and minus the depth camera's own 2D image's at the point when there is
+//! one. Why: stereo's surface has the reach, the views have the exactness — but a slide along the
+//! ground or a flat leaf changes neither disparity nor the views' agreement, only the plants' edges pin
+//! it, and there stereo is least exact (with its stage at the true transform spinach read 1.9 px,
+//! without 0.2 px). The depth camera's texture pins the slide everywhere: with it, refinement reaches
+//! 0.00–0.01 px on every preset of the simulator, without it 0.13–1.18 px. Measurements:
 //! `tests/refine_against_truth.rs`.
 
 use nalgebra::{Isometry3, Matrix3, Matrix3x6, Point3, RowVector6, SMatrix, SVector, Vector3, Vector6};
@@ -36,7 +38,7 @@ pub struct AlignParams {
     /// stereo) are left out: stereo's disparities are least exact beside depth edges (fattening).
     pub edge_band: usize,
     pub edge_step: f32,
-    /// The fit needs this many points on the stereo surface.
+    /// A stage needs this many points with a residual within its cutoff.
     pub min_points: usize,
     /// The coarse stage runs when the tile check measures more than `coarse_px`, the stereo surface
     /// stage (given the views) more than `geometric_px`.
@@ -76,6 +78,8 @@ pub enum AlignError {
     Degenerate,
     #[error("neither a stereo disparity nor the views to align with")]
     NothingToAlignWith,
+    #[error("the depth camera's 2D image has {got} grey levels, its depth image {want} pixels")]
+    TextureSize { got: usize, want: usize },
 }
 
 /// The transform found, and how well it fits.
@@ -86,7 +90,8 @@ pub struct Alignment {
     /// Mean ZED-left image motion of the depth points from the transform in use to `transform` (px):
     /// the registration error as measured.
     pub error_px: f64,
-    /// Depth points the fit tried, those used at its last iteration, and their median |residual|.
+    /// Depth points the fit tried, those with a residual within the cutoff at its last iteration (in
+    /// either channel), and the median |residual| over both channels.
     pub points: usize,
     pub inliers: usize,
     pub median_residual: f64,
@@ -447,12 +452,14 @@ fn gauss_newton(
         let mut normal = SMatrix::<f64, 8, 8>::zeros();
         let mut rhs = SVector::<f64, 8>::zeros();
         residuals.clear();
+        let mut fitting = 0;
         for (i, p) in points.iter().enumerate() {
             let p = transform * p;
             if p.z <= 0.0 {
                 continue;
             }
             let (at, j) = project_with_motion_derivative(reg, &p);
+            let before = residuals.len();
             for (channel, found) in term(i, &at, &j).into_iter().enumerate() {
                 let Some((r, by_motion)) = found else {
                     continue;
@@ -473,8 +480,10 @@ fn gauss_newton(
                 rhs += a * (r * weight);
                 residuals.push(r.abs());
             }
+            fitting += usize::from(residuals.len() > before);
         }
-        inliers = residuals.len();
+        // Points with a residual within the cutoff in either channel.
+        inliers = fitting;
         if inliers < params.min_points {
             return Err(AlignError::FewPoints {
                 found: inliers,

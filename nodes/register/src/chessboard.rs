@@ -15,7 +15,7 @@ impl std::str::FromStr for Pattern {
     type Err = String;
 
     fn from_str(text: &str) -> Result<Self, String> {
-        let parse = |s: &str| s.trim().parse::<usize>().ok().filter(|&n| n >= 2);
+        let parse = |s: &str| s.trim().parse::<usize>().ok().filter(|n| (2..=100).contains(n));
         match text.split_once(['x', '×']) {
             Some((r, c)) => match (parse(r), parse(c)) {
                 (Some(rows), Some(cols)) => Ok(Pattern { rows, cols }),
@@ -41,6 +41,7 @@ impl std::fmt::Display for Pattern {
 pub enum BoardError {
     #[error("grey image of {width}×{height} has {len} values")]
     Size { width: usize, height: usize, len: usize },
+    /// `rows` ≤ `cols`: the lattice's extent, the smaller count first.
     #[error("no {pattern} chessboard: {candidates} saddle points, the largest lattice of them {rows}×{cols} with {corners} corners")]
     NotFound {
         pattern: Pattern,
@@ -84,7 +85,7 @@ const STEP_TOLERANCE: f64 = 0.3;
 /// top to bottom (as both cameras of a rig see the board the same way up, their lists correspond).
 pub fn detect(image: Grey, pattern: Pattern) -> Result<Vec<[f64; 2]>, BoardError> {
     let Grey { width, height, data } = image;
-    if data.len() != width * height {
+    if width.checked_mul(height) != Some(data.len()) {
         return Err(BoardError::Size {
             width,
             height,
@@ -117,7 +118,7 @@ pub fn detect(image: Grey, pattern: Pattern) -> Result<Vec<[f64; 2]>, BoardError
     }
     let (rows, cols, corners) = best.map_or((0, 0, 0), |b| {
         let (r, c) = b.extent();
-        (r, c, b.cells.len())
+        (r.min(c), r.max(c), b.cells.len())
     });
     Err(BoardError::NotFound {
         pattern,
@@ -259,16 +260,27 @@ impl Lattice {
         (span(|c| c.1), span(|c| c.0))
     }
 
-    /// Mean distance between lattice neighbours (px).
-    fn spacing(&self, candidates: &[Candidate]) -> f64 {
-        let (mut sum, mut n) = (0.0, 0usize);
+    /// Mean step (px) between lattice neighbours along i and along j.
+    fn steps(&self, candidates: &[Candidate]) -> [[f64; 2]; 2] {
+        let mut sums = [[0.0; 2]; 2];
+        let mut counts = [0usize; 2];
         for (&(i, j), &k) in &self.cells {
-            if let Some(&m) = self.cells.get(&(i + 1, j)) {
-                sum += distance(&candidates[k], &candidates[m]);
-                n += 1;
+            for (axis, next) in [(i + 1, j), (i, j + 1)].into_iter().enumerate() {
+                if let Some(&m) = self.cells.get(&next) {
+                    sums[axis][0] += candidates[m].x - candidates[k].x;
+                    sums[axis][1] += candidates[m].y - candidates[k].y;
+                    counts[axis] += 1;
+                }
             }
         }
-        sum / n.max(1) as f64
+        [0, 1].map(|a| sums[a].map(|v| v / counts[a].max(1) as f64))
+    }
+
+    /// The shorter of the two mean steps (px): the refinement's window must stay clear of the
+    /// neighbouring corners along both.
+    fn spacing(&self, candidates: &[Candidate]) -> f64 {
+        let [a, b] = self.steps(candidates);
+        a[0].hypot(a[1]).min(b[0].hypot(b[1]))
     }
 
     /// The corners in the pattern's order when the lattice is exactly the board.
@@ -281,13 +293,20 @@ impl Lattice {
             self.cells.keys().map(|c| c.1).min()?,
         );
         let (along_j, along_i) = self.extent();
-        // The lattice's i axis is the board's columns when it has as many cells as the board has columns.
-        let i_is_cols = if along_i == pattern.cols && along_j == pattern.rows {
-            true
-        } else if along_i == pattern.rows && along_j == pattern.cols {
-            false
-        } else {
-            return None;
+        // The lattice's i axis is the board's columns when it has as many cells as the board has columns;
+        // on a square board, when its step is the more horizontal one in the image.
+        let i_horizontal = {
+            let [i_step, _] = self.steps(candidates);
+            i_step[0].abs() >= i_step[1].abs()
+        };
+        let i_is_cols = match (
+            along_i == pattern.cols && along_j == pattern.rows,
+            along_i == pattern.rows && along_j == pattern.cols,
+        ) {
+            (true, true) => i_horizontal,
+            (true, false) => true,
+            (false, true) => false,
+            (false, false) => return None,
         };
         let at = |i: i64, j: i64| {
             let c = &candidates[self.cells[&(i0 + i, j0 + j)]];
@@ -520,7 +539,7 @@ mod tests {
         assert_eq!("8x11".parse::<Pattern>(), Ok(Pattern { rows: 8, cols: 11 }));
         assert_eq!("6×9".parse::<Pattern>().unwrap().to_string(), "6x9");
         assert!("8".parse::<Pattern>().unwrap_err().contains("ROWSxCOLS"));
-        assert!("1x11".parse::<Pattern>().unwrap_err().contains("≥ 2"));
+        assert!("1x11".parse::<Pattern>().unwrap_err().contains("each 2 to 100"));
     }
 
     #[test]
@@ -572,6 +591,33 @@ mod tests {
             found[0]
         );
         assert!(found[1][0] > found[0][0] + 25.0 && found[7][1] > found[0][1] + 25.0);
+    }
+
+    #[test]
+    fn a_square_board_lists_its_rows_along_the_image_rows() {
+        let pattern = Pattern { rows: 6, cols: 6 };
+        // The board's j axis drawn more horizontal than its i axis: rows must still run along x.
+        let (data, truth) = drawn(pattern, [60.3, 40.7], [2.0, 28.0], [29.0, -1.5], (300, 260));
+        let found = detect(
+            Grey {
+                width: 300,
+                height: 260,
+                data: &data,
+            },
+            pattern,
+        )
+        .unwrap();
+        for r in 0..6 {
+            for c in 1..6 {
+                assert!(
+                    found[r * 6 + c][0] > found[r * 6 + c - 1][0] + 20.0,
+                    "row {r} runs left to right"
+                );
+            }
+        }
+        assert!(found
+            .iter()
+            .all(|f| truth.iter().any(|t| (f[0] - t[0]).hypot(f[1] - t[1]) < 0.05)));
     }
 
     #[test]

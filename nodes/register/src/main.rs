@@ -1,6 +1,7 @@
 //! `register`: the registration node (Mech-Mind depth → disparity on ZED-left), and its calibration
-//! tools: `register calib` (board poses → calibration file), `register report` (reprojection errors)
-//! and `register refine --bag` (the online refinement over a recording → calibration file).
+//! tools: `register calib` (board poses → calibration file), `register report` (reprojection errors of
+//! correspondences, or of a chessboard's corners found in both cameras' images: the paper's test) and
+//! `register refine --bag` (the online refinement over a recording → calibration file).
 
 mod node;
 mod refine_bag;
@@ -43,13 +44,13 @@ enum Command {
         #[arg(long, requires_all = ["depth_image", "depth_map", "zed_image"])]
         board: Option<Pattern>,
         /// The depth camera's 2D image of the board, in the depth map's pixels (png).
-        #[arg(long)]
+        #[arg(long, requires = "board")]
         depth_image: Option<PathBuf>,
         /// The depth map of the same capture (float32 tiff, mm or m: told from the values).
-        #[arg(long)]
+        #[arg(long, requires = "board")]
         depth_map: Option<PathBuf>,
         /// The rectified ZED-left image of the board (png).
-        #[arg(long)]
+        #[arg(long, requires = "board")]
         zed_image: Option<PathBuf>,
         #[arg(long)]
         calibration: PathBuf,
@@ -75,6 +76,10 @@ enum Command {
         /// A depth image and ZED images closer than this (s) are one frame.
         #[arg(long, default_value_t = 0.02)]
         slop: f64,
+        /// The depth camera's 2D image closer than this (s) to a depth image is its own (the interface
+        /// stamps each image when it publishes it).
+        #[arg(long, default_value_t = 0.2)]
+        texture_slop: f64,
         #[arg(short, long)]
         out: PathBuf,
     },
@@ -129,7 +134,8 @@ fn board_points(
         chessboard::detect(grey, pattern).with_context(|| format!("{}", path.display()))
     };
     let (depth_corners, zed_corners) = (corners(depth_image)?, corners(zed_image)?);
-    let depth_size = image::image_dimensions(depth_image)?;
+    let depth_size = image::image_dimensions(depth_image)
+        .with_context(|| format!("cannot read image {}", depth_image.display()))?;
     let (width, height, data) = plantstereo_msgs::float_tiff::read(depth_map)
         .with_context(|| format!("cannot read depth map {}", depth_map.display()))?;
     anyhow::ensure!(
@@ -142,8 +148,14 @@ fn board_points(
     );
     let image = plantstereo_msgs::image_view::from_f32(
         Default::default(),
-        &plantstereo_msgs::image_view::FloatImage::from_raw(width as u32, height as u32, data)
-            .context("depth map size")?,
+        &plantstereo_msgs::image_view::FloatImage::from_raw(width as u32, height as u32, data).with_context(
+            || {
+                format!(
+                    "depth map {}: {width}×{height} with a wrong number of values",
+                    depth_map.display()
+                )
+            },
+        )?,
     );
     let depth =
         plantstereo_register::depth_in_metres(&image, plantstereo_register::DepthUnit::Auto, 0.05, 20.0)
@@ -256,20 +268,22 @@ fn main() -> anyhow::Result<()> {
             calibration,
             drivers,
             slop,
+            texture_slop,
             out,
         }) => {
             let start_file = calibration.as_deref().map(node::load_calibration).transpose()?;
             let bar = indicatif::ProgressBar::new_spinner();
-            let refined = refine_bag::refine_bag(&bag, start_file.as_ref(), drivers, slop, |f| {
-                let error = f.error_px.map_or("—".to_string(), |e| format!("{e:.2} px"));
-                let line = format!("{:>20} ns  measured {error:>9}  {}", f.stamp_ns, f.status);
-                if bar.is_hidden() {
-                    println!("{line}");
-                } else {
-                    bar.println(line);
-                    bar.tick();
-                }
-            })?;
+            let refined =
+                refine_bag::refine_bag(&bag, start_file.as_ref(), drivers, slop, texture_slop, |f| {
+                    let error = f.error_px.map_or("—".to_string(), |e| format!("{e:.2} px"));
+                    let line = format!("{:>20} ns  measured {error:>9}  {}", f.stamp_ns, f.status);
+                    if bar.is_hidden() {
+                        println!("{line}");
+                    } else {
+                        bar.println(line);
+                        bar.tick();
+                    }
+                })?;
             bar.finish_and_clear();
             let measured: Vec<f64> = refined.frames.iter().filter_map(|f| f.error_px).collect();
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;

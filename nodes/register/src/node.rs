@@ -54,7 +54,7 @@ struct Params {
     check_slop: f64,
     /// The depth camera's 2D image (`/mechmind/color_image`) closer than this (s) to a depth image is
     /// its texture in the check (the interface stamps each image when it publishes it); a depth frame
-    /// waits up to 1 s for it once the camera sends them.
+    /// waits 1–2 s for it once the camera sends them.
     texture_slop: f64,
 }
 
@@ -186,6 +186,11 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         "parameter check_slop: need > 0 s, got {}",
         params.check_slop
     );
+    anyhow::ensure!(
+        params.texture_slop > 0.0,
+        "parameter texture_slop: need > 0 s, got {}",
+        params.texture_slop
+    );
     let checking = params.check || params.refine;
     // The check's inputs: the ZED's views and stereo's disparity and sources (latest-first like the
     // stereo node's own: a late image is no use).
@@ -284,7 +289,21 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         Some(sub) => inputs::tagged(sub, |i| i).boxed(),
         None => futures::stream::pending().boxed(),
     };
-    let submit_check = |checks: &mut NewestWins<Checked>, (frame, zed, texture): online::Ready| {
+    // The check of a pair (and its 2D image); `textures_seen`: the camera sends 2D images, so a pair
+    // without one is worth saying.
+    let submit_check = |checks: &mut NewestWins<Checked>,
+                        (frame, zed, texture): online::Ready,
+                        textures_seen: bool,
+                        throttle: &mut Throttle| {
+        if texture.is_none() && textures_seen {
+            throttle.warn(
+                "2D image",
+                format!(
+                    "no 2D image within texture_slop of the depth image stamped {}.{:09}: checked without it",
+                    frame.stamp.sec, frame.stamp.nanosec
+                ),
+            );
+        }
         checks.submit(move || {
             let started = Instant::now();
             let texture = texture.map(|t| online::texture_grey(&t, frame.depth.width, frame.depth.height));
@@ -310,7 +329,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             _ = &mut shutdown => break,
             _ = watchdog.tick() => {
                 if let Some(ready) = textures.expired(Instant::now()) {
-                    submit_check(&mut checks, ready);
+                    submit_check(&mut checks, ready, true, &mut throttle);
                 }
                 let zed_running = last_zed.is_some_and(|t| t.elapsed() < Duration::from_secs(2));
                 let quiet = last_depth.elapsed().as_secs_f64();
@@ -340,18 +359,18 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             },
             outcome = jobs.finished() => if let Some(pair) = publish(outcome, &mut throttle).and_then(|kept| pairing.add_frame(kept)) {
                 for ready in textures.pair(pair, Instant::now()) {
-                    submit_check(&mut checks, ready);
+                    submit_check(&mut checks, ready, textures.seen(), &mut throttle);
                 }
             },
             Some(msg) = texture_stream.next() => if let Some(ready) = inputs::decoded(msg, &mut throttle, "a 2D image").and_then(|image| textures.image(image)) {
-                submit_check(&mut checks, ready);
+                submit_check(&mut checks, ready, true, &mut throttle);
             },
             Some(msg) = zed_parts.next() => {
                 let Some(part) = inputs::decoded(msg, &mut throttle, "a ZED image or stereo message") else { continue };
                 let (index, stamp) = (part.index(), part.stamp());
                 if let Some(pair) = zed_sync.push(index, stamp, part).and_then(ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
                     for ready in textures.pair(pair, Instant::now()) {
-                        submit_check(&mut checks, ready);
+                        submit_check(&mut checks, ready, textures.seen(), &mut throttle);
                     }
                 }
             },

@@ -1,6 +1,7 @@
 //! The online registration check from messages (#19): the ZED's views and stereo of one stamp
 //! validated into evidence, a registered depth frame paired with the ZED messages of the nearest stamp
-//! ([`Pairing`]), one pair checked ([`check`]) and reported as a `RegistrationCheck` message.
+//! ([`Pairing`]) and with the depth camera's 2D image ([`Textures`]), one pair checked ([`check`]) and
+//! reported as a `RegistrationCheck` message.
 
 use std::collections::VecDeque;
 
@@ -186,6 +187,22 @@ pub fn motion_probes(frame: &Kept) -> Vec<Point3<f64>> {
     depth_points(&frame.registration, &frame.depth, 16)
 }
 
+/// Index of the entry of `queue` whose stamp is nearest `stamp`, within `slop_ns`.
+pub fn nearest<T>(
+    queue: &VecDeque<T>,
+    stamp: Time,
+    slop_ns: i64,
+    stamp_of: impl Fn(&T) -> Time,
+) -> Option<usize> {
+    queue
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (i, (stamp_of(e).as_nanos() - stamp.as_nanos()).abs()))
+        .filter(|(_, gap)| *gap <= slop_ns)
+        .min_by_key(|(_, gap)| *gap)
+        .map(|(i, _)| i)
+}
+
 /// Pairs registered frames with the ZED messages of the nearest stamp within `slop`: each is used
 /// once; unpaired ones wait (the other side may come later: stereo runs behind the camera), the
 /// oldest dropped beyond `keep` a side.
@@ -206,19 +223,8 @@ impl Pairing {
         }
     }
 
-    /// Index of the entry nearest `stamp` within the slop.
-    fn nearest<T>(&self, queue: &VecDeque<T>, stamp: Time, stamp_of: impl Fn(&T) -> Time) -> Option<usize> {
-        queue
-            .iter()
-            .enumerate()
-            .map(|(i, e)| (i, (stamp_of(e).as_nanos() - stamp.as_nanos()).abs()))
-            .filter(|(_, gap)| *gap <= self.slop_ns)
-            .min_by_key(|(_, gap)| *gap)
-            .map(|(i, _)| i)
-    }
-
     pub fn add_frame(&mut self, frame: Kept) -> Option<(Kept, ZedMessages)> {
-        match self.nearest(&self.zed, frame.stamp, ZedMessages::stamp) {
+        match nearest(&self.zed, frame.stamp, self.slop_ns, ZedMessages::stamp) {
             Some(i) => Some((frame, self.zed.remove(i).expect("index found"))),
             None => {
                 self.frames.push_back(frame);
@@ -231,7 +237,7 @@ impl Pairing {
     }
 
     pub fn add_zed(&mut self, zed: ZedMessages) -> Option<(Kept, ZedMessages)> {
-        match self.nearest(&self.frames, zed.stamp(), |f| f.stamp) {
+        match nearest(&self.frames, zed.stamp(), self.slop_ns, |f| f.stamp) {
             Some(i) => Some((self.frames.remove(i).expect("index found"), zed)),
             None => {
                 self.zed.push_back(zed);
@@ -249,7 +255,8 @@ pub type Ready = (Kept, ZedMessages, Option<Image>);
 
 /// The depth camera's 2D images for the checks. The Mech-Eye interface publishes a capture's depth
 /// before its 2D image, so once the camera has sent 2D images a pair without one waits for it (one
-/// pair at a time) until `wait` has passed; a camera that sends none never makes a pair wait.
+/// pair at a time, until [`Textures::expired`] finds it older than `wait`, or the next pair comes); a
+/// camera that sends none never makes a pair wait.
 pub struct Textures {
     images: VecDeque<Image>,
     slop_ns: i64,
@@ -271,12 +278,12 @@ impl Textures {
     }
 
     fn of(&self, stamp: Time) -> Option<Image> {
-        let t = stamp.as_nanos();
-        self.images
-            .iter()
-            .filter(|i| (i.header.stamp.as_nanos() - t).abs() <= self.slop_ns)
-            .min_by_key(|i| (i.header.stamp.as_nanos() - t).abs())
-            .cloned()
+        nearest(&self.images, stamp, self.slop_ns, |i| i.header.stamp).map(|k| self.images[k].clone())
+    }
+
+    /// Whether the camera has sent 2D images (a check without one is then worth a warning).
+    pub fn seen(&self) -> bool {
+        self.seen
     }
 
     /// A pair is ready: what to check now (a pair parked before goes on without its image).

@@ -41,12 +41,14 @@ pub struct Refined {
 const KEEP_IMAGES: usize = 8;
 
 /// Runs the refinement over `bag`, from `calibration` (else the bag's tf tree); depth and ZED images
-/// closer than `slop` (s) are one frame. `progress` is told each frame.
+/// closer than `slop` (s) are one frame, and the depth camera's 2D image closer than `texture_slop` is
+/// its own. `progress` is told each frame.
 pub fn refine_bag(
     bag: &Path,
     calibration: Option<&CalibrationFile>,
     drivers: Drivers,
     slop: f64,
+    texture_slop: f64,
     mut progress: impl FnMut(&FrameReport),
 ) -> anyhow::Result<Refined> {
     let reader = BagReader::open(bag)?;
@@ -62,6 +64,8 @@ pub fn refine_bag(
         rights: VecDeque::new(),
         textures: VecDeque::new(),
         pending: VecDeque::new(),
+        textures_seen: false,
+        texture_slop_ns: (texture_slop * 1e9).round() as i64,
         refiner: None,
         frames: Vec::new(),
         start: None,
@@ -89,9 +93,24 @@ pub fn refine_bag(
         } else if topic == zed.right_image {
             keep(&mut run.rights, m.decode::<Image>()?, KEEP_IMAGES);
         } else if topic == depth_topics.color {
+            run.textures_seen = true;
             keep(&mut run.textures, m.decode::<Image>()?, 2);
         } else if topic == depth_topics.depth {
-            keep(&mut run.pending, m.decode::<Image>()?, 3);
+            run.pending.push_back(m.decode::<Image>()?);
+            if run.pending.len() > 3 {
+                // Its ZED pair never came: say so, not drop it silently.
+                let dropped = run.pending.pop_front().expect("four waiting");
+                let report = FrameReport {
+                    stamp_ns: dropped.header.stamp.as_nanos(),
+                    error_px: None,
+                    status: format!(
+                        "skipped: no ZED images on {} and {} within {slop} s",
+                        zed.left_image, zed.right_image
+                    ),
+                };
+                progress(&report);
+                run.frames.push(report);
+            }
         } else {
             return Ok(true);
         }
@@ -134,6 +153,9 @@ struct Run {
     textures: VecDeque<Image>,
     /// Depth images waiting for their ZED pair (and 2D image).
     pending: VecDeque<Image>,
+    /// Whether the recording has 2D images (only then does a depth image wait for one).
+    textures_seen: bool,
+    texture_slop_ns: i64,
     refiner: Option<Refiner>,
     frames: Vec<FrameReport>,
     start: Option<Isometry3<f64>>,
@@ -153,21 +175,21 @@ impl Run {
     ) {
         while let Some(depth) = self.pending.front() {
             let t = depth.header.stamp.as_nanos();
-            let slop_ns = self.slop_ns;
-            let near = |images: &VecDeque<Image>| {
-                images
-                    .iter()
-                    .filter(|i| (i.header.stamp.as_nanos() - t).abs() <= slop_ns)
-                    .min_by_key(|i| (i.header.stamp.as_nanos() - t).abs())
-                    .cloned()
+            let near = |images: &VecDeque<Image>, slop_ns: i64| {
+                online::nearest(images, depth.header.stamp, slop_ns, |i| i.header.stamp)
+                    .map(|k| images[k].clone())
             };
-            let (Some(left), Some(right)) = (near(&self.lefts), near(&self.rights)) else {
+            let (Some(left), Some(right)) =
+                (near(&self.lefts, self.slop_ns), near(&self.rights, self.slop_ns))
+            else {
                 break;
             };
-            let texture = near(&self.textures);
-            if texture.is_none() && now.is_some_and(|now| now <= t + slop_ns) {
+            let texture = near(&self.textures, self.texture_slop_ns);
+            let wait_until = t + self.texture_slop_ns;
+            if texture.is_none() && self.textures_seen && now.is_some_and(|now| now <= wait_until) {
                 break;
             }
+            let without_texture = texture.is_none() && self.textures_seen;
             let depth = self.pending.pop_front().expect("front exists");
             self.inputs.refined = self.refiner.as_ref().map(Refiner::transform);
             let report = match one_frame(
@@ -192,6 +214,18 @@ impl Run {
                     self.first_error.get_or_insert(e);
                     report
                 }
+            };
+            let report = if without_texture {
+                FrameReport {
+                    status: format!(
+                        "{} (no 2D image within {} s)",
+                        report.status,
+                        self.texture_slop_ns as f64 * 1e-9
+                    ),
+                    ..report
+                }
+            } else {
+                report
             };
             progress(&report);
             self.frames.push(report);

@@ -3,8 +3,9 @@
 //! true transform, on all four plant presets. The measured error (mean ZED-left motion to the aligned
 //! transform) against the true one (the depth points through the true vs the transform in use);
 //! refinement over frames from perturbations of up to 0.5° and 5 mm (random axes), each frame
-//! registered, aligned and handed to the refiner as the node does, and 200 frames from the true
-//! transform; and what holds the transform (no texture, no depth, a scene change).
+//! registered, aligned and handed to the refiner as the node does, and 200 steps from the true
+//! transform (over the 3 rendered frames of the turning plant, cycled); and what holds the transform
+//! (no texture, no depth, a scene change).
 
 use nalgebra::{Isometry3, Vector3};
 use plantstereo_register::align::{align, depth_points, AlignError, AlignParams, Alignment, Evidence, Views};
@@ -186,7 +187,7 @@ fn refinement_brings_a_perturbed_transform_close_to_the_true_one_and_stays_there
             after <= 0.2,
             "{kind:?}: {before:.2} px → {after:.3} px after 30 frames"
         );
-        // From the true transform it stays near it over 200 frames.
+        // From the true transform it stays near it over 200 steps (the 3 frames cycled).
         let started = std::time::Instant::now();
         let errors = refine(&truth, &frames, truth.mech_to_zed, 200);
         let worst = errors.iter().copied().fold(0.0, f64::max);

@@ -1,5 +1,6 @@
 //! Renders one frame set: the ZED pair (shaded, anti-aliased, noisy), the Mech-Mind depth image (with
-//! projector shadows, range limits and noise), and the exact ground truth on ZED-left.
+//! projector shadows, range limits and noise) and, when asked, its 2D image, and the exact ground truth
+//! on ZED-left.
 
 use image::RgbImage;
 use nalgebra::Vector3;

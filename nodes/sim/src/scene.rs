@@ -1,5 +1,6 @@
 //! A scene: the camera rig (ZED left/right, Mech-Mind and its projector), the soil plane with an optional
-//! pot, one plant, and the textures they are painted with; frames turn the plant about its base.
+//! pot, one plant, an optional calibration chessboard, and the textures they are painted with; frames
+//! turn the plant about its base.
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
