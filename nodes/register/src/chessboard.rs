@@ -20,7 +20,7 @@ impl std::str::FromStr for Pattern {
             Some((r, c)) => match (parse(r), parse(c)) {
                 (Some(rows), Some(cols)) => Ok(Pattern { rows, cols }),
                 _ => Err(format!(
-                    "board '{text}': expected ROWSxCOLS inner corners, each ≥ 2 (e.g. 8x11)"
+                    "board '{text}': expected ROWSxCOLS inner corners, each 2 to 100 (e.g. 8x11)"
                 )),
             },
             None => Err(format!(

@@ -192,7 +192,7 @@ fn refinement_brings_a_perturbed_transform_close_to_the_true_one_and_stays_there
         let errors = refine(&truth, &frames, truth.mech_to_zed, 200);
         let worst = errors.iter().copied().fold(0.0, f64::max);
         eprintln!(
-            "{kind:?} from the true transform, 200 frames: worst {worst:.3} px, last {:.3} px ({:.2} s a frame)",
+            "{kind:?} from the true transform, 200 steps: worst {worst:.3} px, last {:.3} px ({:.2} s a frame)",
             errors.last().unwrap(),
             started.elapsed().as_secs_f64() / 200.0
         );
