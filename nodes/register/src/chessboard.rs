@@ -138,24 +138,26 @@ fn blur(image: Grey, sigma: f64) -> Vec<f32> {
     let total: f32 = kernel.iter().sum();
     let kernel: Vec<f32> = kernel.iter().map(|k| k / total).collect();
     let (w, h) = (image.width, image.height);
-    let clamp = |v: isize, n: usize| v.clamp(0, n as isize - 1) as usize;
-    let mut rows = vec![0.0f32; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            rows[y * w + x] = kernel
-                .iter()
-                .enumerate()
-                .map(|(k, weight)| weight * image.at(clamp(x as isize + k as isize - radius, w), y))
-                .sum();
-        }
-    }
+    let rows = convolve(image.data, w, h, &kernel, true);
+    convolve(&rows, w, h, &kernel, false)
+}
+
+/// `data` (w×h) convolved with the odd-length `kernel` along its rows (`along_rows`) or columns,
+/// edges clamped.
+fn convolve(data: &[f32], w: usize, h: usize, kernel: &[f32], along_rows: bool) -> Vec<f32> {
+    let radius = (kernel.len() / 2) as isize;
     let mut out = vec![0.0f32; w * h];
     for y in 0..h {
         for x in 0..w {
+            let (at, n) = if along_rows { (x, w) } else { (y, h) };
             out[y * w + x] = kernel
                 .iter()
                 .enumerate()
-                .map(|(k, weight)| weight * rows[clamp(y as isize + k as isize - radius, h) * w + x])
+                .map(|(k, weight)| {
+                    let moved = (at as isize + k as isize - radius).clamp(0, n as isize - 1) as usize;
+                    let index = if along_rows { y * w + moved } else { moved * w + x };
+                    weight * data[index]
+                })
                 .sum();
         }
     }
