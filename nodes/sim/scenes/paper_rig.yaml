@@ -21,6 +21,7 @@ mech:
   min_range_m: 0.5
   max_range_m: 1.0
   invalid: zero                        # or nan
+  color_image: false                   # also the 2D image, in the depth pixels (/mechmind/color_image)
 scene:
   plant: spinach           # spinach | tomato | pepper | pumpkin
   ground_distance_m: 0.82  # ZED-left to the soil at the plant's base
@@ -28,6 +29,7 @@ scene:
   plant_height_m: 0.17
   pebbles: true
   pot: false
+  board: null              # a chessboard in front: {inner_corners: [8, 11], square_mm: 15, distance_m: 0.6, tilt_deg: [8, -12]}
 imaging:
   ambient: 0.35
   light_direction: [0.3, -0.8, -0.5]
