@@ -230,22 +230,13 @@ impl Registration {
             self.zed.cx as f32,
             self.zed.cy as f32,
         );
-        let (r0, s) = (start.cast::<f32>(), step.cast::<f32>());
-        let (tx, ty, tz) = (t.x as f32, t.y as f32, t.z as f32);
         let depth = &depth[v * c.width..(v + 1) * c.width];
-        let n = depth.len();
-        let (xs, ys, inv_zs) = (&mut out.x[..n], &mut out.y[..n], &mut out.inv_z[..n]);
-        for u in 0..n {
-            let (z, k) = (depth[u], u as i32 as f32);
-            let (rx, ry, rz) = (r0.x + k * s.x, r0.y + k * s.y, r0.z + k * s.z);
-            let pz = rz * z + tz;
-            let inv = 1.0 / pz;
-            // NaN depth gives pz = NaN, which fails the test too.
-            let valid = pz > 0.0;
-            xs[u] = if valid { fx * (rx * z + tx) * inv + cx } else { 0.0 };
-            ys[u] = if valid { fy * (ry * z + ty) * inv + cy } else { 0.0 };
-            inv_zs[u] = if valid { inv } else { 0.0 };
-        }
+        let rays = RowRays {
+            start: start.cast::<f32>().into(),
+            step: step.cast::<f32>().into(),
+            translation: t.cast::<f32>().into(),
+        };
+        map_depth_row(depth, &rays, [fx, fy, cx, cy], out);
     }
 
     /// Registers `depth` onto the ZED-left grid.
@@ -263,11 +254,11 @@ impl Registration {
         // The z-buffer holds 1/Z (0 = empty): the nearest surface has the largest value.
         let mut zbuf = vec![0.0f32; w * h];
         let (mut above, mut below) = (MappedRow::new(cam.width), MappedRow::new(cam.width));
-        let mut scratch = QuadScratch::default();
+        let (mut scratch, mut pixels) = (QuadScratch::default(), Vec::new());
         self.map_row(&depth.data, 0, &mut above);
         for v in 0..cam.height {
             match mode {
-                Mode::Nearest => splat_row(&above, w, h, &mut zbuf),
+                Mode::Nearest => splat_row(&above, w, h, &mut pixels, &mut zbuf),
                 Mode::Mesh if v + 1 < cam.height => {
                     self.map_row(&depth.data, v + 1, &mut below);
                     self.mesh_rows(&above, &below, &mut scratch, &mut zbuf);
@@ -302,50 +293,48 @@ impl Registration {
     fn mesh_rows(&self, above: &MappedRow, below: &MappedRow, scratch: &mut QuadScratch, zbuf: &mut [f32]) {
         let (w, h) = (self.zed.width as i64, self.zed.height as i64);
         let max_ratio = 1.0 + self.max_jump as f32;
-        // Most quads are smaller than a ZED pixel and hold no pixel centre: find the others first.
-        candidate_quads(above, below, scratch);
-        for &u in &scratch.quads {
-            let (a, b, c, d) = (above.at(u), above.at(u + 1), below.at(u), below.at(u + 1));
-            if a.inv_z > 0.0 && b.inv_z > 0.0 && c.inv_z > 0.0 && d.inv_z > 0.0 {
-                // The common case: a whole quad, holding a pixel centre or two.
-                let x0 = ceil_i(min4(a.x, b.x, c.x, d.x)).max(0);
-                let x1 = floor_i(max4(a.x, b.x, c.x, d.x)).min(w - 1);
-                if x0 > x1 {
-                    continue;
-                }
-                let y0 = ceil_i(min4(a.y, b.y, c.y, d.y)).max(0);
-                let y1 = floor_i(max4(a.y, b.y, c.y, d.y)).min(h - 1);
-                if y0 > y1 {
-                    continue;
-                }
-                let near = max4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
-                let far = min4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
-                if near <= far * max_ratio {
-                    for y in y0..=y1 {
-                        for x in x0..=x1 {
-                            let (px, py) = (x as f32, y as f32);
-                            let hit = inside([a, b, d], px, py).or_else(|| inside([a, d, c], px, py));
-                            if let Some(inv_z) = hit {
-                                let k = (y * w + x) as usize;
-                                if inv_z > zbuf[k] {
-                                    zbuf[k] = inv_z;
-                                }
-                            }
-                        }
-                    }
-                    continue;
-                }
+        let n = above.x.len().saturating_sub(1);
+        scratch.pixel.resize(n, NO_PIXEL);
+        scratch.value.resize(n, 0.0);
+        let (pixel, value) = (&mut scratch.pixel[..n], &mut scratch.value[..n]);
+        classify_quads(above, below, (w, h), max_ratio, pixel, value);
+        // The hits written a chunk at a time, compacted without a branch (a quarter of the quads hit, in
+        // no pattern a predictor learns); the chunk's index mask keeps the stores unchecked.
+        const CHUNK: usize = 64;
+        let (mut hit_pixel, mut hit_value) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
+        for (pixel, value) in pixel.chunks(CHUNK).zip(value.chunks(CHUNK)) {
+            let mut hits = 0;
+            for (&k, &inv_z) in pixel.iter().zip(value) {
+                hit_pixel[hits % CHUNK] = k;
+                hit_value[hits % CHUNK] = inv_z;
+                hits += (k >= 0.0) as usize;
             }
-            // Quads with an invalid corner or across a depth jump: triangle by triangle.
+            for (&k, &inv_z) in hit_pixel.iter().zip(&hit_value).take(hits) {
+                let z = &mut zbuf[k as usize];
+                *z = if inv_z > *z { inv_z } else { *z };
+            }
+        }
+        for u in (0..n).filter(|&u| pixel[u] == OTHER_QUAD) {
+            let (a, b, c, d) = (above.at(u), above.at(u + 1), below.at(u), below.at(u + 1));
             let triangles: [Option<[Mapped; 3]>; 2] =
                 match (a.inv_z > 0.0, b.inv_z > 0.0, c.inv_z > 0.0, d.inv_z > 0.0) {
-                    (true, true, true, true) => [Some([a, b, d]), Some([a, d, c])],
+                    (true, true, true, true) => {
+                        let near = max4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
+                        let far = min4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
+                        if near <= far * max_ratio {
+                            // A whole quad over several pixel centres (or clipped at the border).
+                            draw_quad([a, b, c, d], w, h, zbuf);
+                            continue;
+                        }
+                        [Some([a, b, d]), Some([a, d, c])]
+                    }
                     (false, true, true, true) => [Some([b, d, c]), None],
                     (true, false, true, true) => [Some([a, d, c]), None],
                     (true, true, false, true) => [Some([a, b, d]), None],
                     (true, true, true, false) => [Some([a, b, c]), None],
                     _ => [None, None],
                 };
+            // An invalid corner or a depth jump across the quad: triangle by triangle.
             for tri in triangles.into_iter().flatten() {
                 let near = tri[0].inv_z.max(tri[1].inv_z).max(tri[2].inv_z);
                 let far = tri[0].inv_z.min(tri[1].inv_z).min(tri[2].inv_z);
@@ -358,12 +347,46 @@ impl Registration {
     }
 }
 
-/// Working memory of `mesh_rows`, kept from row to row: each quad's mark and the marked quads.
+/// One depth row's rays in ZED-left's frame: column u's ray is `start + u·step`; `translation` the
+/// depth camera's origin there.
+struct RowRays {
+    start: [f32; 3],
+    step: [f32; 3],
+    translation: [f32; 3],
+}
+
+plantstereo_stereo::multiversion! {
+    /// Eqs. 2–4 along one depth row into `out` (`zed`: fx, fy, cx, cy). Branch-free, so it vectorises.
+    fn map_depth_row(depth: &[f32], rays: &RowRays, zed: [f32; 4], out: &mut MappedRow) {
+        let ([r0x, r0y, r0z], [sx, sy, sz], [tx, ty, tz]) = (rays.start, rays.step, rays.translation);
+        let [fx, fy, cx, cy] = zed;
+        let n = depth.len();
+        let (xs, ys, inv_zs) = (&mut out.x[..n], &mut out.y[..n], &mut out.inv_z[..n]);
+        for u in 0..n {
+            let (z, k) = (depth[u], u as i32 as f32);
+            let (rx, ry, rz) = (r0x + k * sx, r0y + k * sy, r0z + k * sz);
+            let pz = rz * z + tz;
+            let inv = 1.0 / pz;
+            // NaN depth gives pz = NaN, which fails the test too.
+            let valid = pz > 0.0;
+            xs[u] = if valid { fx * (rx * z + tx) * inv + cx } else { 0.0 };
+            ys[u] = if valid { fy * (ry * z + ty) * inv + cy } else { 0.0 };
+            inv_zs[u] = if valid { inv } else { 0.0 };
+        }
+    }
+}
+
+/// Working memory of `mesh_rows`, kept from row to row: per quad, what `classify_quads` found.
 #[derive(Default)]
 struct QuadScratch {
-    marks: Vec<u8>,
-    quads: Vec<usize>,
+    pixel: Vec<f32>,
+    value: Vec<f32>,
 }
+
+/// `classify_quads`' pixel of a quad that writes nothing.
+const NO_PIXEL: f32 = -1.0;
+/// `classify_quads`' pixel of a quad for the general rasteriser.
+const OTHER_QUAD: f32 = -2.0;
 
 /// The least of four mapped values (finite: a valid point's coordinate or 1/Z, or 0).
 #[inline(always)]
@@ -379,52 +402,96 @@ fn max4(a: f32, b: f32, c: f32, d: f32) -> f32 {
     hi(hi(a, b), hi(c, d))
 }
 
-/// The quads between two mapped rows (quad u: columns u and u + 1) that can hold a ZED pixel centre,
-/// into `scratch.quads`: three or more valid corners (the triangles drawn) whose x and y ranges each hold an
-/// integer (⌊max⌋ ≥ min). A branch-free pass over the row first, then the few marked quads.
-fn candidate_quads(above: &MappedRow, below: &MappedRow, scratch: &mut QuadScratch) {
-    let n = above.x.len().saturating_sub(1);
-    // ⌊max⌋ ≥ min; far outside the image max is clamped to ±FAR, which keeps a quad on the far side
-    // (the rasteriser clips it).
-    let holds_integer = |min: f32, max: f32| floor_f(max.clamp(-FAR, FAR)) >= min;
-    let (ax, bx, cx, dx) = (&above.x[..n], &above.x[1..=n], &below.x[..n], &below.x[1..=n]);
-    let (ay, by, cy, dy) = (&above.y[..n], &above.y[1..=n], &below.y[..n], &below.y[1..=n]);
-    let (az, bz, cz, dz) = (
-        &above.inv_z[..n],
-        &above.inv_z[1..=n],
-        &below.inv_z[..n],
-        &below.inv_z[1..=n],
-    );
-    let marks = &mut scratch.marks;
-    marks.clear();
-    marks.resize(n, 0);
-    for u in 0..n {
-        let valid = (az[u] > 0.0) as u8 + (bz[u] > 0.0) as u8 + (cz[u] > 0.0) as u8 + (dz[u] > 0.0) as u8;
-        // Invalid corners are at (0, 0); the ranges then span from there, which keeps the quad.
-        let x = holds_integer(min4(ax[u], bx[u], cx[u], dx[u]), max4(ax[u], bx[u], cx[u], dx[u]));
-        let y = holds_integer(min4(ay[u], by[u], cy[u], dy[u]), max4(ay[u], by[u], cy[u], dy[u]));
-        marks[u] = (valid >= 3 && x && y) as u8;
+plantstereo_stereo::multiversion! {
+    /// Sorts the quads between two mapped rows (quad u: columns u and u + 1) by what they hold, into
+    /// `pixel` and `value` (one per quad):
+    /// - most quads are smaller than a ZED pixel: one of four valid corners, no depth jump and one pixel
+    ///   centre in its bounding box (inside the image) is rasterised here: both triangles tested at that
+    ///   centre, the first holding it gives the 1/Z in `value`, the pixel's index (y·w + x, exact in f32
+    ///   below 2²⁴ pixels) is in `pixel`;
+    /// - a quad that may hold a centre otherwise (three or more valid corners, x and y ranges each
+    ///   holding an integer: ⌊max⌋ ≥ min) is `OTHER_QUAD`, for the general rasteriser;
+    /// - the rest, and single-centre quads whose triangles miss it, are `NO_PIXEL`.
+    ///
+    /// No branch, so it vectorises (which triangle holds a centre is a coin toss).
+    fn classify_quads(
+        above: &MappedRow,
+        below: &MappedRow,
+        dims: (i64, i64),
+        max_ratio: f32,
+        pixel: &mut [f32],
+        value: &mut [f32],
+    ) {
+        let n = pixel.len();
+        assert!(value.len() == n && above.x.len() > n && below.x.len() > n);
+        let (w, h) = (dims.0 as f32, dims.1 as f32);
+        assert!(w * h < 16_777_216.0, "a {w}×{h} image is past exact f32 pixel indices");
+        let (ax, bx, cx, dx) = (&above.x[..n], &above.x[1..=n], &below.x[..n], &below.x[1..=n]);
+        let (ay, by, cy, dy) = (&above.y[..n], &above.y[1..=n], &below.y[..n], &below.y[1..=n]);
+        let (az, bz, cz, dz) = (
+            &above.inv_z[..n],
+            &above.inv_z[1..=n],
+            &below.inv_z[..n],
+            &below.inv_z[1..=n],
+        );
+        let value = &mut value[..n];
+        for u in 0..n {
+            let valid = (az[u] > 0.0) as u8 + (bz[u] > 0.0) as u8 + (cz[u] > 0.0) as u8 + (dz[u] > 0.0) as u8;
+            // Invalid corners are at (0, 0); the ranges then span from there, which keeps the quad. Far
+            // outside the image max is clamped to ±FAR, which keeps a quad on the far side (clipped later).
+            let (min_x, max_x) = (min4(ax[u], bx[u], cx[u], dx[u]), max4(ax[u], bx[u], cx[u], dx[u]));
+            let (min_y, max_y) = (min4(ay[u], by[u], cy[u], dy[u]), max4(ay[u], by[u], cy[u], dy[u]));
+            let (px, py) = (floor_f(max_x.clamp(-FAR, FAR)), floor_f(max_y.clamp(-FAR, FAR)));
+            let (holds_x, holds_y) = (px >= min_x, py >= min_y);
+            // ⌈min⌉ = ⌊max⌋ inside the image: the one centre.
+            let one_x = holds_x & (px - 1.0 < min_x) & (px >= 0.0) & (px < w);
+            let one_y = holds_y & (py - 1.0 < min_y) & (py >= 0.0) & (py < h);
+            let near = max4(az[u], bz[u], cz[u], dz[u]);
+            let far = min4(az[u], bz[u], cz[u], dz[u]);
+            let single = (valid == 4) & one_x & one_y & (near <= far * max_ratio);
+            let at = |x: &[f32], y: &[f32], z: &[f32]| Mapped {
+                x: x[u],
+                y: y[u],
+                inv_z: z[u],
+            };
+            let (a, b, c, d) = (at(ax, ay, az), at(bx, by, bz), at(cx, cy, cz), at(dx, dy, dz));
+            let (in_first, first) = cover([a, b, d], px, py);
+            let (in_second, second) = cover([a, d, c], px, py);
+            value[u] = if in_first { first } else { second };
+            let other = (valid >= 3) & holds_x & holds_y & !single;
+            pixel[u] = if single & (in_first | in_second) {
+                py * w + px
+            } else if other {
+                OTHER_QUAD
+            } else {
+                NO_PIXEL
+            };
+        }
     }
-    scratch.quads.clear();
-    let marked = marks.iter().enumerate().filter(|(_, &m)| m != 0);
-    scratch.quads.extend(marked.map(|(u, _)| u));
 }
 
 /// The perspective-correct 1/Z at (px, py) if that point lies in the triangle (1/Z is linear in screen
 /// space for a planar triangle). A little slack keeps points on shared edges from falling between two.
 #[inline(always)]
 fn inside(tri: [Mapped; 3], px: f32, py: f32) -> Option<f32> {
+    let (hit, inv_z) = cover(tri, px, py);
+    hit.then_some(inv_z)
+}
+
+/// `inside` without a branch: whether (px, py) lies in the triangle, and the interpolated 1/Z (any
+/// value where it does not).
+#[inline(always)]
+fn cover(tri: [Mapped; 3], px: f32, py: f32) -> (bool, f32) {
     const EDGE: f32 = -1e-5;
     let [a, b, c] = tri;
     let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-    if area.abs() < 1e-12 {
-        return None;
-    }
     let inv_area = 1.0 / area;
     let la = ((c.x - b.x) * (py - b.y) - (c.y - b.y) * (px - b.x)) * inv_area;
     let lb = ((a.x - c.x) * (py - c.y) - (a.y - c.y) * (px - c.x)) * inv_area;
     let lc = 1.0 - la - lb;
-    (la >= EDGE && lb >= EDGE && lc >= EDGE).then_some(la * a.inv_z + lb * b.inv_z + lc * c.inv_z)
+    // A degenerate triangle (area ≈ 0) holds nothing; its NaN or infinite weights are never used.
+    let hit = (area.abs() >= 1e-12) & (la >= EDGE) & (lb >= EDGE) & (lc >= EDGE);
+    (hit, la * a.inv_z + lb * b.inv_z + lc * c.inv_z)
 }
 
 /// Beyond this (px) a coordinate is far outside any image: clamping to it keeps every ⌊⌋ that matters
@@ -456,14 +523,52 @@ fn ceil_i(x: f32) -> i64 {
     i + ((x > i as f32) as i64)
 }
 
-/// `nearest`: each mapped point into its nearest pixel, the nearest surface winning.
-fn splat_row(row: &MappedRow, w: usize, h: usize, zbuf: &mut [f32]) {
-    for p in (0..row.x.len()).map(|u| row.at(u)) {
-        if p.inv_z > 0.0 {
-            let (x, y) = (floor_i(p.x + 0.5), floor_i(p.y + 0.5));
-            if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
-                let k = y as usize * w + x as usize;
-                zbuf[k] = zbuf[k].max(p.inv_z);
+/// `nearest`: each mapped point into its nearest pixel, the nearest surface winning (`pixels`: working
+/// memory, `nearest_pixels`).
+fn splat_row(row: &MappedRow, w: usize, h: usize, pixels: &mut Vec<f32>, zbuf: &mut [f32]) {
+    pixels.resize(row.x.len(), NO_PIXEL);
+    nearest_pixels(row, (w as f32, h as f32), pixels);
+    for (&k, &inv_z) in pixels.iter().zip(&row.inv_z) {
+        if k >= 0.0 {
+            let z = &mut zbuf[k as usize];
+            *z = if inv_z > *z { inv_z } else { *z };
+        }
+    }
+}
+
+plantstereo_stereo::multiversion! {
+    /// Each mapped point's nearest pixel (y·w + x, exact in f32 below 2²⁴ pixels), `NO_PIXEL` for an
+    /// invalid point or one outside the image. No branch, so it vectorises.
+    fn nearest_pixels(row: &MappedRow, dims: (f32, f32), pixels: &mut [f32]) {
+        let (w, h) = dims;
+        assert!(w * h < 16_777_216.0, "a {w}×{h} image is past exact f32 pixel indices");
+        let n = pixels.len();
+        let (xs, ys, inv_zs) = (&row.x[..n], &row.y[..n], &row.inv_z[..n]);
+        for u in 0..n {
+            let x = floor_f((xs[u] + 0.5).clamp(-FAR, FAR));
+            let y = floor_f((ys[u] + 0.5).clamp(-FAR, FAR));
+            let seen = (inv_zs[u] > 0.0) & (x >= 0.0) & (x < w) & (y >= 0.0) & (y < h);
+            pixels[u] = if seen { y * w + x } else { NO_PIXEL };
+        }
+    }
+}
+
+/// Fills the pixel centres inside a quad (a, b, c, d: the corners above, then below) with the 1/Z of
+/// the first of its triangles (a, b, d), (a, d, c) holding each, where that is nearer than the
+/// z-buffer's.
+fn draw_quad([a, b, c, d]: [Mapped; 4], w: i64, h: i64, zbuf: &mut [f32]) {
+    let x0 = ceil_i(min4(a.x, b.x, c.x, d.x)).max(0);
+    let x1 = floor_i(max4(a.x, b.x, c.x, d.x)).min(w - 1);
+    let y0 = ceil_i(min4(a.y, b.y, c.y, d.y)).max(0);
+    let y1 = floor_i(max4(a.y, b.y, c.y, d.y)).min(h - 1);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (px, py) = (x as f32, y as f32);
+            if let Some(inv_z) = inside([a, b, d], px, py).or_else(|| inside([a, d, c], px, py)) {
+                let k = (y * w + x) as usize;
+                if inv_z > zbuf[k] {
+                    zbuf[k] = inv_z;
+                }
             }
         }
     }

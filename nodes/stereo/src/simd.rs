@@ -3,7 +3,9 @@
 //! lanes, and `pick` is the winner-take-all shared by SGM and BM (AVX2 intrinsics or portable lanes).
 
 /// Defines `fn name(args) -> ret { body }` that runs an AVX2 build of `body` when the CPU supports it.
-/// Everything the body calls must be `#[inline(always)]` to be compiled for AVX2 too.
+/// Everything the body calls must be `#[inline(always)]` to be compiled for AVX2 too. Exported for the
+/// other nodes' hot loops (`plantstereo_stereo::multiversion!`).
+#[macro_export]
 macro_rules! multiversion {
     ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
         $(#[$meta])*
@@ -27,7 +29,7 @@ macro_rules! multiversion {
         }
     };
 }
-pub(crate) use multiversion;
+pub use crate::multiversion;
 
 /// Proof that the running CPU has AVX2. Only [`Avx2::detect`] makes one, so a kernel handed
 /// `Some(Avx2)` may run AVX2 instructions: safe code cannot reach them on a CPU without AVX2.
