@@ -301,13 +301,13 @@ impl Registration {
         // The hits written a chunk at a time, compacted without a branch (a quarter of the quads hit, in
         // no pattern a predictor learns); the chunk's index mask keeps the stores unchecked.
         const CHUNK: usize = 64;
-        let (mut hit_pixel, mut hit_value) = ([0.0f32; CHUNK], [0.0f32; CHUNK]);
+        let (mut hit_pixel, mut hit_value) = ([0i32; CHUNK], [0.0f32; CHUNK]);
         for (pixel, value) in pixel.chunks(CHUNK).zip(value.chunks(CHUNK)) {
             let mut hits = 0;
             for (&k, &inv_z) in pixel.iter().zip(value) {
                 hit_pixel[hits % CHUNK] = k;
                 hit_value[hits % CHUNK] = inv_z;
-                hits += (k >= 0.0) as usize;
+                hits += (k >= 0) as usize;
             }
             for (&k, &inv_z) in hit_pixel.iter().zip(&hit_value).take(hits) {
                 let z = &mut zbuf[k as usize];
@@ -379,14 +379,24 @@ plantstereo_stereo::multiversion! {
 /// Working memory of `mesh_rows`, kept from row to row: per quad, what `classify_quads` found.
 #[derive(Default)]
 struct QuadScratch {
-    pixel: Vec<f32>,
+    pixel: Vec<i32>,
     value: Vec<f32>,
 }
 
+/// Pixel indices are computed in f32 (exact below 2²³) and taken to i32 by `pixel_index`.
+const PIXEL_INDEX_END: f32 = 8_388_608.0;
+
+/// An integer-valued `0 ≤ k < 2²³` as i32, by its bits: `k + 2²³` has k in its mantissa. A bit cast
+/// and a subtraction in every lane, where `as i32`'s saturating conversion does not vectorise well.
+#[inline(always)]
+fn pixel_index(k: f32) -> i32 {
+    (k + PIXEL_INDEX_END).to_bits() as i32 - PIXEL_INDEX_END.to_bits() as i32
+}
+
 /// `classify_quads`' pixel of a quad that writes nothing.
-const NO_PIXEL: f32 = -1.0;
+const NO_PIXEL: i32 = -1;
 /// `classify_quads`' pixel of a quad for the general rasteriser.
-const OTHER_QUAD: f32 = -2.0;
+const OTHER_QUAD: i32 = -2;
 
 /// The least of four mapped values (finite: a valid point's coordinate or 1/Z, or 0).
 #[inline(always)]
@@ -407,8 +417,8 @@ plantstereo_stereo::multiversion! {
     /// `pixel` and `value` (one per quad):
     /// - most quads are smaller than a ZED pixel: one of four valid corners, no depth jump and one pixel
     ///   centre in its bounding box (inside the image) is rasterised here: both triangles tested at that
-    ///   centre, the first holding it gives the 1/Z in `value`, the pixel's index (y·w + x, exact in f32
-    ///   below 2²⁴ pixels) is in `pixel`;
+    ///   centre, the first holding it gives the 1/Z in `value`, the pixel's index (y·w + x, `pixel_index`)
+    ///   is in `pixel`;
     /// - a quad that may hold a centre otherwise (three or more valid corners, x and y ranges each
     ///   holding an integer: ⌊max⌋ ≥ min) is `OTHER_QUAD`, for the general rasteriser;
     /// - the rest, and single-centre quads whose triangles miss it, are `NO_PIXEL`.
@@ -419,13 +429,13 @@ plantstereo_stereo::multiversion! {
         below: &MappedRow,
         dims: (i64, i64),
         max_ratio: f32,
-        pixel: &mut [f32],
+        pixel: &mut [i32],
         value: &mut [f32],
     ) {
         let n = pixel.len();
         assert!(value.len() == n && above.x.len() > n && below.x.len() > n);
         let (w, h) = (dims.0 as f32, dims.1 as f32);
-        assert!(w * h < 16_777_216.0, "a {w}×{h} image is past exact f32 pixel indices");
+        assert!(w * h <= PIXEL_INDEX_END, "a {w}×{h} image is past f32 pixel indices");
         let (ax, bx, cx, dx) = (&above.x[..n], &above.x[1..=n], &below.x[..n], &below.x[1..=n]);
         let (ay, by, cy, dy) = (&above.y[..n], &above.y[1..=n], &below.y[..n], &below.y[1..=n]);
         let (az, bz, cz, dz) = (
@@ -436,7 +446,9 @@ plantstereo_stereo::multiversion! {
         );
         let value = &mut value[..n];
         for u in 0..n {
-            let valid = (az[u] > 0.0) as u8 + (bz[u] > 0.0) as u8 + (cz[u] > 0.0) as u8 + (dz[u] > 0.0) as u8;
+            let (va, vb, vc, vd) = (az[u] > 0.0, bz[u] > 0.0, cz[u] > 0.0, dz[u] > 0.0);
+            let all_valid = va & vb & vc & vd;
+            let three_valid = (va & vb & (vc | vd)) | (vc & vd & (va | vb));
             // Invalid corners are at (0, 0); the ranges then span from there, which keeps the quad. Far
             // outside the image max is clamped to ±FAR, which keeps a quad on the far side (clipped later).
             let (min_x, max_x) = (min4(ax[u], bx[u], cx[u], dx[u]), max4(ax[u], bx[u], cx[u], dx[u]));
@@ -448,7 +460,7 @@ plantstereo_stereo::multiversion! {
             let one_y = holds_y & (py - 1.0 < min_y) & (py >= 0.0) & (py < h);
             let near = max4(az[u], bz[u], cz[u], dz[u]);
             let far = min4(az[u], bz[u], cz[u], dz[u]);
-            let single = (valid == 4) & one_x & one_y & (near <= far * max_ratio);
+            let single = all_valid & one_x & one_y & (near <= far * max_ratio);
             let at = |x: &[f32], y: &[f32], z: &[f32]| Mapped {
                 x: x[u],
                 y: y[u],
@@ -458,9 +470,9 @@ plantstereo_stereo::multiversion! {
             let (in_first, first) = cover([a, b, d], px, py);
             let (in_second, second) = cover([a, d, c], px, py);
             value[u] = if in_first { first } else { second };
-            let other = (valid >= 3) & holds_x & holds_y & !single;
+            let other = three_valid & holds_x & holds_y & !single;
             pixel[u] = if single & (in_first | in_second) {
-                py * w + px
+                pixel_index(py * w + px)
             } else if other {
                 OTHER_QUAD
             } else {
@@ -525,11 +537,11 @@ fn ceil_i(x: f32) -> i64 {
 
 /// `nearest`: each mapped point into its nearest pixel, the nearest surface winning (`pixels`: working
 /// memory, `nearest_pixels`).
-fn splat_row(row: &MappedRow, w: usize, h: usize, pixels: &mut Vec<f32>, zbuf: &mut [f32]) {
+fn splat_row(row: &MappedRow, w: usize, h: usize, pixels: &mut Vec<i32>, zbuf: &mut [f32]) {
     pixels.resize(row.x.len(), NO_PIXEL);
     nearest_pixels(row, (w as f32, h as f32), pixels);
     for (&k, &inv_z) in pixels.iter().zip(&row.inv_z) {
-        if k >= 0.0 {
+        if k >= 0 {
             let z = &mut zbuf[k as usize];
             *z = if inv_z > *z { inv_z } else { *z };
         }
@@ -537,18 +549,18 @@ fn splat_row(row: &MappedRow, w: usize, h: usize, pixels: &mut Vec<f32>, zbuf: &
 }
 
 plantstereo_stereo::multiversion! {
-    /// Each mapped point's nearest pixel (y·w + x, exact in f32 below 2²⁴ pixels), `NO_PIXEL` for an
+    /// Each mapped point's nearest pixel (y·w + x, `pixel_index`), `NO_PIXEL` for an
     /// invalid point or one outside the image. No branch, so it vectorises.
-    fn nearest_pixels(row: &MappedRow, dims: (f32, f32), pixels: &mut [f32]) {
+    fn nearest_pixels(row: &MappedRow, dims: (f32, f32), pixels: &mut [i32]) {
         let (w, h) = dims;
-        assert!(w * h < 16_777_216.0, "a {w}×{h} image is past exact f32 pixel indices");
+        assert!(w * h <= PIXEL_INDEX_END, "a {w}×{h} image is past f32 pixel indices");
         let n = pixels.len();
         let (xs, ys, inv_zs) = (&row.x[..n], &row.y[..n], &row.inv_z[..n]);
         for u in 0..n {
             let x = floor_f((xs[u] + 0.5).clamp(-FAR, FAR));
             let y = floor_f((ys[u] + 0.5).clamp(-FAR, FAR));
             let seen = (inv_zs[u] > 0.0) & (x >= 0.0) & (x < w) & (y >= 0.0) & (y < h);
-            pixels[u] = if seen { y * w + x } else { NO_PIXEL };
+            pixels[u] = if seen { pixel_index(y * w + x) } else { NO_PIXEL };
         }
     }
 }
