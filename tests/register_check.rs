@@ -106,6 +106,10 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     let log = stop_node(&mut register);
     assert!(peer.status.success(), "{}", String::from_utf8_lossy(&peer.stderr));
     let from_rclpy = json_lines(&peer.stdout).remove(0);
+    eprintln!(
+        "rclpy, joining late, received {} latched sample(s)",
+        from_rclpy["received"]
+    );
 
     let bag = BagReader::open(&recorded).unwrap();
     let checks: Vec<(u64, RegistrationCheck)> = bag.decoded("/plantstereo/registered/check").unwrap();

@@ -31,6 +31,11 @@ def main():
     if not got:
         print(f"no message on {args.topic} within {args.timeout} s", file=sys.stderr)
         return 1
+    # A late joiner may be handed more than one historical sample (seen: the one before the last, then
+    # the last); one callback per spin, so drain a while and keep the newest.
+    drain_until = time.time() + 1.0
+    while time.time() < drain_until:
+        rclpy.spin_once(node, timeout_sec=0.1)
     m = got[-1]
     t, r = m.transform.translation, m.transform.rotation
     print(json.dumps({
@@ -39,6 +44,7 @@ def main():
         "child": m.child_frame_id,
         "translation": [t.x, t.y, t.z],
         "rotation": [r.x, r.y, r.z, r.w],
+        "received": len(got),
     }))
     node.destroy_node()
     rclpy.shutdown()
