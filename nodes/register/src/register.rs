@@ -310,8 +310,7 @@ impl Registration {
                 hits += (k >= 0) as usize;
             }
             for (&k, &inv_z) in hit_pixel.iter().zip(&hit_value).take(hits) {
-                let z = &mut zbuf[k as usize];
-                *z = if inv_z > *z { inv_z } else { *z };
+                keep_nearer(&mut zbuf[k as usize], inv_z);
             }
         }
         for u in (0..n).filter(|&u| pixel[u] == OTHER_QUAD) {
@@ -542,8 +541,7 @@ fn splat_row(row: &MappedRow, w: usize, h: usize, pixels: &mut Vec<i32>, zbuf: &
     nearest_pixels(row, (w as f32, h as f32), pixels);
     for (&k, &inv_z) in pixels.iter().zip(&row.inv_z) {
         if k >= 0 {
-            let z = &mut zbuf[k as usize];
-            *z = if inv_z > *z { inv_z } else { *z };
+            keep_nearer(&mut zbuf[k as usize], inv_z);
         }
     }
 }
@@ -569,40 +567,45 @@ plantstereo_stereo::multiversion! {
 /// the first of its triangles (a, b, d), (a, d, c) holding each, where that is nearer than the
 /// z-buffer's.
 fn draw_quad([a, b, c, d]: [Mapped; 4], w: i64, h: i64, zbuf: &mut [f32]) {
-    let x0 = ceil_i(min4(a.x, b.x, c.x, d.x)).max(0);
-    let x1 = floor_i(max4(a.x, b.x, c.x, d.x)).min(w - 1);
-    let y0 = ceil_i(min4(a.y, b.y, c.y, d.y)).max(0);
-    let y1 = floor_i(max4(a.y, b.y, c.y, d.y)).min(h - 1);
-    for y in y0..=y1 {
-        for x in x0..=x1 {
-            let (px, py) = (x as f32, y as f32);
-            if let Some(inv_z) = inside([a, b, d], px, py).or_else(|| inside([a, d, c], px, py)) {
-                let k = (y * w + x) as usize;
-                if inv_z > zbuf[k] {
-                    zbuf[k] = inv_z;
-                }
-            }
-        }
-    }
+    let x = (min4(a.x, b.x, c.x, d.x), max4(a.x, b.x, c.x, d.x));
+    let y = (min4(a.y, b.y, c.y, d.y), max4(a.y, b.y, c.y, d.y));
+    fill_box(x, y, (w, h), zbuf, |px, py| {
+        inside([a, b, d], px, py).or_else(|| inside([a, d, c], px, py))
+    });
 }
 
 /// Fills the pixel centres inside a triangle with its 1/Z where that is nearer than the z-buffer's.
 fn draw_triangle(tri: [Mapped; 3], w: i64, h: i64, zbuf: &mut [f32]) {
     let [a, b, c] = tri;
-    let x0 = ceil_i(a.x.min(b.x).min(c.x)).max(0);
-    let x1 = floor_i(a.x.max(b.x).max(c.x)).min(w - 1);
-    let y0 = ceil_i(a.y.min(b.y).min(c.y)).max(0);
-    let y1 = floor_i(a.y.max(b.y).max(c.y)).min(h - 1);
+    let x = (a.x.min(b.x).min(c.x), a.x.max(b.x).max(c.x));
+    let y = (a.y.min(b.y).min(c.y), a.y.max(b.y).max(c.y));
+    fill_box(x, y, (w, h), zbuf, |px, py| inside(tri, px, py));
+}
+
+/// Each pixel centre within the (min, max) ranges `x`, `y`, clipped to the image, takes the 1/Z `hit`
+/// gives there where that is nearer than the z-buffer's.
+fn fill_box(
+    x: (f32, f32),
+    y: (f32, f32),
+    (w, h): (i64, i64),
+    zbuf: &mut [f32],
+    hit: impl Fn(f32, f32) -> Option<f32>,
+) {
+    let (x0, x1) = (ceil_i(x.0).max(0), floor_i(x.1).min(w - 1));
+    let (y0, y1) = (ceil_i(y.0).max(0), floor_i(y.1).min(h - 1));
     for y in y0..=y1 {
         for x in x0..=x1 {
-            if let Some(inv_z) = inside(tri, x as f32, y as f32) {
-                let k = (y * w + x) as usize;
-                if inv_z > zbuf[k] {
-                    zbuf[k] = inv_z;
-                }
+            if let Some(inv_z) = hit(x as f32, y as f32) {
+                keep_nearer(&mut zbuf[(y * w + x) as usize], inv_z);
             }
         }
     }
+}
+
+/// The z-buffer keeps the nearer surface: the larger 1/Z (a select, not a branch, in the hot loops).
+#[inline(always)]
+fn keep_nearer(z: &mut f32, inv_z: f32) {
+    *z = if inv_z > *z { inv_z } else { *z };
 }
 
 /// Eq. 2–4 for one point (used by tests and the calibration report): depth pixel (u, v) at depth z (m)
