@@ -252,13 +252,14 @@ impl Registration {
         }
         let (w, h) = (self.zed.width, self.zed.height);
         // The z-buffer holds 1/Z (0 = empty): the nearest surface has the largest value.
-        let mut zbuf = vec![0.0f32; w * h];
+        // Past the image, `SPARE_SLOTS` that `mesh_rows` writes its quads without a pixel to.
+        let mut zbuf = vec![0.0f32; w * h + SPARE_SLOTS];
         let (mut above, mut below) = (MappedRow::new(cam.width), MappedRow::new(cam.width));
         let (mut scratch, mut pixels) = (QuadScratch::default(), Vec::new());
         self.map_row(&depth.data, 0, &mut above);
         for v in 0..cam.height {
             match mode {
-                Mode::Nearest => splat_row(&above, w, h, &mut pixels, &mut zbuf),
+                Mode::Nearest => splat_row(&above, (w, h), &mut pixels, &mut zbuf),
                 Mode::Mesh if v + 1 < cam.height => {
                     self.map_row(&depth.data, v + 1, &mut below);
                     self.mesh_rows(&above, &below, &mut scratch, &mut zbuf);
@@ -271,6 +272,7 @@ impl Registration {
                 self.map_row(&depth.data, v + 1, &mut above);
             }
         }
+        zbuf.truncate(w * h);
         let fb = (self.focal * self.baseline) as f32;
         let depth: Vec<f32> = zbuf
             .iter()
@@ -294,55 +296,53 @@ impl Registration {
         let (w, h) = (self.zed.width as i64, self.zed.height as i64);
         let max_ratio = 1.0 + self.max_jump as f32;
         let n = above.x.len().saturating_sub(1);
-        scratch.pixel.resize(n, NO_PIXEL);
+        scratch.pixel.resize(n, 0);
         scratch.value.resize(n, 0.0);
         let (pixel, value) = (&mut scratch.pixel[..n], &mut scratch.value[..n]);
         classify_quads(above, below, (w, h), max_ratio, pixel, value);
-        // The hits written a chunk at a time, compacted without a branch (a quarter of the quads hit, in
-        // no pattern a predictor learns); the chunk's index mask keeps the stores unchecked.
-        const CHUNK: usize = 64;
-        let (mut hit_pixel, mut hit_value) = ([0i32; CHUNK], [0.0f32; CHUNK]);
-        for (pixel, value) in pixel.chunks(CHUNK).zip(value.chunks(CHUNK)) {
-            let mut hits = 0;
-            for (&k, &inv_z) in pixel.iter().zip(value) {
-                hit_pixel[hits % CHUNK] = k;
-                hit_value[hits % CHUNK] = inv_z;
-                hits += (k >= 0) as usize;
-            }
-            for (&k, &inv_z) in hit_pixel.iter().zip(&hit_value).take(hits) {
-                keep_nearer(&mut zbuf[k as usize], inv_z);
+        // One pass writes every quad's value (those without a pixel to a spare slot) and sends the
+        // few for the general rasteriser there (~1.5 %: a predictable branch).
+        let general = (w * h) as i32 + (SPARE_SLOTS / 2) as i32;
+        for (u, (&k, &inv_z)) in pixel.iter().zip(&*value).enumerate() {
+            keep_nearer(&mut zbuf[k as usize], inv_z);
+            if k >= general {
+                let quad = [above.at(u), above.at(u + 1), below.at(u), below.at(u + 1)];
+                draw_general_quad(quad, max_ratio, (w, h), zbuf);
             }
         }
-        for u in (0..n).filter(|&u| pixel[u] == OTHER_QUAD) {
-            let (a, b, c, d) = (above.at(u), above.at(u + 1), below.at(u), below.at(u + 1));
-            let triangles: [Option<[Mapped; 3]>; 2] =
-                match (a.inv_z > 0.0, b.inv_z > 0.0, c.inv_z > 0.0, d.inv_z > 0.0) {
-                    (true, true, true, true) => {
-                        let near = max4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
-                        let far = min4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
-                        if near <= far * max_ratio {
-                            // A whole quad over several pixel centres (or clipped at the border).
-                            draw_quad([a, b, c, d], w, h, zbuf);
-                            continue;
-                        }
-                        [Some([a, b, d]), Some([a, d, c])]
-                    }
-                    (false, true, true, true) => [Some([b, d, c]), None],
-                    (true, false, true, true) => [Some([a, d, c]), None],
-                    (true, true, false, true) => [Some([a, b, d]), None],
-                    (true, true, true, false) => [Some([a, b, c]), None],
-                    _ => [None, None],
-                };
-            // An invalid corner or a depth jump across the quad: triangle by triangle.
-            for tri in triangles.into_iter().flatten() {
-                let near = tri[0].inv_z.max(tri[1].inv_z).max(tri[2].inv_z);
-                let far = tri[0].inv_z.min(tri[1].inv_z).min(tri[2].inv_z);
-                if near > far * max_ratio {
-                    continue; // spans a depth discontinuity: would stretch across the gap
+    }
+}
+
+/// A quad `classify_quads` left to the general rasteriser (a, b, c, d: the corners above, then below):
+/// whole where its four corners are valid without a depth jump, else triangle by triangle, leaving out
+/// those with an invalid corner or a depth jump.
+fn draw_general_quad([a, b, c, d]: [Mapped; 4], max_ratio: f32, (w, h): (i64, i64), zbuf: &mut [f32]) {
+    let triangles: [Option<[Mapped; 3]>; 2] =
+        match (a.inv_z > 0.0, b.inv_z > 0.0, c.inv_z > 0.0, d.inv_z > 0.0) {
+            (true, true, true, true) => {
+                let near = max4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
+                let far = min4(a.inv_z, b.inv_z, c.inv_z, d.inv_z);
+                if near <= far * max_ratio {
+                    // A whole quad over several pixel centres (or clipped at the border).
+                    draw_quad([a, b, c, d], w, h, zbuf);
+                    return;
                 }
-                draw_triangle(tri, w, h, zbuf);
+                [Some([a, b, d]), Some([a, d, c])]
             }
+            (false, true, true, true) => [Some([b, d, c]), None],
+            (true, false, true, true) => [Some([a, d, c]), None],
+            (true, true, false, true) => [Some([a, b, d]), None],
+            (true, true, true, false) => [Some([a, b, c]), None],
+            _ => [None, None],
+        };
+    // An invalid corner or a depth jump across the quad: triangle by triangle.
+    for tri in triangles.into_iter().flatten() {
+        let near = tri[0].inv_z.max(tri[1].inv_z).max(tri[2].inv_z);
+        let far = tri[0].inv_z.min(tri[1].inv_z).min(tri[2].inv_z);
+        if near > far * max_ratio {
+            continue; // spans a depth discontinuity: would stretch across the gap
         }
+        draw_triangle(tri, w, h, zbuf);
     }
 }
 
@@ -355,6 +355,7 @@ struct RowRays {
 }
 
 plantstereo_stereo::multiversion! {
+    avx512;
     /// Eqs. 2–4 along one depth row into `out` (`zed`: fx, fy, cx, cy). Branch-free, so it vectorises.
     fn map_depth_row(depth: &[f32], rays: &RowRays, zed: [f32; 4], out: &mut MappedRow) {
         let ([r0x, r0y, r0z], [sx, sy, sz], [tx, ty, tz]) = (rays.start, rays.step, rays.translation);
@@ -392,10 +393,11 @@ fn pixel_index(k: f32) -> i32 {
     (k + PIXEL_INDEX_END).to_bits() as i32 - PIXEL_INDEX_END.to_bits() as i32
 }
 
-/// `classify_quads`' pixel of a quad that writes nothing.
-const NO_PIXEL: i32 = -1;
-/// `classify_quads`' pixel of a quad for the general rasteriser.
-const OTHER_QUAD: i32 = -2;
+/// Slots past the image in the z-buffer, never read: a point or quad that writes no pixel writes one of
+/// these instead, the slot turning with its column so that no chain of writes waits on one address
+/// (`nearest_pixels`: w·h + u mod `SPARE_SLOTS`; `classify_quads`: w·h + u mod half, and a quad for the
+/// general rasteriser w·h + half + u mod half).
+const SPARE_SLOTS: usize = 64;
 
 /// The least of four mapped values (finite: a valid point's coordinate or 1/Z, or 0).
 #[inline(always)]
@@ -412,6 +414,7 @@ fn max4(a: f32, b: f32, c: f32, d: f32) -> f32 {
 }
 
 plantstereo_stereo::multiversion! {
+    avx512;
     /// Sorts the quads between two mapped rows (quad u: columns u and u + 1) by what they hold, into
     /// `pixel` and `value` (one per quad):
     /// - most quads are smaller than a ZED pixel: one of four valid corners, no depth jump and one pixel
@@ -419,8 +422,9 @@ plantstereo_stereo::multiversion! {
     ///   centre, the first holding it gives the 1/Z in `value`, the pixel's index (y·w + x, `pixel_index`)
     ///   is in `pixel`;
     /// - a quad that may hold a centre otherwise (three or more valid corners, x and y ranges each
-    ///   holding an integer: ⌊max⌋ ≥ min) is `OTHER_QUAD`, for the general rasteriser;
-    /// - the rest, and single-centre quads whose triangles miss it, are `NO_PIXEL`.
+    ///   holding an integer: ⌊max⌋ ≥ min) goes to the second half of the spare slots (`SPARE_SLOTS`),
+    ///   for the general rasteriser;
+    /// - the rest, and single-centre quads whose triangles miss it, go to the first half.
     ///
     /// No branch, so it vectorises (which triangle holds a centre is a coin toss).
     fn classify_quads(
@@ -435,6 +439,8 @@ plantstereo_stereo::multiversion! {
         assert!(value.len() == n && above.x.len() > n && below.x.len() > n);
         let (w, h) = (dims.0 as f32, dims.1 as f32);
         assert!(w * h <= PIXEL_INDEX_END, "a {w}×{h} image is past f32 pixel indices");
+        const HALF: usize = SPARE_SLOTS / 2;
+        let image_end = (dims.0 * dims.1) as i32;
         let (ax, bx, cx, dx) = (&above.x[..n], &above.x[1..=n], &below.x[..n], &below.x[1..=n]);
         let (ay, by, cy, dy) = (&above.y[..n], &above.y[1..=n], &below.y[..n], &below.y[1..=n]);
         let (az, bz, cz, dz) = (
@@ -470,12 +476,13 @@ plantstereo_stereo::multiversion! {
             let (in_second, second) = cover([a, d, c], px, py);
             value[u] = if in_first { first } else { second };
             let other = three_valid & holds_x & holds_y & !single;
+            let spare = image_end + (u % HALF) as i32;
             pixel[u] = if single & (in_first | in_second) {
                 pixel_index(py * w + px)
             } else if other {
-                OTHER_QUAD
+                spare + HALF as i32
             } else {
-                NO_PIXEL
+                spare
             };
         }
     }
@@ -536,21 +543,28 @@ fn ceil_i(x: f32) -> i64 {
 
 /// `nearest`: each mapped point into its nearest pixel, the nearest surface winning (`pixels`: working
 /// memory, `nearest_pixels`).
-fn splat_row(row: &MappedRow, w: usize, h: usize, pixels: &mut Vec<i32>, zbuf: &mut [f32]) {
-    pixels.resize(row.x.len(), NO_PIXEL);
-    nearest_pixels(row, (w as f32, h as f32), pixels);
-    for (&k, &inv_z) in pixels.iter().zip(&row.inv_z) {
-        if k >= 0 {
-            keep_nearer(&mut zbuf[k as usize], inv_z);
-        }
+fn splat_row(row: &MappedRow, (w, h): (usize, usize), pixels: &mut Vec<i32>, zbuf: &mut [f32]) {
+    pixels.resize(row.x.len(), 0);
+    nearest_pixels(row, (w, h), pixels);
+    scatter_nearer(pixels, &row.inv_z, zbuf);
+}
+
+/// Each `inv_z` into the z-buffer at its `pixel`, where it is nearer. Points and quads without a pixel
+/// carry a spare slot past the image (`SPARE_SLOTS`) instead of a branch: in mesh a quarter of the quads
+/// hit a pixel, in no pattern a predictor learns.
+fn scatter_nearer(pixel: &[i32], inv_z: &[f32], zbuf: &mut [f32]) {
+    for (&k, &inv_z) in pixel.iter().zip(inv_z) {
+        keep_nearer(&mut zbuf[k as usize], inv_z);
     }
 }
 
 plantstereo_stereo::multiversion! {
-    /// Each mapped point's nearest pixel (y·w + x, `pixel_index`), `NO_PIXEL` for an
-    /// invalid point or one outside the image. No branch, so it vectorises.
-    fn nearest_pixels(row: &MappedRow, dims: (f32, f32), pixels: &mut [i32]) {
-        let (w, h) = dims;
+    avx512;
+    /// Each mapped point's nearest pixel (y·w + x, `pixel_index`); an invalid point or one outside the
+    /// image gets a spare slot (w·h + u mod `SPARE_SLOTS`). No branch, so it vectorises.
+    fn nearest_pixels(row: &MappedRow, dims: (usize, usize), pixels: &mut [i32]) {
+        let image_end = (dims.0 * dims.1) as i32;
+        let (w, h) = (dims.0 as f32, dims.1 as f32);
         assert!(w * h <= PIXEL_INDEX_END, "a {w}×{h} image is past f32 pixel indices");
         let n = pixels.len();
         let (xs, ys, inv_zs) = (&row.x[..n], &row.y[..n], &row.inv_z[..n]);
@@ -558,7 +572,8 @@ plantstereo_stereo::multiversion! {
             let x = floor_f((xs[u] + 0.5).clamp(-FAR, FAR));
             let y = floor_f((ys[u] + 0.5).clamp(-FAR, FAR));
             let seen = (inv_zs[u] > 0.0) & (x >= 0.0) & (x < w) & (y >= 0.0) & (y < h);
-            pixels[u] = if seen { pixel_index(y * w + x) } else { NO_PIXEL };
+            let spare = image_end + (u % SPARE_SLOTS) as i32;
+            pixels[u] = if seen { pixel_index(y * w + x) } else { spare };
         }
     }
 }
