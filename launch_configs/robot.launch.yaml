@@ -3,6 +3,7 @@
 # releases (zed-ros2-wrapper 5.1+ with video.publish_left_right:=true, Mech-Eye ROS 2 interface for SDK
 # 2.3.4+); drivers:=zed4,mecheye2.0 selects the legacy topic names. README "On the robot".
 #   launch launch_configs/robot.launch.yaml [drivers:=zed4,mecheye2.0] [calibration:=mech_to_zed.yaml]
+#                                    [check:=true | refine:=true]
 #                                    [rerun_connect:=rerun+http://HOST:9876/proxy | rerun_serve:=true rerun_bind:=0.0.0.0]
 launch:
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use the tf tree"}
@@ -11,6 +12,11 @@ launch:
 # registered frame with the stereo frame nearest its stamp minus depth_delay, within eval_slop.
 - arg: {name: depth_delay, default: "0.5"}
 - arg: {name: eval_slop, default: "1.0"}
+# Registration check / online refinement (README "Registration you can trust"): a still plant, so a
+# depth image is checked against the ZED frame within check_slop of its stamp minus depth_delay.
+- arg: {name: check, default: "false"}
+- arg: {name: refine, default: "false"}
+- arg: {name: check_slop, default: "0.2"}
 - arg: {name: out, default: out}
 - arg: {name: rerun_connect, default: "", description: "Rerun viewer URL; nothing set: the local viewer"}
 - arg: {name: rerun_save, default: "", description: ".rrd file to record to"}
@@ -28,3 +34,6 @@ launch:
     - {name: drivers, value: $(var drivers)}
     - {name: depth_delay, value: $(var depth_delay)}
     - {name: eval_slop, value: $(var eval_slop)}
+    - {name: check, value: $(var check)}
+    - {name: refine, value: $(var refine)}
+    - {name: check_slop, value: $(var check_slop)}

@@ -1,15 +1,19 @@
 //! Our nodes among ROS 2 Jazzy itself: rclpy on rmw_fastrtps_cpp (the PyPI wheels) plays today's ZED and
 //! Mech-Eye drivers — names, QoS, frames, bgra8, 32FC1 depth at a lower rate with publish-time stamps, a
 //! 2D camera_info on the shared topic, `/tf_static` from two publishers through a chain — into
-//! `launch_configs/robot.launch.yaml` as it is, and decodes what comes out with ROS 2's own type support.
+//! `launch_configs/robot.launch.yaml` as it is, and decodes what comes out with ROS 2's own type support;
+//! with `check:=true`, the registration check pairs depth stamped at publish time with the ZED frame of
+//! its exposure and takes the 2D image rclpy publishes.
 
 use std::process::Stdio;
 use std::time::Duration;
 
+use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir, scratch_with_bag, workspace,
-    Guard,
+    bin, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir, scratch_with_bag, stop_recorder,
+    workspace, Guard,
 };
+use plantstereo_msgs::plantstereo::RegistrationCheck;
 
 /// The launcher running `launch_configs/robot.launch.yaml` with `args`, in `dir` (PLY files land there).
 fn robot_launch(dir: &std::path::Path, domain: u16, args: &[&str]) -> Guard {
@@ -153,6 +157,88 @@ fn current_drivers_into_the_robot_launch_file() {
         "{log}"
     );
     assert!(log.contains("no depth → ZED-left transform"), "{log}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn the_registration_check_on_the_drivers_stamps_and_2d_image() {
+    let _serial = heavy_dds_test();
+    // The bag's own plants, depth every 3rd ZED frame with the depth camera's 2D image: rclpy plays
+    // them as the interface does, a ZED frame (1 s) after their exposure and stamped then.
+    let (dir, bag) = scratch_with_bag(
+        "ros2-check",
+        "frames: {count: 9, mech_every: 3}\nmech: {color_image: true}\n",
+    );
+    let domain = 94;
+    let launch = robot_launch(
+        &dir,
+        domain,
+        &["check:=true", "depth_delay:=1.0", "check_slop:=0.3"],
+    );
+    let recorded = dir.join("checks");
+    let recorder = loopback(bin("bag"), domain)
+        .args(["record", "-o"])
+        .arg(&recorded)
+        .arg("/plantstereo/registered/check")
+        .spawn()
+        .unwrap();
+    let lines = drivers_peer(
+        domain,
+        &bag,
+        &[
+            "--scene-depth",
+            "--color-image",
+            "--depth-lag",
+            "1",
+            "--rate",
+            "1",
+            "--frames",
+            "10",
+        ],
+    );
+    // The checks run off the event loop (0.2–2 s each on one core).
+    std::thread::sleep(Duration::from_secs(6));
+    stop_recorder(recorder);
+    let log = stop(launch);
+    let sent = of_kind(&lines, "sent")[0];
+    assert_eq!(
+        (&sent["depth"], &sent["color_images"]),
+        (&serde_json::json!(3), &serde_json::json!(3)),
+        "{sent}"
+    );
+    let checks: Vec<(u64, RegistrationCheck)> = BagReader::open(&recorded)
+        .unwrap()
+        .decoded("/plantstereo/registered/check")
+        .unwrap();
+    for (_, c) in &checks {
+        eprintln!(
+            "check {}.{:09}: measured {} error {:.3} px, {} / {} points, {} ({:.2} s)",
+            c.header.stamp.sec,
+            c.header.stamp.nanosec,
+            c.measured,
+            c.error_px,
+            c.inliers,
+            c.points,
+            c.status,
+            c.seconds
+        );
+    }
+    // Stereo (dense) may skip a pair on a slow machine; every check it allowed pairs the lagging
+    // depth with the ZED frame of its exposure, so it measures the true calibration as right.
+    assert!(checks.len() >= 2, "checks for the 3 captures: {checks:?}\n{log}");
+    let depth_stamps = sent["depth_stamps"].as_array().unwrap();
+    for (_, c) in &checks {
+        let stamp = serde_json::json!([c.header.stamp.sec, c.header.stamp.nanosec]);
+        assert!(depth_stamps.contains(&stamp), "stamped as a depth image: {stamp}");
+        assert!(c.measured && c.error_px < 0.5, "{c:?}");
+    }
+    // rclpy's 2D images (bgr8 on /mechmind/color_image) reached the checks, each its own depth's.
+    assert!(
+        log.contains("first check with the depth camera's 2D image (1920×1200 bgr8"),
+        "{log}"
+    );
+    assert!(!log.contains("checked without it"), "{log}");
+    assert!(!log.contains("without the 2D image"), "{log}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 

@@ -3,6 +3,7 @@
 
   ros2_drivers.py BAG --zed zed5|zed4 --depth mecheye2.3|mecheye2.0 [--depth-unit mm|m] [--frames N]
                   [--tf-order zed-first|calibration-first] [--late-calibration S] [--move-calibration]
+                  [--scene-depth] [--color-image] [--depth-lag FRAMES]
 
 As the drivers do (names and QoS from their source, see nodes/runtime/src/drivers.rs):
 - node /zed/zed_node publishes ~/left/color/rect/image, ~/right/color/rect/image (bgra8, from the simulator
@@ -15,7 +16,10 @@ As the drivers do (names and QoS from their source, see nodes/runtime/src/driver
   tf2_msgs): the ZED's tree (zed_camera_link → zed_left_camera_frame → optical) and the calibration
   (zed_camera_link → mechmind_camera/depth_map), in either order, optionally late or moved at run time.
 The depth image is analytic: a tilted plane, so the registered disparity must equal f·B/Z of that plane at
-every ZED-left pixel. rclpy subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2
+every ZED-left pixel; or, with --scene-depth, the bag's own depth of the simulated plants (each with its
+ZED frame), and with --color-image the depth camera's 2D image after it on /mechmind/color_image (bgr8,
+in the depth image's pixels). --depth-lag publishes each capture that many ZED frames later, stamped then,
+as the interface does after capture and processing. rclpy subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2
 with ROS 2's own type support; one JSON line per result, and the ROS graph as rclpy sees it.
 """
 import argparse
@@ -143,19 +147,30 @@ def main():
                     help="publish the calibration this many seconds after the drivers started")
     ap.add_argument("--move-calibration", action="store_true",
                     help="halfway, republish the calibration 1 cm off (the registration must follow)")
+    ap.add_argument("--scene-depth", action="store_true",
+                    help="the bag's depth of its own scene (with its ZED frame) instead of the analytic plane")
+    ap.add_argument("--color-image", action="store_true",
+                    help="with --scene-depth: the bag's 2D image of each capture after its depth")
+    ap.add_argument("--depth-lag", type=int, default=0,
+                    help="publish each capture this many ZED frames after its own, stamped then")
     ap.add_argument("--timeout", type=float, default=120.0)
     args = ap.parse_args()
     names = TOPICS[args.zed]
 
     # The simulator's ZED pair and camera_infos, decoded by ROS 2's own type support.
-    frames, infos = [], {}
+    # scene: the bag's captures by the stamp of their ZED frame, [depth, 2D image or None].
+    frames, infos, scene = [], {}, {}
     with Reader(args.bag) as reader:
         for conn, _t, raw in reader.messages():
             leaf = conn.topic.removeprefix("/zed/zed_node/")
+            if conn.topic in DEPTH_TOPIC.values() or conn.topic == "/mechmind/color_image":
+                msg = deserialize_message(raw, Image)
+                capture = scene.setdefault((msg.header.stamp.sec, msg.header.stamp.nanosec), [None, None])
+                capture[conn.topic == "/mechmind/color_image"] = msg
             if leaf in (names["left"], names["right"]):
                 msg = deserialize_message(raw, Image)
                 if leaf == names["left"]:
-                    frames.append({"left": msg})
+                    frames.append({"left": msg, "stamp": (msg.header.stamp.sec, msg.header.stamp.nanosec)})
                 elif frames:
                     frames[-1]["right"] = msg
             elif leaf in (names["left_info"], names["right_info"]):
@@ -180,6 +195,7 @@ def main():
         for k in ("left", "right"):
             info_pubs[k].append(zed.create_publisher(CameraInfo, "~/" + names[k] + "/camera_info", zed_qos))
     depth_pub = mech.create_publisher(Image, DEPTH_TOPIC[args.depth], mech_qos)
+    color_pub = mech.create_publisher(Image, "/mechmind/color_image", mech_qos)
     mech_info_pub = mech.create_publisher(CameraInfo, "/mechmind/camera_info", mech_qos)
 
     got = {"registered": [], "stereo": [], "cloud": []}
@@ -233,7 +249,7 @@ def main():
     depth_values = analytic_depth(depth_info.k, depth_info.width, depth_info.height, depth_to_zed, args.depth_unit)
     moved = depth_to_zed @ pose(np.eye(3), [0.01, 0, 0])
     # depth_with_tf: depth images sent once the calibration was out (earlier ones cannot be registered).
-    depth_sent, depth_with_tf, moved_at = 0, 0, None
+    depth_sent, depth_with_tf, moved_at, colors_sent, depth_stamps, pending = 0, 0, None, 0, [], []
     for i in range(args.frames):
         if not calibration_sent and time.time() >= calibration_due:
             publish_calibration(depth_to_zed)
@@ -250,20 +266,36 @@ def main():
             for p in info_pubs[k]:
                 p.publish(info)
             pubs[k].publish(img)
-        if i % args.depth_every == 0:
-            # A capture: the depth camera's camera_info then its depth map, stamped at publish time.
+        if args.scene_depth:
+            capture = scene.get(f["stamp"])
+            if capture is not None and capture[0] is None:
+                capture = None  # a 2D image without its depth
+        elif i % args.depth_every == 0:
             depth = Image()
-            depth.header.stamp = mech.get_clock().now().to_msg()
-            depth.header.frame_id = DEPTH_FRAME
             depth.height, depth.width, depth.encoding = depth_info.height, depth_info.width, "32FC1"
             depth.step = depth.width * 4
             depth.data = array.array("B", depth_values.tobytes())
+            capture = [depth, None]
+        else:
+            capture = None
+        if capture is not None:
+            pending.append((i + args.depth_lag, capture))
+        for depth, color in [c for due, c in pending if due == i]:
+            # A capture: the depth camera's camera_info then its depth map, stamped at publish time.
+            depth.header.stamp = mech.get_clock().now().to_msg()
+            depth.header.frame_id = DEPTH_FRAME
             depth_info.header = depth.header
             mech_info_pub.publish(depth_info)
             depth_pub.publish(depth)
+            depth_stamps.append([depth.header.stamp.sec, depth.header.stamp.nanosec])
             depth_sent += 1
             depth_with_tf += calibration_sent
-            mech_info_pub.publish(two_d)  # and a 2D capture right after
+            if args.color_image and color is not None:
+                color.header.stamp = mech.get_clock().now().to_msg()  # its own publish time
+                color_pub.publish(color)
+                colors_sent += 1
+            mech_info_pub.publish(two_d)  # and a 2D capture's camera_info right after
+        pending = [(due, c) for due, c in pending if due != i]
         spin(1.0 / args.rate)
     deadline = time.time() + args.timeout
     while time.time() < deadline and (len(got["registered"]) < depth_with_tf or not got["stereo"] or not got["cloud"]):
@@ -274,7 +306,10 @@ def main():
     # The plane is fixed in ZED-left; after a move the depth is rendered through the moved calibration,
     # so the expectation stays the same only if the registration follows the new transform.
     expected, seen = expected_disparity(left_info, right_info, depth_info, depth_to_zed)
-    for m in got["registered"]:
+    for m in got["registered"] if args.scene_depth else []:
+        print(json.dumps({"kind": "registered", "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
+                          "frame": m.header.frame_id}), flush=True)
+    for m in [] if args.scene_depth else got["registered"]:
         d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
         valid = np.isfinite(d) & (d >= m.min_disparity)
         err = np.abs(d - expected)[valid]
@@ -295,6 +330,7 @@ def main():
         print(json.dumps({"kind": "cloud", "frame": m.header.frame_id, "points": int(m.width * m.height),
                           "fields": [f.name for f in m.fields]}), flush=True)
     print(json.dumps({"kind": "sent", "depth": depth_sent, "depth_with_tf": depth_with_tf, "zed": args.frames,
+                      "color_images": colors_sent, "depth_stamps": depth_stamps,
                       "rmw": rclpy.get_rmw_implementation_identifier()}), flush=True)
     for n in (zed, mech, listener):
         n.destroy_node()

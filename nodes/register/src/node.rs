@@ -50,8 +50,13 @@ struct Params {
     /// Also correct the depth camera → ZED-left transform online from those measurements, publish it
     /// on /plantstereo/registered/refined_transform (latched) and register with it.
     refine: bool,
-    /// A depth image and the ZED messages closer than this (s) are checked against each other.
+    /// A depth image and the ZED messages closer than this (s) to its exposure are checked against
+    /// each other.
     check_slop: f64,
+    /// How far the depth camera's stamps lag its exposure (s): the Mech-Eye interface stamps each
+    /// image when it publishes it, after capture and processing (`robot.launch.yaml`: 0.5). The check
+    /// pairs a depth image with the ZED messages nearest its stamp minus this.
+    depth_delay: f64,
     /// The depth camera's 2D image (`/mechmind/color_image`) closer than this (s) to a depth image is
     /// its texture in the check (the interface stamps each image when it publishes it); a depth frame
     /// waits 1–2 s for it once the camera sends them.
@@ -74,6 +79,7 @@ impl Default for Params {
             check: false,
             refine: false,
             check_slop: 0.02,
+            depth_delay: 0.0,
             texture_slop: 0.2,
         }
     }
@@ -187,6 +193,11 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         params.check_slop
     );
     anyhow::ensure!(
+        params.depth_delay >= 0.0 && params.depth_delay.is_finite(),
+        "parameter depth_delay: need ≥ 0 s, got {}",
+        params.depth_delay
+    );
+    anyhow::ensure!(
         params.texture_slop > 0.0,
         "parameter texture_slop: need > 0 s, got {}",
         params.texture_slop
@@ -228,7 +239,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     // Stereo publishes a pair's disparity and sources stamped as its left image, up to a second after
     // it: the views wait for it in queues of 15 (1 s at the ZED's 15 Hz).
     let mut zed_sync: ApproximateTimeSync<ZedPart> = ApproximateTimeSync::new(4, 0.01, 15);
-    let mut pairing = Pairing::new(params.check_slop, 2);
+    let mut pairing = Pairing::new(params.check_slop, params.depth_delay, 2);
     let mut checks: NewestWins<Checked> = NewestWins::new();
     let mut refiner: Option<Refiner> = None;
     let align_params = AlignParams::default();
@@ -291,10 +302,24 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     };
     // The check of a pair (and its 2D image); `textures_seen`: the camera sends 2D images, so a pair
     // without one is worth saying.
-    let submit_check = |checks: &mut NewestWins<Checked>,
-                        (frame, zed, texture): online::Ready,
-                        textures_seen: bool,
-                        throttle: &mut Throttle| {
+    let mut textured_once = false;
+    let mut submit_check = |checks: &mut NewestWins<Checked>,
+                            (frame, zed, texture): online::Ready,
+                            textures_seen: bool,
+                            throttle: &mut Throttle| {
+        if let (Some(image), false) = (&texture, textured_once) {
+            textured_once = true;
+            tracing::info!(
+                "first check with the depth camera's 2D image ({}×{} {}, stamped {}.{:09}; depth stamped {}.{:09})",
+                image.width,
+                image.height,
+                image.encoding,
+                image.header.stamp.sec,
+                image.header.stamp.nanosec,
+                frame.stamp.sec,
+                frame.stamp.nanosec
+            );
+        }
         if texture.is_none() && textures_seen {
             throttle.warn(
                 "2D image",

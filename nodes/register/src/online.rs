@@ -203,28 +203,46 @@ pub fn nearest<T>(
         .map(|(i, _)| i)
 }
 
-/// Pairs registered frames with the ZED messages of the nearest stamp within `slop`: each is used
-/// once; unpaired ones wait (the other side may come later: stereo runs behind the camera), the
-/// oldest dropped beyond `keep` a side.
+/// Pairs registered frames with the ZED messages nearest their exposure (the depth stamp minus
+/// `depth_delay`: the Mech-Eye interface stamps at publish time, after capture and processing) within
+/// `slop`: each is used once; unpaired ones wait (the other side may come later: stereo runs behind the
+/// camera). Bounded: beyond `keep` frames the oldest is dropped; ZED messages are kept while a later
+/// depth image may still pair with them (stamped within `depth_delay + slop + DEPTH_LATE` of the
+/// newest), at least `keep` and at most `MAX_ZED_WAITING` sets.
 pub struct Pairing {
     frames: VecDeque<Kept>,
     zed: VecDeque<ZedMessages>,
     slop_ns: i64,
+    delay_ns: i64,
     keep: usize,
 }
 
+/// The most ZED message sets (each ~10 MB: two views, stereo's disparity and sources) kept waiting:
+/// at the dense stereo rates measured (2–3 Hz on one core) they span 2.5–4 s.
+pub const MAX_ZED_WAITING: usize = 8;
+
+/// How much later than ZED messages of its stamp a depth image may reach the pairing (s): its
+/// registration and the transport of ~9 MB.
+pub const DEPTH_LATE: f64 = 1.0;
+
 impl Pairing {
-    pub fn new(slop: f64, keep: usize) -> Self {
+    pub fn new(slop: f64, depth_delay: f64, keep: usize) -> Self {
         Pairing {
             frames: VecDeque::new(),
             zed: VecDeque::new(),
             slop_ns: (slop * 1e9).round() as i64,
-            keep: keep.max(1),
+            delay_ns: (depth_delay * 1e9).round() as i64,
+            keep: keep.clamp(1, MAX_ZED_WAITING),
         }
     }
 
+    /// When the frame's depth was taken, as far as the ZED's stamps go.
+    fn exposure(&self, frame: &Kept) -> Time {
+        Time::from_nanos(frame.stamp.as_nanos() - self.delay_ns)
+    }
+
     pub fn add_frame(&mut self, frame: Kept) -> Option<(Kept, ZedMessages)> {
-        match nearest(&self.zed, frame.stamp, self.slop_ns, ZedMessages::stamp) {
+        match nearest(&self.zed, self.exposure(&frame), self.slop_ns, ZedMessages::stamp) {
             Some(i) => Some((frame, self.zed.remove(i).expect("index found"))),
             None => {
                 self.frames.push_back(frame);
@@ -237,11 +255,17 @@ impl Pairing {
     }
 
     pub fn add_zed(&mut self, zed: ZedMessages) -> Option<(Kept, ZedMessages)> {
-        match nearest(&self.frames, zed.stamp(), self.slop_ns, |f| f.stamp) {
+        let exposures: VecDeque<Time> = self.frames.iter().map(|f| self.exposure(f)).collect();
+        match nearest(&exposures, zed.stamp(), self.slop_ns, |t| *t) {
             Some(i) => Some((self.frames.remove(i).expect("index found"), zed)),
             None => {
+                let newest = zed.stamp().as_nanos();
                 self.zed.push_back(zed);
-                if self.zed.len() > self.keep {
+                let window = self.delay_ns + self.slop_ns + (DEPTH_LATE * 1e9) as i64;
+                while self.zed.len() > MAX_ZED_WAITING
+                    || (self.zed.len() > self.keep
+                        && self.zed.front().is_some_and(|z| newest - z.stamp().as_nanos() > window))
+                {
                     self.zed.pop_front();
                 }
                 None
@@ -465,7 +489,7 @@ mod tests {
 
     #[test]
     fn frames_pair_with_the_nearest_zed_stamp_within_the_slop_once() {
-        let mut pairing = Pairing::new(0.010, 2);
+        let mut pairing = Pairing::new(0.010, 0.0, 2);
         // Stereo runs behind: the frame waits for its ZED messages.
         assert!(pairing.add_frame(kept(1004)).is_none());
         assert!(pairing.add_zed(zed(900, 1)).is_none(), "104 ms apart: no pair");
@@ -482,12 +506,45 @@ mod tests {
         let (_, z) = pairing.add_frame(kept(2003)).expect("within 10 ms");
         assert_eq!(z.stamp(), Time::from_nanos(2_001_000_000));
         // Bounded: of three waiting frames the oldest is dropped.
-        let mut pairing = Pairing::new(0.010, 2);
+        let mut pairing = Pairing::new(0.010, 0.0, 2);
         for t in [3000, 4000, 5000] {
             assert!(pairing.add_frame(kept(t)).is_none());
         }
         assert!(pairing.add_zed(zed(3000, 1)).is_none(), "dropped");
         assert!(pairing.add_zed(zed(4000, 1)).is_some());
+    }
+
+    #[test]
+    fn a_depth_stamped_at_publish_time_pairs_with_the_zed_frame_of_its_exposure() {
+        // The depth camera's stamps lag its exposure by 0.5 s; stereo's sets come at 4 Hz.
+        let mut pairing = Pairing::new(0.1, 0.5, 2);
+        for t in [1000, 1250, 1500, 1750] {
+            assert!(pairing.add_zed(zed(t, 1)).is_none());
+        }
+        // Exposed at 1000 ms, stamped 1520 ms: the 1000 ms set, though three came after it.
+        let (frame, z) = pairing.add_frame(kept(1520)).expect("the set of its exposure");
+        assert_eq!(
+            (frame.stamp, z.stamp()),
+            (Time::from_nanos(1_520_000_000), Time::from_nanos(1_000_000_000))
+        );
+        // A depth image stamped before its ZED set came (stereo behind) waits for it.
+        assert!(pairing.add_frame(kept(2510)).is_none());
+        let (_, z) = pairing.add_zed(zed(2000, 1)).expect("exposed at 2010 ms");
+        assert_eq!(z.stamp(), Time::from_nanos(2_000_000_000));
+        // Sets stamped more than delay + slop + DEPTH_LATE (1.6 s) before the newest are dropped: no
+        // later depth image pairs with them.
+        assert!(pairing.add_zed(zed(2250, 1)).is_none());
+        assert!(pairing.add_zed(zed(3400, 1)).is_none());
+        assert!(pairing.add_frame(kept(1750 + 500)).is_none(), "1750 ms is gone");
+        assert!(pairing.add_frame(kept(2250 + 500)).is_some(), "2250 ms is kept");
+        // ... and at most MAX_ZED_WAITING are kept, however long the delay.
+        let mut pairing = Pairing::new(0.01, 60.0, 2);
+        for k in 0..(MAX_ZED_WAITING as i64 + 3) {
+            assert!(pairing.add_zed(zed(1000 + 100 * k, 1)).is_none());
+        }
+        assert_eq!(pairing.zed.len(), MAX_ZED_WAITING);
+        assert!(pairing.add_frame(kept(61_000 + 200)).is_none(), "the oldest went first");
+        assert!(pairing.add_frame(kept(61_000 + 300)).is_some());
     }
 
     #[test]
