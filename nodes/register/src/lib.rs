@@ -8,6 +8,7 @@ pub mod align;
 pub mod calib;
 pub mod check;
 pub mod chessboard;
+mod compact;
 pub mod frame;
 pub mod messages;
 pub mod online;
