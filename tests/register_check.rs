@@ -13,8 +13,8 @@ use std::time::Duration;
 use nalgebra::{Isometry3, Vector3};
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, dense_stereo_on_the_sim_window, heavy_dds_test, json_lines, loopback, play_bag, python,
-    scratch_with_bag, sim_rig, stop_node, stop_recorder, workspace, Guard, SimRig,
+    bin, check_summary, dense_stereo_on_the_sim_window, heavy_dds_test, json_lines, loopback, play_bag,
+    python, scratch_with_bag, sim_rig, stop_node, stop_recorder, workspace, Guard, SimRig,
 };
 use plantstereo_msgs::geometry_msgs::TransformStamped;
 use plantstereo_msgs::plantstereo::RegistrationCheck;
@@ -125,15 +125,8 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     );
     for (_, c) in &checks {
         eprintln!(
-            "check {}.{:09}: measured {} error {:.2} px, {} / {} points, {} ({:.2} s), true error of its transform {:.2} px",
-            c.header.stamp.sec,
-            c.header.stamp.nanosec,
-            c.measured,
-            c.error_px,
-            c.inliers,
-            c.points,
-            c.status,
-            c.seconds,
+            "{}, true error of its transform {:.2} px",
+            check_summary(c),
             error_of(&c.transform.to_isometry())
         );
     }

@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir, scratch_with_bag, stop_recorder,
-    workspace, Guard,
+    bin, check_summary, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir,
+    scratch_with_bag, stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::RegistrationCheck;
 
@@ -211,17 +211,7 @@ fn the_registration_check_on_the_drivers_stamps_and_2d_image() {
         .decoded("/plantstereo/registered/check")
         .unwrap();
     for (_, c) in &checks {
-        eprintln!(
-            "check {}.{:09}: measured {} error {:.3} px, {} / {} points, {} ({:.2} s)",
-            c.header.stamp.sec,
-            c.header.stamp.nanosec,
-            c.measured,
-            c.error_px,
-            c.inliers,
-            c.points,
-            c.status,
-            c.seconds
-        );
+        eprintln!("{}", check_summary(c));
     }
     // Stereo (dense) may skip a pair on a slow machine; every check it allowed pairs the lagging
     // depth with the ZED frame of its exposure, so it measures the true calibration as right.

@@ -268,3 +268,18 @@ pub fn json_output(command: &mut Command) -> serde_json::Value {
         )
     })
 }
+
+/// One line of what a `RegistrationCheck` says, for the test logs.
+pub fn check_summary(c: &plantstereo_msgs::plantstereo::RegistrationCheck) -> String {
+    format!(
+        "check {}.{:09}: measured {} error {:.3} px, {} / {} points, {} ({:.2} s)",
+        c.header.stamp.sec,
+        c.header.stamp.nanosec,
+        c.measured,
+        c.error_px,
+        c.inliers,
+        c.points,
+        c.status,
+        c.seconds
+    )
+}

@@ -15,7 +15,13 @@ const LANES: usize = 16;
 /// The entries whose pixel is below `below` or at least `from`, compacted into `out` (its first
 /// `kept` entries, `kept` returned); `None` where the CPU has no AVX-512F (a scalar compaction costs
 /// more than writing every entry).
-pub(crate) fn compact(pixel: &[i32], value: &[f32], below: i32, from: i32, out: &mut Compacted) -> Option<usize> {
+pub(crate) fn compact(
+    pixel: &[i32],
+    value: &[f32],
+    below: i32,
+    from: i32,
+    out: &mut Compacted,
+) -> Option<usize> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
         // SAFETY: the running CPU supports AVX-512F, checked just above.
@@ -50,9 +56,18 @@ fn compact_avx512(pixel: &[i32], value: &[f32], below: i32, from: i32, out: &mut
             let k = _mm512_loadu_si512(pixel.as_ptr().add(i).cast());
             let z = _mm512_loadu_ps(value.as_ptr().add(i));
             let mask = _mm512_cmplt_epi32_mask(k, low) | _mm512_cmpge_epi32_mask(k, high);
-            _mm512_storeu_si512(out.pixel.as_mut_ptr().add(kept).cast(), _mm512_maskz_compress_epi32(mask, k));
-            _mm512_storeu_ps(out.value.as_mut_ptr().add(kept), _mm512_maskz_compress_ps(mask, z));
-            _mm512_storeu_si512(out.quad.as_mut_ptr().add(kept).cast(), _mm512_maskz_compress_epi32(mask, quads));
+            _mm512_storeu_si512(
+                out.pixel.as_mut_ptr().add(kept).cast(),
+                _mm512_maskz_compress_epi32(mask, k),
+            );
+            _mm512_storeu_ps(
+                out.value.as_mut_ptr().add(kept),
+                _mm512_maskz_compress_ps(mask, z),
+            );
+            _mm512_storeu_si512(
+                out.quad.as_mut_ptr().add(kept).cast(),
+                _mm512_maskz_compress_epi32(mask, quads),
+            );
             mask
         };
         quads = _mm512_add_epi32(quads, step);

@@ -264,7 +264,10 @@ impl Pairing {
                 let window = self.delay_ns + self.slop_ns + (DEPTH_LATE * 1e9) as i64;
                 while self.zed.len() > MAX_ZED_WAITING
                     || (self.zed.len() > self.keep
-                        && self.zed.front().is_some_and(|z| newest - z.stamp().as_nanos() > window))
+                        && self
+                            .zed
+                            .front()
+                            .is_some_and(|z| newest - z.stamp().as_nanos() > window))
                 {
                     self.zed.pop_front();
                 }
@@ -543,7 +546,10 @@ mod tests {
             assert!(pairing.add_zed(zed(1000 + 100 * k, 1)).is_none());
         }
         assert_eq!(pairing.zed.len(), MAX_ZED_WAITING);
-        assert!(pairing.add_frame(kept(61_000 + 200)).is_none(), "the oldest went first");
+        assert!(
+            pairing.add_frame(kept(61_000 + 200)).is_none(),
+            "the oldest went first"
+        );
         assert!(pairing.add_frame(kept(61_000 + 300)).is_some());
     }
 
