@@ -4,10 +4,10 @@
 //! triangle mesh with perspective-correct depth, skipping triangles across depth discontinuities.
 
 use nalgebra::{Isometry3, Point3, Vector3};
-
-use crate::compact;
 use plantstereo_msgs::image_view::{Encoding, ImageError, ImageView};
 use plantstereo_msgs::sensor_msgs::Image;
+
+use crate::compact;
 
 /// How registered pixels are filled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
