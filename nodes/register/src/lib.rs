@@ -8,7 +8,6 @@ pub mod align;
 pub mod calib;
 pub mod check;
 pub mod chessboard;
-mod compact;
 pub mod frame;
 pub mod messages;
 pub mod online;

@@ -298,33 +298,18 @@ impl Registration {
         let (w, h) = (self.zed.width as i64, self.zed.height as i64);
         let max_ratio = 1.0 + self.max_jump as f32;
         let n = above.x.len().saturating_sub(1);
-        let QuadScratch { pixel, value, kept } = scratch;
-        pixel.resize(n, 0);
-        value.resize(n, 0.0);
-        let (pixel, value) = (&mut pixel[..n], &mut value[..n]);
+        scratch.pixel.resize(n, 0);
+        scratch.value.resize(n, 0.0);
+        let (pixel, value) = (&mut scratch.pixel[..n], &mut scratch.value[..n]);
         classify_quads(above, below, (w, h), max_ratio, pixel, value);
-        // Each quad's value to its pixel (a quad without one: to a spare slot), and the few for the
-        // general rasteriser (~1.5 %: a predictable branch) there.
-        let (image_end, general) = ((w * h) as i32, (w * h) as i32 + (SPARE_SLOTS / 2) as i32);
-        let mut write = |u: usize, k: i32, inv_z: f32| {
+        // One pass writes every quad's value (those without a pixel to a spare slot) and sends the
+        // few for the general rasteriser there (~1.5 %: a predictable branch).
+        let general = (w * h) as i32 + (SPARE_SLOTS / 2) as i32;
+        for (u, (&k, &inv_z)) in pixel.iter().zip(&*value).enumerate() {
             keep_nearer(&mut zbuf[k as usize], inv_z);
             if k >= general {
                 let quad = [above.at(u), above.at(u + 1), below.at(u), below.at(u + 1)];
                 draw_general_quad(quad, max_ratio, (w, h), zbuf);
-            }
-        };
-        // With AVX-512 only the quarter that writes a pixel or goes on is kept first; else every quad
-        // writes (a scalar compaction costs more than the spare writes).
-        match compact::compact(pixel, value, image_end, general, kept) {
-            Some(count) => {
-                for j in 0..count {
-                    write(kept.quad[j] as usize, kept.pixel[j], kept.value[j]);
-                }
-            }
-            None => {
-                for (u, (&k, &inv_z)) in pixel.iter().zip(&*value).enumerate() {
-                    write(u, k, inv_z);
-                }
             }
         }
     }
@@ -393,13 +378,11 @@ plantstereo_stereo::multiversion! {
     }
 }
 
-/// Working memory of `mesh_rows`, kept from row to row: per quad, what `classify_quads` found, and
-/// those that write (`compact`).
+/// Working memory of `mesh_rows`, kept from row to row: per quad, what `classify_quads` found.
 #[derive(Default)]
 struct QuadScratch {
     pixel: Vec<i32>,
     value: Vec<f32>,
-    kept: compact::Compacted,
 }
 
 /// Pixel indices are computed in f32 (exact below 2²³) and taken to i32 by `pixel_index`.
