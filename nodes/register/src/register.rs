@@ -7,8 +7,6 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use plantstereo_msgs::image_view::{Encoding, ImageError, ImageView};
 use plantstereo_msgs::sensor_msgs::Image;
 
-use crate::compact;
-
 /// How registered pixels are filled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
