@@ -3,7 +3,7 @@
 
   ros2_drivers.py BAG --zed zed5|zed4 --depth mecheye2.3|mecheye2.0 [--depth-unit mm|m] [--frames N]
                   [--tf-order zed-first|calibration-first] [--late-calibration S] [--move-calibration]
-                  [--scene-depth] [--color-image] [--depth-lag FRAMES]
+                  [--scene-depth] [--color-image] [--depth-lag S] [--pace-by-stereo]
 
 As the drivers do (names and QoS from their source, see nodes/runtime/src/drivers.rs):
 - node /zed/zed_node publishes ~/left/color/rect/image, ~/right/color/rect/image (bgra8, from the simulator
@@ -18,8 +18,9 @@ As the drivers do (names and QoS from their source, see nodes/runtime/src/driver
 The depth image is analytic: a tilted plane, so the registered disparity must equal f·B/Z of that plane at
 every ZED-left pixel; or, with --scene-depth, the bag's own depth of the simulated plants (each with its
 ZED frame), and with --color-image the depth camera's 2D image after it on /mechmind/color_image (bgr8,
-in the depth image's pixels). --depth-lag publishes each capture that many ZED frames later, stamped then,
-as the interface does after capture and processing. rclpy subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2
+in the depth image's pixels). --depth-lag publishes each capture that many seconds after its ZED frame,
+stamped then, as the interface does after capture and processing; --pace-by-stereo waits for stereo's
+disparity of each ZED frame before the next (so no pair is skipped, however slow the machine). rclpy subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2
 with ROS 2's own type support; one JSON line per result, and the ROS graph as rclpy sees it.
 """
 import argparse
@@ -151,14 +152,16 @@ def main():
                     help="the bag's depth of its own scene (with its ZED frame) instead of the analytic plane")
     ap.add_argument("--color-image", action="store_true",
                     help="with --scene-depth: the bag's 2D image of each capture after its depth")
-    ap.add_argument("--depth-lag", type=int, default=0,
-                    help="publish each capture this many ZED frames after its own, stamped then")
+    ap.add_argument("--depth-lag", type=float, default=0.0,
+                    help="publish each capture this many seconds after its ZED frame, stamped then")
+    ap.add_argument("--pace-by-stereo", action="store_true",
+                    help="publish the next ZED frame only once stereo's disparity of this one came")
     ap.add_argument("--timeout", type=float, default=120.0)
     args = ap.parse_args()
     names = TOPICS[args.zed]
 
     # The simulator's ZED pair and camera_infos, decoded by ROS 2's own type support.
-    # scene: the bag's captures by the stamp of their ZED frame, [depth, 2D image or None].
+    # scene: the bag's captures by their stamp, [depth, 2D image or None].
     frames, infos, scene = [], {}, {}
     with Reader(args.bag) as reader:
         for conn, _t, raw in reader.messages():
@@ -178,6 +181,13 @@ def main():
             elif conn.topic == "/mechmind/camera_info":
                 infos["depth"] = deserialize_message(raw, CameraInfo)
     frames = [f for f in frames if "right" in f]
+    # Each capture goes with the ZED frame nearest it (the simulator exposes the depth camera a few ms
+    # after the ZED), within 20 ms.
+    nanos = lambda stamp: stamp[0] * 1_000_000_000 + stamp[1]
+    for stamp, capture in scene.items():
+        nearest = min(frames, key=lambda f: abs(nanos(f["stamp"]) - nanos(stamp)), default=None)
+        if nearest is not None and abs(nanos(nearest["stamp"]) - nanos(stamp)) <= 20_000_000:
+            nearest["capture"] = capture
     assert frames and len(infos) == 3, f"bag lacks the {args.zed} topics: {sorted(infos)}"
     left_info, right_info, depth_info = infos[names["left_info"]], infos[names["right_info"]], infos["depth"]
     assert frames[0]["left"].encoding == "bgra8", frames[0]["left"].encoding
@@ -249,7 +259,56 @@ def main():
     depth_values = analytic_depth(depth_info.k, depth_info.width, depth_info.height, depth_to_zed, args.depth_unit)
     moved = depth_to_zed @ pose(np.eye(3), [0.01, 0, 0])
     # depth_with_tf: depth images sent once the calibration was out (earlier ones cannot be registered).
-    depth_sent, depth_with_tf, moved_at, colors_sent, depth_stamps, pending = 0, 0, None, 0, [], []
+    sent = {"depth": 0, "depth_with_tf": 0, "color_images": 0, "depth_stamps": []}
+    pending = []  # captures due later: (time, [depth, 2D image or None])
+    moved_at = None
+
+    def publish_capture(depth, color):
+        # A capture: the depth camera's camera_info then its depth map, stamped at publish time.
+        depth.header.stamp = mech.get_clock().now().to_msg()
+        depth.header.frame_id = DEPTH_FRAME
+        depth_info.header = depth.header
+        mech_info_pub.publish(depth_info)
+        depth_pub.publish(depth)
+        sent["depth_stamps"].append([depth.header.stamp.sec, depth.header.stamp.nanosec])
+        sent["depth"] += 1
+        sent["depth_with_tf"] += calibration_sent
+        if args.color_image and color is not None:
+            color.header.stamp = mech.get_clock().now().to_msg()  # its own publish time
+            color_pub.publish(color)
+            sent["color_images"] += 1
+        mech_info_pub.publish(two_d)  # and a 2D capture's camera_info right after
+
+    def spin_publishing_due(until):
+        """Spins until `until()` is false, publishing the captures that come due."""
+        while until():
+            executor.spin_once(timeout_sec=0.01)
+            now = time.time()
+            for capture in [c for due, c in pending if due <= now]:
+                publish_capture(*capture)
+            pending[:] = [(due, c) for due, c in pending if due > now]
+
+    def matched(t):
+        return any(m.header.stamp.sec == t.sec and m.header.stamp.nanosec == t.nanosec for m in got["stereo"])
+
+    def publish_zed(f):
+        t = zed.get_clock().now().to_msg()
+        for k in ("left", "right"):
+            img, info = f[k], (left_info if k == "left" else right_info)
+            img.header.stamp, info.header.stamp = t, t
+            for p in info_pubs[k]:
+                p.publish(info)
+            pubs[k].publish(img)
+        return t
+
+    if args.pace_by_stereo:
+        # Until stereo has matched a frame (its subscription may match only after discovery), the first
+        # frame again, without a capture.
+        give_up = time.time() + 60.0
+        while not got["stereo"] and time.time() < give_up:
+            publish_zed(frames[0])
+            spin(2.0)
+        got["stereo"].clear()
     for i in range(args.frames):
         if not calibration_sent and time.time() >= calibration_due:
             publish_calibration(depth_to_zed)
@@ -259,15 +318,9 @@ def main():
             depth_values = analytic_depth(depth_info.k, depth_info.width, depth_info.height, moved, args.depth_unit)
             moved_at = time.time()
         f = frames[i % len(frames)]
-        t = zed.get_clock().now().to_msg()
-        for k in ("left", "right"):
-            img, info = f[k], (left_info if k == "left" else right_info)
-            img.header.stamp, info.header.stamp = t, t
-            for p in info_pubs[k]:
-                p.publish(info)
-            pubs[k].publish(img)
+        t = publish_zed(f)
         if args.scene_depth:
-            capture = scene.get(f["stamp"])
+            capture = f.get("capture")
             if capture is not None and capture[0] is None:
                 capture = None  # a 2D image without its depth
         elif i % args.depth_every == 0:
@@ -278,25 +331,20 @@ def main():
             capture = [depth, None]
         else:
             capture = None
-        if capture is not None:
-            pending.append((i + args.depth_lag, capture))
-        for depth, color in [c for due, c in pending if due == i]:
-            # A capture: the depth camera's camera_info then its depth map, stamped at publish time.
-            depth.header.stamp = mech.get_clock().now().to_msg()
-            depth.header.frame_id = DEPTH_FRAME
-            depth_info.header = depth.header
-            mech_info_pub.publish(depth_info)
-            depth_pub.publish(depth)
-            depth_stamps.append([depth.header.stamp.sec, depth.header.stamp.nanosec])
-            depth_sent += 1
-            depth_with_tf += calibration_sent
-            if args.color_image and color is not None:
-                color.header.stamp = mech.get_clock().now().to_msg()  # its own publish time
-                color_pub.publish(color)
-                colors_sent += 1
-            mech_info_pub.publish(two_d)  # and a 2D capture's camera_info right after
-        pending = [(due, c) for due, c in pending if due != i]
-        spin(1.0 / args.rate)
+        if capture is not None and args.depth_lag > 0:
+            pending.append((time.time() + args.depth_lag, capture))
+        elif capture is not None:
+            publish_capture(*capture)
+        # The next frame after 1/rate — with --pace-by-stereo not before stereo matched this one.
+        started = time.time()
+        next_frame, give_up = started + 1.0 / args.rate, started + 20.0
+        spin_publishing_due(lambda: time.time() < next_frame
+                            or (args.pace_by_stereo and not matched(t) and time.time() < give_up))
+        if args.pace_by_stereo:
+            print(f"frame {i}: stereo {'matched' if matched(t) else 'did not match'} it, "
+                  f"next after {time.time() - started:.2f} s", file=sys.stderr, flush=True)
+    spin_publishing_due(lambda: bool(pending))
+    depth_with_tf = sent["depth_with_tf"]
     deadline = time.time() + args.timeout
     while time.time() < deadline and (len(got["registered"]) < depth_with_tf or not got["stereo"] or not got["cloud"]):
         spin(0.2)
@@ -329,8 +377,7 @@ def main():
     for m in got["cloud"]:
         print(json.dumps({"kind": "cloud", "frame": m.header.frame_id, "points": int(m.width * m.height),
                           "fields": [f.name for f in m.fields]}), flush=True)
-    print(json.dumps({"kind": "sent", "depth": depth_sent, "depth_with_tf": depth_with_tf, "zed": args.frames,
-                      "color_images": colors_sent, "depth_stamps": depth_stamps,
+    print(json.dumps({"kind": "sent", **sent, "zed": args.frames,
                       "rmw": rclpy.get_rmw_implementation_identifier()}), flush=True)
     for n in (zed, mech, listener):
         n.destroy_node()
