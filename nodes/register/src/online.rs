@@ -255,8 +255,7 @@ impl Pairing {
     }
 
     pub fn add_zed(&mut self, zed: ZedMessages) -> Option<(Kept, ZedMessages)> {
-        let exposures: VecDeque<Time> = self.frames.iter().map(|f| self.exposure(f)).collect();
-        match nearest(&exposures, zed.stamp(), self.slop_ns, |t| *t) {
+        match nearest(&self.frames, zed.stamp(), self.slop_ns, |f| self.exposure(f)) {
             Some(i) => Some((self.frames.remove(i).expect("index found"), zed)),
             None => {
                 let newest = zed.stamp().as_nanos();

@@ -302,7 +302,7 @@ impl Registration {
         classify_quads(above, below, (w, h), max_ratio, pixel, value);
         // One pass writes every quad's value (those without a pixel to a spare slot) and sends the
         // few for the general rasteriser there (~1.5 %: a predictable branch).
-        let general = (w * h) as i32 + (SPARE_SLOTS / 2) as i32;
+        let general = (w * h) as i32 + GENERAL_SPARE as i32;
         for (u, (&k, &inv_z)) in pixel.iter().zip(&*value).enumerate() {
             keep_nearer(&mut zbuf[k as usize], inv_z);
             if k >= general {
@@ -395,9 +395,12 @@ fn pixel_index(k: f32) -> i32 {
 
 /// Slots past the image in the z-buffer, never read: a point or quad that writes no pixel writes one of
 /// these instead, the slot turning with its column so that no chain of writes waits on one address
-/// (`nearest_pixels`: w·h + u mod `SPARE_SLOTS`; `classify_quads`: w·h + u mod half, and a quad for the
-/// general rasteriser w·h + half + u mod half).
+/// (`nearest_pixels`: w·h + u mod `SPARE_SLOTS`; `classify_quads`: w·h + u mod `GENERAL_SPARE`, and a
+/// quad for the general rasteriser w·h + `GENERAL_SPARE` + u mod `GENERAL_SPARE`).
 const SPARE_SLOTS: usize = 64;
+/// Where the second half of the spare slots starts (past w·h): `classify_quads`' quads for the general
+/// rasteriser.
+const GENERAL_SPARE: usize = SPARE_SLOTS / 2;
 
 /// The least of four mapped values (finite: a valid point's coordinate or 1/Z, or 0).
 #[inline(always)]
@@ -439,7 +442,6 @@ plantstereo_stereo::multiversion! {
         assert!(value.len() == n && above.x.len() > n && below.x.len() > n);
         let (w, h) = (dims.0 as f32, dims.1 as f32);
         assert!(w * h <= PIXEL_INDEX_END, "a {w}×{h} image is past f32 pixel indices");
-        const HALF: usize = SPARE_SLOTS / 2;
         let image_end = (dims.0 * dims.1) as i32;
         let (ax, bx, cx, dx) = (&above.x[..n], &above.x[1..=n], &below.x[..n], &below.x[1..=n]);
         let (ay, by, cy, dy) = (&above.y[..n], &above.y[1..=n], &below.y[..n], &below.y[1..=n]);
@@ -476,11 +478,11 @@ plantstereo_stereo::multiversion! {
             let (in_second, second) = cover([a, d, c], px, py);
             value[u] = if in_first { first } else { second };
             let other = three_valid & holds_x & holds_y & !single;
-            let spare = image_end + (u % HALF) as i32;
+            let spare = image_end + (u % GENERAL_SPARE) as i32;
             pixel[u] = if single & (in_first | in_second) {
                 pixel_index(py * w + px)
             } else if other {
-                spare + HALF as i32
+                spare + GENERAL_SPARE as i32
             } else {
                 spare
             };
@@ -549,9 +551,9 @@ fn splat_row(row: &MappedRow, (w, h): (usize, usize), pixels: &mut Vec<i32>, zbu
     scatter_nearer(pixels, &row.inv_z, zbuf);
 }
 
-/// Each `inv_z` into the z-buffer at its `pixel`, where it is nearer. Points and quads without a pixel
-/// carry a spare slot past the image (`SPARE_SLOTS`) instead of a branch: in mesh a quarter of the quads
-/// hit a pixel, in no pattern a predictor learns.
+/// Each `inv_z` into the z-buffer at its `pixel`, where it is nearer (points without a pixel carry a
+/// spare slot past the image, `SPARE_SLOTS`). Mesh writes its quads the same way in `mesh_rows`' own
+/// loop, which also hands the general ones on.
 fn scatter_nearer(pixel: &[i32], inv_z: &[f32], zbuf: &mut [f32]) {
     for (&k, &inv_z) in pixel.iter().zip(inv_z) {
         keep_nearer(&mut zbuf[k as usize], inv_z);
