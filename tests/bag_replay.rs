@@ -9,7 +9,8 @@ use std::time::Duration;
 
 use plantstereo_bag::{BagReader, BagWriter, WriterOptions};
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, json_output, loopback, play_bag, python, stop_recorder, workspace, Guard,
+    bin, heavy_dds_test, json_lines, json_output, loopback, play_bag, python, record_topics, stop_recorder,
+    workspace, Guard,
 };
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::Image;
@@ -285,12 +286,7 @@ fn play_filters_renames_skips_and_publishes_clock() {
 fn real_rosbag2_recording_plays_and_records_byte_identically() {
     let fixture = workspace().join("../shared/fixtures/rosbag2/talker");
     let out = scratch("talker");
-    let recorder = loopback(bin("bag"), 74)
-        .args(["record", "-o"])
-        .arg(&out)
-        .args(["/topic", "--qos", "reliable"])
-        .spawn()
-        .unwrap();
+    let recorder = record_topics(74, &out, &["/topic", "--qos", "reliable"]);
     assert!(play_bag(
         74,
         &fixture,

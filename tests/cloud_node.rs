@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, dense_stereo_on_the_sim_window, heavy_dds_test, json_lines, loopback, play_bag, python, scratch_dir,
-    scratch_with_bag, spawn_node, stop_node, stop_recorder, workspace, Guard,
+    bin, dense_stereo_on_the_sim_window, heavy_dds_test, json_lines, loopback, play_bag, python,
+    record_topics, scratch_dir, scratch_with_bag, spawn_node, stop_node, stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::PlantTraits;
 
@@ -115,17 +115,16 @@ fn cloud_node_over_dds_publishes_what_numpy_recomputes() {
             .unwrap(),
     );
     let recorded = dir.join("clouds");
-    let recorder = loopback(bin("bag"), 84)
-        .args(["record", "-o"])
-        .arg(&recorded)
-        .args([
+    let recorder = record_topics(
+        84,
+        &recorded,
+        &[
             "/plantstereo/cloud",
             "/plantstereo/cloud/plant",
             "/plantstereo/cloud/ground",
             "/plantstereo/traits",
-        ])
-        .spawn()
-        .unwrap();
+        ],
+    );
     std::thread::sleep(Duration::from_millis(500));
     assert!(play_bag(84, &sim_bag, &["--delay", "1.5"])
         .wait()
@@ -260,16 +259,15 @@ fn cloud_keeps_only_the_disparity_sources_asked_for() {
             .unwrap(),
     );
     let recorded = dir.join("clouds");
-    let recorder = loopback(bin("bag"), 85)
-        .args(["record", "-o"])
-        .arg(&recorded)
-        .args([
+    let recorder = record_topics(
+        85,
+        &recorded,
+        &[
             "/plantstereo/cloud",
             "/matched/cloud",
             "/plantstereo/stereo/confidence",
-        ])
-        .spawn()
-        .unwrap();
+        ],
+    );
     std::thread::sleep(Duration::from_millis(800));
     assert!(play_bag(85, &sim_bag, &["--delay", "1.5"])
         .wait()

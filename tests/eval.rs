@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, json_lines, loopback, play_bag, python, register_and_stereo, scratch_dir,
-    scratch_with_bag, stop_recorder, workspace, Guard,
+    bin, heavy_dds_test, json_lines, loopback, play_bag, python, record_topics, register_and_stereo,
+    scratch_dir, scratch_with_bag, stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::EvalMetrics;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -235,17 +235,17 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
         .spawn()
         .unwrap();
     let recorded = dir.join("run");
-    let recorder = loopback(bin("bag"), domain)
-        .args(["record", "-o", path(&recorded)])
-        .args([
+    let recorder = record_topics(
+        domain,
+        &recorded,
+        &[
             "/plantstereo/eval/metrics",
             "/plantstereo/stereo/disparity",
             "/plantstereo/registered/disparity",
             "/zed/zed_node/left/color/rect/image",
             "/zed/zed_node/right/color/rect/image",
-        ])
-        .spawn()
-        .unwrap();
+        ],
+    );
     std::thread::sleep(Duration::from_millis(500));
     assert!(play_bag(domain, &sim_bag, &["--delay", "4", "--rate", "0.15"])
         .wait()

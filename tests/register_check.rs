@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Vector3};
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
     bin, check_summary, dense_stereo_on_the_sim_window, heavy_dds_test, json_lines, loopback, play_bag,
-    python, scratch_with_bag, sim_rig, stop_node, stop_recorder, workspace, Guard, SimRig,
+    python, record_topics, scratch_with_bag, sim_rig, stop_node, stop_recorder, workspace, Guard, SimRig,
 };
 use plantstereo_msgs::geometry_msgs::TransformStamped;
 use plantstereo_msgs::plantstereo::RegistrationCheck;
@@ -74,15 +74,14 @@ fn the_register_node_measures_and_refines_a_wrong_calibration() {
     );
     let _stereo = dense_stereo_on_the_sim_window(domain);
     let recorded = dir.join("checks");
-    let recorder = loopback(bin("bag"), domain)
-        .args(["record", "-o"])
-        .arg(&recorded)
-        .args([
+    let recorder = record_topics(
+        domain,
+        &recorded,
+        &[
             "/plantstereo/registered/check",
             "/plantstereo/registered/refined_transform",
-        ])
-        .spawn()
-        .unwrap();
+        ],
+    );
     std::thread::sleep(Duration::from_millis(500));
     // Paced by the checks: each depth frame (with its 2D image) is checked before the next is played,
     // however fast this machine matches.

@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, loopback, play_bag, scratch_with_bag, sim_rig, stop_node, stop_recorder, Guard,
-    SimRig,
+    bin, heavy_dds_test, loopback, play_bag, record_topics, scratch_with_bag, sim_rig, stop_node,
+    stop_recorder, Guard, SimRig,
 };
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_register::messages::{registration_from_infos, to_messages};
@@ -27,12 +27,7 @@ fn registered_disparity_over_dds_matches_the_library() {
             .unwrap(),
     );
     let recorded = dir.join("registered");
-    let recorder = loopback(bin("bag"), 82)
-        .args(["record", "-o"])
-        .arg(&recorded)
-        .arg("/plantstereo/registered/disparity")
-        .spawn()
-        .unwrap();
+    let recorder = record_topics(82, &recorded, &["/plantstereo/registered/disparity"]);
     std::thread::sleep(Duration::from_millis(500));
     // The node subscribes to depth once it sees the publisher (to match its QoS): give it time to.
     assert!(play_bag(82, &sim_bag, &["--delay", "4"])

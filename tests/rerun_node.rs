@@ -9,8 +9,8 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, heavy_dds_test, interrupt, loopback, play_bag, python, register_and_stereo, scratch_with_bag,
-    spawn_node, Guard,
+    bin, heavy_dds_test, interrupt, loopback, play_bag, python, record_topics, register_and_stereo,
+    scratch_with_bag, spawn_node, Guard,
 };
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits};
 
@@ -87,12 +87,11 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
             .unwrap(),
     );
     let published = dir.join("published");
-    let recorder = loopback(bin("bag"), domain)
-        .args(["record", "-o"])
-        .arg(&published)
-        .args(["/plantstereo/eval/metrics", "/plantstereo/traits"])
-        .spawn()
-        .unwrap();
+    let recorder = record_topics(
+        domain,
+        &published,
+        &["/plantstereo/eval/metrics", "/plantstereo/traits"],
+    );
     std::thread::sleep(Duration::from_millis(500));
     // Paced by the stereo output: every pair is matched however fast this machine is.
     let pace = [

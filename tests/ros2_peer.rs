@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use plantstereo_bag::BagReader;
 use plantstereo_e2e::{
-    bin, check_summary, heavy_dds_test, interrupt, json_lines, loopback, python, scratch_dir,
+    bin, check_summary, heavy_dds_test, interrupt, json_lines, loopback, python, record_topics, scratch_dir,
     scratch_with_bag, stop_recorder, workspace, Guard,
 };
 use plantstereo_msgs::plantstereo::RegistrationCheck;
@@ -175,12 +175,7 @@ fn the_registration_check_on_the_drivers_stamps_and_2d_image() {
         &["check:=true", "depth_delay:=0.8", "check_slop:=0.2"],
     );
     let recorded = dir.join("checks");
-    let recorder = loopback(bin("bag"), domain)
-        .args(["record", "-o"])
-        .arg(&recorded)
-        .arg("/plantstereo/registered/check")
-        .spawn()
-        .unwrap();
+    let recorder = record_topics(domain, &recorded, &["/plantstereo/registered/check"]);
     let lines = drivers_peer(
         domain,
         &bag,
@@ -282,15 +277,14 @@ fn rclpy_messages_round_trip_through_bag_record_and_play() {
     let dir = scratch_dir("ros2-bag");
     let domain = 93;
     let bag = dir.join("recorded");
-    let recorder = loopback(bin("bag"), domain)
-        .args(["record", "-o"])
-        .arg(&bag)
-        .args([
+    let recorder = record_topics(
+        domain,
+        &bag,
+        &[
             "/zed/zed_node/left/color/rect/image",
             "/zed/zed_node/left/color/rect/camera_info",
-        ])
-        .spawn()
-        .unwrap();
+        ],
+    );
     let script = workspace().join("tests/python/ros2_roundtrip.py");
     let published = loopback(python(), domain)
         .arg(&script)

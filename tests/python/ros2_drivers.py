@@ -20,8 +20,9 @@ every ZED-left pixel; or, with --scene-depth, the bag's own depth of the simulat
 ZED frame), and with --color-image the depth camera's 2D image after it on /mechmind/color_image (bgr8,
 in the depth image's pixels). --depth-lag publishes each capture that many seconds after its ZED frame,
 stamped then, as the interface does after capture and processing; --pace-by-stereo waits for stereo's
-disparity of each ZED frame before the next (so no pair is skipped, however slow the machine). rclpy subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2
-with ROS 2's own type support; one JSON line per result, and the ROS graph as rclpy sees it.
+disparity of each ZED frame before the next (so no pair is skipped, however slow the machine). rclpy
+subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2 with ROS 2's own type
+support; one JSON line per result, and the ROS graph as rclpy sees it.
 """
 import argparse
 import array
@@ -353,11 +354,13 @@ def main():
     print(json.dumps({"kind": "graph", "nodes": graph}), flush=True)
     # The plane is fixed in ZED-left; after a move the depth is rendered through the moved calibration,
     # so the expectation stays the same only if the registration follows the new transform.
-    expected, seen = expected_disparity(left_info, right_info, depth_info, depth_to_zed)
-    for m in got["registered"] if args.scene_depth else []:
-        print(json.dumps({"kind": "registered", "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
-                          "frame": m.header.frame_id}), flush=True)
-    for m in [] if args.scene_depth else got["registered"]:
+    if not args.scene_depth:
+        expected, seen = expected_disparity(left_info, right_info, depth_info, depth_to_zed)
+    for m in got["registered"]:
+        if args.scene_depth:  # the bag's plants: no analytic expectation to compare with
+            print(json.dumps({"kind": "registered", "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
+                              "frame": m.header.frame_id}), flush=True)
+            continue
         d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
         valid = np.isfinite(d) & (d >= m.min_disparity)
         err = np.abs(d - expected)[valid]

@@ -217,6 +217,16 @@ pub fn interrupt(child: &Child) {
     assert!(status.success(), "kill -INT {}", child.id());
 }
 
+/// `bag record -o out ARGS…` (topics and options) in `domain`, running; stop it with [`stop_recorder`].
+pub fn record_topics(domain: u16, out: &std::path::Path, args: &[&str]) -> Child {
+    loopback(bin("bag"), domain)
+        .args(["record", "-o"])
+        .arg(out)
+        .args(args)
+        .spawn()
+        .expect("start bag record")
+}
+
 /// Stops a `bag record` and asserts that it finalised the bag.
 pub fn stop_recorder(recorder: Child) {
     interrupt(&recorder);
