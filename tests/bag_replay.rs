@@ -284,7 +284,7 @@ fn play_filters_renames_skips_and_publishes_clock() {
 
 #[test]
 fn real_rosbag2_recording_plays_and_records_byte_identically() {
-    let fixture = workspace().join("../shared/fixtures/rosbag2/talker");
+    let fixture = workspace().join("tests/fixtures/rosbag2/talker");
     let out = scratch("talker");
     let recorder = record_topics(74, &out, &["/topic", "--qos", "reliable"]);
     assert!(play_bag(

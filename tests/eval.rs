@@ -70,7 +70,7 @@ fn pair_metrics_equal_the_reference_harness() {
         .pop()
         .unwrap();
     let reference = Command::new(python())
-        .arg(workspace().join("../shared/bench/metrics.py"))
+        .arg(workspace().join("tests/python/disparity_metrics.py"))
         .args([&est, &gt])
         .output()
         .unwrap();

@@ -1,4 +1,4 @@
-//! The simulator from the outside: OpenCV's SGBM (the reference harness in ../shared/bench, paper
+//! The simulator from the outside: OpenCV's SGBM (tests/python/opencv_stereo.py, the paper
 //! parameters) matches its pairs about as well as real ones, and the live node serves the driver topics.
 
 use std::process::{Command, Stdio};
@@ -24,7 +24,7 @@ fn opencv_sgbm_matches_simulated_pairs() {
         assert!(rendered.success());
         let frame = out.join(plant).join("000000");
         let result = Command::new(python())
-            .arg(workspace().join("../shared/bench/opencv_baseline.py"))
+            .arg(workspace().join("tests/python/opencv_stereo.py"))
             .args([
                 frame.join("left.png"),
                 frame.join("right.png"),

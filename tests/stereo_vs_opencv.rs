@@ -1,4 +1,4 @@
-//! Our matchers against OpenCV (the reference harness in ../shared/bench) on the same simulated pairs,
+//! Our matchers against OpenCV (tests/python/opencv_stereo.py) on the same simulated pairs,
 //! window and parameters: BM must agree with StereoBM and SGM must give StereoSGBM's disparities pixel
 //! for pixel, on two pairs and on a 20-pair dataset of all four plants (printed side by side).
 
@@ -10,7 +10,7 @@ use plantstereo_e2e::{bin, python, workspace};
 /// valid-only bad-3 (%), EPE (px) and density (%) of a disparity tiff against the truth, by metrics.py.
 fn score(estimate: &Path, truth: &Path) -> (f64, f64, f64) {
     let out = Command::new(python())
-        .arg(workspace().join("../shared/bench/metrics.py"))
+        .arg(workspace().join("tests/python/disparity_metrics.py"))
         .args([estimate, truth])
         .output()
         .unwrap();
@@ -120,7 +120,7 @@ fn match_pair(method: &str, by: By, left: &Path, right: &Path, out: &Path) {
     } else {
         let cv_method = if method == "bm" { "bm" } else { "sgbm" };
         Command::new(python())
-            .arg(workspace().join("../shared/bench/opencv_baseline.py"))
+            .arg(workspace().join("tests/python/opencv_stereo.py"))
             .args([left, right])
             .args([
                 "--method",

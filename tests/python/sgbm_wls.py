@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""OpenCV's answer to SGBM's holes: StereoSGBM (the paper's parameters, as ../shared/bench/opencv_baseline.py)
+"""OpenCV's answer to SGBM's holes: StereoSGBM (the paper's parameters, as tests/python/opencv_stereo.py)
 plus the ximgproc weighted-least-squares filter guided by the left image (opencv-contrib).
 
 Note: `cv2.ximgproc.createDisparityWLSFilter(left_matcher)` reconfigures the left matcher (it sets

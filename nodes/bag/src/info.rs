@@ -82,7 +82,7 @@ mod tests {
     #[test]
     fn describes_the_talker_fixture() {
         let dir =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/rosbag2/talker");
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/rosbag2/talker");
         let text = describe(&BagReader::open(&dir).unwrap()).unwrap();
         assert!(text.contains("Messages:          20"), "{text}");
         assert!(

@@ -243,7 +243,7 @@ impl BagInfo {
 mod tests {
     use super::*;
 
-    const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/fixtures/rosbag2");
+    const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/rosbag2");
 
     #[test]
     fn reads_the_real_rosbag2_metadata_files() {

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/fixtures/rosbag2")
+        .join("../../tests/fixtures/rosbag2")
         .join(name)
 }
 

@@ -1,5 +1,5 @@
 //! SGM and BM against OpenCV's StereoSGBM / StereoBM on the same simulated 1046×606 pair, window and
-//! parameters, with 1 and 2 threads, in one run (OpenCV through ../shared/bench/opencv_baseline.py in
+//! parameters, with 1 and 2 threads, in one run (OpenCV through tests/python/opencv_stereo.py in
 //! the workspace's .venv). Prints time ratios, our peak heap, and accuracy side by side.
 //! Run: `cargo bench -p plantstereo_stereo --bench vs_opencv [-- sgm5 sgm8 bm]` (the names pick matchers;
 //! none runs all three).
@@ -49,7 +49,7 @@ const ROUNDS: usize = 3;
 /// One run of the OpenCV harness (`REPEATS` timed runs after a warm-up): its JSON line.
 fn opencv(root: &Path, dir: &Path, matcher: Matcher, window: Window, threads: usize) -> serde_json::Value {
     let out = Command::new(root.join(".venv/bin/python"))
-        .arg(root.join("../shared/bench/opencv_baseline.py"))
+        .arg(root.join("tests/python/opencv_stereo.py"))
         .args([dir.join("left.png"), dir.join("right.png"), dir.join("gt.tiff")])
         .args(matcher.opencv_args())
         .args([
@@ -63,7 +63,7 @@ fn opencv(root: &Path, dir: &Path, matcher: Matcher, window: Window, threads: us
         .args(["--invalid-value", "0", "--out"])
         .arg(dir.join("cv.tiff"))
         .output()
-        .expect("run ../shared/bench/opencv_baseline.py (scripts/setup-python installs OpenCV)");
+        .expect("run tests/python/opencv_stereo.py (scripts/setup-python installs OpenCV)");
     let text = String::from_utf8_lossy(&out.stdout);
     text.lines()
         .rev()
