@@ -25,6 +25,34 @@ pub struct DdsEnvironment {
     pub domain_id: u16,
     /// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST|OFF` (Jazzy) or `ROS_LOCALHOST_ONLY=1` (Humble).
     pub localhost_only: bool,
+    /// How fast user data leaves the participant (`PLANTSTEREO_DDS_PACING`): RustDDS's default
+    /// (128 KiB bursts, 256 MiB/s; see vendor/README.md), `MBPS,BURST_KIB`, or `off`.
+    pub pacing: Option<rustdds::Pacing>,
+}
+
+/// What `PLANTSTEREO_DDS_PACING` holds: `off`, or `MBPS,BURST_KIB` (megabytes per second of 10⁶
+/// bytes, burst in KiB). The burst should stay below the smallest reader's socket buffer (212992 bytes
+/// on a stock Linux host).
+fn parse_pacing(text: &str) -> anyhow::Result<Option<rustdds::Pacing>> {
+    let text = text.trim();
+    if text.eq_ignore_ascii_case("off") {
+        return Ok(None);
+    }
+    let bad = || {
+        anyhow::anyhow!(
+            "PLANTSTEREO_DDS_PACING='{text}' is invalid: expected 'off' or 'MBPS,BURST_KIB' (e.g. '130,128')"
+        )
+    };
+    let (rate, burst) = text.split_once(',').ok_or_else(bad)?;
+    let rate: f64 = rate.trim().parse().map_err(|_| bad())?;
+    let burst: usize = burst.trim().parse().map_err(|_| bad())?;
+    if !(rate.is_finite() && rate >= 0.1 && (1..=65536).contains(&burst)) {
+        bail!("{}: the rate must be at least 0.1 MB/s and the burst 1..=65536 KiB", bad());
+    }
+    Ok(Some(rustdds::Pacing {
+        bytes_per_second: (rate * 1e6) as u64,
+        burst_bytes: burst * 1024,
+    }))
 }
 
 impl DdsEnvironment {
@@ -50,9 +78,14 @@ impl DdsEnvironment {
                 "ROS_AUTOMATIC_DISCOVERY_RANGE='{other}' is invalid: expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT"
             ),
         };
+        let pacing = match lookup("PLANTSTEREO_DDS_PACING").filter(|v| !v.trim().is_empty()) {
+            None => Some(rustdds::Pacing::DEFAULT),
+            Some(v) => parse_pacing(&v)?,
+        };
         Ok(DdsEnvironment {
             domain_id,
             localhost_only,
+            pacing,
         })
     }
 
@@ -60,8 +93,9 @@ impl DdsEnvironment {
     pub fn context(&self) -> anyhow::Result<Context> {
         // Depth images are ~9 MB: a receive buffer smaller than one sample loses fragments faster than
         // DDS repairs them. The kernel caps this at net.core.rmem_max (see README).
-        let mut builder =
-            DomainParticipantBuilder::new(self.domain_id).socket_receive_buffer_size(RECEIVE_BUFFER_BYTES);
+        let mut builder = DomainParticipantBuilder::new(self.domain_id)
+            .socket_receive_buffer_size(RECEIVE_BUFFER_BYTES)
+            .pacing(self.pacing);
         if self.localhost_only {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
@@ -410,7 +444,8 @@ mod tests {
             env(&[]).unwrap(),
             DdsEnvironment {
                 domain_id: 0,
-                localhost_only: false
+                localhost_only: false,
+                pacing: Some(rustdds::Pacing::DEFAULT),
             }
         );
         let e = env(&[
@@ -422,7 +457,8 @@ mod tests {
             e,
             DdsEnvironment {
                 domain_id: 42,
-                localhost_only: true
+                localhost_only: true,
+                pacing: Some(rustdds::Pacing::DEFAULT),
             }
         );
         assert!(env(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap().localhost_only);
@@ -438,5 +474,21 @@ mod tests {
         let err = env(&[("ROS_DOMAIN_ID", "300")]).unwrap_err().to_string();
         assert!(err.contains("ROS_DOMAIN_ID='300'"), "{err}");
         assert!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).is_err());
+    }
+
+    #[test]
+    fn pacing_from_the_environment() {
+        assert_eq!(env(&[("PLANTSTEREO_DDS_PACING", "off")]).unwrap().pacing, None);
+        assert_eq!(
+            env(&[("PLANTSTEREO_DDS_PACING", " 50 , 64 ")]).unwrap().pacing,
+            Some(rustdds::Pacing {
+                bytes_per_second: 50_000_000,
+                burst_bytes: 65536
+            })
+        );
+        for bad in ["fast", "50", "50,0", "0,64", "nan,64", "50,x"] {
+            let err = env(&[("PLANTSTEREO_DDS_PACING", bad)]).unwrap_err().to_string();
+            assert!(err.contains("PLANTSTEREO_DDS_PACING") && err.contains("MBPS,BURST_KIB"), "{bad}: {err}");
+        }
     }
 }

@@ -1,6 +1,8 @@
 //! Message values for the `topic` tool: YAML/JSON text ↔ typed messages, defaults filled in, and the
 //! table of message types it can publish and echo.
 
+pub mod flood;
+
 use anyhow::Context as _;
 use plantstereo_msgs::RosMessage;
 

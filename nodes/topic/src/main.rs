@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use futures::StreamExt;
 use plantstereo_msgs::RosMessage;
 use plantstereo_runtime::{qos, RosNode};
+use plantstereo_topic::flood::{process_cpu_seconds, Flood, Kind, Latency, Received};
 use plantstereo_topic::{message_from_text, message_to_json, with_message_type};
 use ros2_client::QosProfile;
 
@@ -53,6 +54,38 @@ enum Command {
         timeout: Option<f64>,
         #[arg(long, value_enum, default_value_t = QosChoice::Sensor)]
         qos: QosChoice,
+    },
+    /// Publish big messages of a fixed size at a rate, stamped when sent (transport measurements); prints
+    /// one JSON line: sent, cpu_s, wall_s.
+    Flood {
+        #[arg(value_enum)]
+        kind: Kind,
+        topic: String,
+        #[arg(long, default_value_t = 15.0)]
+        rate: f64,
+        #[arg(long, default_value_t = 150)]
+        count: usize,
+        /// Wait for this many subscribers before the first message.
+        #[arg(long, default_value_t = 1)]
+        subscribers: usize,
+        /// Seconds to wait for them.
+        #[arg(long, default_value_t = 60.0)]
+        timeout: f64,
+        /// Seconds to stay after the last message, for readers' repair requests.
+        #[arg(long, default_value_t = 3.0)]
+        linger: f64,
+    },
+    /// Receive big messages (reliable, keep-last 10) and print one JSON line: received, latency (now −
+    /// header.stamp) median/p99/max in ms, cpu_s, wall_s.
+    Sink {
+        #[arg(value_enum)]
+        kind: Kind,
+        topic: String,
+        #[arg(long, default_value_t = 150)]
+        count: usize,
+        /// Give up after this many seconds.
+        #[arg(long, default_value_t = 60.0)]
+        timeout: f64,
     },
     /// List the topics seen on the DDS graph with their types.
     List {
@@ -114,6 +147,59 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
         } => {
             with_message_type!(&msg_type, M => echo::<M>(node, &topic, count, timeout, qos.profile()).await)
         }
+        Command::Flood {
+            kind,
+            topic,
+            rate,
+            count,
+            subscribers,
+            timeout,
+            linger,
+        } => {
+            let wait = Duration::from_secs_f64(timeout);
+            let linger = Duration::from_secs_f64(linger);
+            match kind.message(0) {
+                Flood::Image(_) => flood(node, kind, &topic, rate, count, subscribers, wait, linger, |f| match f {
+                    Flood::Image(m) => m,
+                    _ => unreachable!("an image kind makes images"),
+                })
+                .await,
+                Flood::Disparity(_) => flood(node, kind, &topic, rate, count, subscribers, wait, linger, |f| match f {
+                    Flood::Disparity(m) => m,
+                    _ => unreachable!("the disparity kind makes disparities"),
+                })
+                .await,
+                Flood::Cloud(_) => flood(node, kind, &topic, rate, count, subscribers, wait, linger, |f| match f {
+                    Flood::Cloud(m) => m,
+                    _ => unreachable!("a cloud kind makes clouds"),
+                })
+                .await,
+            }
+        }
+        Command::Sink {
+            kind,
+            topic,
+            count,
+            timeout,
+        } => {
+            use plantstereo_msgs::{sensor_msgs, stereo_msgs};
+            let wait = Duration::from_secs_f64(timeout);
+            match kind {
+                Kind::Image | Kind::Depth => {
+                    sink::<sensor_msgs::Image>(node, kind, &topic, count, wait, |m| (&m.header, &m.data)).await
+                }
+                Kind::Disparity => {
+                    sink::<stereo_msgs::DisparityImage>(node, kind, &topic, count, wait, |m| {
+                        (&m.header, &m.image.data)
+                    })
+                    .await
+                }
+                Kind::Cloud10 | Kind::Cloud32 => {
+                    sink::<sensor_msgs::PointCloud2>(node, kind, &topic, count, wait, |m| (&m.header, &m.data))
+                        .await
+                }
+            }
+        }
         Command::List { wait } => {
             tokio::time::sleep(Duration::from_secs_f64(wait)).await;
             let mut topics = node.discovered_topics();
@@ -160,6 +246,101 @@ async fn publish<M: RosMessage>(
     tracing::info!(topic, sent, "done publishing");
     // Let reliable readers fetch the last samples before the writer goes away.
     tokio::time::sleep(Duration::from_millis(300)).await;
+    Ok(())
+}
+
+/// `topic flood`: `count` messages of `kind` at `rate`, each stamped just before it is published.
+#[allow(clippy::too_many_arguments)]
+async fn flood<M: RosMessage + Clone>(
+    node: &mut RosNode,
+    kind: Kind,
+    topic: &str,
+    rate: f64,
+    count: usize,
+    subscribers: usize,
+    wait: Duration,
+    linger: Duration,
+    unwrap: impl Fn(Flood) -> M,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(rate > 0.0 && rate.is_finite(), "--rate must be a positive number of Hz, got {rate}");
+    let publisher = node.publisher::<M>(topic, qos::reliable(10))?;
+    let started = std::time::Instant::now();
+    // The node knows the publisher only after its first match; count the rest after that.
+    tokio::time::timeout(wait, publisher.wait_for_subscription(node.inner()))
+        .await
+        .with_context(|| format!("no subscriber on {topic} within {wait:?}"))?;
+    while publisher.get_subscription_count(node.inner()) < subscribers {
+        anyhow::ensure!(started.elapsed() < wait, "no {subscribers} subscriber(s) on {topic} within {wait:?}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    // The reader's locators can trail the match.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let mut messages = [kind.message(0), kind.message(1)];
+    let (cpu0, t0) = (process_cpu_seconds(), std::time::Instant::now());
+    let period = Duration::from_secs_f64(1.0 / rate);
+    for seq in 0..count {
+        tokio::time::sleep_until((t0 + period * seq as u32).into()).await;
+        let message = &mut messages[seq % 2];
+        message.set_stamp(plantstereo_msgs::builtin_interfaces::Time::now());
+        let msg = match message {
+            Flood::Image(m) => unwrap(Flood::Image(m.clone())),
+            Flood::Disparity(m) => unwrap(Flood::Disparity(m.clone())),
+            Flood::Cloud(m) => unwrap(Flood::Cloud(m.clone())),
+        };
+        publisher
+            .async_publish(msg)
+            .await
+            .map_err(|e| anyhow::anyhow!("publish on {topic}: {e:?}"))?;
+    }
+    tokio::time::sleep(linger).await;
+    let report = serde_json::json!({
+        "sent": count,
+        "cpu_s": process_cpu_seconds() - cpu0,
+        "wall_s": t0.elapsed().as_secs_f64(),
+    });
+    println!("{report}");
+    Ok(())
+}
+
+/// `topic sink`: receives up to `count` messages within `wait` and prints their latency summary.
+async fn sink<M: RosMessage>(
+    node: &mut RosNode,
+    kind: Kind,
+    topic: &str,
+    count: usize,
+    wait: Duration,
+    parts: impl Fn(&M) -> (&plantstereo_msgs::std_msgs::Header, &Vec<u8>),
+) -> anyhow::Result<()> {
+    let subscription = node.subscribe::<M>(topic, qos::reliable(10))?;
+    let mut stream = Box::pin(subscription.async_stream());
+    let deadline = tokio::time::Instant::now() + wait;
+    let (mut latencies, mut first_ok, mut start) = (Vec::new(), None, None);
+    println!("{}", serde_json::json!({ "ready": true }));
+    while latencies.len() < count {
+        let Ok(next) = tokio::time::timeout_at(deadline, stream.next()).await else {
+            break;
+        };
+        match next {
+            Some(Ok((msg, _))) => {
+                let now = plantstereo_msgs::builtin_interfaces::Time::now().as_nanos();
+                let (header, data) = parts(&msg);
+                start.get_or_insert_with(|| (process_cpu_seconds(), std::time::Instant::now()));
+                latencies.push((now - header.stamp.as_nanos()) as f64 / 1e6);
+                first_ok.get_or_insert_with(|| kind.payload_matches(data));
+            }
+            Some(Err(e)) => tracing::warn!(topic, "a message that does not decode: {e:?}"),
+            None => break,
+        }
+    }
+    let (cpu0, t0) = start.unwrap_or((process_cpu_seconds(), std::time::Instant::now()));
+    let report = Received {
+        received: latencies.len(),
+        latency_ms: Latency::of(&latencies),
+        cpu_s: process_cpu_seconds() - cpu0,
+        wall_s: t0.elapsed().as_secs_f64(),
+        first_bytes_ok: first_ok,
+    };
+    println!("{}", serde_json::to_string(&report)?);
     Ok(())
 }
 

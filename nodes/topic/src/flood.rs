@@ -1,0 +1,213 @@
+//! Big messages of fixed sizes for transport measurements (`topic flood` / `topic sink`), the same as
+//! `tests/python/transport_peer.py` sends, and the latency summary both print.
+
+use clap::ValueEnum;
+use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::sensor_msgs::{Image, PointCloud2, PointField};
+use plantstereo_msgs::std_msgs::Header;
+use plantstereo_msgs::stereo_msgs::DisparityImage;
+use serde::Serialize;
+
+/// The messages measured: what our nodes publish at the driver's resolutions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Kind {
+    /// sensor_msgs/Image 1046×606 bgra8 (2.5 MB).
+    Image,
+    /// sensor_msgs/Image 1920×1200 32FC1, the Mech-Eye depth map (9.2 MB).
+    Depth,
+    /// stereo_msgs/DisparityImage 1046×606 32FC1 (2.5 MB).
+    Disparity,
+    /// sensor_msgs/PointCloud2, 625 000 xyz+rgb points (10 MB).
+    Cloud10,
+    /// sensor_msgs/PointCloud2, 2 000 000 xyz+rgb points (32 MB).
+    Cloud32,
+}
+
+/// One message of a kind, ready to publish.
+pub enum Flood {
+    Image(Image),
+    Disparity(DisparityImage),
+    Cloud(PointCloud2),
+}
+
+impl Kind {
+    /// Bytes of the message's payload array.
+    pub fn payload_bytes(self) -> usize {
+        match self {
+            Kind::Image | Kind::Disparity => 1046 * 606 * 4,
+            Kind::Depth => 1920 * 1200 * 4,
+            Kind::Cloud10 => 625_000 * 16,
+            Kind::Cloud32 => 2_000_000 * 16,
+        }
+    }
+
+    /// The message number `seq`: payload bytes `(i + seq) mod 251`, stamp zero (set when sent).
+    pub fn message(self, seq: usize) -> Flood {
+        let data = pattern(self.payload_bytes(), seq);
+        let header = Header {
+            stamp: Time::default(),
+            frame_id: "zed_left_camera_frame_optical".into(),
+        };
+        let image = |width: u32, height: u32, encoding: &str, data: Vec<u8>| Image {
+            header: header.clone(),
+            height,
+            width,
+            encoding: encoding.into(),
+            is_bigendian: 0,
+            step: width * 4,
+            data,
+        };
+        match self {
+            Kind::Image => Flood::Image(image(1046, 606, "bgra8", data)),
+            Kind::Depth => Flood::Image(image(1920, 1200, "32FC1", data)),
+            Kind::Disparity => Flood::Disparity(DisparityImage {
+                header: header.clone(),
+                image: image(1046, 606, "32FC1", data),
+                f: 1384.4,
+                t: 0.1216,
+                min_disparity: 0.0,
+                max_disparity: 256.0,
+                delta_d: 1.0 / 16.0,
+                ..Default::default()
+            }),
+            Kind::Cloud10 | Kind::Cloud32 => {
+                let points = (self.payload_bytes() / 16) as u32;
+                let fields = ["x", "y", "z", "rgb"]
+                    .iter()
+                    .zip(0u32..)
+                    .map(|(name, i)| PointField {
+                        name: (*name).into(),
+                        offset: 4 * i,
+                        datatype: PointField::FLOAT32,
+                        count: 1,
+                    })
+                    .collect();
+                Flood::Cloud(PointCloud2 {
+                    header,
+                    height: 1,
+                    width: points,
+                    fields,
+                    is_bigendian: false,
+                    point_step: 16,
+                    row_step: 16 * points,
+                    data,
+                    is_dense: true,
+                })
+            }
+        }
+    }
+
+    /// Whether a received payload is one this kind sends (its length and its first bytes).
+    pub fn payload_matches(self, data: &[u8]) -> bool {
+        data.len() == self.payload_bytes()
+            && (0..2).any(|seq| data.iter().take(251).eq(pattern(251, seq).iter()))
+    }
+}
+
+impl Flood {
+    pub fn set_stamp(&mut self, stamp: Time) {
+        match self {
+            Flood::Image(m) => m.header.stamp = stamp,
+            Flood::Disparity(m) => m.header.stamp = stamp,
+            Flood::Cloud(m) => m.header.stamp = stamp,
+        }
+    }
+}
+
+/// `n` bytes `(i + seq) mod 251`.
+pub fn pattern(n: usize, seq: usize) -> Vec<u8> {
+    (0..n).map(|i| ((i + seq) % 251) as u8).collect()
+}
+
+/// What a receiver prints at the end (one JSON line).
+#[derive(Debug, Serialize, PartialEq)]
+pub struct Received {
+    pub received: usize,
+    pub latency_ms: Latency,
+    /// Process CPU time (user + system) from the first message to the end.
+    pub cpu_s: f64,
+    pub wall_s: f64,
+    /// Whether the first message's payload had the expected length and bytes.
+    pub first_bytes_ok: Option<bool>,
+}
+
+#[derive(Debug, Serialize, PartialEq)]
+pub struct Latency {
+    pub median: Option<f64>,
+    pub p99: Option<f64>,
+    pub max: Option<f64>,
+}
+
+impl Latency {
+    /// Median, 99th percentile (nearest rank, as transport_peer.py) and maximum.
+    pub fn of(latencies_ms: &[f64]) -> Latency {
+        let mut s = latencies_ms.to_vec();
+        s.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            (!s.is_empty()).then(|| s[((q * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)])
+        };
+        Latency {
+            median: at(0.5),
+            p99: at(0.99),
+            max: s.last().copied(),
+        }
+    }
+}
+
+/// CPU seconds (user + system) this process has used so far.
+pub fn process_cpu_seconds() -> f64 {
+    // /proc/self/stat fields 14 and 15 (utime, stime) in clock ticks; the comm field may hold spaces, so
+    // count from the closing parenthesis.
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+        return 0.0;
+    };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields
+        .get(11..13)
+        .map(|f| f.iter().filter_map(|v| v.parse::<f64>().ok()).sum())
+        .unwrap_or(0.0);
+    ticks / USER_HZ
+}
+
+/// The unit of /proc's CPU times: USER_HZ, 100 on every Linux architecture (fixed by the kernel's ABI).
+const USER_HZ: f64 = 100.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_are_the_drivers_and_our_outputs() {
+        assert_eq!(Kind::Image.payload_bytes(), 2_535_504);
+        assert_eq!(Kind::Depth.payload_bytes(), 9_216_000);
+        assert_eq!(Kind::Cloud10.payload_bytes(), 10_000_000);
+        assert_eq!(Kind::Cloud32.payload_bytes(), 32_000_000);
+        let Flood::Cloud(c) = Kind::Cloud10.message(1) else { panic!("cloud") };
+        assert_eq!(c.row_step as usize, c.data.len());
+        assert_eq!(c.fields.len(), 4);
+        let Flood::Disparity(d) = Kind::Disparity.message(0) else { panic!("disparity") };
+        assert_eq!(d.image.step * d.image.height, d.image.data.len() as u32);
+    }
+
+    #[test]
+    fn payload_check_tells_ours_from_others() {
+        let Flood::Image(i) = Kind::Image.message(1) else { panic!("image") };
+        assert!(Kind::Image.payload_matches(&i.data));
+        assert!(!Kind::Depth.payload_matches(&i.data));
+        let mut other = i.data.clone();
+        other[3] ^= 1;
+        assert!(!Kind::Image.payload_matches(&other));
+    }
+
+    #[test]
+    fn latency_percentiles() {
+        let l = Latency::of(&[5.0, 1.0, 3.0, 2.0, 4.0]);
+        assert_eq!((l.median, l.max), (Some(3.0), Some(5.0)));
+        assert_eq!(Latency::of(&[]).median, None);
+        let many: Vec<f64> = (1..=200).map(f64::from).collect();
+        assert_eq!(Latency::of(&many).p99, Some(198.0));
+    }
+}
