@@ -25,14 +25,16 @@ pub struct DdsEnvironment {
     pub domain_id: u16,
     /// `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST|OFF` (Jazzy) or `ROS_LOCALHOST_ONLY=1` (Humble).
     pub localhost_only: bool,
-    /// How fast user data leaves the participant (`PLANTSTEREO_DDS_PACING`): RustDDS's default
-    /// (128 KiB bursts, 256 MiB/s; see vendor/README.md), `MBPS,BURST_KIB`, or `off`.
+    /// How user data goes on the wire (`PLANTSTEREO_DDS_PACING`): RustDDS's default (64 KB
+    /// datagrams, 128 KiB bursts, 512 MiB/s; see vendor/README.md), `MBPS,BURST_KIB[,MAX_DATAGRAM]`,
+    /// or `off`.
     pub pacing: Option<rustdds::Pacing>,
 }
 
-/// What `PLANTSTEREO_DDS_PACING` holds: `off`, or `MBPS,BURST_KIB` (megabytes per second of 10⁶
-/// bytes, burst in KiB). The burst should stay below the smallest reader's socket buffer (212992 bytes
-/// on a stock Linux host).
+/// What `PLANTSTEREO_DDS_PACING` holds: `off`, or `MBPS,BURST_KIB[,MAX_DATAGRAM]` (megabytes per
+/// second of 10⁶ bytes, burst in KiB, largest datagram in bytes where IP may fragment, 0 for path-MTU
+/// datagrams only; default 65000). The burst should stay below the smallest reader's socket buffer
+/// (212992 bytes on a stock Linux host).
 fn parse_pacing(text: &str) -> anyhow::Result<Option<rustdds::Pacing>> {
     let text = text.trim();
     if text.eq_ignore_ascii_case("off") {
@@ -40,18 +42,29 @@ fn parse_pacing(text: &str) -> anyhow::Result<Option<rustdds::Pacing>> {
     }
     let bad = || {
         anyhow::anyhow!(
-            "PLANTSTEREO_DDS_PACING='{text}' is invalid: expected 'off' or 'MBPS,BURST_KIB' (e.g. '130,128')"
+            "PLANTSTEREO_DDS_PACING='{text}' is invalid: expected 'off' or 'MBPS,BURST_KIB[,MAX_DATAGRAM]' \
+             (e.g. '500,128' or '500,128,0')"
         )
     };
-    let (rate, burst) = text.split_once(',').ok_or_else(bad)?;
-    let rate: f64 = rate.trim().parse().map_err(|_| bad())?;
-    let burst: usize = burst.trim().parse().map_err(|_| bad())?;
-    if !(rate.is_finite() && rate >= 0.1 && (1..=65536).contains(&burst)) {
-        bail!("{}: the rate must be at least 0.1 MB/s and the burst 1..=65536 KiB", bad());
+    let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+    let (rate, burst, datagram) = match fields[..] {
+        [rate, burst] => (rate, burst, "65000"),
+        [rate, burst, datagram] => (rate, burst, datagram),
+        _ => return Err(bad()),
+    };
+    let rate: f64 = rate.parse().map_err(|_| bad())?;
+    let burst: usize = burst.parse().map_err(|_| bad())?;
+    let datagram: usize = datagram.parse().map_err(|_| bad())?;
+    if !(rate.is_finite() && rate >= 0.1 && (1..=65536).contains(&burst) && datagram <= 65_000) {
+        bail!(
+            "{}: the rate must be at least 0.1 MB/s, the burst 1..=65536 KiB and the datagram at most 65000 bytes",
+            bad()
+        );
     }
     Ok(Some(rustdds::Pacing {
         bytes_per_second: (rate * 1e6) as u64,
         burst_bytes: burst * 1024,
+        max_datagram_bytes: datagram,
     }))
 }
 
@@ -483,12 +496,33 @@ mod tests {
             env(&[("PLANTSTEREO_DDS_PACING", " 50 , 64 ")]).unwrap().pacing,
             Some(rustdds::Pacing {
                 bytes_per_second: 50_000_000,
-                burst_bytes: 65536
+                burst_bytes: 65536,
+                max_datagram_bytes: 65_000,
             })
         );
-        for bad in ["fast", "50", "50,0", "0,64", "nan,64", "50,x"] {
+        assert_eq!(
+            env(&[("PLANTSTEREO_DDS_PACING", "50,64,0")])
+                .unwrap()
+                .pacing
+                .unwrap()
+                .max_datagram_bytes,
+            0
+        );
+        for bad in [
+            "fast",
+            "50",
+            "50,0",
+            "0,64",
+            "nan,64",
+            "50,x",
+            "50,64,70000",
+            "1,2,3,4",
+        ] {
             let err = env(&[("PLANTSTEREO_DDS_PACING", bad)]).unwrap_err().to_string();
-            assert!(err.contains("PLANTSTEREO_DDS_PACING") && err.contains("MBPS,BURST_KIB"), "{bad}: {err}");
+            assert!(
+                err.contains("PLANTSTEREO_DDS_PACING") && err.contains("MBPS,BURST_KIB"),
+                "{bad}: {err}"
+            );
         }
     }
 }

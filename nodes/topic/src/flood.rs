@@ -185,16 +185,22 @@ mod tests {
         assert_eq!(Kind::Depth.payload_bytes(), 9_216_000);
         assert_eq!(Kind::Cloud10.payload_bytes(), 10_000_000);
         assert_eq!(Kind::Cloud32.payload_bytes(), 32_000_000);
-        let Flood::Cloud(c) = Kind::Cloud10.message(1) else { panic!("cloud") };
+        let Flood::Cloud(c) = Kind::Cloud10.message(1) else {
+            panic!("cloud")
+        };
         assert_eq!(c.row_step as usize, c.data.len());
         assert_eq!(c.fields.len(), 4);
-        let Flood::Disparity(d) = Kind::Disparity.message(0) else { panic!("disparity") };
+        let Flood::Disparity(d) = Kind::Disparity.message(0) else {
+            panic!("disparity")
+        };
         assert_eq!(d.image.step * d.image.height, d.image.data.len() as u32);
     }
 
     #[test]
     fn payload_check_tells_ours_from_others() {
-        let Flood::Image(i) = Kind::Image.message(1) else { panic!("image") };
+        let Flood::Image(i) = Kind::Image.message(1) else {
+            panic!("image")
+        };
         assert!(Kind::Image.payload_matches(&i.data));
         assert!(!Kind::Depth.payload_matches(&i.data));
         let mut other = i.data.clone();

@@ -159,21 +159,57 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
             let wait = Duration::from_secs_f64(timeout);
             let linger = Duration::from_secs_f64(linger);
             match kind.message(0) {
-                Flood::Image(_) => flood(node, kind, &topic, rate, count, subscribers, wait, linger, |f| match f {
-                    Flood::Image(m) => m,
-                    _ => unreachable!("an image kind makes images"),
-                })
-                .await,
-                Flood::Disparity(_) => flood(node, kind, &topic, rate, count, subscribers, wait, linger, |f| match f {
-                    Flood::Disparity(m) => m,
-                    _ => unreachable!("the disparity kind makes disparities"),
-                })
-                .await,
-                Flood::Cloud(_) => flood(node, kind, &topic, rate, count, subscribers, wait, linger, |f| match f {
-                    Flood::Cloud(m) => m,
-                    _ => unreachable!("a cloud kind makes clouds"),
-                })
-                .await,
+                Flood::Image(_) => {
+                    flood(
+                        node,
+                        kind,
+                        &topic,
+                        rate,
+                        count,
+                        subscribers,
+                        wait,
+                        linger,
+                        |f| match f {
+                            Flood::Image(m) => m,
+                            _ => unreachable!("an image kind makes images"),
+                        },
+                    )
+                    .await
+                }
+                Flood::Disparity(_) => {
+                    flood(
+                        node,
+                        kind,
+                        &topic,
+                        rate,
+                        count,
+                        subscribers,
+                        wait,
+                        linger,
+                        |f| match f {
+                            Flood::Disparity(m) => m,
+                            _ => unreachable!("the disparity kind makes disparities"),
+                        },
+                    )
+                    .await
+                }
+                Flood::Cloud(_) => {
+                    flood(
+                        node,
+                        kind,
+                        &topic,
+                        rate,
+                        count,
+                        subscribers,
+                        wait,
+                        linger,
+                        |f| match f {
+                            Flood::Cloud(m) => m,
+                            _ => unreachable!("a cloud kind makes clouds"),
+                        },
+                    )
+                    .await
+                }
             }
         }
         Command::Sink {
@@ -186,7 +222,8 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
             let wait = Duration::from_secs_f64(timeout);
             match kind {
                 Kind::Image | Kind::Depth => {
-                    sink::<sensor_msgs::Image>(node, kind, &topic, count, wait, |m| (&m.header, &m.data)).await
+                    sink::<sensor_msgs::Image>(node, kind, &topic, count, wait, |m| (&m.header, &m.data))
+                        .await
                 }
                 Kind::Disparity => {
                     sink::<stereo_msgs::DisparityImage>(node, kind, &topic, count, wait, |m| {
@@ -195,8 +232,10 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
                     .await
                 }
                 Kind::Cloud10 | Kind::Cloud32 => {
-                    sink::<sensor_msgs::PointCloud2>(node, kind, &topic, count, wait, |m| (&m.header, &m.data))
-                        .await
+                    sink::<sensor_msgs::PointCloud2>(node, kind, &topic, count, wait, |m| {
+                        (&m.header, &m.data)
+                    })
+                    .await
                 }
             }
         }
@@ -262,7 +301,10 @@ async fn flood<M: RosMessage + Clone>(
     linger: Duration,
     unwrap: impl Fn(Flood) -> M,
 ) -> anyhow::Result<()> {
-    anyhow::ensure!(rate > 0.0 && rate.is_finite(), "--rate must be a positive number of Hz, got {rate}");
+    anyhow::ensure!(
+        rate > 0.0 && rate.is_finite(),
+        "--rate must be a positive number of Hz, got {rate}"
+    );
     let publisher = node.publisher::<M>(topic, qos::reliable(10))?;
     let started = std::time::Instant::now();
     // The node knows the publisher only after its first match; count the rest after that.
@@ -270,7 +312,10 @@ async fn flood<M: RosMessage + Clone>(
         .await
         .with_context(|| format!("no subscriber on {topic} within {wait:?}"))?;
     while publisher.get_subscription_count(node.inner()) < subscribers {
-        anyhow::ensure!(started.elapsed() < wait, "no {subscribers} subscriber(s) on {topic} within {wait:?}");
+        anyhow::ensure!(
+            started.elapsed() < wait,
+            "no {subscribers} subscriber(s) on {topic} within {wait:?}"
+        );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     // The reader's locators can trail the match.
