@@ -215,10 +215,10 @@ fn the_registration_check_on_the_drivers_stamps_and_2d_image() {
         eprintln!("{}", check_summary(c));
     }
     // Each check pairs a capture with the ZED frame of its exposure, so it measures the true calibration
-    // as right. (How many of the 3 are checked depends on stereo matching their frames in time: here
-    // it took 2–14 s a paced frame at 10 % CPU in this launch, and now and then missed one.)
+    // as right; every capture is checked (stereo's disparities reach rclpy within a frame period, where
+    // before the transport was paced they took 2–14 s and a capture now and then went unchecked).
     eprintln!("{} of 3 captures checked", checks.len());
-    assert!(!checks.is_empty(), "no check of the 3 captures\n{log}");
+    assert_eq!(checks.len(), 3, "every capture checked\n{log}");
     let depth_stamps = sent["depth_stamps"].as_array().unwrap();
     for (_, c) in &checks {
         let stamp = serde_json::json!([c.header.stamp.sec, c.header.stamp.nanosec]);

@@ -37,7 +37,15 @@ fn stock_rclpy_and_cyclone_subscribers_get_every_disparity_and_cloud_of_the_chai
     let cyclone = stock_reader("cyclone", domain, frames);
     // The demo's rate; each frame set waits for its cloud, so the chain processes every one.
     let sim = loopback(bin("sim"), domain)
-        .args(["live", "--frames", "3", "--count", &frames.to_string(), "--rate", "2"])
+        .args([
+            "live",
+            "--frames",
+            "3",
+            "--count",
+            &frames.to_string(),
+            "--rate",
+            "2",
+        ])
         .args(["--pace", "/plantstereo/cloud", "--pace-timeout", "10"])
         .stderr(Stdio::null())
         .status()
@@ -53,14 +61,30 @@ fn stock_rclpy_and_cyclone_subscribers_get_every_disparity_and_cloud_of_the_chai
                 .as_array()
                 .unwrap()
                 .iter()
-                .map(|e| (e[0].as_i64().unwrap(), e[1].as_f64().unwrap(), e[2].as_u64().unwrap()))
+                .map(|e| {
+                    (
+                        e[0].as_i64().unwrap(),
+                        e[1].as_f64().unwrap(),
+                        e[2].as_u64().unwrap(),
+                    )
+                })
                 .collect();
             let worst = got.iter().map(|g| g.1).fold(0.0, f64::max);
-            eprintln!("{name} {topic}: {} of {frames}, latency max {worst:.0} ms", got.len());
+            eprintln!(
+                "{name} {topic}: {} of {frames}, latency max {worst:.0} ms",
+                got.len()
+            );
             assert_eq!(got.len(), frames, "{name} {topic}: every frame");
             assert!(worst < 2000.0, "{name} {topic}: a frame {worst:.0} ms late");
-            let min_bytes = if topic == "disparity" { 1046 * 606 * 4 } else { 1_000_000 };
-            assert!(got.iter().all(|g| g.2 >= min_bytes), "{name} {topic}: sizes {got:?}");
+            let min_bytes = if topic == "disparity" {
+                1046 * 606 * 4
+            } else {
+                1_000_000
+            };
+            assert!(
+                got.iter().all(|g| g.2 >= min_bytes),
+                "{name} {topic}: sizes {got:?}"
+            );
             let these: Vec<i64> = got.iter().map(|g| g.0).collect();
             // Both readers got the same frames (the disparity and cloud of one frame share its stamp).
             match &stamps {
@@ -90,7 +114,10 @@ fn a_32_mb_cloud_between_our_nodes_logs_no_error() {
         String::from_utf8_lossy(&flood.stderr),
         String::from_utf8_lossy(&sink.stderr),
     );
-    assert!(flood.status.success() && sink.status.success(), "{flood_log}\n{sink_log}");
+    assert!(
+        flood.status.success() && sink.status.success(),
+        "{flood_log}\n{sink_log}"
+    );
     let got = json_lines(&sink.stdout).pop().unwrap();
     eprintln!("{got}");
     assert_eq!(got["received"], 5, "{sink_log}");
