@@ -174,7 +174,8 @@ impl RowSpans {
             // which their neighbours' half-samples see.
             value[0] = cap;
             value[w - 1] = cap;
-            for i in [0, 1, w.saturating_sub(2), w - 1] {
+            // (A row one pixel wide has no second pixel.)
+            for i in [0, 1, w.saturating_sub(2), w - 1].into_iter().filter(|&i| i < w) {
                 let (a, b) = (value[i.saturating_sub(1)], value[(i + 1).min(w - 1)]);
                 (low[i], high[i]) = span(a, value[i], b);
             }

@@ -1355,6 +1355,32 @@ mod tests {
     }
 
     #[test]
+    fn one_pixel_and_two_pixel_images_are_matched_without_a_panic() {
+        let window = Window {
+            min_disparity: 0,
+            num_disparities: 16,
+        };
+        for (w, h) in [(1, 7), (7, 1), (1, 1), (2, 2)] {
+            let image = RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 40 + y * 7) as u8, 90, 30]));
+            for cost in [MatchingCost::BirchfieldTomasi, MatchingCost::Census] {
+                for paths in [Paths::Three, Paths::Four, Paths::Five, Paths::Eight] {
+                    let params = SgmParams {
+                        cost,
+                        paths,
+                        ..SgmParams::default()
+                    };
+                    let map = compute(&image, &image, window, &params).unwrap();
+                    assert_eq!(
+                        (map.width, map.height),
+                        (w as usize, h as usize),
+                        "{cost:?} {paths:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn windows_wider_than_the_image_give_no_disparities_not_a_panic() {
         let (left, right) = shifted_pair(40, 5);
         for (min_disparity, num_disparities) in [(0, 64), (40, 16), (60, 8), (-8, 80)] {
