@@ -321,7 +321,7 @@ fn record_latched_tf(domain: u16, out: &Path, record_args: &[&str]) {
         loopback(bin("topic"), domain)
             .args(["pub", "/tf_static", "tf2_msgs/msg/TFMessage"])
             .arg("{transforms: [{header: {frame_id: zed_left}, child_frame_id: mechmind}]}")
-            .args(["--qos", "latched", "--rate", "0.1", "--times", "2"])
+            .args(["--qos", "latched", "--rate", "0.1", "--times", "2", "-w", "0"])
             .spawn()
             .unwrap(),
     );

@@ -105,11 +105,12 @@ fn stereo_disparity_over_dds_matches_the_library() {
     let (mut node, recorder, recorded) =
         stereo_over_bag(&dir, &sim_bag, &["min_disparity:=176", "num_disparities:=96"]);
     std::thread::sleep(Duration::from_millis(2500));
-    // Mismatched pair: same stamp, different sizes.
+    // Mismatched pair: same stamp, different sizes; stamped after the bag's frames, so that the pair
+    // sync never takes it for an out-of-order message (message_filters drops those, and so does ours).
     let bad = |topic: &str, size: u32| {
         loopback(bin("topic"), 83)
             .args(["pub", topic, "sensor_msgs/msg/Image"])
-            .arg(format!("{{header: {{stamp: {{sec: 5, nanosec: 0}}}}, encoding: mono8, width: {size}, height: {size}, step: {size}, data: [{}]}}", vec!["7"; (size * size) as usize].join(",")))
+            .arg(format!("{{header: {{stamp: {{sec: 2100000000, nanosec: 0}}}}, encoding: mono8, width: {size}, height: {size}, step: {size}, data: [{}]}}", vec!["7"; (size * size) as usize].join(",")))
             .args(["--times", "3", "--rate", "5"])
             .spawn()
             .unwrap()

@@ -55,18 +55,34 @@ def percentile(values, q):
     return s[min(len(s) - 1, int(round(q * (len(s) - 1))))]
 
 
-def summary(latencies_ms, cpu0, t0, ok):
-    return {
-        "received": len(latencies_ms),
-        "latency_ms": {
-            "median": percentile(latencies_ms, 0.5),
-            "p99": percentile(latencies_ms, 0.99),
-            "max": max(latencies_ms) if latencies_ms else None,
-        },
-        "cpu_s": cpu_seconds() - cpu0 if cpu0 is not None else 0.0,
-        "wall_s": time.time() - t0 if t0 is not None else 0.0,
-        "first_bytes_ok": ok,
-    }
+class Tally:
+    """What a receiver got: latencies, CPU and time from the first message, the first payload's check."""
+
+    def __init__(self, kind):
+        self.kind, self.latencies, self.cpu0, self.t0, self.ok = kind, [], None, None, None
+
+    def add(self, msg):
+        now = time.time_ns()
+        stamp = msg.header.stamp
+        if self.cpu0 is None:
+            self.cpu0, self.t0 = cpu_seconds(), time.time()
+        self.latencies.append((now - (stamp.sec * 1_000_000_000 + stamp.nanosec)) / 1e6)
+        if self.ok is None:
+            data = msg.image.data if self.kind == "disparity" else msg.data
+            self.ok = len(data) == KINDS[self.kind][1] and bytes(data[:251]) in (pattern(251, 0), pattern(251, 1))
+
+    def summary(self):
+        return {
+            "received": len(self.latencies),
+            "latency_ms": {
+                "median": percentile(self.latencies, 0.5),
+                "p99": percentile(self.latencies, 0.99),
+                "max": max(self.latencies) if self.latencies else None,
+            },
+            "cpu_s": cpu_seconds() - self.cpu0 if self.cpu0 is not None else 0.0,
+            "wall_s": time.time() - self.t0 if self.t0 is not None else 0.0,
+            "first_bytes_ok": self.ok,
+        }
 
 
 # ------------------------------------------------------------------------------------------------- rclpy
@@ -128,24 +144,13 @@ def run_rclpy(a):
         linger(a.linger, node, rclpy)
         print(json.dumps({"sent": a.count, "cpu_s": cpu_seconds() - cpu0, "wall_s": time.time() - t0}), flush=True)
         return
-    latencies, state = [], {"cpu0": None, "t0": None, "ok": None}
-
-    def on_message(msg):
-        now = time.time_ns()
-        stamp = header_of(msg).stamp
-        if state["cpu0"] is None:
-            state["cpu0"], state["t0"] = cpu_seconds(), time.time()
-        latencies.append((now - (stamp.sec * 1_000_000_000 + stamp.nanosec)) / 1e6)
-        if state["ok"] is None:
-            data = msg.image.data if a.kind == "disparity" else msg.data
-            state["ok"] = len(data) == KINDS[a.kind][1] and bytes(data[:251]) in (pattern(251, 0), pattern(251, 1))
-
-    node.create_subscription(cls, a.topic, on_message, qos)
+    tally = Tally(a.kind)
+    node.create_subscription(cls, a.topic, tally.add, qos)
     print(json.dumps({"ready": True}), flush=True)
     deadline = time.time() + a.timeout
-    while len(latencies) < a.count and time.time() < deadline:
+    while len(tally.latencies) < a.count and time.time() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
-    print(json.dumps(summary(latencies, state["cpu0"], state["t0"], state["ok"])), flush=True)
+    print(json.dumps(tally.summary()), flush=True)
 
 
 def wait_for_match(matched, timeout, node, rclpy):
@@ -217,21 +222,14 @@ def run_cyclone(a):
         print(json.dumps({"sent": a.count, "cpu_s": cpu_seconds() - cpu0, "wall_s": time.time() - t0}), flush=True)
         return
     reader = DataReader(dp, topic, qos=qos)
-    latencies, state = [], {"cpu0": None, "t0": None, "ok": None}
+    tally = Tally(a.kind)
     print(json.dumps({"ready": True}), flush=True)
     deadline = time.time() + a.timeout
-    while len(latencies) < a.count and time.time() < deadline:
+    while len(tally.latencies) < a.count and time.time() < deadline:
         for msg in reader.take(N=10):
-            now = time.time_ns()
-            stamp = msg.header.stamp
-            if state["cpu0"] is None:
-                state["cpu0"], state["t0"] = cpu_seconds(), time.time()
-            latencies.append((now - (stamp.sec * 1_000_000_000 + stamp.nanosec)) / 1e6)
-            if state["ok"] is None:
-                data = msg.image.data if a.kind == "disparity" else msg.data
-                state["ok"] = len(data) == KINDS[a.kind][1] and bytes(data[:251]) in (pattern(251, 0), pattern(251, 1))
+            tally.add(msg)
         time.sleep(0.002)
-    print(json.dumps(summary(latencies, state["cpu0"], state["t0"], state["ok"])), flush=True)
+    print(json.dumps(tally.summary()), flush=True)
 
 
 def main():

@@ -23,11 +23,27 @@ pub enum Kind {
     Cloud32,
 }
 
-/// One message of a kind, ready to publish.
-pub enum Flood {
-    Image(Image),
-    Disparity(DisparityImage),
-    Cloud(PointCloud2),
+/// A message `topic flood` stamps just before it publishes it.
+pub trait Stamped {
+    fn stamp_mut(&mut self) -> &mut Time;
+}
+
+impl Stamped for Image {
+    fn stamp_mut(&mut self) -> &mut Time {
+        &mut self.header.stamp
+    }
+}
+
+impl Stamped for DisparityImage {
+    fn stamp_mut(&mut self) -> &mut Time {
+        &mut self.header.stamp
+    }
+}
+
+impl Stamped for PointCloud2 {
+    fn stamp_mut(&mut self) -> &mut Time {
+        &mut self.header.stamp
+    }
 }
 
 impl Kind {
@@ -41,62 +57,6 @@ impl Kind {
         }
     }
 
-    /// The message number `seq`: payload bytes `(i + seq) mod 251`, stamp zero (set when sent).
-    pub fn message(self, seq: usize) -> Flood {
-        let data = pattern(self.payload_bytes(), seq);
-        let header = Header {
-            stamp: Time::default(),
-            frame_id: "zed_left_camera_frame_optical".into(),
-        };
-        let image = |width: u32, height: u32, encoding: &str, data: Vec<u8>| Image {
-            header: header.clone(),
-            height,
-            width,
-            encoding: encoding.into(),
-            is_bigendian: 0,
-            step: width * 4,
-            data,
-        };
-        match self {
-            Kind::Image => Flood::Image(image(1046, 606, "bgra8", data)),
-            Kind::Depth => Flood::Image(image(1920, 1200, "32FC1", data)),
-            Kind::Disparity => Flood::Disparity(DisparityImage {
-                header: header.clone(),
-                image: image(1046, 606, "32FC1", data),
-                f: 1384.4,
-                t: 0.1216,
-                min_disparity: 0.0,
-                max_disparity: 256.0,
-                delta_d: 1.0 / 16.0,
-                ..Default::default()
-            }),
-            Kind::Cloud10 | Kind::Cloud32 => {
-                let points = (self.payload_bytes() / 16) as u32;
-                let fields = ["x", "y", "z", "rgb"]
-                    .iter()
-                    .zip(0u32..)
-                    .map(|(name, i)| PointField {
-                        name: (*name).into(),
-                        offset: 4 * i,
-                        datatype: PointField::FLOAT32,
-                        count: 1,
-                    })
-                    .collect();
-                Flood::Cloud(PointCloud2 {
-                    header,
-                    height: 1,
-                    width: points,
-                    fields,
-                    is_bigendian: false,
-                    point_step: 16,
-                    row_step: 16 * points,
-                    data,
-                    is_dense: true,
-                })
-            }
-        }
-    }
-
     /// Whether a received payload is one this kind sends (its length and its first bytes).
     pub fn payload_matches(self, data: &[u8]) -> bool {
         data.len() == self.payload_bytes()
@@ -104,13 +64,70 @@ impl Kind {
     }
 }
 
-impl Flood {
-    pub fn set_stamp(&mut self, stamp: Time) {
-        match self {
-            Flood::Image(m) => m.header.stamp = stamp,
-            Flood::Disparity(m) => m.header.stamp = stamp,
-            Flood::Cloud(m) => m.header.stamp = stamp,
-        }
+fn header() -> Header {
+    Header {
+        stamp: Time::default(),
+        frame_id: "zed_left_camera_frame_optical".into(),
+    }
+}
+
+/// Image number `seq` (payload bytes `(i + seq) mod 251`, stamp zero) of the image kinds: the ZED's
+/// bgra8 frame or the Mech-Eye's 32FC1 depth map.
+pub fn image(depth_map: bool, seq: usize) -> Image {
+    let (width, height, encoding) = if depth_map {
+        (1920, 1200, "32FC1")
+    } else {
+        (1046, 606, "bgra8")
+    };
+    Image {
+        header: header(),
+        height,
+        width,
+        encoding: encoding.into(),
+        is_bigendian: 0,
+        step: width * 4,
+        data: pattern((width * height * 4) as usize, seq),
+    }
+}
+
+/// Disparity number `seq`: 1046×606 32FC1 with the simulator rig's f and baseline.
+pub fn disparity(seq: usize) -> DisparityImage {
+    let mut image = image(false, seq);
+    image.encoding = "32FC1".into();
+    DisparityImage {
+        header: header(),
+        image,
+        f: 1384.4,
+        t: 0.1216,
+        min_disparity: 0.0,
+        max_disparity: 256.0,
+        delta_d: 1.0 / 16.0,
+        ..Default::default()
+    }
+}
+
+/// Cloud number `seq` of `points` xyz+rgb float32 points.
+pub fn cloud(points: u32, seq: usize) -> PointCloud2 {
+    let fields = ["x", "y", "z", "rgb"]
+        .iter()
+        .zip(0u32..)
+        .map(|(name, i)| PointField {
+            name: (*name).into(),
+            offset: 4 * i,
+            datatype: PointField::FLOAT32,
+            count: 1,
+        })
+        .collect();
+    PointCloud2 {
+        header: header(),
+        height: 1,
+        width: points,
+        fields,
+        is_bigendian: false,
+        point_step: 16,
+        row_step: 16 * points,
+        data: pattern(16 * points as usize, seq),
+        is_dense: true,
     }
 }
 
@@ -185,22 +202,20 @@ mod tests {
         assert_eq!(Kind::Depth.payload_bytes(), 9_216_000);
         assert_eq!(Kind::Cloud10.payload_bytes(), 10_000_000);
         assert_eq!(Kind::Cloud32.payload_bytes(), 32_000_000);
-        let Flood::Cloud(c) = Kind::Cloud10.message(1) else {
-            panic!("cloud")
-        };
+        assert_eq!(image(false, 0).data.len(), Kind::Image.payload_bytes());
+        assert_eq!(image(true, 0).data.len(), Kind::Depth.payload_bytes());
+        let c = cloud(625_000, 1);
         assert_eq!(c.row_step as usize, c.data.len());
+        assert_eq!(c.data.len(), Kind::Cloud10.payload_bytes());
         assert_eq!(c.fields.len(), 4);
-        let Flood::Disparity(d) = Kind::Disparity.message(0) else {
-            panic!("disparity")
-        };
+        let d = disparity(0);
         assert_eq!(d.image.step * d.image.height, d.image.data.len() as u32);
+        assert_eq!(d.image.data.len(), Kind::Disparity.payload_bytes());
     }
 
     #[test]
     fn payload_check_tells_ours_from_others() {
-        let Flood::Image(i) = Kind::Image.message(1) else {
-            panic!("image")
-        };
+        let i = image(false, 1);
         assert!(Kind::Image.payload_matches(&i.data));
         assert!(!Kind::Depth.payload_matches(&i.data));
         let mut other = i.data.clone();

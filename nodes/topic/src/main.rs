@@ -3,11 +3,11 @@
 use std::time::Duration;
 
 use anyhow::Context as _;
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use futures::StreamExt;
 use plantstereo_msgs::RosMessage;
 use plantstereo_runtime::{qos, RosNode};
-use plantstereo_topic::flood::{process_cpu_seconds, Flood, Kind, Latency, Received};
+use plantstereo_topic::flood::{self, process_cpu_seconds, Kind, Latency, Received, Stamped};
 use plantstereo_topic::{message_from_text, message_to_json, with_message_type};
 use ros2_client::QosProfile;
 
@@ -41,6 +41,10 @@ enum Command {
         /// Stamp header.stamp with the current time on each message.
         #[arg(long)]
         stamp_now: bool,
+        /// Matching subscriptions to wait for before the first message (default: 1 with --times, else
+        /// 0, as `ros2 topic pub`).
+        #[arg(long, short = 'w')]
+        wait_matching_subscriptions: Option<usize>,
     },
     /// Print each received message as one JSON line.
     Echo {
@@ -57,24 +61,7 @@ enum Command {
     },
     /// Publish big messages of a fixed size at a rate, stamped when sent (transport measurements); prints
     /// one JSON line: sent, cpu_s, wall_s.
-    Flood {
-        #[arg(value_enum)]
-        kind: Kind,
-        topic: String,
-        #[arg(long, default_value_t = 15.0)]
-        rate: f64,
-        #[arg(long, default_value_t = 150)]
-        count: usize,
-        /// Wait for this many subscribers before the first message.
-        #[arg(long, default_value_t = 1)]
-        subscribers: usize,
-        /// Seconds to wait for them.
-        #[arg(long, default_value_t = 60.0)]
-        timeout: f64,
-        /// Seconds to stay after the last message, for readers' repair requests.
-        #[arg(long, default_value_t = 3.0)]
-        linger: f64,
-    },
+    Flood(FloodArgs),
     /// Receive big messages (reliable, keep-last 10) and print one JSON line: received, latency (now −
     /// header.stamp) median/p99/max in ms, cpu_s, wall_s.
     Sink {
@@ -93,6 +80,26 @@ enum Command {
         #[arg(long, default_value_t = 2.0)]
         wait: f64,
     },
+}
+
+#[derive(Args)]
+struct FloodArgs {
+    #[arg(value_enum)]
+    kind: Kind,
+    topic: String,
+    #[arg(long, default_value_t = 15.0)]
+    rate: f64,
+    #[arg(long, default_value_t = 150)]
+    count: usize,
+    /// Wait for this many subscribers before the first message.
+    #[arg(long, default_value_t = 1)]
+    subscribers: usize,
+    /// Seconds to wait for them.
+    #[arg(long, default_value_t = 60.0)]
+    timeout: f64,
+    /// Seconds to stay after the last message, for readers' repair requests.
+    #[arg(long, default_value_t = 3.0)]
+    linger: f64,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -135,8 +142,10 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
             times,
             qos,
             stamp_now,
+            wait_matching_subscriptions,
         } => {
-            with_message_type!(&msg_type, M => publish::<M>(node, &topic, &value, rate, times, qos.profile(), stamp_now).await)
+            let wait_for = wait_matching_subscriptions.unwrap_or(usize::from(times.is_some()));
+            with_message_type!(&msg_type, M => publish::<M>(node, &topic, &value, rate, times, qos.profile(), stamp_now, wait_for).await)
         }
         Command::Echo {
             topic,
@@ -147,71 +156,13 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
         } => {
             with_message_type!(&msg_type, M => echo::<M>(node, &topic, count, timeout, qos.profile()).await)
         }
-        Command::Flood {
-            kind,
-            topic,
-            rate,
-            count,
-            subscribers,
-            timeout,
-            linger,
-        } => {
-            let wait = Duration::from_secs_f64(timeout);
-            let linger = Duration::from_secs_f64(linger);
-            match kind.message(0) {
-                Flood::Image(_) => {
-                    flood(
-                        node,
-                        kind,
-                        &topic,
-                        rate,
-                        count,
-                        subscribers,
-                        wait,
-                        linger,
-                        |f| match f {
-                            Flood::Image(m) => m,
-                            _ => unreachable!("an image kind makes images"),
-                        },
-                    )
-                    .await
-                }
-                Flood::Disparity(_) => {
-                    flood(
-                        node,
-                        kind,
-                        &topic,
-                        rate,
-                        count,
-                        subscribers,
-                        wait,
-                        linger,
-                        |f| match f {
-                            Flood::Disparity(m) => m,
-                            _ => unreachable!("the disparity kind makes disparities"),
-                        },
-                    )
-                    .await
-                }
-                Flood::Cloud(_) => {
-                    flood(
-                        node,
-                        kind,
-                        &topic,
-                        rate,
-                        count,
-                        subscribers,
-                        wait,
-                        linger,
-                        |f| match f {
-                            Flood::Cloud(m) => m,
-                            _ => unreachable!("a cloud kind makes clouds"),
-                        },
-                    )
-                    .await
-                }
-            }
-        }
+        Command::Flood(args) => match args.kind {
+            Kind::Image => flood(node, &args, |seq| flood::image(false, seq)).await,
+            Kind::Depth => flood(node, &args, |seq| flood::image(true, seq)).await,
+            Kind::Disparity => flood(node, &args, flood::disparity).await,
+            Kind::Cloud10 => flood(node, &args, |seq| flood::cloud(625_000, seq)).await,
+            Kind::Cloud32 => flood(node, &args, |seq| flood::cloud(2_000_000, seq)).await,
+        },
         Command::Sink {
             kind,
             topic,
@@ -252,6 +203,7 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 async fn publish<M: RosMessage>(
     node: &mut RosNode,
     topic: &str,
@@ -260,6 +212,7 @@ async fn publish<M: RosMessage>(
     times: Option<u64>,
     qos: QosProfile,
     stamp_now: bool,
+    wait_for: usize,
 ) -> anyhow::Result<()> {
     let text = match value.strip_prefix('@') {
         Some(path) => {
@@ -269,6 +222,12 @@ async fn publish<M: RosMessage>(
     };
     let mut msg: M = message_from_text(&text)?;
     let publisher = node.publisher::<M>(topic, qos)?;
+    // A counted run waits for one matching subscription first, as `ros2 topic pub --times` does
+    // (ros2cli, ros2topic/verb/pub.py: `--wait-matching-subscriptions` defaults to 1 with
+    // --times/--once): messages published before the match would reach no one.
+    if wait_for > 0 {
+        wait_for_subscribers(node, &publisher, topic, wait_for, Duration::from_secs(60)).await?;
+    }
     let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / rate.max(1e-3)));
     let mut sent = 0u64;
     while times.is_none_or(|n| sent < n) {
@@ -288,58 +247,66 @@ async fn publish<M: RosMessage>(
     Ok(())
 }
 
-/// `topic flood`: `count` messages of `kind` at `rate`, each stamped just before it is published.
-#[allow(clippy::too_many_arguments)]
-async fn flood<M: RosMessage + Clone>(
-    node: &mut RosNode,
-    kind: Kind,
+/// Waits until `publisher` has `n` matched subscriptions, at most `wait`.
+async fn wait_for_subscribers<M: RosMessage>(
+    node: &RosNode,
+    publisher: &ros2_client::Publisher<M>,
     topic: &str,
-    rate: f64,
-    count: usize,
-    subscribers: usize,
+    n: usize,
     wait: Duration,
-    linger: Duration,
-    unwrap: impl Fn(Flood) -> M,
 ) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        rate > 0.0 && rate.is_finite(),
-        "--rate must be a positive number of Hz, got {rate}"
-    );
-    let publisher = node.publisher::<M>(topic, qos::reliable(10))?;
     let started = std::time::Instant::now();
     // The node knows the publisher only after its first match; count the rest after that.
     tokio::time::timeout(wait, publisher.wait_for_subscription(node.inner()))
         .await
         .with_context(|| format!("no subscriber on {topic} within {wait:?}"))?;
-    while publisher.get_subscription_count(node.inner()) < subscribers {
+    while publisher.get_subscription_count(node.inner()) < n {
         anyhow::ensure!(
             started.elapsed() < wait,
-            "no {subscribers} subscriber(s) on {topic} within {wait:?}"
+            "no {n} subscribers on {topic} within {wait:?}"
         );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
+    Ok(())
+}
+
+/// `topic flood`: `count` messages made by `make` at `rate`, each stamped just before it is published.
+async fn flood<M: RosMessage + Clone + Stamped>(
+    node: &mut RosNode,
+    a: &FloodArgs,
+    make: impl Fn(usize) -> M,
+) -> anyhow::Result<()> {
+    let rate = a.rate;
+    anyhow::ensure!(
+        rate > 0.0 && rate.is_finite(),
+        "--rate must be a positive number of Hz, got {rate}"
+    );
+    let publisher = node.publisher::<M>(&a.topic, qos::reliable(10))?;
+    wait_for_subscribers(
+        node,
+        &publisher,
+        &a.topic,
+        a.subscribers,
+        Duration::from_secs_f64(a.timeout),
+    )
+    .await?;
     // The reader's locators can trail the match.
     tokio::time::sleep(Duration::from_millis(500)).await;
-    let mut messages = [kind.message(0), kind.message(1)];
+    let mut messages = [make(0), make(1)];
     let (cpu0, t0) = (process_cpu_seconds(), std::time::Instant::now());
     let period = Duration::from_secs_f64(1.0 / rate);
-    for seq in 0..count {
+    for seq in 0..a.count {
         tokio::time::sleep_until((t0 + period * seq as u32).into()).await;
         let message = &mut messages[seq % 2];
-        message.set_stamp(plantstereo_msgs::builtin_interfaces::Time::now());
-        let msg = match message {
-            Flood::Image(m) => unwrap(Flood::Image(m.clone())),
-            Flood::Disparity(m) => unwrap(Flood::Disparity(m.clone())),
-            Flood::Cloud(m) => unwrap(Flood::Cloud(m.clone())),
-        };
+        *message.stamp_mut() = plantstereo_msgs::builtin_interfaces::Time::now();
         publisher
-            .async_publish(msg)
+            .async_publish(message.clone())
             .await
-            .map_err(|e| anyhow::anyhow!("publish on {topic}: {e:?}"))?;
+            .map_err(|e| anyhow::anyhow!("publish on {}: {e:?}", a.topic))?;
     }
-    tokio::time::sleep(linger).await;
+    tokio::time::sleep(Duration::from_secs_f64(a.linger)).await;
     let report = serde_json::json!({
-        "sent": count,
+        "sent": a.count,
         "cpu_s": process_cpu_seconds() - cpu0,
         "wall_s": t0.elapsed().as_secs_f64(),
     });
