@@ -34,6 +34,13 @@ KINDS = {
     "cloud10": ("sensor_msgs/msg/PointCloud2", 625_000 * 16),
     "cloud32": ("sensor_msgs/msg/PointCloud2", 2_000_000 * 16),
 }
+# The image kinds: width, height, encoding, frame_id (the drivers' frames, as `topic flood`'s).
+ZED_FRAME = "zed_left_camera_frame_optical"
+IMAGES = {
+    "image": (1046, 606, "bgra8", ZED_FRAME),
+    "depth": (1920, 1200, "32FC1", "mechmind_camera/depth_map"),
+    "disparity": (1046, 606, "32FC1", ZED_FRAME),
+}
 
 
 def pattern(n, seq):
@@ -93,11 +100,11 @@ def rclpy_message(kind, seq):
     from stereo_msgs.msg import DisparityImage
 
     data = array.array("B", pattern(KINDS[kind][1], seq))
-    if kind in ("image", "depth", "disparity"):
-        w, h, enc = (1046, 606, "bgra8") if kind == "image" else ((1920, 1200, "32FC1") if kind == "depth" else (1046, 606, "32FC1"))
+    if kind in IMAGES:
+        w, h, enc, frame = IMAGES[kind]
         img = Image(height=h, width=w, encoding=enc, is_bigendian=0, step=w * 4)
         img.data = data
-        img.header.frame_id = "zed_left_camera_frame_optical"
+        img.header.frame_id = frame
         if kind != "disparity":
             return img
         return DisparityImage(image=img, f=1384.4, t=0.1216, min_disparity=0.0, max_disparity=256.0, delta_d=1.0 / 16)
@@ -106,11 +113,8 @@ def rclpy_message(kind, seq):
     cloud = PointCloud2(height=1, width=n, fields=fields, is_bigendian=False, point_step=16, row_step=16 * n,
                         is_dense=True)
     cloud.data = data
+    cloud.header.frame_id = ZED_FRAME
     return cloud
-
-
-def header_of(msg):
-    return msg.header
 
 
 def run_rclpy(a):
@@ -139,7 +143,7 @@ def run_rclpy(a):
                 rclpy.spin_once(node, timeout_sec=max(0.0, due - time.time()))
             msg = messages[seq % 2]
             now = time.time_ns()
-            header_of(msg).stamp.sec, header_of(msg).stamp.nanosec = now // 1_000_000_000, now % 1_000_000_000
+            msg.header.stamp.sec, msg.header.stamp.nanosec = now // 1_000_000_000, now % 1_000_000_000
             pub.publish(msg)
         linger(a.linger, node, rclpy)
         print(json.dumps({"sent": a.count, "cpu_s": cpu_seconds() - cpu0, "wall_s": time.time() - t0}), flush=True)
@@ -193,17 +197,18 @@ def run_cyclone(a):
               Policy.History.KeepLast(10))
 
     def message(seq, stamp_ns):
-        header = Header(Time(stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000), "zed_left_camera_frame_optical")
+        stamp = Time(stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
         data = pattern(KINDS[a.kind][1], seq)
-        if a.kind in ("image", "depth", "disparity"):
-            w, h, enc = (1046, 606, "bgra8") if a.kind == "image" else ((1920, 1200, "32FC1") if a.kind == "depth" else (1046, 606, "32FC1"))
+        if a.kind in IMAGES:
+            w, h, enc, frame = IMAGES[a.kind]
+            header = Header(stamp, frame)
             img = Image(header, h, w, enc, 0, w * 4, data)
             if a.kind != "disparity":
                 return img
             return DisparityImage(header, img, 1384.4, 0.1216, RegionOfInterest(0, 0, 0, 0, False), 0.0, 256.0, 1.0 / 16)
         n = KINDS[a.kind][1] // 16
         fields = [PointField(c, 4 * i, 7, 1) for i, c in enumerate(("x", "y", "z", "rgb"))]
-        return PointCloud2(header, 1, n, fields, False, 16, 16 * n, data, True)
+        return PointCloud2(Header(stamp, ZED_FRAME), 1, n, fields, False, 16, 16 * n, data, True)
 
     if a.mode == "pub":
         writer = DataWriter(dp, topic, qos=qos)

@@ -48,13 +48,16 @@ fn parse_pacing(text: &str) -> anyhow::Result<Option<rustdds::Pacing>> {
     };
     let fields: Vec<&str> = text.split(',').map(str::trim).collect();
     let (rate, burst, datagram) = match fields[..] {
-        [rate, burst] => (rate, burst, "65000"),
-        [rate, burst, datagram] => (rate, burst, datagram),
+        [rate, burst] => (rate, burst, None),
+        [rate, burst, datagram] => (rate, burst, Some(datagram)),
         _ => return Err(bad()),
     };
     let rate: f64 = rate.parse().map_err(|_| bad())?;
     let burst: usize = burst.parse().map_err(|_| bad())?;
-    let datagram: usize = datagram.parse().map_err(|_| bad())?;
+    let datagram: usize = match datagram {
+        None => rustdds::Pacing::DEFAULT.max_datagram_bytes,
+        Some(d) => d.parse().map_err(|_| bad())?,
+    };
     if !(rate.is_finite() && rate >= 0.1 && (1..=65536).contains(&burst) && datagram <= 65_000) {
         bail!(
             "{}: the rate must be at least 0.1 MB/s, the burst 1..=65536 KiB and the datagram at most 65000 bytes",

@@ -6,6 +6,7 @@ use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::sensor_msgs::{Image, PointCloud2, PointField};
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::drivers::{DepthDriver, ZedDriver};
 use serde::Serialize;
 
 /// The messages measured: what our nodes publish at the driver's resolutions.
@@ -46,14 +47,22 @@ impl Stamped for PointCloud2 {
     }
 }
 
+/// The ZED frame (the paper's crop) and the Mech-Eye depth map, width × height; 4 bytes a pixel.
+const ZED_SIZE: (u32, u32) = (1046, 606);
+const DEPTH_SIZE: (u32, u32) = (1920, 1200);
+/// Points of the two clouds; 16 bytes a point (xyz + rgb float32).
+pub const CLOUD10_POINTS: u32 = 625_000;
+pub const CLOUD32_POINTS: u32 = 2_000_000;
+
 impl Kind {
     /// Bytes of the message's payload array.
     pub fn payload_bytes(self) -> usize {
+        let pixels = |(w, h): (u32, u32)| (w * h * 4) as usize;
         match self {
-            Kind::Image | Kind::Disparity => 1046 * 606 * 4,
-            Kind::Depth => 1920 * 1200 * 4,
-            Kind::Cloud10 => 625_000 * 16,
-            Kind::Cloud32 => 2_000_000 * 16,
+            Kind::Image | Kind::Disparity => pixels(ZED_SIZE),
+            Kind::Depth => pixels(DEPTH_SIZE),
+            Kind::Cloud10 => CLOUD10_POINTS as usize * 16,
+            Kind::Cloud32 => CLOUD32_POINTS as usize * 16,
         }
     }
 
@@ -64,23 +73,24 @@ impl Kind {
     }
 }
 
-fn header() -> Header {
+/// A header in `frame_id`, stamp zero (set when sent).
+fn header(frame_id: &str) -> Header {
     Header {
         stamp: Time::default(),
-        frame_id: "zed_left_camera_frame_optical".into(),
+        frame_id: frame_id.into(),
     }
 }
 
-/// Image number `seq` (payload bytes `(i + seq) mod 251`, stamp zero) of the image kinds: the ZED's
-/// bgra8 frame or the Mech-Eye's 32FC1 depth map.
+/// Image number `seq` (payload bytes `(i + seq) mod 251`) of the image kinds: the ZED's bgra8 frame
+/// in its left optical frame, or the Mech-Eye's 32FC1 depth map in its own.
 pub fn image(depth_map: bool, seq: usize) -> Image {
-    let (width, height, encoding) = if depth_map {
-        (1920, 1200, "32FC1")
+    let ((width, height), encoding, frame) = if depth_map {
+        (DEPTH_SIZE, "32FC1", DepthDriver::default().depth_frame())
     } else {
-        (1046, 606, "bgra8")
+        (ZED_SIZE, "bgra8", ZedDriver::default().optical_frames().0)
     };
     Image {
-        header: header(),
+        header: header(frame),
         height,
         width,
         encoding: encoding.into(),
@@ -95,7 +105,7 @@ pub fn disparity(seq: usize) -> DisparityImage {
     let mut image = image(false, seq);
     image.encoding = "32FC1".into();
     DisparityImage {
-        header: header(),
+        header: image.header.clone(),
         image,
         f: 1384.4,
         t: 0.1216,
@@ -119,7 +129,7 @@ pub fn cloud(points: u32, seq: usize) -> PointCloud2 {
         })
         .collect();
     PointCloud2 {
-        header: header(),
+        header: header(ZedDriver::default().optical_frames().0),
         height: 1,
         width: points,
         fields,
@@ -204,7 +214,7 @@ mod tests {
         assert_eq!(Kind::Cloud32.payload_bytes(), 32_000_000);
         assert_eq!(image(false, 0).data.len(), Kind::Image.payload_bytes());
         assert_eq!(image(true, 0).data.len(), Kind::Depth.payload_bytes());
-        let c = cloud(625_000, 1);
+        let c = cloud(CLOUD10_POINTS, 1);
         assert_eq!(c.row_step as usize, c.data.len());
         assert_eq!(c.data.len(), Kind::Cloud10.payload_bytes());
         assert_eq!(c.fields.len(), 4);

@@ -160,8 +160,8 @@ async fn run(node: &mut RosNode, command: Command) -> anyhow::Result<()> {
             Kind::Image => flood(node, &args, |seq| flood::image(false, seq)).await,
             Kind::Depth => flood(node, &args, |seq| flood::image(true, seq)).await,
             Kind::Disparity => flood(node, &args, flood::disparity).await,
-            Kind::Cloud10 => flood(node, &args, |seq| flood::cloud(625_000, seq)).await,
-            Kind::Cloud32 => flood(node, &args, |seq| flood::cloud(2_000_000, seq)).await,
+            Kind::Cloud10 => flood(node, &args, |seq| flood::cloud(flood::CLOUD10_POINTS, seq)).await,
+            Kind::Cloud32 => flood(node, &args, |seq| flood::cloud(flood::CLOUD32_POINTS, seq)).await,
         },
         Command::Sink {
             kind,
