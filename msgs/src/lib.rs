@@ -11,11 +11,13 @@ pub mod integer_png;
 pub mod plantstereo;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;
+pub mod shared;
 pub mod std_msgs;
 pub mod stereo_msgs;
 pub mod tf2_msgs;
 
 pub use cdr::{decode, encode, CdrError};
+pub use shared::Shared;
 
 /// The definition of one ROS message type: its name and its `.msg` text.
 #[derive(Debug)]

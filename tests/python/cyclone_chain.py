@@ -24,7 +24,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from ros_idl import (CameraInfo, DisparityImage, Header, Image, PointCloud2, Quaternion, RegionOfInterest,
-                     TFMessage, Time, Transform, TransformStamped, Vector3)
+                     TFMessage, Time, Transform, TransformStamped, Vector3, valid)
 
 
 def header(h):
@@ -32,7 +32,7 @@ def header(h):
 
 
 def image(m):
-    return Image(header(m.header), m.height, m.width, m.encoding, m.is_bigendian, m.step, list(bytes(m.data)))
+    return Image(header(m.header), m.height, m.width, m.encoding, m.is_bigendian, m.step, bytes(m.data))
 
 
 def camera_info(m):
@@ -124,7 +124,7 @@ def main():
 
     def drain():
         for kind, reader in readers.items():
-            for m in reader.take(N=10):
+            for m in valid(reader.take(N=10)):
                 counts[kind] += 1
                 print(json.dumps(describe[kind](m)), flush=True)
 
@@ -142,8 +142,8 @@ def main():
             time.sleep(0.02)
     if args.malformed:
         stamp = Header(Time(5, 0), "mechmind_camera/depth_map")
-        writers["/mechmind/depth_map"].write(Image(stamp, 1, 2, "rgb8", 0, 6, [1, 2, 3, 4, 5, 6]))
-        writers["/mechmind/depth_map"].write(Image(stamp, 2, 2, "32FC1", 0, 8, [0] * 12))
+        writers["/mechmind/depth_map"].write(Image(stamp, 1, 2, "rgb8", 0, 6, bytes([1, 2, 3, 4, 5, 6])))
+        writers["/mechmind/depth_map"].write(Image(stamp, 2, 2, "32FC1", 0, 8, bytes(12)))
         time.sleep(1.0)
     deadline = time.time() + args.timeout
     while any(counts[k] < wanted[k] for k in counts):

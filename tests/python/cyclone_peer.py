@@ -19,7 +19,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from ros_idl import CameraInfo, Header, Image, RegionOfInterest, Time
+from ros_idl import CameraInfo, Header, Image, RegionOfInterest, Time, valid
 
 
 def sample(kind, seq):
@@ -27,7 +27,7 @@ def sample(kind, seq):
     header = Header(Time(1700000000 + seq, 250000000), "mechmind_camera" if kind == "camera_info" else "zed_left")
     if kind == "image":
         width, height = 16, 8
-        return Image(header, height, width, "bgr8", 0, width * 3, [(i * 13 + seq) % 256 for i in range(width * height * 3)])
+        return Image(header, height, width, "bgr8", 0, width * 3, bytes((i * 13 + seq) % 256 for i in range(width * height * 3)))
     return CameraInfo(header, 1200, 1920, "plumb_bob", [0.01 * seq, -0.02, 0.0, 0.0, 0.003],
                       [2734.9911, 0, 964.9017, 0, 2734.7569, 622.0475, 0, 0, 1], [1, 0, 0, 0, 1, 0, 0, 0, 1],
                       [2734.9911, 0, 964.9017, 0, 0, 2734.7569, 622.0475, 0, 0, 0, 1, 0], 0, 0,
@@ -72,7 +72,7 @@ def main():
         if time.time() > deadline:
             print(f"timeout: {got} of {args.count} samples on {args.topic}", file=sys.stderr)
             return 1
-        for msg in reader.take(N=10):
+        for msg in valid(reader.take(N=10)):
             print(to_json(msg), flush=True)
             got += 1
         time.sleep(0.01)

@@ -1,8 +1,33 @@
 """ROS 2 message types as Cyclone DDS IDL structs, with the DDS type names rmw_cyclonedds uses
-(`pkg::msg::dds_::Type_`), for the interop peers."""
+(`pkg::msg::dds_::Type_`), for the interop peers.
+
+`uint8[]` fields are read and written as one `bytes` object: Cyclone's Python binding (11.0) turns
+`types.sequence[types.uint8]` into a list of ints, ~20 ms of CPU for each 2.5 MB image, more than the
+transport takes, which a C or C++ reader (rmw_cyclonedds) never pays. The wire form is the same (a length,
+then the bytes: cyclonedds/idl/_machinery.py, BytesMachine and PlainCdrV2SequenceOfPrimitiveMachine), and
+the type object still says sequence<uint8>."""
 from dataclasses import dataclass
 
-from cyclonedds.idl import IdlStruct, types
+from cyclonedds.idl import IdlStruct, _builder, _machinery, types
+
+_machine_for_type = _builder.Builder._machine_for_type.__func__
+
+
+def _bytes_for_uint8_sequences(cls, _type, memberid_muflag, add_size_header, use_version_2):
+    if isinstance(_type, types.sequence) and _type.subtype in (types.uint8, types.byte):
+        return _machinery.BytesMachine(bound=_type.max_length)
+    return _machine_for_type(cls, _type, memberid_muflag, add_size_header, use_version_2)
+
+
+_builder.Builder._machine_for_type = classmethod(_bytes_for_uint8_sequences)
+
+
+def valid(samples):
+    """The data samples of a `take`: Cyclone also returns `InvalidSample`s, which carry only a state
+    change (a writer unregistered or disposed, as when its participant ends)."""
+    from cyclonedds.internal import InvalidSample
+
+    return [s for s in samples if not isinstance(s, InvalidSample)]
 
 
 @dataclass

@@ -48,7 +48,7 @@ def run_cyclone(a, got):
     from cyclonedds.util import duration
 
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from ros_idl import DisparityImage, PointCloud2
+    from ros_idl import DisparityImage, PointCloud2, valid
 
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
     qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.Volatile,
@@ -62,7 +62,7 @@ def run_cyclone(a, got):
     deadline = time.time() + a.timeout
     while min(len(v) for v in got.values()) < a.count and time.time() < deadline:
         for name, (reader, payload) in readers.items():
-            for m in reader.take(N=10):
+            for m in valid(reader.take(N=10)):
                 got[name].append(entry(m, payload(m)))
         time.sleep(0.005)
 

@@ -89,6 +89,7 @@ class Tally:
             "cpu_s": cpu_seconds() - self.cpu0 if self.cpu0 is not None else 0.0,
             "wall_s": time.time() - self.t0 if self.t0 is not None else 0.0,
             "first_bytes_ok": self.ok,
+            "latencies_ms": [round(v, 2) for v in self.latencies],
         }
 
 
@@ -186,7 +187,7 @@ def run_cyclone(a):
     from cyclonedds.util import duration
 
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from ros_idl import DisparityImage, Header, Image, PointCloud2, PointField, RegionOfInterest, Time
+    from ros_idl import DisparityImage, Header, Image, PointCloud2, PointField, RegionOfInterest, Time, valid
 
     ros_type = KINDS[a.kind][0]
     cls = {"sensor_msgs/msg/Image": Image, "sensor_msgs/msg/PointCloud2": PointCloud2,
@@ -231,7 +232,7 @@ def run_cyclone(a):
     print(json.dumps({"ready": True}), flush=True)
     deadline = time.time() + a.timeout
     while len(tally.latencies) < a.count and time.time() < deadline:
-        for msg in reader.take(N=10):
+        for msg in valid(reader.take(N=10)):
             tally.add(msg)
         time.sleep(0.002)
     print(json.dumps(tally.summary()), flush=True)

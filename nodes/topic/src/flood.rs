@@ -156,6 +156,8 @@ pub struct Received {
     pub wall_s: f64,
     /// Whether the first message's payload had the expected length and bytes.
     pub first_bytes_ok: Option<bool>,
+    /// Every message's latency in arrival order (ms).
+    pub latencies_ms: Vec<f64>,
 }
 
 #[derive(Debug, Serialize, PartialEq)]

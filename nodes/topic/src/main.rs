@@ -1,11 +1,12 @@
 //! `topic`: publish, echo and list ROS 2 topics over DDS, with `--ros-args` like every plantstereo node.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use futures::StreamExt;
-use plantstereo_msgs::RosMessage;
+use plantstereo_msgs::{RosMessage, Shared};
 use plantstereo_runtime::{qos, RosNode};
 use plantstereo_topic::flood::{self, process_cpu_seconds, Kind, Latency, Received, Stamped};
 use plantstereo_topic::{message_from_text, message_to_json, with_message_type};
@@ -271,7 +272,7 @@ async fn wait_for_subscribers<M: RosMessage>(
 }
 
 /// `topic flood`: `count` messages made by `make` at `rate`, each stamped just before it is published.
-async fn flood<M: RosMessage + Clone + Stamped>(
+async fn flood<M: RosMessage + Clone + Stamped + Sync>(
     node: &mut RosNode,
     a: &FloodArgs,
     make: impl Fn(usize) -> M,
@@ -281,7 +282,8 @@ async fn flood<M: RosMessage + Clone + Stamped>(
         rate > 0.0 && rate.is_finite(),
         "--rate must be a positive number of Hz, got {rate}"
     );
-    let publisher = node.publisher::<M>(&a.topic, qos::reliable(10))?;
+    // Shared: each publish hands over a reference, not a copy, as rclpy publishes the same object.
+    let publisher = node.publisher::<Shared<M>>(&a.topic, qos::reliable(10))?;
     wait_for_subscribers(
         node,
         &publisher,
@@ -292,13 +294,14 @@ async fn flood<M: RosMessage + Clone + Stamped>(
     .await?;
     // The reader's locators can trail the match.
     tokio::time::sleep(Duration::from_millis(500)).await;
-    let mut messages = [make(0), make(1)];
+    let mut messages = [Shared::new(make(0)), Shared::new(make(1))];
     let (cpu0, t0) = (process_cpu_seconds(), std::time::Instant::now());
     let period = Duration::from_secs_f64(1.0 / rate);
     for seq in 0..a.count {
         tokio::time::sleep_until((t0 + period * seq as u32).into()).await;
         let message = &mut messages[seq % 2];
-        *message.stamp_mut() = plantstereo_msgs::builtin_interfaces::Time::now();
+        // The writer keeps only the serialized bytes, so this message is ours alone again: no copy.
+        *Arc::make_mut(&mut message.0).stamp_mut() = plantstereo_msgs::builtin_interfaces::Time::now();
         publisher
             .async_publish(message.clone())
             .await
@@ -351,6 +354,7 @@ async fn sink<M: RosMessage>(
         cpu_s: process_cpu_seconds() - cpu0,
         wall_s: t0.elapsed().as_secs_f64(),
         first_bytes_ok: first_ok,
+        latencies_ms: latencies,
     };
     println!("{}", serde_json::to_string(&report)?);
     Ok(())
