@@ -90,6 +90,64 @@ fn bm_and_sgm_agree_with_opencv() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// The first and last column of a disparity tiff holding any disparity (0 = none, as both write it).
+fn matched_columns(path: &Path) -> (usize, usize) {
+    let (w, _, data) = plantstereo_msgs::float_tiff::read(path).unwrap();
+    let any = |x: usize| data.chunks_exact(w).any(|row| row[x] != 0.0);
+    let first = (0..w).find(|&x| any(x)).expect("no disparity at all");
+    let last = (0..w).rev().find(|&x| any(x)).unwrap();
+    (first, last)
+}
+
+/// BM with a negative minimum disparity leaves the columns OpenCV leaves: on the left those without a
+/// right block for the largest disparity, on the right those without one for the most negative (before
+/// the fix the right border's columns compared partial block sums with whole ones, and the left border
+/// dropped 16 matchable columns). The pair, shifted left by 16 px, has disparities from −16 up.
+#[test]
+fn bm_with_a_negative_minimum_matches_opencvs_columns() {
+    let dir = std::env::temp_dir().join(format!("plantstereo-stereo-negative-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("scene.yaml"), "seed: 5\nscene: {plant: spinach}\n").unwrap();
+    assert!(Command::new(bin("sim"))
+        .arg("--scene")
+        .arg(dir.join("scene.yaml"))
+        .args(["render", "-o"])
+        .arg(&dir)
+        .status()
+        .unwrap()
+        .success());
+    let f = dir.join("000000");
+    // Shift the right image 200 px right so the scene's 176..272 disparities become −24..72.
+    let right = image::open(f.join("right.png")).unwrap().to_rgb8();
+    let (w, h) = right.dimensions();
+    let shifted = image::RgbImage::from_fn(w, h, |x, y| *right.get_pixel(x.saturating_sub(200), y));
+    shifted.save(f.join("right_shifted.png")).unwrap();
+    let (left, right) = (f.join("left.png"), f.join("right_shifted.png"));
+    let window = (-16, 96);
+    let (ours, reference) = (f.join("ours_bm.tiff"), f.join("opencv_bm.tiff"));
+    match_window("bm", By::Ours, &left, &right, &ours, window);
+    match_window("bm", By::OpenCv, &left, &right, &reference, window);
+    let (ours_cols, cv_cols) = (matched_columns(&ours), matched_columns(&reference));
+    eprintln!("BM at −16..80: ours matches columns {ours_cols:?}, OpenCV {cv_cols:?} of {w}");
+    assert_eq!(ours_cols, cv_cols);
+    // Within them the two agree as BM and StereoBM do at a positive minimum.
+    let (a, b) = (
+        plantstereo_msgs::float_tiff::read(&ours).unwrap().2,
+        plantstereo_msgs::float_tiff::read(&reference).unwrap().2,
+    );
+    let valid = |v: &[f32]| v.iter().filter(|d| **d != 0.0).count();
+    let differing = a.iter().zip(&b).filter(|(x, y)| (*x - *y).abs() > 1e-4).count();
+    eprintln!(
+        "valid ours {} OpenCV {}; differing {differing} of {}",
+        valid(&a),
+        valid(&b),
+        a.len()
+    );
+    assert!(differing * 200 < a.len(), "{differing} pixels differ");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 /// Who matches a pair: OpenCV (StereoSGBM | StereoBM through the reference harness), or ours with
 /// OpenCV's borders or full ones.
 #[derive(Clone, Copy, PartialEq)]
@@ -101,7 +159,13 @@ enum By {
 
 /// `by`'s `method` (sgm | bm) on one pair into `out`, window 176..272.
 fn match_pair(method: &str, by: By, left: &Path, right: &Path, out: &Path) {
-    let window = ["176", "96"];
+    match_window(method, by, left, right, out, (176, 96));
+}
+
+/// As `match_pair`, with the window (min_disparity, num_disparities).
+fn match_window(method: &str, by: By, left: &Path, right: &Path, out: &Path, window: (i32, usize)) {
+    let window = [window.0.to_string(), window.1.to_string()];
+    let window = [window[0].as_str(), window[1].as_str()];
     let run = if by != By::OpenCv {
         let borders = if by == By::OursFull { "full" } else { "opencv" };
         // The paper's SGM as StereoSGBM runs it: constant P2 and its sample's speckle range (the node's
@@ -109,7 +173,8 @@ fn match_pair(method: &str, by: By, left: &Path, right: &Path, out: &Path) {
         Command::new(bin("stereo"))
             .args(["--method", method, "--borders", borders])
             .args(["--p2-colour-scale", "0", "--speckle-range", "32"])
-            .args(["--min-disparity", window[0], "--num-disparities", window[1]])
+            .arg(format!("--min-disparity={}", window[0]))
+            .args(["--num-disparities", window[1]])
             .arg("--left")
             .arg(left)
             .arg("--right")
@@ -122,14 +187,8 @@ fn match_pair(method: &str, by: By, left: &Path, right: &Path, out: &Path) {
         Command::new(python())
             .arg(workspace().join("tests/python/opencv_stereo.py"))
             .args([left, right])
-            .args([
-                "--method",
-                cv_method,
-                "--min-disp",
-                window[0],
-                "--num-disp",
-                window[1],
-            ])
+            .args(["--method", cv_method, &format!("--min-disp={}", window[0])])
+            .args(["--num-disp", window[1]])
             .args(["--threads", "1", "--repeat", "1", "--invalid-value", "0", "--out"])
             .arg(out)
             .output()

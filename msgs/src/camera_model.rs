@@ -11,6 +11,28 @@ use crate::std_msgs::Header;
 pub enum CameraError {
     #[error("camera_info of frame '{frame}' is uncalibrated: K has fx = {fx}, fy = {fy} (expected > 0)")]
     Uncalibrated { frame: String, fx: f64, fy: f64 },
+    #[error("camera_info of frame '{frame}' has a {what} that is not finite: {values:?}")]
+    NotFinite {
+        frame: String,
+        what: &'static str,
+        values: Vec<f64>,
+    },
+    #[error("camera_info of frame '{frame}' has {what} focal lengths fx = {fx}, fy = {fy} px: expected 0 < f ≤ 1e7")]
+    Focal {
+        frame: String,
+        what: &'static str,
+        fx: f64,
+        fy: f64,
+    },
+    #[error("camera_info of frame '{frame}' puts the principal point of its {what} at ({cx}, {cy}), far outside its {width}×{height} image (expected within one image size of it)")]
+    PrincipalPoint {
+        frame: String,
+        what: &'static str,
+        cx: f64,
+        cy: f64,
+        width: u32,
+        height: u32,
+    },
     #[error("camera_info of frame '{frame}' has image size {width}×{height} (expected non-zero)")]
     ZeroSize { frame: String, width: u32, height: u32 },
     #[error("right camera_info '{frame}' has P[0][3] = Tx = {tx}: expected Tx = −fx·B < 0 for a rectified right camera")]
@@ -23,6 +45,10 @@ pub enum CameraError {
         right_h: u32,
     },
 }
+
+/// The largest focal length a camera_info may give, in pixels: a 10⁷ px focal length is a 100 mm lens
+/// on 10 nm pixels. Beyond it a calibration is corrupt, and pixel coordinates overflow integer maths.
+pub const MAX_FOCAL_PX: f64 = 1e7;
 
 /// The intrinsics alone of an undistorted (rectified) pinhole camera, in pixels: what projection and
 /// registration use. The one plain pinhole type of the workspace.
@@ -70,9 +96,25 @@ pub struct PinholeCamera {
 }
 
 impl PinholeCamera {
-    /// Validates a CameraInfo (calibrated K, non-zero size). A P of all zeros is taken as `[K | 0]`.
+    /// Validates a CameraInfo: finite K, P, R and D; calibrated K (0 < f ≤ [`MAX_FOCAL_PX`], in K and
+    /// P); principal points within one image size of the image; non-zero size. A P of all zeros is taken
+    /// as `[K | 0]`.
     pub fn from_camera_info(info: &CameraInfo) -> Result<Self, CameraError> {
         let frame = info.header.frame_id.clone();
+        for (what, values) in [
+            ("K", &info.k[..]),
+            ("P", &info.p[..]),
+            ("R", &info.r[..]),
+            ("D", &info.d[..]),
+        ] {
+            if !values.iter().all(|v| v.is_finite()) {
+                return Err(CameraError::NotFinite {
+                    frame,
+                    what,
+                    values: values.to_vec(),
+                });
+            }
+        }
         let k = Matrix3::from_row_slice(&info.k);
         if !(k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0) {
             return Err(CameraError::Uncalibrated {
@@ -91,6 +133,26 @@ impl PinholeCamera {
         let mut p = Matrix3x4::from_row_slice(&info.p);
         if p.iter().all(|v| *v == 0.0) {
             p.fixed_view_mut::<3, 3>(0, 0).copy_from(&k);
+        }
+        let (w, h) = (info.width as f64, info.height as f64);
+        for (what, fx, fy, cx, cy) in [
+            ("K", k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]),
+            ("P", p[(0, 0)], p[(1, 1)], p[(0, 2)], p[(1, 2)]),
+        ] {
+            let focal = |f: f64| f > 0.0 && f <= MAX_FOCAL_PX;
+            if !(focal(fx) && focal(fy)) {
+                return Err(CameraError::Focal { frame, what, fx, fy });
+            }
+            if !((-w..=2.0 * w).contains(&cx) && (-h..=2.0 * h).contains(&cy)) {
+                return Err(CameraError::PrincipalPoint {
+                    frame,
+                    what,
+                    cx,
+                    cy,
+                    width: info.width,
+                    height: info.height,
+                });
+            }
         }
         let r = Matrix3::from_row_slice(&info.r);
         let r = if r.iter().all(|v| *v == 0.0) {
@@ -311,6 +373,68 @@ mod tests {
             PinholeCamera::from_camera_info(&l),
             Err(CameraError::ZeroSize { .. })
         ));
+    }
+
+    #[test]
+    fn not_finite_absurd_focal_and_far_principal_points_are_named() {
+        let (good, _) = zed_pair();
+        let bad = |edit: &dyn Fn(&mut CameraInfo)| {
+            let mut info = good.clone();
+            info.header.frame_id = "zed_left".into();
+            edit(&mut info);
+            PinholeCamera::from_camera_info(&info).unwrap_err()
+        };
+        let err = bad(&|i| i.k[2] = f64::NAN);
+        assert!(matches!(err, CameraError::NotFinite { what: "K", .. }), "{err}");
+        assert!(err.to_string().contains("zed_left") && err.to_string().contains("not finite"));
+        assert!(matches!(
+            bad(&|i| i.p[3] = f64::INFINITY),
+            CameraError::NotFinite { what: "P", .. }
+        ));
+        assert!(matches!(
+            bad(&|i| i.r[4] = f64::NEG_INFINITY),
+            CameraError::NotFinite { what: "R", .. }
+        ));
+        assert!(matches!(
+            bad(&|i| i.d = vec![0.0, f64::NAN]),
+            CameraError::NotFinite { what: "D", .. }
+        ));
+        assert!(matches!(
+            bad(&|i| i.k[0] = f64::NAN),
+            CameraError::NotFinite { what: "K", .. }
+        ));
+
+        // The register node's overflow: K[0] = 1e20 passed `> 0`.
+        let err = bad(&|i| i.k[0] = 1e20);
+        assert!(matches!(err, CameraError::Focal { what: "K", .. }), "{err}");
+        assert!(err.to_string().contains("expected 0 < f ≤ 1e7"), "{err}");
+        assert!(matches!(
+            bad(&|i| i.p[5] = 2e7),
+            CameraError::Focal { what: "P", .. }
+        ));
+        assert!(matches!(
+            bad(&|i| i.p[0] = 0.0),
+            CameraError::Focal { what: "P", .. }
+        ));
+        // 1e7 itself is allowed.
+        let mut edge = good.clone();
+        edge.k[0] = MAX_FOCAL_PX;
+        edge.p[0] = MAX_FOCAL_PX;
+        assert!(PinholeCamera::from_camera_info(&edge).is_ok());
+
+        // Principal points: one image size outside is allowed (crops), further is not.
+        let err = bad(&|i| i.k[2] = 2.0 * 1046.0 + 1.0);
+        assert!(
+            matches!(err, CameraError::PrincipalPoint { what: "K", .. }),
+            "{err}"
+        );
+        assert!(matches!(
+            bad(&|i| i.p[6] = -607.0),
+            CameraError::PrincipalPoint { what: "P", .. }
+        ));
+        let mut crop = good.clone();
+        (crop.k[2], crop.p[2], crop.k[5], crop.p[6]) = (-1000.0, -1000.0, 1200.0, 1200.0);
+        assert!(PinholeCamera::from_camera_info(&crop).is_ok());
     }
 
     #[test]

@@ -65,6 +65,7 @@ pub fn detect_unit(image: &Image) -> Result<Option<DepthUnit>, RegisterError> {
 
 /// The cameras are pinholes without distortion (the images are rectified or the driver undistorts).
 pub use plantstereo_msgs::camera_model::Pinhole;
+use plantstereo_msgs::camera_model::MAX_FOCAL_PX;
 
 /// Why a depth image cannot be registered.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -73,6 +74,8 @@ pub enum RegisterError {
     Image(#[from] ImageError),
     #[error("depth image encoding {0} is not a depth encoding: expected 32FC1 (mm or m) or 16UC1 (mm)")]
     NotDepth(&'static str),
+    #[error("the {camera}'s intrinsics cannot register: {pinhole:?} (expected a non-zero size and finite values with 0 < fx, fy ≤ 1e7 px)")]
+    Camera { camera: &'static str, pinhole: Pinhole },
     #[error("depth image is {got_w}×{got_h} but the depth camera_info says {want_w}×{want_h}")]
     SizeMismatch {
         got_w: usize,
@@ -241,6 +244,16 @@ impl Registration {
 
     /// Registers `depth` onto the ZED-left grid.
     pub fn register(&self, depth: &DepthMetres, mode: Mode) -> Result<Registered, RegisterError> {
+        for (camera, c) in [
+            ("depth camera", &self.depth_camera),
+            ("ZED-left camera", &self.zed),
+        ] {
+            let focal = |f: f64| f > 0.0 && f <= MAX_FOCAL_PX;
+            let finite = [c.fx, c.fy, c.cx, c.cy].iter().all(|v| v.is_finite());
+            if c.width == 0 || c.height == 0 || !finite || !focal(c.fx) || !focal(c.fy) {
+                return Err(RegisterError::Camera { camera, pinhole: *c });
+            }
+        }
         let cam = &self.depth_camera;
         if (depth.width, depth.height) != (cam.width, cam.height) {
             return Err(RegisterError::SizeMismatch {
@@ -529,9 +542,15 @@ fn floor_f(x: f32) -> f32 {
     r - (r > x) as u8 as f32
 }
 
-/// ⌊x⌋ without a libm call (`f32::floor` is one on baseline x86-64); exact for |x| < 2³¹.
+/// Where `floor_i` and `ceil_i` clamp their argument: far past any image, and far from where `as i64`
+/// saturates (at ±2⁶³, where the ±1 below would overflow and wrap a point far right to far left).
+const PIXEL_RANGE: f32 = 1e9;
+
+/// ⌊x⌋ without a libm call (`f32::floor` is one on baseline x86-64), x clamped to ±[`PIXEL_RANGE`]
+/// (NaN → 0).
 #[inline(always)]
 fn floor_i(x: f32) -> i64 {
+    let x = x.clamp(-PIXEL_RANGE, PIXEL_RANGE);
     let i = x as i64;
     i - ((x < i as f32) as i64)
 }
@@ -539,6 +558,7 @@ fn floor_i(x: f32) -> i64 {
 /// ⌈x⌉, likewise.
 #[inline(always)]
 fn ceil_i(x: f32) -> i64 {
+    let x = x.clamp(-PIXEL_RANGE, PIXEL_RANGE);
     let i = x as i64;
     i + ((x > i as f32) as i64)
 }
@@ -672,6 +692,73 @@ mod tests {
 
     fn setup() -> Registration {
         setup_at(0.01)
+    }
+
+    #[test]
+    fn cameras_without_pixels_or_with_absurd_focal_lengths_are_errors() {
+        let depth = |w: usize, h: usize| DepthMetres {
+            width: w,
+            height: h,
+            data: vec![0.5; w * h],
+        };
+        let mut reg = setup();
+        reg.depth_camera.height = 0;
+        let err = reg.register(&depth(80, 0), Mode::Mesh).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RegisterError::Camera {
+                    camera: "depth camera",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let mut reg = setup();
+        reg.zed.width = 0;
+        let err = reg.register(&plane(0.5), Mode::Nearest).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RegisterError::Camera {
+                    camera: "ZED-left camera",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        for fx in [1e20, 0.0, f64::NAN, f64::INFINITY] {
+            let mut reg = setup();
+            reg.depth_camera.fx = fx;
+            let err = reg.register(&plane(0.5), Mode::Mesh).unwrap_err();
+            assert!(err.to_string().contains("0 < fx, fy ≤ 1e7"), "{err}");
+        }
+    }
+
+    #[test]
+    fn floor_and_ceil_stay_exact_inside_and_clamped_far_outside() {
+        for x in [-3.5f32, -3.0, -0.25, 0.0, 0.25, 2.0, 2.5, 1.0e6 + 0.5] {
+            assert_eq!(floor_i(x), x.floor() as i64, "{x}");
+            assert_eq!(ceil_i(x), x.ceil() as i64, "{x}");
+        }
+        // Past `as i64`'s saturation the ±1 wrapped: ceil_i(1e20) was i64::MIN, floor_i(-1e20) i64::MAX,
+        // so a triangle far off the image was scanned across all of it.
+        for x in [1e20f32, f32::INFINITY] {
+            assert_eq!(ceil_i(x), PIXEL_RANGE as i64);
+            assert_eq!(floor_i(x), PIXEL_RANGE as i64);
+            assert_eq!(ceil_i(-x), -(PIXEL_RANGE as i64));
+            assert_eq!(floor_i(-x), -(PIXEL_RANGE as i64));
+        }
+        assert_eq!((floor_i(f32::NAN), ceil_i(f32::NAN)), (0, 0));
+        // fill_box with a triangle entirely right of the image touches nothing.
+        let mut zbuf = vec![0.0f32; 40 * 30];
+        let calls = std::cell::Cell::new(0);
+        fill_box((1e20, 2e20), (0.0, 10.0), (40, 30), &mut zbuf, |_, _| {
+            calls.set(calls.get() + 1);
+            Some(1.0)
+        });
+        assert_eq!(calls.get(), 0);
+        assert!(zbuf.iter().all(|z| *z == 0.0));
     }
 
     fn plane(z: f32) -> DepthMetres {

@@ -54,9 +54,12 @@ pub fn compute(
     let r = prefilter(&crate::cost::grey(right), w, h, cap);
     let half = params.block_size / 2;
     let mut data = vec![f32::NAN; w * h];
-    // Columns that can be matched for every disparity with the whole block inside the image.
-    let x0 = (window.min_disparity.max(0) as usize + nd - 1 + half).min(w);
-    let x1 = w.saturating_sub(half);
+    // Columns that can be matched for every disparity with the whole block inside the image: the
+    // right block x − d of the largest d inside on the left, that of a negative minimum d on the right.
+    // (OpenCV's stereobm.cpp: lofs = max(ndisp − 1 + mindisp, 0), width1 = width − rofs − ndisp + 1.)
+    let largest = window.min_disparity as i64 + nd as i64 - 1;
+    let x0 = (largest.max(0) as usize + half).min(w);
+    let x1 = w.saturating_sub(half + window.min_disparity.min(0).unsigned_abs() as usize);
     if h < params.block_size || x0 >= x1 {
         return Ok(DisparityMap {
             width: w,

@@ -6,15 +6,27 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use crate::simd::Avx2;
-use crate::{Borders, Window};
+use crate::{Borders, StereoError, Window};
 
 /// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders;
-/// rows in parallel on the current rayon pool.
-pub fn prefilter(image: &RgbImage, cap: i32) -> Vec<[u8; 3]> {
+/// rows in parallel on the current rayon pool. `cap` in 1..=63, OpenCV's range.
+pub fn prefilter(image: &RgbImage, cap: i32) -> Result<Vec<[u8; 3]>, StereoError> {
+    if !(1..=63).contains(&cap) {
+        return Err(StereoError::PreFilterCap(cap));
+    }
     let (w, h) = (image.width() as usize, image.height() as usize);
     let mut out = vec![[0u8; 3]; w * h];
     clipped_sobel(image.as_raw(), w, h, 3, cap, out.as_flattened_mut());
-    out
+    Ok(out)
+}
+
+/// The most one pixel's matching cost can be: three prefiltered channels of range 2·cap plus three raw
+/// ones of 255 a quarter each (Birchfield–Tomasi), or the 24 bits of a 5×5 census descriptor.
+pub fn max_pixel_cost(cost: crate::sgm::MatchingCost, cap: i32) -> u32 {
+    match cost {
+        crate::sgm::MatchingCost::BirchfieldTomasi => 3 * 2 * cap.max(0) as u32 + 3 * (255 >> 2),
+        crate::sgm::MatchingCost::Census => 24,
+    }
 }
 
 /// The x-Sobel of `channels`-interleaved samples (`w`×`h` pixels), clipped to [−cap, cap] and shifted by
@@ -401,7 +413,8 @@ fn block_columns(inputs: &CostInputs, source: RowSource, x0: usize, out: &mut [u
 }
 
 /// `out` = the element-wise sum of `sources` (each `out.len()` values), three of them (a block of 3)
-/// in one pass. Block sums of pixel costs stay far below 2¹⁶.
+/// in one pass. Block sums stay below 2¹⁶: `sgm::compute` rejects the blocks whose sums could reach it
+/// (block² · `max_pixel_cost` > 65535).
 #[inline(always)]
 fn sum_into(sources: &[&[u16]], out: &mut [u16]) {
     match sources {
@@ -530,10 +543,10 @@ impl CostInputs<'_> {
     /// cost, so that a path never prefers them and the winner is always a feasible disparity.
     pub fn infeasible_cost(&self) -> u16 {
         match self.images {
-            // Three prefiltered channels of range 2·cap, three raw ones of 255 a quarter each.
-            CostImages::BirchfieldTomasi { cap, .. } => (3 * 2 * cap + 3 * (255 >> 2)) as u16,
-            // 24 bits of a 5×5 census descriptor.
-            CostImages::Census { .. } => 24,
+            CostImages::BirchfieldTomasi { cap, .. } => {
+                max_pixel_cost(crate::sgm::MatchingCost::BirchfieldTomasi, cap) as u16
+            }
+            CostImages::Census { .. } => max_pixel_cost(crate::sgm::MatchingCost::Census, 0) as u16,
         }
     }
 }
@@ -660,7 +673,8 @@ mod tests {
         avx2: Option<Avx2>,
     ) -> Vec<u16> {
         let (w, h) = (left.width() as usize, left.height() as usize);
-        let (pl, pr, rl, rr) = (prefilter(left, cap), prefilter(right, cap), raw(left), raw(right));
+        let (pl, pr) = (prefilter(left, cap).unwrap(), prefilter(right, cap).unwrap());
+        let (rl, rr) = (raw(left), raw(right));
         let images = CostImages::BirchfieldTomasi {
             left: &pl,
             right: &pr,

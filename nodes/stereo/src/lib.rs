@@ -70,6 +70,15 @@ pub enum StereoError {
     BlockSize(usize),
     #[error("BM block_size {block_size} with pre_filter_cap {pre_filter_cap}: block sums would overflow 16 bits (block² · 2 · cap must stay below 65536)")]
     BlockTooLarge { block_size: usize, pre_filter_cap: i32 },
+    #[error("SGM block_size {block_size} with the {cost} cost (pre_filter_cap {pre_filter_cap}): block sums would overflow 16 bits; the largest block for these settings is {largest}")]
+    SgmBlockTooLarge {
+        block_size: usize,
+        cost: &'static str,
+        pre_filter_cap: i32,
+        largest: usize,
+    },
+    #[error("a {w}×{h} image has no pixels to match")]
+    Empty { w: u32, h: u32 },
     #[error("pre_filter_cap must be in 1..=63 (OpenCV's range), got {0}")]
     PreFilterCap(i32),
     #[error("cost '{0}' is not a matching cost: expected bt (Birchfield–Tomasi, OpenCV's) or census")]
@@ -110,6 +119,12 @@ pub(crate) fn check_inputs(
             lh: left.height(),
             rw: right.width(),
             rh: right.height(),
+        });
+    }
+    if left.width() == 0 || left.height() == 0 {
+        return Err(StereoError::Empty {
+            w: left.width(),
+            h: left.height(),
         });
     }
     if window.num_disparities < 2 {

@@ -57,6 +57,14 @@ impl MatchingCost {
             MatchingCost::Census => (72, 288),
         }
     }
+
+    /// The parameter value naming this cost: `bt` or `census`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MatchingCost::BirchfieldTomasi => "bt",
+            MatchingCost::Census => "census",
+        }
+    }
 }
 
 impl std::str::FromStr for MatchingCost {
@@ -1088,6 +1096,21 @@ pub fn compute(
     if cap > 63 {
         return Err(StereoError::PreFilterCap(cap));
     }
+    // Block sums are u16: the largest a block can sum to must fit.
+    let max_pixel = crate::cost::max_pixel_cost(params.cost, cap);
+    let block = params.block_size as u64;
+    if block * block * max_pixel as u64 > u16::MAX as u64 {
+        let largest = (1..=block)
+            .rev()
+            .find(|b| b % 2 == 1 && b * b * max_pixel as u64 <= u16::MAX as u64)
+            .unwrap_or(1) as usize;
+        return Err(StereoError::SgmBlockTooLarge {
+            block_size: params.block_size,
+            cost: params.cost.name(),
+            pre_filter_cap: cap,
+            largest,
+        });
+    }
     let avx2 = Avx2::detect();
     let mut data = vec![f32::NAN; w * h];
     let mut finish =
@@ -1108,6 +1131,7 @@ pub fn compute(
                 || (prefilter(left, cap), raw(left)),
                 || (prefilter(right, cap), raw(right)),
             );
+            let (pl, pr) = (pl?, pr?);
             let images = CostImages::BirchfieldTomasi {
                 left: &pl,
                 right: &pr,
@@ -1378,6 +1402,67 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn blocks_whose_sums_could_overflow_are_rejected_at_the_limit() {
+        let (left, right) = shifted_pair(40, 5);
+        let window = Window {
+            min_disparity: 0,
+            num_disparities: 16,
+        };
+        // (cost, cap, largest block whose sums fit 16 bits): 9² · 567 = 45 927 but 11² · 567 = 68 607;
+        // 15² · 279 = 62 775 but 17² · 279 = 80 631; 51² · 24 = 62 424 but 53² · 24 = 67 416.
+        for (cost, cap, largest) in [
+            (MatchingCost::BirchfieldTomasi, 63, 9),
+            (MatchingCost::BirchfieldTomasi, 15, 15),
+            (MatchingCost::Census, 15, 51),
+        ] {
+            let params = |block_size| SgmParams {
+                cost,
+                pre_filter_cap: cap,
+                block_size,
+                ..SgmParams::default()
+            };
+            let map = compute(&left, &right, window, &params(largest)).unwrap();
+            assert_eq!((map.width, map.height), (40, 24));
+            let err = compute(&left, &right, window, &params(largest + 2)).unwrap_err();
+            assert_eq!(
+                err,
+                StereoError::SgmBlockTooLarge {
+                    block_size: largest + 2,
+                    cost: cost.name(),
+                    pre_filter_cap: cap,
+                    largest,
+                }
+            );
+            assert!(err
+                .to_string()
+                .contains(&format!("the largest block for these settings is {largest}")));
+        }
+    }
+
+    #[test]
+    fn empty_images_and_bad_caps_are_errors() {
+        let window = Window {
+            min_disparity: 0,
+            num_disparities: 16,
+        };
+        for (w, h) in [(0, 5), (5, 0), (0, 0)] {
+            let image = RgbImage::new(w, h);
+            let err = compute(&image, &image, window, &SgmParams::default()).unwrap_err();
+            assert_eq!(err, StereoError::Empty { w, h });
+            let err = crate::bm::compute(&image, &image, window, &crate::bm::BmParams::default());
+            assert_eq!(err.unwrap_err(), StereoError::Empty { w, h });
+        }
+        let image = RgbImage::new(4, 4);
+        for cap in [0, -1, 64] {
+            assert_eq!(
+                crate::cost::prefilter(&image, cap).unwrap_err(),
+                StereoError::PreFilterCap(cap)
+            );
+        }
+        assert!(crate::cost::prefilter(&image, 63).is_ok());
     }
 
     #[test]

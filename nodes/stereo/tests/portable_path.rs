@@ -13,7 +13,8 @@ fn costs(
     borders: Borders,
 ) -> Vec<u16> {
     let (w, h) = (left.width() as usize, left.height() as usize);
-    let (pl, pr, rl, rr) = (prefilter(left, 15), prefilter(right, 15), raw(left), raw(right));
+    let (pl, pr) = (prefilter(left, 15).unwrap(), prefilter(right, 15).unwrap());
+    let (rl, rr) = (raw(left), raw(right));
     let inputs = CostInputs {
         images: CostImages::BirchfieldTomasi {
             left: &pl,
