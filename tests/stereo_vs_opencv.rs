@@ -99,10 +99,8 @@ fn matched_columns(path: &Path) -> (usize, usize) {
     (first, last)
 }
 
-/// BM with a negative minimum disparity leaves the columns OpenCV leaves: on the left those without a
-/// right block for the largest disparity, on the right those without one for the most negative (before
-/// the fix the right border's columns compared partial block sums with whole ones, and the left border
-/// dropped 16 matchable columns). The pair, shifted left by 16 px, has disparities from −16 up.
+/// BM with a negative minimum disparity matches the columns StereoBM matches: before the fix it
+/// matched 16 columns fewer on the left at −16 and 9 more on the right, where StereoBM stops.
 #[test]
 fn bm_with_a_negative_minimum_matches_opencvs_columns() {
     let dir = std::env::temp_dir().join(format!("plantstereo-stereo-negative-{}", std::process::id()));
@@ -118,10 +116,11 @@ fn bm_with_a_negative_minimum_matches_opencvs_columns() {
         .unwrap()
         .success());
     let f = dir.join("000000");
-    // Shift the right image 200 px right so the scene's 176..272 disparities become −24..72.
+    // Roll the right image 200 px right (wrapping, so both borders have texture): the scene's 176..272
+    // disparities become −24..72.
     let right = image::open(f.join("right.png")).unwrap().to_rgb8();
     let (w, h) = right.dimensions();
-    let shifted = image::RgbImage::from_fn(w, h, |x, y| *right.get_pixel(x.saturating_sub(200), y));
+    let shifted = image::RgbImage::from_fn(w, h, |x, y| *right.get_pixel((x + w - 200) % w, y));
     shifted.save(f.join("right_shifted.png")).unwrap();
     let (left, right) = (f.join("left.png"), f.join("right_shifted.png"));
     let window = (-16, 96);
@@ -131,20 +130,32 @@ fn bm_with_a_negative_minimum_matches_opencvs_columns() {
     let (ours_cols, cv_cols) = (matched_columns(&ours), matched_columns(&reference));
     eprintln!("BM at −16..80: ours matches columns {ours_cols:?}, OpenCV {cv_cols:?} of {w}");
     assert_eq!(ours_cols, cv_cols);
-    // Within them the two agree as BM and StereoBM do at a positive minimum.
+    // Within them the two agree as BM and StereoBM do at a positive minimum: the same pixels matched
+    // (to 0.5 %), the same disparities to a pixel (StereoBM's are 1/16 px steps, ours continuous).
     let (a, b) = (
         plantstereo_msgs::float_tiff::read(&ours).unwrap().2,
         plantstereo_msgs::float_tiff::read(&reference).unwrap().2,
     );
-    let valid = |v: &[f32]| v.iter().filter(|d| **d != 0.0).count();
-    let differing = a.iter().zip(&b).filter(|(x, y)| (*x - *y).abs() > 1e-4).count();
-    eprintln!(
-        "valid ours {} OpenCV {}; differing {differing} of {}",
-        valid(&a),
-        valid(&b),
-        a.len()
+    let matched = b.iter().filter(|d| **d != 0.0).count();
+    let validity = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| (**x != 0.0) != (**y != 0.0))
+        .count();
+    let apart = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| **x != 0.0 && **y != 0.0 && (*x - *y).abs() > 1.0)
+        .count();
+    eprintln!("OpenCV matched {matched}; matched by one only {validity}; more than 1 px apart {apart}");
+    assert!(
+        validity * 200 < matched,
+        "{validity} of {matched} pixels matched by one only"
     );
-    assert!(differing * 200 < a.len(), "{differing} pixels differ");
+    assert!(
+        apart * 1000 < matched,
+        "{apart} of {matched} pixels more than 1 px apart"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }
 

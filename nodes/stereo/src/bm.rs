@@ -54,12 +54,13 @@ pub fn compute(
     let r = prefilter(&crate::cost::grey(right), w, h, cap);
     let half = params.block_size / 2;
     let mut data = vec![f32::NAN; w * h];
-    // Columns that can be matched for every disparity with the whole block inside the image: the
-    // right block x − d of the largest d inside on the left, that of a negative minimum d on the right.
-    // (OpenCV's stereobm.cpp: lofs = max(ndisp − 1 + mindisp, 0), width1 = width − rofs − ndisp + 1.)
+    // The columns StereoBM matches (stereobm.cpp: lofs = max(ndisp − 1 + mindisp, 0)): on the left
+    // those whose right block x − d for the largest d lies inside the image; on the right those whose
+    // block lies inside and, with a negative minimum, whose right pixel x − min does (measured against
+    // OpenCV 4: its last column is w − 1 − max(half, −min)).
     let largest = window.min_disparity as i64 + nd as i64 - 1;
     let x0 = (largest.max(0) as usize + half).min(w);
-    let x1 = w.saturating_sub(half + window.min_disparity.min(0).unsigned_abs() as usize);
+    let x1 = w.saturating_sub(half.max(window.min_disparity.min(0).unsigned_abs() as usize));
     if h < params.block_size || x0 >= x1 {
         return Ok(DisparityMap {
             width: w,
