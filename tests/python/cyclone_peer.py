@@ -40,6 +40,8 @@ def to_json(msg):
             return {k: plain(getattr(v, k)) for k in v.__dataclass_fields__}
         if isinstance(v, (list, tuple)):
             return [plain(x) for x in v]
+        if isinstance(v, bytes):  # uint8[] (ros_idl reads it as bytes): printed as numbers, as topic echo does
+            return list(v)
         return v
     return json.dumps(plain(msg))
 

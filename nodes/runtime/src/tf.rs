@@ -4,7 +4,8 @@
 //! Each frame has one parent (the latest message naming it as child decides, as in tf2). Static edges
 //! hold for all time; dynamic edges keep [`DYNAMIC_HISTORY`] of samples each and are interpolated at the
 //! asked stamp (time 0 means the latest, like `tf2::TimePointZero`). Memory stays bounded: history is
-//! pruned by age and by count.
+//! pruned by age and by count. Transforms tf2 ignores (a value not finite, a rotation that is not a unit
+//! quaternion) are ignored here too, and reported.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Duration;
@@ -53,6 +54,32 @@ enum Edge {
     Dynamic(VecDeque<(i64, Isometry3<f64>)>),
 }
 
+/// How far the squared norm of a transform's quaternion may be from 1: tf2's
+/// `QUATERNION_NORMALIZATION_TOLERANCE` (tf2/src/buffer_core.cpp, `BufferCore::setTransformImpl`).
+const QUATERNION_NORMALIZATION_TOLERANCE: f64 = 10e-3;
+
+/// What tf2 checks before it stores a transform (`setTransformImpl`): finite values (TF_NAN_INPUT) and a
+/// unit quaternion (TF_DENORMALIZED_QUATERNION); tf2 ignores the transform otherwise, and so do we.
+fn check(t: &plantstereo_msgs::geometry_msgs::TransformStamped) -> Result<(), String> {
+    let (v, q) = (&t.transform.translation, &t.transform.rotation);
+    let values = [v.x, v.y, v.z, q.x, q.y, q.z, q.w];
+    let edge = format!("'{}' → '{}'", t.header.frame_id, t.child_frame_id);
+    if !values.iter().all(|x| x.is_finite()) {
+        return Err(format!(
+            "ignoring the transform {edge}: a value is not finite (translation {} {} {}, rotation {} {} {} {})",
+            v.x, v.y, v.z, q.x, q.y, q.z, q.w
+        ));
+    }
+    let norm2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+    if (norm2 - 1.0).abs() >= QUATERNION_NORMALIZATION_TOLERANCE {
+        return Err(format!(
+            "ignoring the transform {edge}: its rotation ({} {} {} {}) is not a unit quaternion (|q|² = {norm2:.4}, tf2 takes 1 ± 0.01)",
+            q.x, q.y, q.z, q.w
+        ));
+    }
+    Ok(())
+}
+
 /// The tf tree: per child frame, its parent and the edge's transform(s).
 #[derive(Debug, Clone, Default)]
 pub struct TfBuffer {
@@ -65,17 +92,30 @@ impl TfBuffer {
     }
 
     /// Adds every transform of a `/tf_static` message; a child already known gets the new edge.
-    pub fn insert_static(&mut self, msg: &TFMessage) {
+    /// Transforms tf2 would ignore are left out, each with the reason returned.
+    pub fn insert_static(&mut self, msg: &TFMessage) -> Vec<String> {
+        let mut rejected = Vec::new();
         for t in &msg.transforms {
+            if let Err(why) = check(t) {
+                rejected.push(why);
+                continue;
+            }
             let (child, parent) = edge_frames(t);
             self.edges
                 .insert(child, (parent, Edge::Static(t.transform.to_isometry())));
         }
+        rejected
     }
 
-    /// Adds every transform of a `/tf` message at its stamp.
-    pub fn insert_dynamic(&mut self, msg: &TFMessage) {
+    /// Adds every transform of a `/tf` message at its stamp; as `insert_static`, transforms tf2 would
+    /// ignore are left out and their reasons returned.
+    pub fn insert_dynamic(&mut self, msg: &TFMessage) -> Vec<String> {
+        let mut rejected = Vec::new();
         for t in &msg.transforms {
+            if let Err(why) = check(t) {
+                rejected.push(why);
+                continue;
+            }
             let (child, parent) = edge_frames(t);
             let stamp = t.header.stamp.as_nanos();
             let pose = t.transform.to_isometry();
@@ -101,6 +141,7 @@ impl TfBuffer {
                 samples.pop_front();
             }
         }
+        rejected
     }
 
     /// Frames known, sorted (parents and children).
@@ -260,13 +301,18 @@ impl TfListener {
 
 impl TfBuffer {
     /// Applies an update from [`TfListener::updates`]; a message that does not decode is reported.
+    /// Transforms tf2 would ignore are reported too (the others of the message are applied).
     pub fn apply(&mut self, update: TfUpdate) -> Result<(), String> {
-        match update {
+        let rejected = match update {
             Ok((true, tf)) => self.insert_static(&tf),
             Ok((false, tf)) => self.insert_dynamic(&tf),
             Err(e) => return Err(format!("dropped a tf message that does not decode: {e:?}")),
+        };
+        if rejected.is_empty() {
+            Ok(())
+        } else {
+            Err(rejected.join("; "))
         }
-        Ok(())
     }
 }
 
@@ -287,6 +333,49 @@ mod tests {
 
     fn msg(edges: Vec<TransformStamped>) -> TFMessage {
         TFMessage { transforms: edges }
+    }
+
+    #[test]
+    fn transforms_tf2_ignores_are_ignored_and_named() {
+        let good = edge("world", "zed", Isometry3::translation(1.0, 0.0, 0.0), 0);
+        let mut zero = edge("zed", "mech", Isometry3::identity(), 0);
+        zero.transform.rotation.w = 0.0;
+        let mut nan = edge("zed", "cam", Isometry3::identity(), 0);
+        nan.transform.translation.y = f64::NAN;
+        // 0.7² + 0.7² = 0.98: outside tf2's tolerance; 0.705² · 2 = 0.99405 inside.
+        let mut rounded = edge("zed", "arm", Isometry3::identity(), 0);
+        (rounded.transform.rotation.z, rounded.transform.rotation.w) = (0.7, 0.7);
+        let mut close = edge("zed", "tool", Isometry3::identity(), 0);
+        (close.transform.rotation.z, close.transform.rotation.w) = (0.705, 0.705);
+        for dynamic in [false, true] {
+            let mut buffer = TfBuffer::new();
+            let tf = msg(vec![
+                good.clone(),
+                zero.clone(),
+                nan.clone(),
+                rounded.clone(),
+                close.clone(),
+            ]);
+            let rejected = if dynamic {
+                buffer.insert_dynamic(&tf)
+            } else {
+                buffer.insert_static(&tf)
+            };
+            assert_eq!(rejected.len(), 3, "{rejected:?}");
+            assert!(rejected[0].contains("'zed' → 'mech'") && rejected[0].contains("not a unit quaternion"));
+            assert!(rejected[1].contains("'zed' → 'cam'") && rejected[1].contains("not finite"));
+            assert!(rejected[2].contains("|q|² = 0.9800"), "{}", rejected[2]);
+            assert_eq!(buffer.frames(), vec!["tool", "world", "zed"]);
+            assert!(matches!(
+                buffer.lookup("zed", "mech", Time::from_nanos(0)),
+                Err(TfError::UnknownFrame { .. })
+            ));
+            let at = buffer.lookup("world", "tool", Time::from_nanos(0)).unwrap();
+            assert!((at.translation.vector.x - 1.0).abs() < 1e-12);
+        }
+        let mut buffer = TfBuffer::new();
+        let err = buffer.apply(Ok((true, msg(vec![zero])))).unwrap_err();
+        assert!(err.contains("not a unit quaternion"), "{err}");
     }
 
     fn pose(x: f64, y: f64, z: f64, roll: f64, pitch: f64, yaw: f64) -> Isometry3<f64> {
