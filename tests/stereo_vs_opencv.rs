@@ -37,27 +37,29 @@ fn differing_pixels(a: &Path, b: &Path) -> usize {
         .count()
 }
 
+/// The first frame of a seed-5 scene of `plant`, rendered under `dir/plant`; its folder.
+fn render(dir: &Path, plant: &str) -> std::path::PathBuf {
+    let scene = dir.join(format!("{plant}.yaml"));
+    std::fs::write(&scene, format!("seed: 5\nscene: {{plant: {plant}}}\n")).unwrap();
+    let frames = dir.join(plant);
+    assert!(Command::new(bin("sim"))
+        .arg("--scene")
+        .arg(&scene)
+        .args(["render", "-o"])
+        .arg(&frames)
+        .status()
+        .unwrap()
+        .success());
+    frames.join("000000")
+}
+
 #[test]
 fn bm_and_sgm_agree_with_opencv() {
     let dir = std::env::temp_dir().join(format!("plantstereo-stereo-cv-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     for plant in ["spinach", "pumpkin"] {
-        std::fs::write(
-            dir.join("scene.yaml"),
-            format!("seed: 5\nscene: {{plant: {plant}}}\n"),
-        )
-        .unwrap();
-        let frames = dir.join(plant);
-        assert!(Command::new(bin("sim"))
-            .arg("--scene")
-            .arg(dir.join("scene.yaml"))
-            .args(["render", "-o"])
-            .arg(&frames)
-            .status()
-            .unwrap()
-            .success());
-        let f = frames.join("000000");
+        let f = render(&dir, plant);
         let (left, right, truth) = (f.join("left.png"), f.join("right.png"), f.join("disparity.tiff"));
         for method in ["bm", "sgm"] {
             let ours = f.join(format!("ours_{method}.tiff"));
@@ -106,16 +108,7 @@ fn bm_with_a_negative_minimum_matches_opencvs_columns() {
     let dir = std::env::temp_dir().join(format!("plantstereo-stereo-negative-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("scene.yaml"), "seed: 5\nscene: {plant: spinach}\n").unwrap();
-    assert!(Command::new(bin("sim"))
-        .arg("--scene")
-        .arg(dir.join("scene.yaml"))
-        .args(["render", "-o"])
-        .arg(&dir)
-        .status()
-        .unwrap()
-        .success());
-    let f = dir.join("000000");
+    let f = render(&dir, "spinach");
     // Roll the right image 200 px right (wrapping, so both borders have texture): the scene's 176..272
     // disparities become −24..72.
     let right = image::open(f.join("right.png")).unwrap().to_rgb8();
