@@ -1,9 +1,18 @@
 //! Approximate-time synchronisation of 2–4 topics by header stamp, with message_filters' ApproximateTime
 //! contract: each message is used at most once, sets are emitted in time order, spread ≤ slop, queues bounded.
+//! One difference: a message stamped far in the future does not stall its topic (message_filters drops
+//! every later message of that topic as out of order until the clock reaches the bad stamp); see
+//! [`MAX_REORDER`].
 
 use std::collections::VecDeque;
 
 use plantstereo_msgs::builtin_interfaces::Time;
+
+/// How far a topic's messages may arrive out of order, in stamp time. A message older than its topic's
+/// newest by more than this, yet within it of another topic's newest, shows that the topic's newest was
+/// stamped wrong (far in the future): the topic's queue is dropped and the message taken. A message far
+/// older than every topic (a zero stamp) is dropped as out of order when its queue holds a newer one.
+pub const MAX_REORDER: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// Matches messages of `N` topics whose stamps lie within `slop` of each other.
 ///
@@ -13,6 +22,8 @@ use plantstereo_msgs::builtin_interfaces::Time;
 #[derive(Debug)]
 pub struct ApproximateTimeSync<M> {
     queues: Vec<VecDeque<(i64, M)>>,
+    /// The newest stamp taken on each topic (queued or already matched).
+    newest: Vec<Option<i64>>,
     slop_ns: i64,
     queue_size: usize,
     dropped: u64,
@@ -27,6 +38,7 @@ impl<M> ApproximateTimeSync<M> {
         );
         ApproximateTimeSync {
             queues: (0..topics).map(|_| VecDeque::new()).collect(),
+            newest: vec![None; topics],
             slop_ns: (slop * 1e9).round() as i64,
             queue_size: queue_size.max(1),
             dropped: 0,
@@ -42,10 +54,25 @@ impl<M> ApproximateTimeSync<M> {
     /// order) when one completes.
     pub fn push(&mut self, topic: usize, stamp: Time, msg: M) -> Option<Vec<M>> {
         let t = stamp.as_nanos();
+        let reorder = MAX_REORDER.as_nanos() as i64;
+        let others_newest = (0..self.queues.len())
+            .filter(|&i| i != topic)
+            .filter_map(|i| self.newest[i])
+            .max();
+        let last = self.newest[topic];
+        if last.is_some_and(|last| t < last - reorder)
+            && others_newest.is_some_and(|other| (t - other).abs() <= reorder)
+        {
+            // This topic's newest was stamped far ahead of the others: forget it and what followed.
+            self.dropped += self.queues[topic].len() as u64;
+            self.queues[topic].clear();
+            self.newest[topic] = None;
+        }
         let queue = &mut self.queues[topic];
         if queue.back().is_some_and(|(last, _)| t < *last) {
             self.dropped += 1; // out of order: message_filters drops these too
         } else {
+            self.newest[topic] = Some(t);
             queue.push_back((t, msg));
             if queue.len() > self.queue_size {
                 queue.pop_front();
@@ -185,6 +212,32 @@ mod tests {
         );
         assert_eq!(sync.push(1, ms(48), 11), Some(vec![4, 10, 20]));
         assert_eq!(sync.dropped(), 4);
+    }
+
+    #[test]
+    fn a_far_future_stamp_does_not_stall_its_topic_and_a_zero_stamp_is_dropped() {
+        let far = Time::from_nanos(2_000_000_000_000_000_000);
+        let mut sync = ApproximateTimeSync::new(2, 0.01, 5);
+        assert_eq!(sync.push(0, ms(10_000), 0), None);
+        assert_eq!(sync.push(1, ms(10_000), 100), Some(vec![0, 100]));
+        // A left image stamped in the year 2033, then the camera goes on as before. While the bad one
+        // heads its queue, the right image of 66 ms has no partner.
+        assert_eq!(sync.push(0, far, -1), None);
+        assert_eq!(sync.push(1, ms(10_066), 101), None);
+        // The next good left image is 63 years older than the bad one but near the right stamps: the bad
+        // one goes, and the next pair matches (message_filters would drop every left image until 2033).
+        assert_eq!(sync.push(0, ms(10_066), 1), None);
+        assert_eq!(sync.push(0, ms(10_133), 2), None);
+        assert_eq!(sync.push(1, ms(10_133), 102), Some(vec![2, 102]));
+        assert_eq!(sync.push(0, ms(10_166), 3), None);
+        assert_eq!(sync.push(1, ms(10_166), 103), Some(vec![3, 103]));
+        // A zero stamp is far older than every topic: dropped as out of order, the queue kept (10 s of
+        // stamps so that zero is far from them).
+        assert_eq!(sync.push(0, ms(10_200), 4), None);
+        let dropped = sync.dropped();
+        assert_eq!(sync.push(0, Time::from_nanos(0), -2), None);
+        assert_eq!(sync.dropped(), dropped + 1);
+        assert_eq!(sync.push(1, ms(10_200), 104), Some(vec![4, 104]));
     }
 
     #[test]
