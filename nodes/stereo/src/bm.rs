@@ -312,6 +312,39 @@ mod tests {
     use super::*;
 
     #[test]
+    fn one_pixel_and_two_pixel_images_are_matched_without_a_panic() {
+        for (w, h) in [(1, 7), (7, 1), (1, 1), (2, 2), (3, 3)] {
+            let image = RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 40 + y * 7) as u8, 90, 30]));
+            for block_size in [1, 3, 15] {
+                for (min_disparity, num_disparities) in [(0, 16), (-16, 32), (-1, 2)] {
+                    let window = Window {
+                        min_disparity,
+                        num_disparities,
+                    };
+                    let params = BmParams {
+                        block_size,
+                        ..BmParams::default()
+                    };
+                    let map = compute(&image, &image, window, &params).unwrap();
+                    assert_eq!((map.width, map.height), (w as usize, h as usize));
+                    // Whatever is matched lies in the window (the same image both sides: at 0 if inside).
+                    let (lo, hi) = (
+                        min_disparity as f32,
+                        (min_disparity + num_disparities as i32 - 1) as f32,
+                    );
+                    assert!(
+                        map.data
+                            .iter()
+                            .all(|d| d.is_nan() || (lo - 1.0..=hi + 1.0).contains(d)),
+                        "{w}×{h} block {block_size} window {window:?}: {:?}",
+                        map.data
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn the_column_kernel_computes_what_the_scalar_one_does() {
         if Avx2::detect().is_none() {
             eprintln!("no AVX2 on this CPU: only the scalar kernel runs");
