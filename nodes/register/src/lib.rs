@@ -2,7 +2,7 @@
 //! report, the chessboard test's corners in `chessboard`), registration of depth onto ZED-left
 //! (eqs. 2–5), one depth image from messages to messages (`frame`), the output messages, and the
 //! registration error measured against the ZED (`check`'s tile shifts, `align`), refined online
-//! (`refine`) and checked from messages (`online`).
+//! (`refine`) and checked from messages (`online`), and the node's parameters (`params`).
 
 pub mod align;
 pub mod calib;
@@ -11,6 +11,7 @@ pub mod chessboard;
 pub mod frame;
 pub mod messages;
 pub mod online;
+pub mod params;
 pub mod refine;
 pub mod register;
 

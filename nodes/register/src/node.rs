@@ -14,76 +14,15 @@ use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_register::align::{AlignParams, Alignment};
 use plantstereo_register::calib::CalibrationFile;
-use plantstereo_register::frame::{self, Extrinsics, Inputs, Settings};
+use plantstereo_register::frame::{self, Extrinsics, Inputs};
 use plantstereo_register::online::{self, CheckError, Pairing, Textures, ZedMessages};
+use plantstereo_register::params::Params;
 use plantstereo_register::refine::{RefineParams, Refiner, Step};
 use plantstereo_register::Registration;
-use plantstereo_register::{DepthUnit, Mode};
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
-use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, TfListener, Throttle};
-use serde::Deserialize;
-
-/// Node parameters (`-p name:=value` or `--params-file`).
-#[derive(Debug, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct Params {
-    /// Which driver releases' topics to read (`drivers.zed`, `drivers.depth`).
-    drivers: Drivers,
-    mode: Mode,
-    /// Unit of 32FC1 depth: auto (decided from the values once), mm or m.
-    depth_unit: DepthUnit,
-    min_depth: f64,
-    max_depth: f64,
-    /// Relative depth jump above which mesh triangles are not drawn.
-    max_jump: f64,
-    /// Calibration file with the depth camera → ZED-left transform; empty: take it from the tf tree.
-    calibration_file: String,
-    /// Value of unregistered disparity pixels (below min_disparity, as the message defines).
-    invalid_value: f64,
-    /// Warn when the ZED publishes but no depth image came for this long (s).
-    depth_timeout: f64,
-    /// Measure each registered frame's error against the ZED (its views, and stereo's matches: the
-    /// stereo node with `dense: true`) and publish it on /plantstereo/registered/check.
-    check: bool,
-    /// Also correct the depth camera → ZED-left transform online from those measurements, publish it
-    /// on /plantstereo/registered/refined_transform (latched) and register with it.
-    refine: bool,
-    /// A depth image and the ZED messages closer than this (s) to its exposure are checked against
-    /// each other.
-    check_slop: f64,
-    /// How far the depth camera's stamps lag its exposure (s): the Mech-Eye interface stamps each
-    /// image when it publishes it, after capture and processing (`robot.launch.yaml`: 0.5). The check
-    /// pairs a depth image with the ZED messages nearest its stamp minus this.
-    depth_delay: f64,
-    /// The depth camera's 2D image (`/mechmind/color_image`) closer than this (s) to a depth image is
-    /// its texture in the check (the interface stamps each image when it publishes it); a depth frame
-    /// waits 1–2 s for it once the camera sends them.
-    texture_slop: f64,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        let s = Settings::default();
-        Params {
-            drivers: Drivers::default(),
-            mode: s.mode,
-            depth_unit: s.depth_unit,
-            min_depth: s.min_depth,
-            max_depth: s.max_depth,
-            max_jump: s.max_jump,
-            calibration_file: String::new(),
-            invalid_value: s.invalid_value as f64,
-            depth_timeout: 3.0,
-            check: false,
-            refine: false,
-            check_slop: 0.02,
-            depth_delay: 0.0,
-            texture_slop: 0.2,
-        }
-    }
-}
+use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, TfListener, Throttle};
 
 /// The ZED messages the check compares with, in their sync order.
 enum ZedPart {
@@ -154,12 +93,7 @@ type Outcome = Result<frame::Processed, frame::FrameError>;
 pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut node = RosNode::new("register", &ros)?;
     let params: Params = node.params.deserialize()?;
-    anyhow::ensure!(
-        params.min_depth > 0.0 && params.min_depth < params.max_depth,
-        "parameter min_depth/max_depth: need 0 < min_depth < max_depth, got {} / {}",
-        params.min_depth,
-        params.max_depth
-    );
+    params.validate().map_err(anyhow::Error::msg)?;
     let extrinsics = match params.calibration_file.as_str() {
         "" => Extrinsics::Tf,
         path => {
@@ -167,14 +101,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             Extrinsics::File(c.transform(), c.depth_camera)
         }
     };
-    let settings = Settings {
-        mode: params.mode,
-        depth_unit: params.depth_unit,
-        min_depth: params.min_depth,
-        max_depth: params.max_depth,
-        max_jump: params.max_jump,
-        invalid_value: params.invalid_value as f32,
-    };
+    let settings = params.settings();
     let (zed, depth_topics) = (params.drivers.zed.topics(), params.drivers.depth.topics());
     let depth_infos = node.subscribe_streamed_or_latched::<CameraInfo>(depth_topics.info)?;
     let left_infos = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
@@ -187,21 +114,6 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     // reader loses the whole image to one lost fragment); keep a few, so a busy moment drops none.
     let depth_sub = node.subscribe_matching::<Image>(depth_topics.depth, 4).await?;
     let depth_name = node.resolve(depth_topics.depth)?;
-    anyhow::ensure!(
-        params.check_slop > 0.0,
-        "parameter check_slop: need > 0 s, got {}",
-        params.check_slop
-    );
-    anyhow::ensure!(
-        params.depth_delay >= 0.0 && params.depth_delay.is_finite(),
-        "parameter depth_delay: need ≥ 0 s, got {}",
-        params.depth_delay
-    );
-    anyhow::ensure!(
-        params.texture_slop > 0.0,
-        "parameter texture_slop: need > 0 s, got {}",
-        params.texture_slop
-    );
     let checking = params.check || params.refine;
     // The check's inputs: the ZED's views and stereo's disparity and sources (latest-first like the
     // stereo node's own: a late image is no use).
