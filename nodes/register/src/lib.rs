@@ -2,11 +2,13 @@
 //! report, the chessboard test's corners in `chessboard`), registration of depth onto ZED-left
 //! (eqs. 2–5), one depth image from messages to messages (`frame`), the output messages, and the
 //! registration error measured against the ZED (`check`'s tile shifts, `align`), refined online
-//! (`refine`) and checked from messages (`online`), and the node's parameters (`params`).
+//! (`refine`) and checked from messages (`online`), the check's pieces between the node's inputs and outputs (`checking`), and the node's parameters
+//! (`params`).
 
 pub mod align;
 pub mod calib;
 pub mod check;
+pub mod checking;
 pub mod chessboard;
 pub mod frame;
 pub mod messages;

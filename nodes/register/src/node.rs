@@ -6,81 +6,21 @@
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
-use plantstereo_msgs::builtin_interfaces::Time;
-use plantstereo_msgs::geometry_msgs::{Transform, TransformStamped};
+use plantstereo_msgs::geometry_msgs::TransformStamped;
 use plantstereo_msgs::plantstereo::RegistrationCheck;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
-use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_register::align::{AlignParams, Alignment};
+use plantstereo_register::align::AlignParams;
 use plantstereo_register::calib::CalibrationFile;
+use plantstereo_register::checking;
 use plantstereo_register::frame::{self, Extrinsics, Inputs};
-use plantstereo_register::online::{self, CheckError, Pairing, Textures, ZedMessages};
+use plantstereo_register::online::{self, Pairing, Textures};
 use plantstereo_register::params::Params;
-use plantstereo_register::refine::{RefineParams, Refiner, Step};
-use plantstereo_register::Registration;
+use plantstereo_register::refine::Refiner;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, TfListener, Throttle};
-
-/// The ZED messages the check compares with, in their sync order.
-enum ZedPart {
-    Left(Image),
-    Right(Image),
-    Disparity(DisparityImage),
-    Source(Image),
-}
-
-impl ZedPart {
-    fn index(&self) -> usize {
-        match self {
-            ZedPart::Left(_) => 0,
-            ZedPart::Right(_) => 1,
-            ZedPart::Disparity(_) => 2,
-            ZedPart::Source(_) => 3,
-        }
-    }
-
-    fn stamp(&self) -> Time {
-        match self {
-            ZedPart::Left(i) | ZedPart::Right(i) | ZedPart::Source(i) => i.header.stamp,
-            ZedPart::Disparity(d) => d.header.stamp,
-        }
-    }
-
-    /// A synchronised set (one of each, in index order) as messages.
-    fn messages(set: Vec<ZedPart>) -> Option<ZedMessages> {
-        let mut parts = set.into_iter();
-        match (parts.next(), parts.next(), parts.next(), parts.next()) {
-            (
-                Some(ZedPart::Left(left)),
-                Some(ZedPart::Right(right)),
-                Some(ZedPart::Disparity(disparity)),
-                Some(ZedPart::Source(source)),
-            ) => Some(ZedMessages {
-                left,
-                right,
-                disparity,
-                source,
-            }),
-            _ => None,
-        }
-    }
-}
-
-/// One finished check: the frame's header (depth stamp, ZED-left frame), its depth frame, what it
-/// found, what it was registered with, the points a step is measured on, and its cost; why the depth
-/// camera's 2D image was left out, if it was.
-struct Checked {
-    texture_error: Option<String>,
-    header: Header,
-    depth_frame: String,
-    alignment: Result<Alignment, CheckError>,
-    registration: Registration,
-    probes: Vec<nalgebra::Point3<f64>>,
-    seconds: f64,
-}
 
 enum Info {
     Depth(CameraInfo),
@@ -141,18 +81,18 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         .transpose()?;
     let mut zed_parts = inputs::merge(match &check_subs {
         Some((left, right, disparity, source)) => vec![
-            inputs::tagged(left, ZedPart::Left),
-            inputs::tagged(right, ZedPart::Right),
-            inputs::tagged(disparity, ZedPart::Disparity),
-            inputs::tagged(source, ZedPart::Source),
+            inputs::tagged(left, checking::ZedPart::Left),
+            inputs::tagged(right, checking::ZedPart::Right),
+            inputs::tagged(disparity, checking::ZedPart::Disparity),
+            inputs::tagged(source, checking::ZedPart::Source),
         ],
         None => vec![],
     });
     // Stereo publishes a pair's disparity and sources stamped as its left image, up to a second after
     // it: the views wait for it in queues of 15 (1 s at the ZED's 15 Hz).
-    let mut zed_sync: ApproximateTimeSync<ZedPart> = ApproximateTimeSync::new(4, 0.01, 15);
+    let mut zed_sync: ApproximateTimeSync<checking::ZedPart> = ApproximateTimeSync::new(4, 0.01, 15);
     let mut pairing = Pairing::new(params.check_slop, params.depth_delay, 2);
-    let mut checks: NewestWins<Checked> = NewestWins::new();
+    let mut checks: NewestWins<checking::Checked> = NewestWins::new();
     let mut refiner: Option<Refiner> = None;
     let align_params = AlignParams::default();
 
@@ -215,7 +155,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     // The check of a pair (and its 2D image); `textures_seen`: the camera sends 2D images, so a pair
     // without one is worth saying.
     let mut textured_once = false;
-    let mut submit_check = |checks: &mut NewestWins<Checked>,
+    let mut submit_check = |checks: &mut NewestWins<checking::Checked>,
                             (frame, zed, texture): online::Ready,
                             textures_seen: bool,
                             throttle: &mut Throttle| {
@@ -241,25 +181,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 ),
             );
         }
-        checks.submit(move || {
-            let started = Instant::now();
-            let texture = texture.map(|t| online::texture_grey(&t, frame.depth.width, frame.depth.height));
-            let texture_error = texture
-                .as_ref()
-                .and_then(|t| t.as_ref().err())
-                .map(|e| e.to_string());
-            let texture = texture.and_then(Result::ok);
-            let alignment = online::check(&frame, &zed, texture.as_deref(), &align_params);
-            Checked {
-                texture_error,
-                header: Header::new(frame.stamp, frame.zed_frame.clone()),
-                depth_frame: frame.depth_frame.clone(),
-                alignment,
-                probes: online::motion_probes(&frame),
-                registration: frame.registration,
-                seconds: started.elapsed().as_secs_f64(),
-            }
-        })
+        checks.submit(move || checking::check((frame, zed, texture), &align_params))
     };
     loop {
         tokio::select! {
@@ -305,7 +227,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             Some(msg) = zed_parts.next() => {
                 let Some(part) = inputs::decoded(msg, &mut throttle, "a ZED image or stereo message") else { continue };
                 let (index, stamp) = (part.index(), part.stamp());
-                if let Some(pair) = zed_sync.push(index, stamp, part).and_then(ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
+                if let Some(pair) = zed_sync.push(index, stamp, part).and_then(checking::ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
                     for ready in textures.pair(pair, Instant::now()) {
                         submit_check(&mut checks, ready, textures.seen(), &mut throttle);
                     }
@@ -313,7 +235,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             },
             checked = checks.finished() => match checked {
                 Ok(checked) => {
-                    let report = finish_check(checked, params.refine, &mut refiner, &mut state, &mut throttle);
+                    let report = checking::finish(checked, params.refine, &mut refiner, &mut state, &mut throttle);
                     if let (Some(p), Some(t)) = (&refined_pub, report.refined) {
                         if let Err(e) = p.send(t) { throttle.warn("publish", e) }
                     }
@@ -331,76 +253,6 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     }
     tracing::info!(published, skipped, checks_skipped = checks.skipped(), "stopped");
     Ok(())
-}
-
-/// What a finished check publishes: its message, and the refined transform when it moved.
-struct CheckReport {
-    message: RegistrationCheck,
-    refined: Option<TransformStamped>,
-}
-
-/// Takes a finished check: with `refine`, hands it to the refiner (started from the transform the
-/// frame was registered with) and registers the next frames with the refined transform.
-fn finish_check(
-    checked: Checked,
-    refine: bool,
-    refiner: &mut Option<Refiner>,
-    state: &mut Inputs,
-    throttle: &mut Throttle,
-) -> CheckReport {
-    let Checked {
-        texture_error,
-        header,
-        depth_frame,
-        alignment,
-        registration,
-        probes,
-        seconds,
-    } = checked;
-    if let Some(e) = texture_error {
-        throttle.warn(
-            "2D image",
-            format!("registration check without the 2D image: {e}"),
-        );
-    }
-    if let Err(CheckError::Evidence(e)) = &alignment {
-        throttle.warn("bad ZED messages", format!("registration check: {e}"));
-    }
-    // Refinement learns from an alignment or its failure; ZED messages that do not fit teach nothing.
-    let evidence = match &alignment {
-        Ok(a) => Some(Ok(a)),
-        Err(CheckError::Align(e)) => Some(Err(e)),
-        Err(CheckError::Evidence(_)) => None,
-    };
-    let step = evidence.filter(|_| refine).map(|evidence| {
-        refiner
-            .get_or_insert_with(|| Refiner::new(registration.mech_to_zed, RefineParams::default()))
-            .update(&registration, &probes, evidence)
-    });
-    let transform = refiner
-        .as_ref()
-        .map_or(registration.mech_to_zed, |r| r.transform());
-    let mut refined = None;
-    match &step {
-        Some(Step::Moved(px)) => {
-            state.refined = Some(transform);
-            tracing::debug!(moved_px = px, "refined the depth camera → ZED-left transform");
-            refined = Some(TransformStamped {
-                header: header.clone(),
-                child_frame_id: depth_frame,
-                transform: Transform::from_isometry(&transform),
-            });
-        }
-        Some(Step::Held(hold)) => throttle.warn(
-            "refinement held",
-            format!("refinement holds its last transform: {hold}"),
-        ),
-        _ => {}
-    }
-    CheckReport {
-        message: online::check_message(header, &alignment, step.as_ref(), &transform, seconds),
-        refined,
-    }
 }
 
 /// Reads and checks a calibration file.
