@@ -46,10 +46,7 @@ pub fn compute(
     params: &BmParams,
 ) -> Result<DisparityMap, StereoError> {
     let (w, h, nd) = crate::check_inputs(left, right, window, params.block_size)?;
-    let cap = params.pre_filter_cap;
-    if !(1..=63).contains(&cap) {
-        return Err(StereoError::PreFilterCap(cap));
-    }
+    let cap = crate::check_pre_filter_cap(params.pre_filter_cap)?;
     let l = prefilter(&crate::cost::grey(left), w, h, cap);
     let r = prefilter(&crate::cost::grey(right), w, h, cap);
     let half = params.block_size / 2;
@@ -68,8 +65,8 @@ pub fn compute(
             data,
         });
     }
-    let max_sum = params.block_size * params.block_size * 2 * cap.max(0) as usize;
-    if max_sum > u16::MAX as usize {
+    // A pixel's absolute difference of prefiltered values is at most 2·cap.
+    if crate::block_sums_fit(params.block_size, 2 * cap as u32).is_err() {
         return Err(StereoError::BlockTooLarge {
             block_size: params.block_size,
             pre_filter_cap: cap,

@@ -11,9 +11,7 @@ use crate::{Borders, StereoError, Window};
 /// x-Sobel of each channel, clipped to [−cap, cap] and shifted by cap (so 0..=2·cap), replicated borders;
 /// rows in parallel on the current rayon pool. `cap` in 1..=63, OpenCV's range.
 pub fn prefilter(image: &RgbImage, cap: i32) -> Result<Vec<[u8; 3]>, StereoError> {
-    if !(1..=63).contains(&cap) {
-        return Err(StereoError::PreFilterCap(cap));
-    }
+    crate::check_pre_filter_cap(cap)?;
     let (w, h) = (image.width() as usize, image.height() as usize);
     let mut out = vec![[0u8; 3]; w * h];
     clipped_sobel(image.as_raw(), w, h, 3, cap, out.as_flattened_mut());

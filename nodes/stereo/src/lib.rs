@@ -107,6 +107,28 @@ impl TestRng {
 }
 
 /// Checks a pair and matcher settings; returns width, height and the number of disparities.
+/// `cap` when it is in OpenCV's range of pre_filter_cap, 1..=63.
+pub(crate) fn check_pre_filter_cap(cap: i32) -> Result<i32, StereoError> {
+    if (1..=63).contains(&cap) {
+        Ok(cap)
+    } else {
+        Err(StereoError::PreFilterCap(cap))
+    }
+}
+
+/// Whether sums of `block`² pixel costs of at most `max_pixel` each fit the u16 block sums both
+/// matchers keep; if not, the largest odd block whose sums do (1 at least).
+pub(crate) fn block_sums_fit(block: usize, max_pixel: u32) -> Result<(), usize> {
+    let fits = |b: u64| b * b * max_pixel as u64 <= u16::MAX as u64;
+    if fits(block as u64) {
+        return Ok(());
+    }
+    Err((1..=block as u64)
+        .rev()
+        .find(|b| b % 2 == 1 && fits(*b))
+        .unwrap_or(1) as usize)
+}
+
 pub(crate) fn check_inputs(
     left: &image::RgbImage,
     right: &image::RgbImage,

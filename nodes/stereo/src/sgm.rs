@@ -1092,18 +1092,10 @@ pub fn compute(
 ) -> Result<DisparityMap, StereoError> {
     let (w, h, _) = crate::check_inputs(left, right, window, params.block_size)?;
     // 0 or less: the smallest cap, as OpenCV clamps it.
-    let cap = params.pre_filter_cap.max(1);
-    if cap > 63 {
-        return Err(StereoError::PreFilterCap(cap));
-    }
+    let cap = crate::check_pre_filter_cap(params.pre_filter_cap.max(1))?;
     // Block sums are u16: the largest a block can sum to must fit.
     let max_pixel = crate::cost::max_pixel_cost(params.cost, cap);
-    let block = params.block_size as u64;
-    if block * block * max_pixel as u64 > u16::MAX as u64 {
-        let largest = (1..=block)
-            .rev()
-            .find(|b| b % 2 == 1 && b * b * max_pixel as u64 <= u16::MAX as u64)
-            .unwrap_or(1) as usize;
+    if let Err(largest) = crate::block_sums_fit(params.block_size, max_pixel) {
         return Err(StereoError::SgmBlockTooLarge {
             block_size: params.block_size,
             cost: params.cost.name(),
