@@ -50,6 +50,11 @@ pub enum CameraError {
 /// on 10 nm pixels. Beyond it a calibration is corrupt, and pixel coordinates overflow integer maths.
 pub const MAX_FOCAL_PX: f64 = 1e7;
 
+/// Whether `f` (px) can be a calibrated focal length: 0 < f ≤ [`MAX_FOCAL_PX`] (false for NaN).
+pub fn focal_in_range(f: f64) -> bool {
+    f > 0.0 && f <= MAX_FOCAL_PX
+}
+
 /// The intrinsics alone of an undistorted (rectified) pinhole camera, in pixels: what projection and
 /// registration use. The one plain pinhole type of the workspace.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,6 +68,15 @@ pub struct Pinhole {
 }
 
 impl Pinhole {
+    /// Whether these intrinsics can project: pixels, finite values and focal lengths in range.
+    pub fn is_usable(&self) -> bool {
+        self.width > 0
+            && self.height > 0
+            && [self.cx, self.cy].iter().all(|v| v.is_finite())
+            && focal_in_range(self.fx)
+            && focal_in_range(self.fy)
+    }
+
     /// Pixel coordinates of a point in the camera frame (z forward), with its depth; `None` behind it.
     pub fn project(&self, p: &nalgebra::Point3<f64>) -> Option<(f64, f64, f64)> {
         (p.z > 1e-9).then(|| (self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy, p.z))
@@ -139,8 +153,7 @@ impl PinholeCamera {
             ("K", k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)]),
             ("P", p[(0, 0)], p[(1, 1)], p[(0, 2)], p[(1, 2)]),
         ] {
-            let focal = |f: f64| f > 0.0 && f <= MAX_FOCAL_PX;
-            if !(focal(fx) && focal(fy)) {
+            if !(focal_in_range(fx) && focal_in_range(fy)) {
                 return Err(CameraError::Focal { frame, what, fx, fy });
             }
             if !((-w..=2.0 * w).contains(&cx) && (-h..=2.0 * h).contains(&cy)) {

@@ -65,7 +65,6 @@ pub fn detect_unit(image: &Image) -> Result<Option<DepthUnit>, RegisterError> {
 
 /// The cameras are pinholes without distortion (the images are rectified or the driver undistorts).
 pub use plantstereo_msgs::camera_model::Pinhole;
-use plantstereo_msgs::camera_model::MAX_FOCAL_PX;
 
 /// Why a depth image cannot be registered.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -248,9 +247,7 @@ impl Registration {
             ("depth camera", &self.depth_camera),
             ("ZED-left camera", &self.zed),
         ] {
-            let focal = |f: f64| f > 0.0 && f <= MAX_FOCAL_PX;
-            let finite = [c.fx, c.fy, c.cx, c.cy].iter().all(|v| v.is_finite());
-            if c.width == 0 || c.height == 0 || !finite || !focal(c.fx) || !focal(c.fy) {
+            if !c.is_usable() {
                 return Err(RegisterError::Camera { camera, pinhole: *c });
             }
         }
