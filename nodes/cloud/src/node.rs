@@ -161,13 +161,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             (&plant_pub, output.plant),
             (&ground_pub, output.ground),
         ] {
-            if let Err(e) = publisher.send(msg) {
-                throttle.warn("publish", e);
-            }
+            throttle.report("publish", publisher.send(msg));
         }
-        if let Err(e) = traits_pub.send(output.traits) {
-            throttle.warn("publish", e);
-        }
+        throttle.report("publish", traits_pub.send(output.traits));
     };
     let mut shutdown = inputs::shutdown();
     loop {

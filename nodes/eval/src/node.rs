@@ -189,7 +189,8 @@ fn score(
             );
         }
     }
-    if let Err(e) = publisher.send(to_message(&m, pair[0].header.clone(), all.images() as u32)) {
-        throttle.warn("publish", e);
-    }
+    throttle.report(
+        "publish",
+        publisher.send(to_message(&m, pair[0].header.clone(), all.images() as u32)),
+    );
 }

@@ -112,6 +112,17 @@ pub struct CalibrationError {
 }
 
 impl CalibrationFile {
+    /// Reads and checks the calibration file at `path`; an unreadable file is an error naming it.
+    pub fn load(path: &std::path::Path) -> Result<Self, CalibrationError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| CalibrationError {
+            path: name.clone(),
+            field: "file".into(),
+            message: format!("cannot be read: {e}"),
+        })?;
+        Self::parse(&text, &name)
+    }
+
     pub fn parse(text: &str, path: &str) -> Result<Self, CalibrationError> {
         let err = |field: String, message: String| CalibrationError {
             path: path.to_owned(),
@@ -420,6 +431,17 @@ mod tests {
         // Identical inputs: zero spread.
         let (_, none) = average(&[truth, truth]).unwrap();
         assert!(none.rotation_max_deg < 1e-9 && none.translation_max_mm < 1e-9);
+    }
+
+    #[test]
+    fn an_unreadable_calibration_file_is_an_error_naming_it() {
+        let err = CalibrationFile::load(std::path::Path::new("/nonexistent/calib.yaml")).unwrap_err();
+        assert_eq!(err.path, "/nonexistent/calib.yaml");
+        assert!(
+            err.to_string()
+                .starts_with("calibration file /nonexistent/calib.yaml: file: cannot be read"),
+            "{err}"
+        );
     }
 
     #[test]

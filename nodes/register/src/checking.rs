@@ -11,6 +11,7 @@ use plantstereo_msgs::plantstereo::RegistrationCheck;
 use plantstereo_msgs::sensor_msgs::Image;
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::job::NewestWins;
 use plantstereo_runtime::Throttle;
 
 use crate::align::{AlignParams, Alignment};
@@ -96,6 +97,75 @@ pub fn check((frame, zed, texture): Ready, align_params: &AlignParams) -> Checke
         probes: online::motion_probes(&frame),
         registration: frame.registration,
         seconds: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// Hands ready pairs to the check jobs (the newest waits while one runs), saying once that the depth
+/// camera's 2D image is used, and, rate-limited, when a pair comes without one although the camera
+/// sends them.
+pub struct Submitter {
+    align_params: AlignParams,
+    textured_once: bool,
+}
+
+/// What [`Submitter`] says of a pair's 2D image before its check runs.
+#[derive(Debug, PartialEq)]
+pub enum TextureNote {
+    /// The first check with a 2D image (logged as information).
+    First(String),
+    /// The camera sends 2D images but none came for this pair (a warning).
+    Missing(String),
+}
+
+impl Submitter {
+    pub fn new(align_params: AlignParams) -> Self {
+        Submitter {
+            align_params,
+            textured_once: false,
+        }
+    }
+
+    /// Submits the check of `ready`; `textures_seen`: the camera has sent 2D images, so a pair without
+    /// one is worth saying.
+    pub fn submit(
+        &mut self,
+        checks: &mut NewestWins<Checked>,
+        ready: Ready,
+        textures_seen: bool,
+        throttle: &mut Throttle,
+    ) {
+        match self.note(ready.0.stamp, ready.2.as_ref(), textures_seen) {
+            Some(TextureNote::First(note)) => tracing::info!("{note}"),
+            Some(TextureNote::Missing(note)) => throttle.warn("2D image", note),
+            None => {}
+        }
+        let align_params = self.align_params;
+        checks.submit(move || check(ready, &align_params))
+    }
+
+    /// What to say of the 2D image of a pair whose depth image is stamped `stamp`.
+    pub fn note(&mut self, stamp: Time, texture: Option<&Image>, textures_seen: bool) -> Option<TextureNote> {
+        match texture {
+            Some(image) if !self.textured_once => {
+                self.textured_once = true;
+                Some(TextureNote::First(format!(
+                    "first check with the depth camera's 2D image ({}×{} {}, stamped {}.{:09}; depth stamped {}.{:09})",
+                    image.width,
+                    image.height,
+                    image.encoding,
+                    image.header.stamp.sec,
+                    image.header.stamp.nanosec,
+                    stamp.sec,
+                    stamp.nanosec
+                )))
+            }
+            Some(_) => None,
+            None if textures_seen => Some(TextureNote::Missing(format!(
+                "no 2D image within texture_slop of the depth image stamped {}.{:09}: checked without it",
+                stamp.sec, stamp.nanosec
+            ))),
+            None => None,
+        }
     }
 }
 
@@ -214,5 +284,27 @@ mod tests {
         let mut short = parts();
         short.pop();
         assert!(ZedPart::messages(short).is_none());
+    }
+
+    #[test]
+    fn the_first_2d_image_is_noted_once_and_a_missing_one_only_when_the_camera_sends_them() {
+        let mut s = Submitter::new(AlignParams::default());
+        let depth = Time { sec: 7, nanosec: 5 };
+        assert_eq!(s.note(depth, None, false), None, "a camera without 2D images");
+        let Some(TextureNote::Missing(m)) = s.note(depth, None, true) else {
+            panic!("missing not noted")
+        };
+        assert!(m.contains("7.000000005"), "{m}");
+        let mut texture = image(6);
+        (texture.width, texture.height, texture.encoding) = (4, 3, "mono8".into());
+        let Some(TextureNote::First(m)) = s.note(depth, Some(&texture), true) else {
+            panic!("first not noted")
+        };
+        assert!(
+            m.contains("4×3 mono8, stamped 6.000000000; depth stamped 7.000000005"),
+            "{m}"
+        );
+        assert_eq!(s.note(depth, Some(&texture), true), None, "said once");
+        assert!(matches!(s.note(depth, None, true), Some(TextureNote::Missing(_))));
     }
 }

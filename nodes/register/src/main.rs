@@ -219,7 +219,7 @@ fn main() -> anyhow::Result<()> {
                 k_depth.len() == 9 && k_zed.len() == 9,
                 "--k-depth and --k-zed need 9 comma-separated values (row-major 3×3)"
             );
-            let calib = node::load_calibration(&calibration)?;
+            let calib = CalibrationFile::load(&calibration)?;
             let (points, what) = match (points, board) {
                 (_, Some(pattern)) => {
                     let required = |p: Option<PathBuf>| p.expect("clap requires it with --board");
@@ -271,7 +271,10 @@ fn main() -> anyhow::Result<()> {
             texture_slop,
             out,
         }) => {
-            let start_file = calibration.as_deref().map(node::load_calibration).transpose()?;
+            let start_file = calibration
+                .as_deref()
+                .map(CalibrationFile::load)
+                .transpose()?;
             let bar = indicatif::ProgressBar::new_spinner();
             let refined =
                 refine_bag::refine_bag(&bag, start_file.as_ref(), drivers, slop, texture_slop, |f| {

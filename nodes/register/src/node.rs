@@ -12,9 +12,9 @@ use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_register::align::AlignParams;
 use plantstereo_register::calib::CalibrationFile;
-use plantstereo_register::checking;
+use plantstereo_register::checking::{self, ZedPart};
 use plantstereo_register::frame::{self, Extrinsics, Inputs};
-use plantstereo_register::online::{self, Pairing, Textures};
+use plantstereo_register::online::{Pairing, Textures};
 use plantstereo_register::params::Params;
 use plantstereo_register::refine::Refiner;
 use plantstereo_runtime::drivers::ours;
@@ -37,7 +37,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let extrinsics = match params.calibration_file.as_str() {
         "" => Extrinsics::Tf,
         path => {
-            let c = load_calibration(std::path::Path::new(path))?;
+            let c = CalibrationFile::load(std::path::Path::new(path))?;
             Extrinsics::File(c.transform(), c.depth_camera)
         }
     };
@@ -57,16 +57,16 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let checking = params.check || params.refine;
     // The check's inputs: the ZED's views and stereo's disparity and sources (latest-first like the
     // stereo node's own: a late image is no use).
-    let check_subs = if checking {
-        Some((
-            node.subscribe::<Image>(zed.left_image, qos::sensor_data())?,
-            node.subscribe::<Image>(zed.right_image, qos::sensor_data())?,
-            node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?,
-            node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5))?,
-        ))
-    } else {
-        None
-    };
+    let check_subs = checking
+        .then(|| -> anyhow::Result<_> {
+            Ok((
+                node.subscribe::<Image>(zed.left_image, qos::sensor_data())?,
+                node.subscribe::<Image>(zed.right_image, qos::sensor_data())?,
+                node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?,
+                node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5))?,
+            ))
+        })
+        .transpose()?;
     // The depth camera's 2D images, kept for the depth images they belong to.
     let texture_sub = checking
         .then(|| node.subscribe::<Image>(depth_topics.color, qos::reliable(2)))
@@ -79,35 +79,30 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         .refine
         .then(|| node.publisher::<TransformStamped>(ours::REFINED_TRANSFORM, qos::latched()))
         .transpose()?;
-    let mut zed_parts = inputs::merge(match &check_subs {
-        Some((left, right, disparity, source)) => vec![
-            inputs::tagged(left, checking::ZedPart::Left),
-            inputs::tagged(right, checking::ZedPart::Right),
-            inputs::tagged(disparity, checking::ZedPart::Disparity),
-            inputs::tagged(source, checking::ZedPart::Source),
-        ],
-        None => vec![],
-    });
+    let mut zed_parts = inputs::merge(check_subs.iter().flat_map(|(left, right, disparity, source)| {
+        [
+            inputs::tagged(left, ZedPart::Left),
+            inputs::tagged(right, ZedPart::Right),
+            inputs::tagged(disparity, ZedPart::Disparity),
+            inputs::tagged(source, ZedPart::Source),
+        ]
+    }));
     // Stereo publishes a pair's disparity and sources stamped as its left image, up to a second after
     // it: the views wait for it in queues of 15 (1 s at the ZED's 15 Hz).
-    let mut zed_sync: ApproximateTimeSync<checking::ZedPart> = ApproximateTimeSync::new(4, 0.01, 15);
+    let mut zed_sync: ApproximateTimeSync<ZedPart> = ApproximateTimeSync::new(4, 0.01, 15);
     let mut pairing = Pairing::new(params.check_slop, params.depth_delay, 2);
     let mut checks: NewestWins<checking::Checked> = NewestWins::new();
     let mut refiner: Option<Refiner> = None;
-    let align_params = AlignParams::default();
-
     let mut depth_stream = inputs::tagged(&depth_sub, |d| d);
-    let mut infos = futures::stream::select_all([
-        plantstereo_runtime::dds::merged(&depth_infos)
-            .map(|m| m.map(|(i, _)| Info::Depth(i)))
-            .boxed(),
-        plantstereo_runtime::dds::merged(&left_infos)
-            .map(|m| m.map(|(i, _)| Info::Left(i)))
-            .boxed(),
-        plantstereo_runtime::dds::merged(&right_infos)
-            .map(|m| m.map(|(i, _)| Info::Right(i)))
-            .boxed(),
-    ]);
+    let mut infos = inputs::merge(
+        [
+            inputs::tagged_all(&depth_infos, Info::Depth),
+            inputs::tagged_all(&left_infos, Info::Left),
+            inputs::tagged_all(&right_infos, Info::Right),
+        ]
+        .into_iter()
+        .flatten(),
+    );
     let mut tf_updates = tf.updates();
     let mut state = Inputs::default();
     let mut jobs: NewestWins<Outcome> = NewestWins::new();
@@ -118,77 +113,30 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut watchdog = tokio::time::interval(Duration::from_secs(1));
     let mut shutdown = inputs::shutdown();
     // Publishes a registered frame; returns what the check keeps of it.
-    let mut publish =
-        |outcome: Result<Outcome, tokio::task::JoinError>, throttle: &mut Throttle| -> Option<frame::Kept> {
-            match outcome {
-                Ok(Ok(processed)) => {
-                    let m = processed.messages;
-                    for result in [
-                        disparity_pub.send(m.disparity),
-                        depth_pub.send(m.depth),
-                        info_pub.send(m.camera_info),
-                    ] {
-                        if let Err(e) = result {
-                            throttle.warn("publish", e);
-                        }
-                    }
-                    published += 1;
-                    if published == 1 {
-                        tracing::info!(density = processed.density, "first registered frame published");
-                    }
-                    processed.kept
-                }
-                Ok(Err(e)) => {
-                    throttle.warn(e.kind(), e);
-                    None
-                }
-                Err(e) => {
-                    throttle.warn("registration", format!("registration task failed: {e}"));
-                    None
-                }
-            }
+    let mut publish = |outcome: Result<Outcome, tokio::task::JoinError>, throttle: &mut Throttle| {
+        let processed = match outcome {
+            Ok(Ok(processed)) => processed,
+            Ok(Err(e)) => return throttle.report(e.kind(), Err(e)),
+            Err(e) => return throttle.report("registration", Err(format!("registration task failed: {e}"))),
         };
-    let mut texture_stream = match &texture_sub {
-        Some(sub) => inputs::tagged(sub, |i| i).boxed(),
-        None => futures::stream::pending().boxed(),
-    };
-    // The check of a pair (and its 2D image); `textures_seen`: the camera sends 2D images, so a pair
-    // without one is worth saying.
-    let mut textured_once = false;
-    let mut submit_check = |checks: &mut NewestWins<checking::Checked>,
-                            (frame, zed, texture): online::Ready,
-                            textures_seen: bool,
-                            throttle: &mut Throttle| {
-        if let (Some(image), false) = (&texture, textured_once) {
-            textured_once = true;
-            tracing::info!(
-                "first check with the depth camera's 2D image ({}×{} {}, stamped {}.{:09}; depth stamped {}.{:09})",
-                image.width,
-                image.height,
-                image.encoding,
-                image.header.stamp.sec,
-                image.header.stamp.nanosec,
-                frame.stamp.sec,
-                frame.stamp.nanosec
-            );
+        let m = processed.messages;
+        throttle.report("publish", disparity_pub.send(m.disparity));
+        throttle.report("publish", depth_pub.send(m.depth));
+        throttle.report("publish", info_pub.send(m.camera_info));
+        published += 1;
+        if published == 1 {
+            tracing::info!(density = processed.density, "first registered frame published");
         }
-        if texture.is_none() && textures_seen {
-            throttle.warn(
-                "2D image",
-                format!(
-                    "no 2D image within texture_slop of the depth image stamped {}.{:09}: checked without it",
-                    frame.stamp.sec, frame.stamp.nanosec
-                ),
-            );
-        }
-        checks.submit(move || checking::check((frame, zed, texture), &align_params))
+        processed.kept
     };
+    let mut texture_stream = inputs::merge(texture_sub.iter().map(|sub| inputs::tagged(sub, |i| i)));
+    let mut submitter = checking::Submitter::new(AlignParams::default());
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
             _ = watchdog.tick() => {
                 if let Some(ready) = textures.expired(Instant::now()) {
-                    submit_check(&mut checks, ready, true, &mut throttle);
+                    submitter.submit(&mut checks, ready, true, &mut throttle);
                 }
                 let zed_running = last_zed.is_some_and(|t| t.elapsed() < Duration::from_secs(2));
                 let quiet = last_depth.elapsed().as_secs_f64();
@@ -218,30 +166,26 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             },
             outcome = jobs.finished() => if let Some(pair) = publish(outcome, &mut throttle).and_then(|kept| pairing.add_frame(kept)) {
                 for ready in textures.pair(pair, Instant::now()) {
-                    submit_check(&mut checks, ready, textures.seen(), &mut throttle);
+                    submitter.submit(&mut checks, ready, textures.seen(), &mut throttle);
                 }
             },
             Some(msg) = texture_stream.next() => if let Some(ready) = inputs::decoded(msg, &mut throttle, "a 2D image").and_then(|image| textures.image(image)) {
-                submit_check(&mut checks, ready, true, &mut throttle);
+                submitter.submit(&mut checks, ready, true, &mut throttle);
             },
             Some(msg) = zed_parts.next() => {
                 let Some(part) = inputs::decoded(msg, &mut throttle, "a ZED image or stereo message") else { continue };
                 let (index, stamp) = (part.index(), part.stamp());
-                if let Some(pair) = zed_sync.push(index, stamp, part).and_then(checking::ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
+                if let Some(pair) = zed_sync.push(index, stamp, part).and_then(ZedPart::messages).and_then(|zed| pairing.add_zed(zed)) {
                     for ready in textures.pair(pair, Instant::now()) {
-                        submit_check(&mut checks, ready, textures.seen(), &mut throttle);
+                        submitter.submit(&mut checks, ready, textures.seen(), &mut throttle);
                     }
                 }
             },
             checked = checks.finished() => match checked {
                 Ok(checked) => {
                     let report = checking::finish(checked, params.refine, &mut refiner, &mut state, &mut throttle);
-                    if let (Some(p), Some(t)) = (&refined_pub, report.refined) {
-                        if let Err(e) = p.send(t) { throttle.warn("publish", e) }
-                    }
-                    if let Some(p) = &check_pub {
-                        if let Err(e) = p.send(report.message) { throttle.warn("publish", e) }
-                    }
+                    if let (Some(p), Some(t)) = (&refined_pub, report.refined) { throttle.report("publish", p.send(t)); }
+                    if let Some(p) = &check_pub { throttle.report("publish", p.send(report.message)); }
                 }
                 Err(e) => throttle.warn("check", format!("check task failed: {e}")),
             },
@@ -253,12 +197,4 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     }
     tracing::info!(published, skipped, checks_skipped = checks.skipped(), "stopped");
     Ok(())
-}
-
-/// Reads and checks a calibration file.
-pub fn load_calibration(path: &std::path::Path) -> anyhow::Result<CalibrationFile> {
-    use anyhow::Context as _;
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read calibration file {}", path.display()))?;
-    Ok(CalibrationFile::parse(&text, &path.display().to_string())?)
 }

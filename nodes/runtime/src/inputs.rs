@@ -26,8 +26,20 @@ where
         .boxed()
 }
 
+/// The messages of every reader in `subs` (the two of [`crate::RosNode::subscribe_streamed_or_latched`],
+/// say), each made into the node's input by `tag`.
+pub fn tagged_all<'a, M, T>(
+    subs: &'a [Subscription<M>],
+    tag: impl Fn(M) -> T + Clone + Send + 'a,
+) -> Vec<BoxStream<'a, ReadResult<T>>>
+where
+    M: 'static + serde::de::DeserializeOwned + Send + Sync,
+{
+    subs.iter().map(|sub| tagged(sub, tag.clone())).collect()
+}
+
 /// Several tagged streams as one.
-pub fn merge<'a, T>(streams: Vec<BoxStream<'a, ReadResult<T>>>) -> Inputs<'a, T> {
+pub fn merge<'a, T>(streams: impl IntoIterator<Item = BoxStream<'a, ReadResult<T>>>) -> Inputs<'a, T> {
     futures::stream::select_all(streams)
 }
 

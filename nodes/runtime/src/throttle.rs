@@ -46,6 +46,18 @@ impl Throttle {
             }
         }
     }
+
+    /// The value of `result`, or `None` after [`Throttle::warn`] under `key` with its error: one line
+    /// for the publish-and-go-on of every node's loop.
+    pub fn report<T, E: std::fmt::Display>(&mut self, key: &str, result: Result<T, E>) -> Option<T> {
+        match result {
+            Ok(value) => Some(value),
+            Err(e) => {
+                self.warn(key, e);
+                None
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -61,5 +73,19 @@ mod tests {
         assert_eq!(t.allow("b"), Some(0), "keys are independent");
         std::thread::sleep(Duration::from_millis(60));
         assert_eq!(t.allow("a"), Some(2));
+    }
+
+    #[test]
+    fn report_passes_values_and_counts_errors_under_their_key() {
+        let mut t = Throttle::new(Duration::from_secs(60));
+        assert_eq!(t.report::<u8, &str>("publish", Ok(7)), Some(7));
+        assert_eq!(t.allow("publish"), Some(0), "a value logs nothing");
+        assert_eq!(t.report::<u8, _>("publish", Err("no reader")), None);
+        assert_eq!(t.report::<u8, _>("publish", Err("no reader")), None);
+        assert_eq!(
+            t.suppressed.get("publish"),
+            Some(&2),
+            "each error is warned under its key"
+        );
     }
 }

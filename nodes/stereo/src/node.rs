@@ -111,13 +111,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                       last_range: &mut Option<(f32, f32)>| match outcome {
         Ok((Ok((msg, map, source)), _)) => {
             *last_range = value_range(&map.data).or(*last_range);
-            if let Err(e) = publisher.send(msg) {
-                throttle.warn("publish", e);
-            }
+            throttle.report("publish", publisher.send(msg));
             if let (Some(p), Some(source)) = (&source_publisher, source) {
-                if let Err(e) = p.send(source) {
-                    throttle.warn("publish", e);
-                }
+                throttle.report("publish", p.send(source));
             }
             published += 1;
         }
