@@ -4,6 +4,7 @@
 pub mod builtin_interfaces;
 pub mod camera_model;
 pub mod cdr;
+pub mod cloud_view;
 pub mod float_tiff;
 pub mod geometry_msgs;
 pub mod image_view;

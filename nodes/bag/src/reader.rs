@@ -163,6 +163,16 @@ fn visit_file(
     f: &mut impl FnMut(&ChannelInfo, BagMessage) -> anyhow::Result<bool>,
 ) -> anyhow::Result<(FileScan, bool)> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    visit_bytes(&bytes, path, f)
+}
+
+/// [`BagReader::visit`] over one MCAP file's bytes, read from `path` (which names it in errors): its
+/// scan, and whether `f` wants more. Untrusted bytes give errors, never a panic (fuzzed: fuzz/).
+pub fn visit_bytes(
+    bytes: &[u8],
+    path: &Path,
+    f: &mut impl FnMut(&ChannelInfo, BagMessage) -> anyhow::Result<bool>,
+) -> anyhow::Result<(FileScan, bool)> {
     if !bytes.starts_with(mcap::MAGIC) {
         bail!(
             "{} is not an MCAP file: it does not start with the MCAP magic bytes",
@@ -175,7 +185,7 @@ fn visit_file(
     } else {
         Default::default()
     };
-    let stream = mcap::MessageStream::new_with_options(&bytes, options)
+    let stream = mcap::MessageStream::new_with_options(bytes, options)
         .with_context(|| format!("{} is not an MCAP file", path.display()))?;
     let mut channels: HashMap<u16, ChannelInfo> = HashMap::new();
     let mut count = 0u64;

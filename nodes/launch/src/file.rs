@@ -412,5 +412,10 @@ pub fn read(path: &std::path::Path) -> anyhow::Result<LaunchFile> {
     use anyhow::Context as _;
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read launch file {}", path.display()))?;
-    serde_yaml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    parse(&text, &path.display().to_string())
+}
+
+/// Parses the text of a launch file read from `name` (errors name it, the line and the key).
+pub fn parse(text: &str, name: &str) -> anyhow::Result<LaunchFile> {
+    serde_yaml::from_str(text).map_err(|e| anyhow::anyhow!("{name}: {e}"))
 }

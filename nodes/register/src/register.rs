@@ -364,7 +364,7 @@ struct RowRays {
     translation: [f32; 3],
 }
 
-plantstereo_stereo::multiversion! {
+plantstereo_runtime::multiversion! {
     avx512;
     /// Eqs. 2–4 along one depth row into `out` (`zed`: fx, fy, cx, cy). Branch-free, so it vectorises.
     fn map_depth_row(depth: &[f32], rays: &RowRays, zed: [f32; 4], out: &mut MappedRow) {
@@ -426,7 +426,7 @@ fn max4(a: f32, b: f32, c: f32, d: f32) -> f32 {
     hi(hi(a, b), hi(c, d))
 }
 
-plantstereo_stereo::multiversion! {
+plantstereo_runtime::multiversion! {
     avx512;
     /// Sorts the quads between two mapped rows (quad u: columns u and u + 1) by what they hold, into
     /// `pixel` and `value` (one per quad):
@@ -577,7 +577,7 @@ fn scatter_nearer(pixel: &[i32], inv_z: &[f32], zbuf: &mut [f32]) {
     }
 }
 
-plantstereo_stereo::multiversion! {
+plantstereo_runtime::multiversion! {
     avx512;
     /// Each mapped point's nearest pixel (y·w + x, `pixel_index`); an invalid point or one outside the
     /// image gets a spare slot (w·h + u mod `SPARE_SLOTS`). No branch, so it vectorises.

@@ -1,7 +1,8 @@
 //! ROS messages → the plain data Rerun archetypes take: float images, metres from disparity, points and
-//! colours from PointCloud2 (fields found by name), with a point budget.
+//! colours from PointCloud2 (read through `cloud_view::CloudView`), with a point budget.
 
-use plantstereo_msgs::sensor_msgs::{PointCloud2, PointField};
+use plantstereo_msgs::cloud_view::{CloudError, CloudView};
+use plantstereo_msgs::sensor_msgs::PointCloud2;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 
 /// Why a message cannot be shown.
@@ -9,17 +10,8 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 pub enum ConvertError {
     #[error("{0}")]
     Image(String),
-    #[error("PointCloud2 has no float32 field '{0}' (fields: {1})")]
-    MissingField(&'static str, String),
-    #[error("PointCloud2 is big-endian: only little-endian clouds are shown")]
-    BigEndian,
-    #[error("PointCloud2 data holds {len} bytes, expected {expected} (point_step {step} × {points} points)")]
-    Length {
-        len: usize,
-        expected: usize,
-        step: u32,
-        points: usize,
-    },
+    #[error(transparent)]
+    Cloud(#[from] CloudError),
 }
 
 /// A disparity image as (width, height, raw disparity px, depth m); NaN where invalid.
@@ -45,65 +37,16 @@ pub type CloudPoints = (Vec<[f32; 3]>, Option<Vec<[u8; 3]>>, usize);
 /// Positions and colours of a PointCloud2 (x, y, z float32 and optional packed rgb), NaN points left
 /// out, evenly thinned to at most `budget` points. Returns the points kept and how many the cloud had.
 pub fn cloud_points(msg: &PointCloud2, budget: usize) -> Result<CloudPoints, ConvertError> {
-    if msg.is_bigendian {
-        return Err(ConvertError::BigEndian);
-    }
-    let names = || {
-        msg.fields
-            .iter()
-            .map(|f| f.name.as_str())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let offset = |name: &'static str| {
-        msg.fields
-            .iter()
-            .find(|f| f.name == name && f.datatype == PointField::FLOAT32)
-            .map(|f| f.offset as usize)
-    };
-    let (x, y, z) = match (offset("x"), offset("y"), offset("z")) {
-        (Some(x), Some(y), Some(z)) => (x, y, z),
-        (None, _, _) => return Err(ConvertError::MissingField("x", names())),
-        (_, None, _) => return Err(ConvertError::MissingField("y", names())),
-        _ => return Err(ConvertError::MissingField("z", names())),
-    };
-    let rgb = offset("rgb");
-    let step = msg.point_step as usize;
-    let points = (msg.width * msg.height) as usize;
-    let needed = points * step;
-    let widest = [x, y, z].into_iter().chain(rgb).max().unwrap_or(0) + 4;
-    if msg.data.len() < needed || widest > step {
-        return Err(ConvertError::Length {
-            len: msg.data.len(),
-            expected: needed,
-            step: msg.point_step,
-            points,
-        });
-    }
-    let f32_at = |p: usize, o: usize| {
-        f32::from_le_bytes(
-            msg.data[p * step + o..p * step + o + 4]
-                .try_into()
-                .expect("4 bytes"),
-        )
-    };
-    let valid: Vec<usize> = (0..points)
-        .filter(|&p| f32_at(p, x).is_finite() && f32_at(p, y).is_finite() && f32_at(p, z).is_finite())
+    let cloud = CloudView::new(msg)?;
+    let valid: Vec<usize> = (0..cloud.len())
+        .filter(|&p| cloud.xyz(p).iter().all(|c| c.is_finite()))
         .collect();
     let stride = valid.len().div_ceil(budget.max(1)).max(1);
     let kept: Vec<usize> = valid.iter().copied().step_by(stride).collect();
-    let positions = kept
-        .iter()
-        .map(|&p| [f32_at(p, x), f32_at(p, y), f32_at(p, z)])
-        .collect();
-    let colours = rgb.map(|o| {
-        kept.iter()
-            .map(|&p| {
-                let v = f32_at(p, o).to_bits();
-                [(v >> 16) as u8, (v >> 8) as u8, v as u8]
-            })
-            .collect()
-    });
+    let positions = kept.iter().map(|&p| cloud.xyz(p)).collect();
+    let colours = cloud
+        .has_rgb()
+        .then(|| kept.iter().filter_map(|&p| cloud.rgb(p)).collect());
     Ok((positions, colours, valid.len()))
 }
 
@@ -147,7 +90,7 @@ mod tests {
         short.data.truncate(20);
         assert!(matches!(
             cloud_points(&short, 10),
-            Err(ConvertError::Length { .. })
+            Err(ConvertError::Cloud(CloudError::Length { .. }))
         ));
     }
 

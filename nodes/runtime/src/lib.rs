@@ -13,6 +13,7 @@ pub mod params;
 pub mod qos;
 pub mod raw;
 pub mod shutdown;
+pub mod simd;
 pub mod sync;
 pub mod tf;
 pub mod throttle;
