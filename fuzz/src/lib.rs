@@ -48,10 +48,16 @@ pub fn camera_info(data: &[u8]) {
         return;
     };
     if let Ok(camera) = PinholeCamera::from_camera_info(&info) {
-        assert!(focal_in_range(camera.fx()) && focal_in_range(camera.fy()), "validated: {camera:?}");
+        assert!(
+            focal_in_range(camera.fx()) && focal_in_range(camera.fy()),
+            "validated: {camera:?}"
+        );
         if let Some(px) = camera.project(&nalgebra::Point3::new(0.1, -0.2, 1.5)) {
             let back = camera.back_project(px.x, px.y, 1.5);
-            assert!(back.iter().all(|c| c.is_finite()), "{camera:?} projects {px} back to {back}");
+            assert!(
+                back.iter().all(|c| c.is_finite()),
+                "{camera:?} projects {px} back to {back}"
+            );
         }
         let _ = camera.to_camera_info(info.header.clone());
     }
@@ -205,8 +211,11 @@ fn collect_strings<'a>(value: &'a serde_yaml::Value, out: &mut Vec<&'a str>) {
 
 pub mod seeds;
 
+/// What a target runs on its bytes.
+pub type Target = fn(&[u8]);
+
 /// The targets, by name, as `scripts/fuzz` and the seed tests know them.
-pub const TARGETS: [(&str, fn(&[u8])); 10] = [
+pub const TARGETS: [(&str, Target); 10] = [
     ("cdr_image", image),
     ("cdr_camera_info", camera_info),
     ("cdr_disparity_image", disparity_image),

@@ -263,3 +263,26 @@ pub fn visit_bytes(
         true,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_chunk_claiming_a_huge_record_is_an_error_naming_the_file() {
+        // Found by fuzzing (fuzz/ mcap): a record inside a zstd chunk claiming ~1.6·10¹⁸ bytes aborted
+        // the process on reserving them (mcap 0.26.0; fixed in vendor/mcap).
+        let bytes = include_bytes!("../../../fuzz/seeds/mcap/crash_huge_record_in_zstd_chunk.mcap");
+        let mut seen = 0;
+        let err = visit_bytes(bytes, Path::new("bad/bad_0.mcap"), &mut |_, _| {
+            seen += 1;
+            Ok(true)
+        })
+        .unwrap_err();
+        assert!(
+            format!("{err:#}").starts_with("bad/bad_0.mcap: damaged after 1 messages"),
+            "{err:#}"
+        );
+        assert_eq!(seen, 1, "the message before the damaged chunk");
+    }
+}

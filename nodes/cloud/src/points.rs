@@ -62,6 +62,8 @@ pub enum CloudError {
     Length { len: usize, w: usize, h: usize },
     #[error("camera geometry: {0} must be finite and non-zero")]
     Geometry(&'static str),
+    #[error("disparity is {w}×{h}: an image without pixels has no cloud")]
+    Empty { w: usize, h: usize },
 }
 
 impl StereoGeometry {
@@ -106,7 +108,10 @@ pub fn points_from_disparity(
             ih: image.height(),
         });
     }
-    if disparity.len() != width * height {
+    if width == 0 || height == 0 {
+        return Err(CloudError::Empty { w: width, h: height });
+    }
+    if width.checked_mul(height) != Some(disparity.len()) {
         return Err(CloudError::Length {
             len: disparity.len(),
             w: width,
@@ -181,5 +186,33 @@ mod tests {
             err.to_string().contains("disparity is 8×1 but the image is 4×2"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn an_image_without_pixels_is_an_error() {
+        // Found by fuzzing (fuzz/ cdr_disparity_image): a 0×5 disparity panicked in `chunks_exact(0)`.
+        let g = StereoGeometry {
+            fx: 1000.0,
+            fy: 1000.0,
+            cx: 0.0,
+            cy: 2.0,
+            baseline: 0.12,
+        };
+        for (w, h) in [(0, 5), (5, 0), (0, 0)] {
+            let image = RgbImage::new(w, h);
+            let err = points_from_disparity(&[], w as usize, h as usize, &image, &g, &CloudParams::default())
+                .unwrap_err();
+            assert_eq!(
+                err,
+                CloudError::Empty {
+                    w: w as usize,
+                    h: h as usize
+                }
+            );
+            assert_eq!(
+                err.to_string(),
+                format!("disparity is {w}×{h}: an image without pixels has no cloud")
+            );
+        }
     }
 }

@@ -271,10 +271,7 @@ fn main() -> anyhow::Result<()> {
             texture_slop,
             out,
         }) => {
-            let start_file = calibration
-                .as_deref()
-                .map(CalibrationFile::load)
-                .transpose()?;
+            let start_file = calibration.as_deref().map(CalibrationFile::load).transpose()?;
             let bar = indicatif::ProgressBar::new_spinner();
             let refined =
                 refine_bag::refine_bag(&bag, start_file.as_ref(), drivers, slop, texture_slop, |f| {
