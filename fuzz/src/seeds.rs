@@ -154,8 +154,8 @@ pub fn cdr_seeds() -> Vec<(&'static str, &'static str, Vec<u8>)> {
         ),
         (
             "cdr_image",
-            "mono8_empty.cdr",
-            e(&|| cdr::encode(&mono8(header("x"), 0, 0, vec![]))),
+            "mono8_1x1.cdr",
+            e(&|| cdr::encode(&mono8(header("x"), 1, 1, vec![7]))),
         ),
         (
             "cdr_camera_info",

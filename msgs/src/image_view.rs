@@ -86,6 +86,8 @@ impl Encoding {
 pub enum ImageError {
     #[error("unknown image encoding '{encoding}': expected one of {SUPPORTED_ENCODINGS}")]
     UnknownEncoding { encoding: String },
+    #[error("image is {width}×{height}: expected at least one pixel")]
+    Empty { width: u32, height: u32 },
     #[error("image step {step} is smaller than width {width} × {bytes_per_pixel} bytes per pixel ({encoding}) = {min}")]
     StepTooSmall {
         step: u32,
@@ -121,9 +123,18 @@ pub struct ImageView<'a> {
 }
 
 impl<'a> ImageView<'a> {
-    /// Validates `img`: known encoding, `step ≥ width·bpp`, `data.len() == height·step`, little-endian.
+    /// Validates `img`: known encoding, at least one pixel, `step ≥ width·bpp`, `data.len() ==
+    /// height·step`, little-endian.
     pub fn new(img: &'a Image) -> Result<Self, ImageError> {
         let encoding = Encoding::parse(&img.encoding)?;
+        // No pixels is no image; and a zero width with a huge height has no data to check against
+        // (every row is 0 bytes), but billions of rows to walk.
+        if img.width == 0 || img.height == 0 {
+            return Err(ImageError::Empty {
+                width: img.width,
+                height: img.height,
+            });
+        }
         let bpp = encoding.bytes_per_pixel();
         let min = img.width as usize * bpp;
         if (img.step as usize) < min {
@@ -372,6 +383,20 @@ mod tests {
                 }
             ),
             "{err}"
+        );
+    }
+
+    #[test]
+    fn images_without_pixels_are_rejected() {
+        // Found by fuzzing (fuzz/ cdr_image): 0 × 4·10⁹ with no data passed, and walking its rows took
+        // seconds a message.
+        for (w, h) in [(0, 4_000_000_000), (5, 0), (0, 0)] {
+            let err = ImageView::new(&image("mono8", w, h, 0, 0)).unwrap_err();
+            assert_eq!(err, ImageError::Empty { width: w, height: h });
+        }
+        assert_eq!(
+            ImageError::Empty { width: 0, height: 7 }.to_string(),
+            "image is 0×7: expected at least one pixel"
         );
     }
 
