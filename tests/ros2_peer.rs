@@ -330,3 +330,106 @@ fn rclpy_messages_round_trip_through_bag_record_and_play() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// The launch's node processes (its children) by name, with their peak resident memory (kB).
+fn node_processes(launch_pid: u32) -> Vec<(String, u64)> {
+    let children = std::fs::read_to_string(format!("/proc/{launch_pid}/task/{launch_pid}/children")).unwrap();
+    children
+        .split_whitespace()
+        .filter_map(|pid| std::fs::read_to_string(format!("/proc/{pid}/status")).ok())
+        .map(|status| {
+            let field = |name: &str| {
+                status
+                    .lines()
+                    .find_map(|l| l.strip_prefix(name))
+                    .map(|v| v.trim().trim_end_matches(" kB").to_owned())
+                    .unwrap_or_default()
+            };
+            (field("Name:"), field("VmHWM:").parse().unwrap_or(0))
+        })
+        .collect()
+}
+
+/// README "Bad input", through the running chain: stock rclpy (and Cyclone DDS for /tf_static) sends
+/// malformed messages of every kind on every input `robot.launch.yaml` reads — CDR cut short, data
+/// shorter than claimed, claimed sizes of 200000² pixels, a bad step, unknown and wrong encodings,
+/// mismatched and 1-pixel pairs, f = 0 and NaN camera_infos, zero and far-future stamps, a zero
+/// quaternion and a NaN translation for the depth camera on /tf_static — then good frames whose depth
+/// holds NaN, negative and infinite bands. No node dies or grows past 1.5 GB; each problem is logged,
+/// rate-limited, naming what was wrong; the good frames come out right.
+#[test]
+fn malformed_driver_messages_then_good_frames() {
+    let _serial = heavy_dds_test();
+    let (dir, bag) = scratch_with_bag("ros2-bad-input", "frames: {count: 4}\n");
+    let domain = 98;
+    let launch = robot_launch(&dir, domain, &[]);
+    let lines = drivers_peer(domain, &bag, &["--frames", "10", "--bad-input"]);
+    let nodes = node_processes(launch.0.id());
+    let log = stop(launch);
+    eprintln!("nodes: {nodes:?}");
+    let mut names: Vec<&str> = nodes.iter().map(|(n, _)| n.as_str()).collect();
+    names.sort_unstable();
+    assert_eq!(
+        names,
+        ["cloud", "eval", "register", "rerun_node", "stereo"],
+        "every node still runs\n{log}"
+    );
+    for (name, peak_kb) in &nodes {
+        assert!(*peak_kb < 1_500_000, "{name} peaked at {peak_kb} kB");
+    }
+    assert!(
+        !log.contains("panicked") && !log.contains("exited with an error"),
+        "{log}"
+    );
+    let bad = of_kind(&lines, "bad")[0];
+    assert_eq!(bad["sent"].as_array().unwrap().len(), 19, "{bad}");
+    for problem in [
+        // CDR cut short, on a ZED image topic and the depth topic
+        "dropped a depth image that does not decode",
+        "that does not decode",
+        // data shorter than claimed, claimed sizes, step
+        "image data is 1000 bytes but height 606",
+        "image data is 64 bytes but height",
+        "height 200000",
+        "height 300000",
+        "is smaller than width 1046 × 4 bytes per pixel",
+        // encodings
+        "unknown image encoding 'bgra9'",
+        "unknown image encoding '32FC9'",
+        "depth image encoding rgb8 is not a depth encoding",
+        // camera_infos
+        "is uncalibrated: K has fx = 0",
+        "that is not finite",
+        // tf
+        "is not a unit quaternion (|q|² = 0.0000",
+        "ignoring the transform 'zed_camera_link' → 'mechmind_camera/depth_map': a value is not finite",
+    ] {
+        assert!(log.contains(problem), "the log names «{problem}»\n{log}");
+    }
+    // Rate-limited: 19 bad messages on 6 topics, a few lines each, not one per message and node.
+    let warnings: Vec<&str> = log.lines().filter(|l| l.contains("WARN")).collect();
+    eprintln!("{} warnings:\n{}", warnings.len(), warnings.join("\n"));
+    assert!(warnings.len() < 80, "{} warnings\n{log}", warnings.len());
+    // The good frames after it, right: registered to f·B/Z wherever the depth is valid.
+    let good_from = bad["good_from"][0].as_i64().unwrap();
+    let registered: Vec<_> = of_kind(&lines, "registered")
+        .into_iter()
+        .filter(|r| r["stamp"][0].as_i64().unwrap() >= good_from)
+        .collect();
+    assert!(registered.len() >= 2, "{registered:?}\n{log}");
+    for r in &registered {
+        assert!(r["density"].as_f64().unwrap() >= 0.85, "{r}");
+        assert!(r["max_error"].as_f64().unwrap() <= 0.05, "f·B/Z to 0.05 px: {r}");
+    }
+    // Stereo goes on after the far-future pair: disparities of the good frames, stamped as they are.
+    let stereo: Vec<_> = of_kind(&lines, "stereo")
+        .into_iter()
+        .filter(|s| (good_from..good_from + 600).contains(&s["stamp"][0].as_i64().unwrap()))
+        .collect();
+    // (Their density is the analytic depth's business: its plane is not the bag's plants, so the auto
+    // window it gives stereo fits them badly; the other tests check stereo's values.)
+    assert!(stereo.len() >= 5, "{stereo:?}\n{log}");
+    assert!(stereo.iter().all(|s| s["width"] == 1046), "{stereo:?}");
+    assert!(!of_kind(&lines, "cloud").is_empty(), "clouds arrive\n{log}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -3,7 +3,7 @@
 
   ros2_drivers.py BAG --zed zed5|zed4 --depth mecheye2.3|mecheye2.0 [--depth-unit mm|m] [--frames N]
                   [--tf-order zed-first|calibration-first] [--late-calibration S] [--move-calibration]
-                  [--scene-depth] [--color-image] [--depth-lag S] [--pace-by-stereo]
+                  [--scene-depth] [--color-image] [--depth-lag S] [--pace-by-stereo] [--bad-input]
 
 As the drivers do (names and QoS from their source, see nodes/runtime/src/drivers.rs):
 - node /zed/zed_node publishes ~/left/color/rect/image, ~/right/color/rect/image (bgra8, from the simulator
@@ -22,7 +22,9 @@ in the depth image's pixels). --depth-lag publishes each capture that many secon
 stamped then, as the interface does after capture and processing; --pace-by-stereo waits for stereo's
 disparity of each ZED frame before the next (so no pair is skipped, however slow the machine). rclpy
 subscribers decode our stereo_msgs/DisparityImage and sensor_msgs/PointCloud2 with ROS 2's own type
-support; one JSON line per result, and the ROS graph as rclpy sees it.
+support; one JSON line per result, and the ROS graph as rclpy sees it. --bad-input first sends malformed
+messages of every kind on every driver topic (see bad_input), one of each kind per throttle period (5 s)
+so that each can be logged, then the good frames.
 """
 import argparse
 import array
@@ -35,7 +37,7 @@ import numpy as np
 import rclpy
 import rclpy.executors
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from stereo_msgs.msg import DisparityImage
@@ -135,6 +137,73 @@ def tf_message(edges, stamp):
     return TFMessage(out)
 
 
+def bad_image(like, **changes):
+    """A copy of image `like` with `changes` (data cut or replaced, sizes claimed, encoding, step)."""
+    m = Image()
+    m.header.frame_id, m.height, m.width = like.header.frame_id, like.height, like.width
+    m.encoding, m.is_bigendian, m.step, m.data = like.encoding, like.is_bigendian, like.step, like.data
+    for k, v in changes.items():
+        setattr(m, k, array.array("B", v) if k == "data" else v)
+    return m
+
+
+def bad_info(like, k=None, p=None):
+    m = CameraInfo()
+    m.header, m.width, m.height, m.distortion_model = like.header, like.width, like.height, like.distortion_model
+    m.d, m.k, m.r, m.p = list(like.d), list(k or like.k), list(like.r), list(p or like.p)
+    return m
+
+
+def bad_input(good_left, good_right, left_info, right_info, depth_info, depth_image):
+    """Malformed messages by the throttle key they are logged under, in the order each family sends
+    them: every family sends its next one each round (one round per throttle period). Each item:
+    (what, [(topic key, message or raw bytes, stamp or None)])."""
+    nan, inf = float("nan"), float("inf")
+    k0 = list(left_info.k)
+    k0[0] = k0[4] = 0.0
+    knan = list(left_info.k)
+    knan[2] = nan
+    short_cdr = serialize_message(good_left)[:40]  # a header and a few fields, then nothing
+    half = bad_image(good_right, height=good_right.height // 2, width=good_right.width // 2,
+                     step=good_right.step // 2, data=bytes(good_right.step // 2 * (good_right.height // 2)))
+    zed = [
+        ("short data", [("left", bad_image(good_left, data=bytes(good_left.data)[:1000]), None),
+                        ("right", good_right, None)]),
+        ("unknown encoding", [("left", bad_image(good_left, encoding="bgra9"), None),
+                              ("right", bad_image(good_right, encoding="bgra9"), None)]),
+        ("mismatched pair sizes", [("left", good_left, None), ("right", half, None)]),
+        ("claimed huge size", [("left", bad_image(good_left, width=200000, height=200000, step=800000), None),
+                               ("right", good_right, None)]),
+        ("bad step", [("left", bad_image(good_left, step=good_left.width * 4 - 1), None), ("right", good_right, None)]),
+        ("1-pixel pair", [("left", bad_image(good_left, width=1, height=1, step=4, data=bytes(4)), None),
+                          ("right", bad_image(good_right, width=1, height=1, step=4, data=bytes(4)), None)]),
+        ("f = 0 camera_info", [("left_info", bad_info(left_info, k=k0), None), ("left", good_left, None),
+                               ("right", good_right, None)]),
+        ("NaN camera_info", [("left_info", bad_info(left_info, k=knan), None), ("left", good_left, None),
+                             ("right", good_right, None)]),
+    ]
+    depth = [
+        ("short data", [("depth_info", depth_info, None), ("depth", bad_image(depth_image, data=bytes(64)), None)]),
+        ("unknown encoding", [("depth", bad_image(depth_image, encoding="32FC9"), None)]),
+        ("not a depth encoding", [("depth", bad_image(depth_image, encoding="rgb8",
+                                                      step=depth_image.width * 3,
+                                                      data=bytes(depth_image.width * 3 * depth_image.height)), None)]),
+        ("claimed huge size", [("depth", bad_image(depth_image, width=300000, height=300000, step=1200000), None)]),
+        ("f = 0 camera_info", [("depth_info", bad_info(depth_info, k=[0.0] * 9, p=[0.0] * 12), None),
+                               ("depth", depth_image, None)]),
+        ("NaN camera_info", [("depth_info", bad_info(depth_info, k=[nan] * 9), None), ("depth", depth_image, None)]),
+    ]
+    # A frame that does not decode at all, on a ZED and the depth topic (each node's "decode" key).
+    undecodable = [("short CDR", [("left", short_cdr, None), ("depth", short_cdr, None)])]
+    # Stamps: a ZED pair stamped 0 and one far in the future (10⁶ s ahead) must not stall the sync.
+    stamps = [("zero stamp", [("left", good_left, (0, 0)), ("right", good_right, (0, 0))]),
+              ("far-future stamp", [("left", good_left, "future"), ("right", good_right, "future")])]
+    # /tf_static from a third publisher: a zero quaternion and a NaN translation for the depth frame.
+    tf = [("zero quaternion", [("tf", (0.0, 0.0, 0.0, 0.0), None)]),
+          ("NaN translation", [("tf", (nan, 0.0, 0.0, 1.0), None)])]
+    return [zed, depth, undecodable, stamps, tf]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("bag")
@@ -157,6 +226,9 @@ def main():
                     help="publish each capture this many seconds after its ZED frame, stamped then")
     ap.add_argument("--pace-by-stereo", action="store_true",
                     help="publish the next ZED frame only once stereo's disparity of this one came")
+    ap.add_argument("--bad-input", action="store_true",
+                    help="first, malformed messages on every driver topic (README \"Bad input\"), then good "
+                         "frames whose depth holds NaN, negative and infinite patches")
     ap.add_argument("--timeout", type=float, default=120.0)
     args = ap.parse_args()
     names = TOPICS[args.zed]
@@ -241,6 +313,55 @@ def main():
     def publish_calibration(depth_pose):
         tf_pubs["calibration"].write(tf_message([("zed_camera_link", DEPTH_FRAME, link_to_left_optical @ depth_pose)], stamp))
 
+    def send_bad_input():
+        f = frames[0]
+        depth = Image()
+        depth.header.frame_id = DEPTH_FRAME
+        depth.height, depth.width, depth.encoding = depth_info.height, depth_info.width, "32FC1"
+        depth.step = depth.width * 4
+        depth.data = array.array("B", np.full((depth.height, depth.width), 600.0, "<f4").tobytes())
+        families = bad_input(f["left"], f["right"], left_info, right_info, depth_info, depth)
+        targets = {"left": pubs["left"], "right": pubs["right"], "depth": depth_pub,
+                   "left_info": info_pubs["left"][0], "depth_info": mech_info_pub}
+        bad_tf = tf_writers(int(os.environ.get("ROS_DOMAIN_ID", "0")), ["bad"])
+        spin(1.0)
+        sent_bad = []
+        for r in range(max(len(fam) for fam in families)):
+            for fam in families:
+                if r >= len(fam):
+                    continue
+                what, items = fam[r]
+                now = zed.get_clock().now().to_msg()
+                for key, msg, stamp in items:
+                    if key == "tf":
+                        x, y, z, w = msg
+                        from ros_idl import Header, Quaternion, TFMessage, Time, Transform, TransformStamped, Vector3
+                        t = TransformStamped(Header(Time(now.sec, now.nanosec), "zed_camera_link"), DEPTH_FRAME,
+                                             Transform(Vector3(x, 0.0, 0.0), Quaternion(0.0, y, z, w)))
+                        bad_tf[1]["bad"].write(TFMessage([t]))
+                        continue
+                    if isinstance(msg, bytes):
+                        targets[key].publish(msg)
+                        continue
+                    if stamp == "future":
+                        msg.header.stamp.sec, msg.header.stamp.nanosec = now.sec + 1_000_000, now.nanosec
+                    elif stamp is not None:
+                        msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+                    else:
+                        msg.header.stamp = now
+                    own_info = any(k == "left_info" for k, _, _ in items)  # the bad info is the one used
+                    if key in ("left", "right") and not own_info:
+                        info = left_info if key == "left" else right_info
+                        info.header.stamp = msg.header.stamp
+                        for p in info_pubs[key]:
+                            p.publish(info)
+                    targets[key].publish(msg)
+                sent_bad.append(what)
+                spin(0.1)
+            spin(5.5)  # the nodes' throttle period: the next of each family is logged too
+        now = zed.get_clock().now().to_msg()
+        print(json.dumps({"kind": "bad", "sent": sent_bad, "good_from": [now.sec, now.nanosec]}), flush=True)
+
     spin(3.0)  # discovery
     calibration_due = time.time() + args.late_calibration
     calibration_sent = False
@@ -257,6 +378,8 @@ def main():
     two_d.k = [2400.0, 0, 1024, 0, 2400.0, 768, 0, 0, 1]
     two_d.p = [2400.0, 0, 1024, 0, 0, 2400.0, 768, 0, 0, 0, 1, 0]
     mech_info_pub.publish(two_d)
+    if args.bad_input:
+        send_bad_input()
     depth_values = analytic_depth(depth_info.k, depth_info.width, depth_info.height, depth_to_zed, args.depth_unit)
     moved = depth_to_zed @ pose(np.eye(3), [0.01, 0, 0])
     # depth_with_tf: depth images sent once the calibration was out (earlier ones cannot be registered).
@@ -328,7 +451,13 @@ def main():
             depth = Image()
             depth.height, depth.width, depth.encoding = depth_info.height, depth_info.width, "32FC1"
             depth.step = depth.width * 4
-            depth.data = array.array("B", depth_values.tobytes())
+            values = depth_values
+            if args.bad_input:  # no depth in three bands of rows: NaN, negative, infinite
+                values = depth_values.copy()
+                h = values.shape[0]
+                values[h // 4:h // 4 + 4], values[h // 2:h // 2 + 4] = np.nan, -1000.0
+                values[3 * h // 4:3 * h // 4 + 4] = np.inf
+            depth.data = array.array("B", values.tobytes())
             capture = [depth, None]
         else:
             capture = None
@@ -376,6 +505,7 @@ def main():
     for m in got["stereo"]:
         d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
         print(json.dumps({"kind": "stereo", "frame": m.header.frame_id, "width": int(m.image.width),
+                          "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
                           "valid": float((np.isfinite(d) & (d >= m.min_disparity)).mean())}), flush=True)
     for m in got["cloud"]:
         print(json.dumps({"kind": "cloud", "frame": m.header.frame_id, "points": int(m.width * m.height),
