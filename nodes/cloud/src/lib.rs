@@ -4,6 +4,7 @@
 pub mod encode;
 pub mod filter;
 pub mod frame;
+pub mod params;
 pub mod points;
 pub mod segment;
 pub mod traits;

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use futures::StreamExt;
-use plantstereo_cloud::frame::{process_with_sources, FrameOutput, Settings, Sources};
-use plantstereo_cloud::{CloudParams, SegmentParams};
+use plantstereo_cloud::frame::{process_with_sources, FrameOutput};
+use plantstereo_cloud::params::Params;
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::plantstereo::PlantTraits;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
@@ -15,58 +15,7 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
-use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, Throttle};
-use serde::Deserialize;
-
-/// Node parameters (`-p name:=value`, `--params-file`).
-#[derive(Debug, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct Params {
-    /// Which ZED driver release's topics to read (`drivers.zed`).
-    drivers: Drivers,
-    /// Depth range kept (m).
-    min_depth: f64,
-    max_depth: f64,
-    /// Publish organised clouds (one point per pixel, NaN where none) instead of dense ones.
-    organised: bool,
-    /// Write every n-th frame's labelled cloud as PLY into `ply_dir`; 0 never.
-    ply_every: u64,
-    ply_dir: String,
-    ground_tolerance: f64,
-    excess_green: f64,
-    /// Statistical outlier removal over a (2r + 1)² pixel window; 0 off.
-    outlier_radius: usize,
-    outlier_std_ratio: f64,
-    /// Voxel down-sampling cube side (m); 0 off.
-    voxel_size: f64,
-    /// Disparity/image stamps closer than this (s) belong together.
-    slop: f64,
-    /// Keep only disparities of these sources (`matched`, `border`, `interpolated`, `plane`, comma
-    /// separated) from the stereo node's `/plantstereo/stereo/confidence` (its `dense: true`); empty: all.
-    sources: String,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        let segment = SegmentParams::default();
-        let cloud = CloudParams::default();
-        Params {
-            drivers: Drivers::default(),
-            min_depth: cloud.min_depth,
-            max_depth: cloud.max_depth,
-            organised: false,
-            ply_every: 0,
-            ply_dir: "clouds".into(),
-            ground_tolerance: segment.ground_tolerance,
-            excess_green: segment.excess_green,
-            outlier_radius: 0,
-            outlier_std_ratio: 2.0,
-            voxel_size: 0.0,
-            slop: 0.005,
-            sources: String::new(),
-        }
-    }
-}
+use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 
 enum Input {
     Disparity(DisparityImage),
@@ -77,26 +26,8 @@ enum Input {
 pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut node = RosNode::new("cloud", &ros)?;
     let params: Params = node.params.deserialize()?;
-    let settings = Settings {
-        cloud: CloudParams {
-            min_depth: params.min_depth,
-            max_depth: params.max_depth,
-        },
-        segment: SegmentParams {
-            ground_tolerance: params.ground_tolerance,
-            excess_green: params.excess_green,
-            ..Default::default()
-        },
-        traits: Default::default(),
-        organised: params.organised,
-        outlier_radius: params.outlier_radius,
-        outlier_std_ratio: params.outlier_std_ratio,
-        voxel_size: params.voxel_size,
-    };
-    let keep: Option<Sources> = (!params.sources.is_empty())
-        .then(|| params.sources.parse())
-        .transpose()
-        .map_err(|e| anyhow::anyhow!("parameter sources: {e}"))?;
+    params.validate().map_err(anyhow::Error::msg)?;
+    let (settings, keep) = (params.settings(), params.sources().map_err(anyhow::Error::msg)?);
     let zed = params.drivers.zed.topics();
     let disparity_sub = node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
     let image_sub = node.subscribe::<Image>(zed.left_image, qos::sensor_data())?;

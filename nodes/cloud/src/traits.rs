@@ -134,26 +134,24 @@ pub fn plant_traits(cloud: &Cloud, labels: &[Label], ground: Option<&Plane>, par
     let rank = ((heights.len() - 1) as f64 * params.height_quantile.clamp(0.0, 1.0)).round() as usize;
     let (_, top, _) = heights.select_nth_unstable_by(rank, f64::total_cmp);
     let top = *top;
-    // Occupied cells of a grid over the projection's bounding box.
+    // Occupied cells of a grid over the projection, as a sorted list of cells: a few far outliers (or
+    // absurd geometry) must not allocate the whole bounding box's grid (found by fuzzing: cols × rows
+    // overflowed).
     let (lo_a, lo_b) = projected
         .iter()
         .fold((f64::MAX, f64::MAX), |(a, b), p| (a.min(p.0), b.min(p.1)));
-    let cell_of = |p: &(f64, f64)| {
-        (
-            ((p.0 - lo_a) / params.cell) as usize,
-            ((p.1 - lo_b) / params.cell) as usize,
-        )
-    };
-    let (cols, rows) = projected
+    let mut occupied: Vec<(i64, i64)> = projected
         .iter()
-        .map(cell_of)
-        .fold((0, 0), |(c, r), (a, b)| (c.max(a + 1), r.max(b + 1)));
-    let mut occupied = vec![false; cols * rows];
-    for p in &projected {
-        let (a, b) = cell_of(p);
-        occupied[b * cols + a] = true;
-    }
-    let canopy_cells = occupied.iter().filter(|o| **o).count();
+        .map(|p| {
+            (
+                ((p.0 - lo_a) / params.cell).floor() as i64,
+                ((p.1 - lo_b) / params.cell).floor() as i64,
+            )
+        })
+        .collect();
+    occupied.sort_unstable();
+    occupied.dedup();
+    let canopy_cells = occupied.len();
     Traits {
         plant_height: top,
         canopy_area: canopy_cells as f64 * params.cell * params.cell,
@@ -223,5 +221,28 @@ mod tests {
             plant_traits(&cloud, &labels, None, &TraitParams::default()),
             Traits::default()
         );
+    }
+
+    #[test]
+    fn far_apart_plant_points_count_their_cells_without_a_grid_of_the_whole_box() {
+        // Found by fuzzing (fuzz/ cdr_disparity_image): points 10⁸ m apart made a bounding-box grid of
+        // 10²² cells (cols × rows overflowed).
+        let plane = Plane {
+            normal: Vector3::new(0.0, 0.0, -1.0),
+            offset: 0.5,
+        };
+        let cloud = Cloud {
+            xyz: vec![
+                [0.0, 0.0, 0.47],
+                [1e8, -1e8, 0.47],
+                [1e8, -1e8, 0.47],
+                [f32::MAX, 0.0, 0.4],
+            ],
+            ..Default::default()
+        };
+        let labels = vec![Label::Plant; 4];
+        let t = plant_traits(&cloud, &labels, Some(&plane), &TraitParams::default());
+        assert_eq!(t.plant_points, 4);
+        assert!((t.canopy_area / 4e-6 - 3.0).abs() < 1e-9, "three cells: {t:?}");
     }
 }

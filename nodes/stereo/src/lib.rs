@@ -8,6 +8,7 @@ pub mod dense;
 pub mod gwcnet;
 pub mod matcher;
 pub mod messages;
+pub mod params;
 pub mod sgm;
 mod simd;
 pub use simd::Avx2;

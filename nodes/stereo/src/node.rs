@@ -10,49 +10,12 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
-use plantstereo_runtime::{qos, ApproximateTimeSync, Drivers, Publish, RosNode, Throttle};
+use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 use plantstereo_stereo::matcher::{thread_pool, Matcher, MatcherConfig};
 use plantstereo_stereo::messages::{pair_from_messages, to_message};
-use plantstereo_stereo::window::{value_range, window_for};
+use plantstereo_stereo::params::Params;
+use plantstereo_stereo::window::value_range;
 use plantstereo_stereo::{DisparityMap, Window};
-use serde::Deserialize;
-
-/// The node's own parameters; the matcher's (`method`, `block_size`, `p1`, …) are
-/// [`MatcherConfig`]'s, the same names as the CLI's flags.
-#[derive(Debug, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct Params {
-    /// Which ZED driver release's topics to read (`drivers.zed`).
-    drivers: Drivers,
-    /// fixed (min_disparity, num_disparities) or auto (from the registered disparity, else the last frame).
-    window: String,
-    min_disparity: i32,
-    num_disparities: usize,
-    /// auto: pixels added on both sides of the observed range.
-    auto_margin: f64,
-    /// Left/right stamps closer than this (s) form a pair.
-    slop: f64,
-    /// Value of pixels without disparity (below min_disparity, as the message defines).
-    invalid_value: f64,
-    /// Fill what matching rejected (`plantstereo_stereo::dense`) and publish each pixel's source on
-    /// `/plantstereo/stereo/confidence`.
-    dense: bool,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            drivers: Drivers::default(),
-            window: "fixed".into(),
-            min_disparity: 0,
-            num_disparities: 256,
-            auto_margin: 8.0,
-            slop: 0.005,
-            invalid_value: -1.0,
-            dense: false,
-        }
-    }
-}
 
 enum Input {
     Left(Image),
@@ -68,15 +31,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let (params, config): (Params, MatcherConfig) = node.params.deserialize_split()?;
     let matcher = config.matcher().map_err(|e| anyhow::anyhow!("parameter {e:#}"))?;
     let pool = thread_pool(config.threads)?;
-    anyhow::ensure!(
-        params.window == "fixed" || params.window == "auto",
-        "parameter window: '{}' is not a window mode: expected fixed or auto",
-        params.window
-    );
-    let fixed = Window {
-        min_disparity: params.min_disparity,
-        num_disparities: params.num_disparities,
-    };
+    params.validate().map_err(anyhow::Error::msg)?;
     let zed = params.drivers.zed.topics();
     let left_sub = node.subscribe::<Image>(zed.left_image, qos::sensor_data())?;
     let right_sub = node.subscribe::<Image>(zed.right_image, qos::sensor_data())?;
@@ -146,10 +101,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     throttle.warn("missing info", "images received but no ZED left and right camera_info yet: not matching");
                     continue;
                 };
-                let window = match params.window.as_str() {
-                    "auto" => registered_range.or(last_range).map(|r| window_for(r, params.auto_margin as f32, 16)).unwrap_or(fixed),
-                    _ => fixed,
-                };
+                let window = params.window(registered_range.or(last_range));
                 let window = matcher.searched(window);
                 let how = How { matcher: matcher.clone(), pool: pool.clone(), window, invalid: params.invalid_value as f32, dense: params.dense };
                 jobs.submit(move || match_pair(&pair, &li, &ri, &how));
