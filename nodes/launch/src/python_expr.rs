@@ -19,6 +19,15 @@ pub enum Value {
 #[error("{0}")]
 pub struct ExprError(pub String);
 
+/// The longest string a repetition (`'a' * n`) may make: 16 MiB.
+pub const MAX_REPEAT_BYTES: u64 = 16 << 20;
+
+/// `s` as Python's repr would quote it, shortened for messages.
+fn quoted(s: &str) -> String {
+    let short: String = s.chars().take(20).collect();
+    format!("'{short}{}'", if short.len() < s.len() { "…" } else { "" })
+}
+
 fn err<T>(message: impl Into<String>) -> Result<T, ExprError> {
     Err(ExprError(message.into()))
 }
@@ -636,7 +645,17 @@ fn arithmetic(a: &Value, op: &str, b: &Value) -> Result<Value, ExprError> {
         (Value::Str(x), Value::Str(y), "+") => return Ok(Value::Str(format!("{x}{y}"))),
         (Value::List(x), Value::List(y), "+") => return Ok(Value::List([x.clone(), y.clone()].concat())),
         (Value::Str(s), n, "*") | (n, Value::Str(s), "*") if n.integer().is_some() => {
-            return Ok(Value::Str(s.repeat(n.integer().unwrap_or(0).max(0) as usize)))
+            let times = n.integer().unwrap_or(0).max(0) as u64;
+            let len = (s.len() as u64).saturating_mul(times);
+            // Python would try; a launcher must not allocate gigabytes for one substitution (found by
+            // fuzzing: `'a' * 10**10` took the process down).
+            if len > MAX_REPEAT_BYTES {
+                return err(format!(
+                    "{} * {times} makes a string of {len} bytes: more than a launch value may hold ({MAX_REPEAT_BYTES})",
+                    quoted(s)
+                ));
+            }
+            return Ok(Value::Str(s.repeat(times as usize)));
         }
         _ => {}
     }
@@ -916,5 +935,21 @@ mod tests {
         assert!(evaluate("(1 + 2").unwrap_err().0.contains("expected ')'"));
         assert!(evaluate("1 +").is_err());
         assert!(evaluate("'open").unwrap_err().0.contains("unterminated"));
+    }
+
+    #[test]
+    fn a_repetition_beyond_16_mib_is_an_error_not_an_allocation() {
+        assert_eq!(evaluate("'ab' * 3").unwrap(), "ababab");
+        assert_eq!(evaluate("'ab' * -2").unwrap(), "");
+        assert_eq!(evaluate("'a' * 16777216").unwrap().len(), 16 << 20);
+        let e = evaluate("'a' * 10 ** 10").unwrap_err().0;
+        assert_eq!(
+            e,
+            "'a' * 10000000000 makes a string of 10000000000 bytes: more than a launch value may hold (16777216)"
+        );
+        assert!(evaluate("3 * 'abcdefghijklmnopqrstuvwxyz' * 9999999")
+            .unwrap_err()
+            .0
+            .starts_with("'abcdefghijklmnopqrst…' * 9999999"));
     }
 }
