@@ -19,6 +19,10 @@ pub enum Value {
 #[error("{0}")]
 pub struct ExprError(pub String);
 
+/// How deep the recursive rules may nest: a parenthesis is three levels (its conditional, `not` and
+/// unary rules), so 100 parentheses (Python's parser stops at 200), each level a few stack frames.
+pub const MAX_NESTING: usize = 300;
+
 /// The longest string a repetition (`'a' * n`) may make: 16 MiB.
 pub const MAX_REPEAT_BYTES: u64 = 16 << 20;
 
@@ -35,7 +39,11 @@ fn err<T>(message: impl Into<String>) -> Result<T, ExprError> {
 /// Evaluates `source` and returns `str()` of the result, as `PythonExpression` prints it.
 pub fn evaluate(source: &str) -> Result<String, ExprError> {
     let tokens = tokenize(source)?;
-    let mut parser = Parser { tokens, at: 0 };
+    let mut parser = Parser {
+        tokens,
+        at: 0,
+        depth: 0,
+    };
     let value = parser.ternary()?;
     if parser.at != parser.tokens.len() {
         return err(format!("unexpected '{}' in '{source}'", parser.tokens[parser.at]));
@@ -140,6 +148,8 @@ fn tokenize(source: &str) -> Result<Vec<Token>, ExprError> {
 struct Parser {
     tokens: Vec<Token>,
     at: usize,
+    /// Nesting of the recursive rules now (parentheses, unary operators, conditionals).
+    depth: usize,
 }
 
 impl Parser {
@@ -178,7 +188,23 @@ impl Parser {
 
     // Python's precedence, lowest first: ternary, or, and, not, comparisons, |, ^, &, + -, * / // %,
     // unary, **, calls and attributes.
+    /// Runs a recursive rule one level deeper, or fails past [`MAX_NESTING`]: 10⁴ parentheses (or
+    /// minus signs) overflowed the stack and killed the launcher.
+    fn nested(&mut self, rule: fn(&mut Self) -> Result<Value, ExprError>) -> Result<Value, ExprError> {
+        if self.depth >= MAX_NESTING {
+            return err(format!("expression nested more than {MAX_NESTING} levels deep"));
+        }
+        self.depth += 1;
+        let value = rule(self);
+        self.depth -= 1;
+        value
+    }
+
     fn ternary(&mut self) -> Result<Value, ExprError> {
+        self.nested(Self::ternary_rule)
+    }
+
+    fn ternary_rule(&mut self) -> Result<Value, ExprError> {
         let value = self.or()?;
         if self.eat_name("if") {
             let condition = self.or()?;
@@ -214,6 +240,10 @@ impl Parser {
     }
 
     fn not(&mut self) -> Result<Value, ExprError> {
+        self.nested(Self::not_rule)
+    }
+
+    fn not_rule(&mut self) -> Result<Value, ExprError> {
         if self.eat_name("not") {
             return Ok(Value::Bool(!self.not()?.truthy()));
         }
@@ -302,6 +332,10 @@ impl Parser {
     }
 
     fn unary(&mut self) -> Result<Value, ExprError> {
+        self.nested(Self::unary_rule)
+    }
+
+    fn unary_rule(&mut self) -> Result<Value, ExprError> {
         if self.eat_op("-") {
             return match self.unary()? {
                 Value::Int(i) => Ok(Value::Int(-i)),
@@ -935,6 +969,22 @@ mod tests {
         assert!(evaluate("(1 + 2").unwrap_err().0.contains("expected ')'"));
         assert!(evaluate("1 +").is_err());
         assert!(evaluate("'open").unwrap_err().0.contains("unterminated"));
+    }
+
+    #[test]
+    fn deep_nesting_is_an_error_not_a_stack_overflow() {
+        let nested = |n: usize| format!("{}1{}", "(".repeat(n), ")".repeat(n));
+        assert_eq!(evaluate(&nested(90)).unwrap(), "1");
+        for deep in [
+            nested(10_000),
+            format!("{}1", "-".repeat(10_000)),
+            format!("{}True", "not ".repeat(10_000)),
+        ] {
+            assert_eq!(
+                evaluate(&deep).unwrap_err().0,
+                "expression nested more than 300 levels deep"
+            );
+        }
     }
 
     #[test]

@@ -28,9 +28,19 @@ pub trait Scope {
     }
 }
 
+/// The most `$(` one value may hold: it bounds how deep substitutions nest, which the parser's recursion
+/// follows (10⁴ nested ones could overflow the stack; the fuzz target `launch_yaml` died of a stack
+/// overflow, so every recursion of the launch readers is bounded now).
+pub const MAX_SUBSTITUTIONS: usize = 256;
+
 /// Parses `$(…)` substitutions in `text`. Outside substitutions `\$` and `\\` are escapes; inside, a
 /// space separates arguments and `'…'` / `"…"` group them (substitutions nest inside quotes too).
 pub fn parse(text: &str) -> anyhow::Result<Vec<Part>> {
+    let count = text.matches("$(").count();
+    anyhow::ensure!(
+        count <= MAX_SUBSTITUTIONS,
+        "a value holds {count} substitutions: at most {MAX_SUBSTITUTIONS} may be in one"
+    );
     let chars: Vec<char> = text.chars().collect();
     let mut at = 0;
     let parts = template(&chars, &mut at, text)?;
@@ -494,6 +504,14 @@ mod tests {
             let err = substitute(text, &mut s).unwrap_err().to_string();
             assert!(err.contains(message), "{text}: {err}");
         }
+    }
+
+    #[test]
+    fn deeply_nested_substitutions_are_an_error_not_a_stack_overflow() {
+        let nested = |n: usize| format!("{}x{}", "$(var ".repeat(n), ")".repeat(n));
+        assert!(parse(&nested(256)).is_ok());
+        let e = parse(&nested(10_000)).unwrap_err().to_string();
+        assert_eq!(e, "a value holds 10000 substitutions: at most 256 may be in one");
     }
 
     #[test]
