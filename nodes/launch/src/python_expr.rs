@@ -189,7 +189,8 @@ impl Parser {
     // Python's precedence, lowest first: ternary, or, and, not, comparisons, |, ^, &, + -, * / // %,
     // unary, **, calls and attributes.
     /// Runs a recursive rule one level deeper, or fails past [`MAX_NESTING`]: 10⁴ parentheses (or
-    /// minus signs) overflowed the stack and killed the launcher.
+    /// minus signs) could overflow the stack and kill the launcher (the fuzz target `launch_yaml` died
+    /// of a stack overflow).
     fn nested(&mut self, rule: fn(&mut Self) -> Result<Value, ExprError>) -> Result<Value, ExprError> {
         if self.depth >= MAX_NESTING {
             return err(format!("expression nested more than {MAX_NESTING} levels deep"));
