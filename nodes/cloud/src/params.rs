@@ -94,9 +94,7 @@ impl Params {
                 ),
             ),
         ];
-        if let Some((_, why)) = checks.into_iter().find(|(ok, _)| !ok) {
-            return Err(why);
-        }
+        plantstereo_runtime::params::first_failed(checks)?;
         self.sources().map(|_| ())
     }
 

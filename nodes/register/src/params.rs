@@ -91,10 +91,7 @@ impl Params {
                 format!("parameter texture_slop: need > 0 s, got {}", self.texture_slop),
             ),
         ];
-        match checks.into_iter().find(|(ok, _)| !ok) {
-            Some((_, why)) => Err(why),
-            None => Ok(()),
-        }
+        plantstereo_runtime::params::first_failed(checks)
     }
 
     /// The registration settings these parameters give.

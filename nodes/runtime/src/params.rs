@@ -216,6 +216,15 @@ fn normalise(pattern: &str) -> String {
     format!("/{}", tokens.join("/"))
 }
 
+/// The first message of `checks` whose condition failed: what a node's `Params::validate` returns
+/// from its list of (condition, "parameter NAME: need …") pairs.
+pub fn first_failed(checks: impl IntoIterator<Item = (bool, String)>) -> Result<(), String> {
+    match checks.into_iter().find(|(ok, _)| !ok) {
+        Some((_, why)) => Err(why),
+        None => Ok(()),
+    }
+}
+
 /// rcl's node-name wildcards: `*` matches one name token, `**` any number (including none).
 pub fn node_matches(pattern: &str, node_fqn: &str) -> bool {
     fn matches(p: &[&str], n: &[&str]) -> bool {
@@ -258,6 +267,22 @@ fn flatten(map: &Mapping, prefix: &str, out: &mut BTreeMap<String, Value>) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_failed_names_the_first_check_that_failed() {
+        assert_eq!(
+            first_failed([(true, "a".to_owned()), (true, "b".to_owned())]),
+            Ok(())
+        );
+        assert_eq!(
+            first_failed([
+                (true, "a".to_owned()),
+                (false, "b".to_owned()),
+                (false, "c".to_owned())
+            ]),
+            Err("b".to_owned())
+        );
+    }
     use crate::args::parse_command_line;
     use serde::Deserialize;
 

@@ -67,10 +67,7 @@ impl Params {
                 format!("parameter slop: need ≥ 0 s, got {}", self.slop),
             ),
         ];
-        match checks.into_iter().find(|(ok, _)| !ok) {
-            Some((_, why)) => Err(why),
-            None => Ok(()),
-        }
+        plantstereo_runtime::params::first_failed(checks)
     }
 
     /// The window to search: the fixed one, or with `auto` the observed disparity range widened by
