@@ -61,7 +61,7 @@ fn pair_metrics_equal_the_reference_harness() {
             "--out",
             path(&est),
         ])
-        .args(["--min-disparity", "176", "--num-disparities", "96"])
+        .args(["--min-disparity", "72", "--num-disparities", "64"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

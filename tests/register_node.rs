@@ -11,8 +11,10 @@ use plantstereo_e2e::{
     stop_recorder, Guard, SimRig,
 };
 use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_register::frame::output_window;
 use plantstereo_register::messages::{registration_from_infos, to_messages};
 use plantstereo_register::{depth_in_metres, DepthUnit, Mode};
+use plantstereo_runtime::roi::Roi;
 
 #[test]
 fn registered_disparity_over_dds_matches_the_library() {
@@ -22,6 +24,7 @@ fn registered_disparity_over_dds_matches_the_library() {
 
     let mut node = Guard(
         loopback(bin("register"), 82)
+            .args(["--ros-args", "-p", "roi:=auto"])
             .stderr(Stdio::piped())
             .spawn()
             .unwrap(),
@@ -79,7 +82,13 @@ fn registered_disparity_over_dds_matches_the_library() {
                 Mode::Mesh,
             )
             .unwrap();
-        let expected = to_messages(&reg, &out, msg.header.clone(), &left, (0.3, 1.5), -1.0);
+        let window = output_window(&reg, Roi::Auto, (0.3, 1.5)).unwrap();
+        assert!(
+            window.area() < (left.width * left.height) as u64,
+            "where the depth camera looks: {window}"
+        );
+        let expected = to_messages(&reg, &out, msg.header.clone(), &left, window, (0.3, 1.5), -1.0);
+        assert_eq!((msg.image.width, msg.image.height), (window.width, window.height));
         assert!(
             msg.image.data == expected.disparity.image.data,
             "disparity bytes differ from the library's"

@@ -103,7 +103,7 @@ fn stereo_disparity_over_dds_matches_the_library() {
     let (dir, sim_bag) = scratch_with_bag("stereo-node", "frames: {count: 4, rate_hz: 2}\n");
 
     let (mut node, recorder, recorded) =
-        stereo_over_bag(&dir, &sim_bag, &["min_disparity:=176", "num_disparities:=96"]);
+        stereo_over_bag(&dir, &sim_bag, &["min_disparity:=72", "num_disparities:=64"]);
     std::thread::sleep(Duration::from_millis(2500));
     // Mismatched pair: same stamp, different sizes; stamped after the bag's frames, so that the pair
     // sync never takes it for an out-of-order message (message_filters drops those, and so does ours).
@@ -133,8 +133,8 @@ fn stereo_disparity_over_dds_matches_the_library() {
     let got = recorded_disparities(&recorded);
     assert!(got.len() >= 2, "{} disparities", got.len());
     let window = Window {
-        min_disparity: 176,
-        num_disparities: 96,
+        min_disparity: 72,
+        num_disparities: 64,
     };
     for (_, msg) in &got {
         let (l, r, rig, k) = played.pair_of(msg);
@@ -146,9 +146,104 @@ fn stereo_disparity_over_dds_matches_the_library() {
         );
         assert_eq!(
             (msg.f, msg.t, msg.min_disparity, msg.max_disparity),
-            (expected.f, expected.t, 176.0, 271.0)
+            (expected.f, expected.t, 72.0, 135.0)
         );
     }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_window_is_matched_and_published_as_image_proc_publishes_a_crop() {
+    let _serial = heavy_dds_test();
+    // Whole half-HD2K frames, as the ZED wrapper publishes them by default.
+    let (dir, sim_bag) = scratch_with_bag("stereo-roi", "frames: {count: 3, rate_hz: 2}\n");
+    let mut command = loopback(bin("stereo"), 83);
+    command.args([
+        "--ros-args",
+        "-p",
+        "min_disparity:=80",
+        "-p",
+        "num_disparities:=64",
+    ]);
+    command.args(["-p", "roi:=[304, 160, 480, 304]"]);
+    let mut node = Guard(command.stderr(Stdio::piped()).spawn().unwrap());
+    let recorded = dir.join("stereo");
+    let recorder = loopback(bin("bag"), 83)
+        .args(["record", "-o"])
+        .arg(&recorded)
+        .args(["/plantstereo/stereo/disparity", "/plantstereo/stereo/camera_info"])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(play_bag(83, &sim_bag, &["--delay", "1.5"])
+        .wait()
+        .unwrap()
+        .success());
+    std::thread::sleep(Duration::from_millis(2500));
+    stop_recorder(recorder);
+    stop_node(&mut node);
+
+    let played = Played::read(&sim_bag);
+    assert_eq!((played.infos.0.width, played.infos.0.height), (1104, 621));
+    let got = recorded_disparities(&recorded);
+    let infos: Vec<(u64, CameraInfo)> = BagReader::open(&recorded)
+        .unwrap()
+        .decoded("/plantstereo/stereo/camera_info")
+        .unwrap();
+    assert!(
+        got.len() >= 2 && infos.len() == got.len(),
+        "{} disparities, {} camera_infos",
+        got.len(),
+        infos.len()
+    );
+    let region = plantstereo_msgs::roi::Window {
+        x: 304,
+        y: 160,
+        width: 480,
+        height: 304,
+    };
+    let window = Window {
+        min_disparity: 80,
+        num_disparities: 64,
+    };
+    for ((_, msg), (_, info)) in got.iter().zip(&infos) {
+        // The crop's camera_info: the frame's size, K and P; the window in roi; stamped as the disparity.
+        assert_eq!(info.header, msg.header);
+        assert_eq!(
+            (info.width, info.height, info.k, info.p),
+            (1104, 621, played.infos.0.k, played.infos.0.p)
+        );
+        let roi = info.roi;
+        assert_eq!(
+            (roi.x_offset, roi.y_offset, roi.width, roi.height, roi.do_rectify),
+            (304, 160, 480, 304, true)
+        );
+        assert_eq!((msg.image.width, msg.image.height), (480, 304));
+        // What the library matches on the window's pixels of the same pair.
+        let (l, r, _, k) = played.pair_of(msg);
+        let (l, r, rig, _) =
+            plantstereo_stereo::messages::crop_pair((l, r), (&played.infos.0, &played.infos.1), region)
+                .unwrap();
+        let map = compute(&l, &r, window, &node_sgm()).unwrap();
+        let expected = to_message(&map, played.lefts[k].1.header.clone(), &rig, window, -1.0);
+        assert!(
+            msg.image.data == expected.image.data,
+            "disparity bytes differ from the library's on the window"
+        );
+    }
+    // A ROS 2 user's reading (image_geometry's PinholeCameraModel, restated in Python): the same points
+    // as the full frame's model at the frame's pixels, where the simulator's truth says.
+    let out = plantstereo_e2e::json_output(
+        std::process::Command::new(plantstereo_e2e::python())
+            .arg(plantstereo_e2e::workspace().join("tests/python/image_geometry_check.py"))
+            .arg(&recorded)
+            .arg(&sim_bag),
+    );
+    assert_eq!(out["frames"].as_u64(), Some(got.len() as u64), "{out}");
+    assert!(out["points"].as_u64().unwrap() > 50_000, "{out}");
+    assert!(out["max_error_m"].as_f64().unwrap() < 1e-6, "{out}");
+    assert!(out["median_truth_error_px"].as_f64().unwrap() < 0.5, "{out}");
+    assert_eq!(out["rois"], serde_json::json!([[304, 160, 480, 304]]), "{out}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -159,7 +254,7 @@ fn dense_mode_publishes_the_fill_and_each_pixels_source() {
     let (mut node, recorder, recorded) = stereo_over_bag(
         &dir,
         &sim_bag,
-        &["min_disparity:=176", "num_disparities:=96", "dense:=true"],
+        &["min_disparity:=72", "num_disparities:=64", "dense:=true"],
     );
     std::thread::sleep(Duration::from_millis(3000));
     stop_recorder(recorder);
@@ -175,8 +270,8 @@ fn dense_mode_publishes_the_fill_and_each_pixels_source() {
         sources.len()
     );
     let window = Window {
-        min_disparity: 176,
-        num_disparities: 96,
+        min_disparity: 72,
+        num_disparities: 64,
     };
     for ((_, msg), (_, source)) in disparities.iter().zip(&sources) {
         assert_eq!(

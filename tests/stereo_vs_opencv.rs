@@ -40,7 +40,8 @@ fn differing_pixels(a: &Path, b: &Path) -> usize {
 /// The first frame of a seed-5 scene of `plant`, rendered under `dir/plant`; its folder.
 fn render(dir: &Path, plant: &str) -> std::path::PathBuf {
     let scene = dir.join(format!("{plant}.yaml"));
-    std::fs::write(&scene, format!("seed: 5\nscene: {{plant: {plant}}}\n")).unwrap();
+    // The paper's crop of HD2K (its disparities of 176..272), as the OpenCV comparison was made on.
+    std::fs::write(&scene, format!("seed: 5\nzed: {{publish: paper_crop}}\nscene: {{plant: {plant}}}\n")).unwrap();
     let frames = dir.join(plant);
     assert!(Command::new(bin("sim"))
         .arg("--scene")
@@ -206,7 +207,7 @@ fn sgm_on_a_twenty_pair_dataset_beside_opencv() {
     let dir = std::env::temp_dir().join(format!("plantstereo-stereo-dataset-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let scene = std::env::temp_dir().join(format!("plantstereo-dataset-{}.yaml", std::process::id()));
-    std::fs::write(&scene, "seed: 11\n").unwrap();
+    std::fs::write(&scene, "seed: 11\nzed: {publish: paper_crop}\n").unwrap();
     assert!(Command::new(bin("sim"))
         .arg("--scene")
         .arg(&scene)

@@ -37,6 +37,13 @@ pub enum CameraError {
     ZeroSize { frame: String, width: u32, height: u32 },
     #[error("right camera_info '{frame}' has P[0][3] = Tx = {tx}: expected Tx = −fx·B < 0 for a rectified right camera")]
     NoBaseline { frame: String, tx: f64 },
+    #[error("camera_info of frame '{frame}' has roi: {error}")]
+    Roi {
+        frame: String,
+        error: crate::roi::WindowError,
+    },
+    #[error("camera_info of frame '{frame}' has binning {x}×{y}: binned images are not supported (expected 0 or 1)")]
+    Binning { frame: String, x: u32, y: u32 },
     #[error("stereo camera_infos differ: left {left_w}×{left_h}, right {right_w}×{right_h}")]
     SizeMismatch {
         left_w: u32,
@@ -111,8 +118,10 @@ pub struct PinholeCamera {
 
 impl PinholeCamera {
     /// Validates a CameraInfo: finite K, P, R and D; calibrated K (0 < f ≤ [`MAX_FOCAL_PX`], in K and
-    /// P); principal points within one image size of the image; non-zero size. A P of all zeros is taken
-    /// as `[K | 0]`.
+    /// P); principal points within one image size of the image; non-zero size; no binning. A P of all
+    /// zeros is taken as `[K | 0]`. A `roi` makes this the camera of that window of the image, as
+    /// image_geometry's `PinholeCameraModel` reads it: the window's size, and K's and P's principal
+    /// points moved by its offsets ([`crate::roi`]).
     pub fn from_camera_info(info: &CameraInfo) -> Result<Self, CameraError> {
         let frame = info.header.frame_id.clone();
         for (what, values) in [
@@ -173,10 +182,25 @@ impl PinholeCamera {
         } else {
             r
         };
+        if info.binning_x > 1 || info.binning_y > 1 {
+            return Err(CameraError::Binning {
+                frame,
+                x: info.binning_x,
+                y: info.binning_y,
+            });
+        }
+        let window = crate::roi::Window::of_info(info).map_err(|error| CameraError::Roi {
+            frame: frame.clone(),
+            error,
+        })?;
+        let mut k = k;
+        let (dx, dy) = (window.x as f64, window.y as f64);
+        (k[(0, 2)], k[(1, 2)]) = (k[(0, 2)] - dx, k[(1, 2)] - dy);
+        (p[(0, 2)], p[(1, 2)]) = (p[(0, 2)] - dx, p[(1, 2)] - dy);
         Ok(PinholeCamera {
             frame_id: frame,
-            width: info.width,
-            height: info.height,
+            width: window.width,
+            height: window.height,
             k,
             r,
             p,
@@ -343,6 +367,47 @@ mod tests {
         assert!((rig.focal() - 1384.4).abs() < 1e-12);
         assert!((rig.disparity_from_depth(0.7) - 1384.4 * 0.1216 / 0.7).abs() < 1e-9);
         assert!((rig.depth_from_disparity(rig.disparity_from_depth(0.8)) - 0.8).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_roi_is_the_camera_of_the_window() {
+        let (l, r) = zed_pair();
+        let window = crate::roi::Window {
+            x: 200,
+            y: 100,
+            width: 400,
+            height: 300,
+        };
+        let (lc, rc) = (window.crop_info(&l).unwrap(), window.crop_info(&r).unwrap());
+        let (full, cropped) = (
+            StereoCamera::from_camera_infos(&l, &r).unwrap(),
+            StereoCamera::from_camera_infos(&lc, &rc).unwrap(),
+        );
+        assert_eq!((cropped.left.width, cropped.left.height), (400, 300));
+        assert_eq!((cropped.left.cx(), cropped.left.cy()), (323.0, 203.0));
+        assert_eq!((cropped.left.k[(0, 2)], cropped.left.k[(1, 2)]), (323.0, 203.0));
+        assert_eq!(
+            (cropped.focal(), cropped.baseline()),
+            (full.focal(), full.baseline())
+        );
+        // A point seen at full-image pixel (u, v) is at (u − x, v − y) of the window, same depth.
+        let point = full.left.back_project(512.5, 260.25, 0.7);
+        let (a, b) = (
+            full.left.project(&point).unwrap(),
+            cropped.left.project(&point).unwrap(),
+        );
+        assert!((a.x - 200.0 - b.x).abs() < 1e-9 && (a.y - 100.0 - b.y).abs() < 1e-9);
+        assert!((cropped.left.back_project(b.x, b.y, 0.7) - point).norm() < 1e-12);
+        let mut binned = l.clone();
+        binned.binning_x = 2;
+        assert!(matches!(
+            PinholeCamera::from_camera_info(&binned),
+            Err(CameraError::Binning { x: 2, y: 0, .. })
+        ));
+        let mut outside = lc.clone();
+        outside.roi.x_offset = 900;
+        let err = PinholeCamera::from_camera_info(&outside).unwrap_err().to_string();
+        assert!(err.contains("has roi: window [900, 100, 400, 300]"), "{err}");
     }
 
     #[test]

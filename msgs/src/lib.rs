@@ -10,6 +10,7 @@ pub mod geometry_msgs;
 pub mod image_view;
 pub mod integer_png;
 pub mod plantstereo;
+pub mod roi;
 pub mod rosgraph_msgs;
 pub mod sensor_msgs;
 pub mod shared;

@@ -109,7 +109,7 @@ pub fn scratch_with_bag(name: &str, scene_yaml: &str) -> (PathBuf, PathBuf) {
     (dir, bag)
 }
 
-/// A stereo node searching the simulator's disparities (176..=271) in `domain`.
+/// A stereo node searching the simulator's disparities (72..=135: whole half-HD2K frames) in `domain`.
 pub fn stereo_on_the_sim_window(domain: u16) -> Guard {
     sim_window_stereo(domain, false)
 }
@@ -128,9 +128,9 @@ fn sim_window_stereo(domain: u16, dense: bool) -> Guard {
         &[
             "--ros-args",
             "-p",
-            "min_disparity:=176",
+            "min_disparity:=72",
             "-p",
-            "num_disparities:=96",
+            "num_disparities:=64",
             "-p",
             &dense,
         ],

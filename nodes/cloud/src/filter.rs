@@ -104,9 +104,87 @@ pub fn voxel_downsample(cloud: &Cloud, size: f64) -> Cloud {
     out
 }
 
+/// At most `max` of `n` points spread evenly over them, in order (`max` 0: all): point ⌊k·n/max⌋ for
+/// k < max.
+pub fn thin_evenly(n: usize, max: usize) -> Vec<usize> {
+    if max == 0 || n <= max {
+        return (0..n).collect();
+    }
+    (0..max)
+        .map(|k| (k as u128 * n as u128 / max as u128) as usize)
+        .collect()
+}
+
+/// An organised cloud's grid thinned to at most `max` pixels (`max` 0: as it is): every s-th column and
+/// row from the first, s the smallest stride that fits; the points on it, on the thinned grid, and the
+/// indices they had.
+pub fn thin_grid(cloud: &Cloud, max: usize) -> (Cloud, Vec<usize>) {
+    let (w, h) = (cloud.width, cloud.height);
+    if max == 0 || w * h <= max {
+        return (cloud.clone(), (0..cloud.len()).collect());
+    }
+    let cells = |s: usize| w.div_ceil(s) * h.div_ceil(s);
+    let s = (1..)
+        .find(|&s| cells(s) <= max)
+        .expect("a stride of w·h fits one cell");
+    let (gw, gh) = (w.div_ceil(s), h.div_ceil(s));
+    let on_grid = |i: &usize| {
+        let p = cloud.pixel[*i] as usize;
+        (p % w).is_multiple_of(s) && (p / w).is_multiple_of(s)
+    };
+    let kept: Vec<usize> = (0..cloud.len()).filter(on_grid).collect();
+    let mut out = cloud.select(&kept);
+    (out.width, out.height) = (gw, gh);
+    for p in &mut out.pixel {
+        let (x, y) = (*p as usize % w, *p as usize / w);
+        *p = ((y / s) * gw + x / s) as u32;
+    }
+    (out, kept)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thinning_keeps_at_most_max_spread_evenly() {
+        assert_eq!(thin_evenly(5, 0), vec![0, 1, 2, 3, 4]);
+        assert_eq!(thin_evenly(5, 9), vec![0, 1, 2, 3, 4]);
+        assert_eq!(thin_evenly(10, 4), vec![0, 2, 5, 7]);
+        let kept = thin_evenly(1_000_003, 300_000);
+        assert_eq!(kept.len(), 300_000);
+        assert!(kept.windows(2).all(|p| p[1] - p[0] == 3 || p[1] - p[0] == 4));
+        // A 10×6 grid with a point on every pixel but the last column.
+        let mut c = Cloud {
+            width: 10,
+            height: 6,
+            ..Default::default()
+        };
+        for y in 0..6u32 {
+            for x in 0..9u32 {
+                c.xyz.push([x as f32, y as f32, 1.0]);
+                c.rgb.push([x as u8, y as u8, 0]);
+                c.pixel.push(y * 10 + x);
+            }
+        }
+        assert_eq!(thin_grid(&c, 0).0, c);
+        assert_eq!(thin_grid(&c, 60), (c.clone(), (0..54).collect()));
+        // Stride 2: a 5×3 grid, every other column and row.
+        let (t, kept) = thin_grid(&c, 20);
+        assert_eq!((t.width, t.height, t.len()), (5, 3, 15));
+        assert_eq!(t.xyz[6], [2.0, 2.0, 1.0]);
+        assert_eq!((t.pixel[6], kept[6]), (6, 2 * 9 + 2));
+        // Stride 4: 3×2 cells; column 8's points stay, the empty column 9 gives none.
+        let (t, _) = thin_grid(&c, 6);
+        assert_eq!((t.width, t.height), (3, 2));
+        assert_eq!(
+            t.xyz
+                .iter()
+                .map(|p| (p[0] as u32, p[1] as u32))
+                .collect::<Vec<_>>(),
+            vec![(0, 0), (4, 0), (8, 0), (0, 4), (4, 4), (8, 4)]
+        );
+    }
 
     /// A flat 20×20 organised patch at z = 0.5 (1 mm apart) with one point pulled 10 cm towards the camera.
     fn patch() -> Cloud {

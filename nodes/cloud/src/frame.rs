@@ -1,14 +1,17 @@
 //! One frame through the cloud pipeline, from ROS messages to ROS messages: disparity + left image +
-//! camera_info → all / plant / ground PointCloud2s and PlantTraits. Used by the node and the CLI.
+//! camera_info → all / plant / ground PointCloud2s and PlantTraits. Used by the node and the CLI. A
+//! disparity of a window of the frame comes with the camera_info of that window (`roi`); the left image
+//! may be the whole frame.
 
 use plantstereo_msgs::geometry_msgs::Vector3;
 use plantstereo_msgs::image_view::ImageView;
 use plantstereo_msgs::plantstereo::{PlantTraits, StereoSource};
+use plantstereo_msgs::roi::Window;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 
 use crate::encode::point_cloud2;
-use crate::filter::{remove_outliers, voxel_downsample};
+use crate::filter::{remove_outliers, thin_evenly, thin_grid, voxel_downsample};
 use crate::{plant_traits, points_from_disparity, segment, Cloud, CloudParams, Label, SegmentParams};
 use crate::{StereoGeometry, TraitParams};
 
@@ -35,8 +38,11 @@ pub struct Settings {
     pub outlier_radius: usize,
     /// Points farther from their neighbours than the mean by this many standard deviations go.
     pub outlier_std_ratio: f64,
-    /// Voxel down-sampling cube side (m); 0 off.
+    /// The published clouds' voxel down-sampling cube side (m); 0 off.
     pub voxel_size: f64,
+    /// Points a published cloud holds at most (thinned evenly; an organised one on every s-th pixel
+    /// row and column); 0 no limit.
+    pub max_points: usize,
 }
 
 impl Default for Settings {
@@ -49,13 +55,16 @@ impl Default for Settings {
             outlier_radius: 0,
             outlier_std_ratio: 2.0,
             voxel_size: 0.0,
+            max_points: 300_000,
         }
     }
 }
 
 /// The geometry of a disparity message: f and T from it, principal point and fy from the left
-/// camera_info (fy = f when the camera_info's K has none).
+/// camera_info (fy = f when the camera_info's K has none), the principal point moved by the offsets of
+/// the camera_info's `roi` (a window's pixels, as image_geometry reads a crop; [`plantstereo_msgs::roi`]).
 pub fn geometry(disparity: &DisparityImage, info: &CameraInfo) -> StereoGeometry {
+    let window = Window::of_info(info).unwrap_or(Window::full(info.width, info.height));
     let f = disparity.f as f64;
     let fy = if info.k[4] != 0.0 {
         info.k[4] * f / info.k[0].max(f64::MIN_POSITIVE)
@@ -65,8 +74,8 @@ pub fn geometry(disparity: &DisparityImage, info: &CameraInfo) -> StereoGeometry
     StereoGeometry {
         fx: f,
         fy,
-        cx: info.k[2],
-        cy: info.k[5],
+        cx: info.k[2] - window.x as f64,
+        cy: info.k[5] - window.y as f64,
         baseline: disparity.t as f64,
     }
 }
@@ -104,6 +113,39 @@ impl std::str::FromStr for Sources {
         }
         Ok(Sources(mask))
     }
+}
+
+/// The points a frame publishes, with their labels: the full-resolution cloud (what the traits and PLY
+/// use) voxel down-sampled per label with `voxel_size`, then thinned to `max_points`.
+pub fn published_points(cloud: &Cloud, labels: &[Label], settings: &Settings) -> (Cloud, Vec<Label>) {
+    let (mut shown, mut shown_labels) = (cloud.clone(), labels.to_vec());
+    if settings.voxel_size > 0.0 {
+        let mut merged = Cloud {
+            width: cloud.width,
+            height: cloud.height,
+            ..Default::default()
+        };
+        shown_labels.clear();
+        for class in [Label::Plant, Label::Ground, Label::Other] {
+            let of_class: Vec<usize> = (0..cloud.len()).filter(|&i| labels[i] == class).collect();
+            let cubes = voxel_downsample(&cloud.select(&of_class), settings.voxel_size);
+            shown_labels.extend(std::iter::repeat_n(class, cubes.len()));
+            merged.xyz.extend(cubes.xyz);
+            merged.rgb.extend(cubes.rgb);
+            merged.pixel.extend(cubes.pixel);
+        }
+        shown = merged;
+    }
+    if settings.organised {
+        let (thinned, kept) = thin_grid(&shown, settings.max_points);
+        shown_labels = kept.iter().map(|&i| shown_labels[i]).collect();
+        shown = thinned;
+    } else if settings.max_points > 0 && shown.len() > settings.max_points {
+        let kept = thin_evenly(shown.len(), settings.max_points);
+        shown_labels = kept.iter().map(|&i| shown_labels[i]).collect();
+        shown = shown.select(&kept);
+    }
+    (shown, shown_labels)
 }
 
 /// Runs the pipeline on one frame.
@@ -155,30 +197,43 @@ pub fn process_with_sources(
             }
         }
     }
-    let rgb = ImageView::new(image)
+    let mut rgb = ImageView::new(image)
         .and_then(|v| v.to_rgb8())
         .map_err(|e| anyhow::anyhow!("left image: {e}"))?;
+    if info.roi.width != 0 || info.roi.height != 0 {
+        // A disparity of a window of the frame: the left image may be the whole frame.
+        let window = Window::of_info(info).map_err(|e| anyhow::anyhow!("camera_info: roi: {e}"))?;
+        anyhow::ensure!(
+            (w as u32, h as u32) == (window.width, window.height),
+            "the disparity is {w}×{h} but its camera_info describes a {}×{} image (roi {window} of {}×{})",
+            window.width,
+            window.height,
+            info.width,
+            info.height
+        );
+        if rgb.dimensions() == (info.width, info.height) {
+            rgb = image::imageops::crop_imm(&rgb, window.x, window.y, window.width, window.height).to_image();
+        }
+    }
     let mut cloud = points_from_disparity(&data, w, h, &rgb, &geometry(disparity, info), &settings.cloud)?;
     if settings.outlier_radius > 0 {
         cloud = remove_outliers(&cloud, settings.outlier_radius, settings.outlier_std_ratio);
     }
-    if settings.voxel_size > 0.0 {
-        cloud = voxel_downsample(&cloud, settings.voxel_size);
-    }
     let (plane, labels) = segment(&cloud, &settings.segment);
     let traits = plant_traits(&cloud, &labels, plane.as_ref(), &settings.traits);
     let header = disparity.header.clone();
+    let (shown, shown_labels) = published_points(&cloud, &labels, settings);
     let of = |class: Label| {
-        let labels = &labels;
+        let labels = &shown_labels;
         point_cloud2(
-            &cloud,
+            &shown,
             move |i| labels[i] == class,
             settings.organised,
             header.clone(),
         )
     };
     let (plant, ground) = (of(Label::Plant), of(Label::Ground));
-    let all = point_cloud2(&cloud, |_| true, settings.organised, header.clone());
+    let all = point_cloud2(&shown, |_| true, settings.organised, header.clone());
     let count = |class: Label| labels.iter().filter(|l| **l == class).count() as u32;
     let traits = PlantTraits {
         header,
@@ -271,6 +326,134 @@ mod tests {
         wrong.encoding = "yuv422".into();
         let err = process(&d, &wrong, &info, &Settings::default()).unwrap_err();
         assert!(err.to_string().starts_with("left image:"), "{err}");
+    }
+
+    #[test]
+    fn a_window_of_the_frame_gives_the_frames_points() {
+        let (fw, fh) = (40u32, 30u32);
+        // Disparities varying over the frame, colours by pixel.
+        let values = FloatImage::from_fn(fw, fh, |x, y| {
+            image::Luma([200.0 + x as f32 * 1.5 + y as f32 * 0.75])
+        });
+        let colours = image::RgbImage::from_fn(fw, fh, |x, y| image::Rgb([x as u8, y as u8, 7]));
+        let disparity = |img: &FloatImage| DisparityImage {
+            image: from_f32(Header::default(), img),
+            f: 1000.0,
+            t: 0.12,
+            min_disparity: 100.0,
+            ..Default::default()
+        };
+        let full_info = CameraInfo {
+            width: fw,
+            height: fh,
+            k: [1000.0, 0.0, 19.5, 0.0, 1010.0, 14.25, 0.0, 0.0, 1.0],
+            ..Default::default()
+        };
+        let window = Window {
+            x: 5,
+            y: 4,
+            width: 20,
+            height: 12,
+        };
+        let cut = image::imageops::crop_imm(&values, 5, 4, 20, 12).to_image();
+        let info = window.crop_info(&full_info).unwrap();
+        let image = from_rgb8(Header::default(), &colours);
+        let settings = Settings::default();
+        let full = process(&disparity(&values), &image, &full_info, &settings)
+            .unwrap()
+            .cloud;
+        // The whole frame's image with the window's disparity and camera_info.
+        let part = process(&disparity(&cut), &image, &info, &settings).unwrap().cloud;
+        assert_eq!(part.len(), 240);
+        for k in 0..part.len() {
+            let (u, v) = (part.pixel[k] % 20 + 5, part.pixel[k] / 20 + 4);
+            let i = full.pixel.iter().position(|&p| p == v * fw + u).unwrap();
+            let d: f32 = (0..3).map(|c| (part.xyz[k][c] - full.xyz[i][c]).abs()).sum();
+            assert!(
+                d < 1e-6,
+                "pixel ({u}, {v}): {:?} vs {:?}",
+                part.xyz[k],
+                full.xyz[i]
+            );
+            assert_eq!(part.rgb[k], [u as u8, v as u8, 7]);
+        }
+        // The window's own image works too; a camera_info of another window is named.
+        let own = from_rgb8(
+            Header::default(),
+            &image::imageops::crop_imm(&colours, 5, 4, 20, 12).to_image(),
+        );
+        assert_eq!(
+            process(&disparity(&cut), &own, &info, &settings)
+                .unwrap()
+                .cloud
+                .xyz,
+            part.xyz
+        );
+        let other = Window { width: 10, ..window }.crop_info(&full_info).unwrap();
+        let err = process(&disparity(&cut), &image, &other, &settings)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("the disparity is 20×12 but its camera_info describes a 10×12 image"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn published_clouds_are_bounded_and_the_traits_use_every_point() {
+        let (w, h) = (40u32, 30u32);
+        let values = FloatImage::from_fn(w, h, |x, _| image::Luma([200.0 + x as f32]));
+        let d = DisparityImage {
+            image: from_f32(Header::default(), &values),
+            f: 1000.0,
+            t: 0.12,
+            min_disparity: 100.0,
+            ..Default::default()
+        };
+        let i = from_rgb8(
+            Header::default(),
+            &image::RgbImage::from_pixel(w, h, image::Rgb([9, 200, 9])),
+        );
+        let info = CameraInfo {
+            k: [1000.0, 0.0, 20.0, 0.0, 1000.0, 15.0, 0.0, 0.0, 1.0],
+            ..Default::default()
+        };
+        let all = process(&d, &i, &info, &Settings::default()).unwrap();
+        let capped = Settings {
+            max_points: 100,
+            ..Default::default()
+        };
+        let out = process(&d, &i, &info, &capped).unwrap();
+        assert_eq!(
+            (all.cloud.len(), out.cloud.len()),
+            (1200, 1200),
+            "the PLY's cloud keeps every point"
+        );
+        assert_eq!(out.traits, all.traits, "traits from every point");
+        assert_eq!((all.all.width, out.all.width), (1200, 100));
+        let published = |m: &PointCloud2| (m.width * m.height) as usize;
+        assert!(published(&out.plant) + published(&out.ground) <= 100);
+        // Organised: every s-th row and column, the grid within max_points.
+        let organised = Settings {
+            organised: true,
+            ..capped
+        };
+        let out = process(&d, &i, &info, &organised).unwrap();
+        assert_eq!(
+            (out.all.width, out.all.height),
+            (10, 8),
+            "stride 4: 10×8 = 80 ≤ 100"
+        );
+        assert_eq!(out.traits, all.traits);
+        // Voxels thin what is published, not the traits.
+        let voxels = Settings {
+            voxel_size: 0.01,
+            max_points: 0,
+            ..Default::default()
+        };
+        let out = process(&d, &i, &info, &voxels).unwrap();
+        assert!(out.all.width < 600 && out.all.width > 10, "{}", out.all.width);
+        assert_eq!(out.traits, all.traits);
     }
 
     #[test]

@@ -40,7 +40,8 @@ struct Cli {
     outlier_radius: usize,
     #[arg(long, default_value_t = 2.0)]
     outlier_std_ratio: f64,
-    /// Voxel down-sampling cube side (m); 0 off (the node's `voxel_size`).
+    /// Voxel down-sampling of the PLY: cube side (m); 0 off (the node's `voxel_size`, which thins the
+    /// published clouds).
     #[arg(long, default_value_t = 0.0)]
     voxel_size: f64,
 }
@@ -97,6 +98,7 @@ fn offline(cli: &Cli, disparity_path: &Path) -> anyhow::Result<()> {
         outlier_radius: cli.outlier_radius,
         outlier_std_ratio: cli.outlier_std_ratio,
         voxel_size: cli.voxel_size,
+        max_points: 0,
         ..Default::default()
     };
     let frame = process(&disparity, &from_rgb8(header, &image), &info, &settings)?;
@@ -107,7 +109,9 @@ fn offline(cli: &Cli, disparity_path: &Path) -> anyhow::Result<()> {
     let mut file = std::io::BufWriter::new(
         std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?,
     );
-    write_ply(&mut file, &frame.cloud, &frame.labels)?;
+    // The PLY of every point, or with --voxel-size of the cubes (as the node publishes them).
+    let (cloud, labels) = plantstereo_cloud::frame::published_points(&frame.cloud, &frame.labels, &settings);
+    write_ply(&mut file, &cloud, &labels)?;
     std::io::Write::flush(&mut file)?;
     let t = &frame.traits;
     println!(

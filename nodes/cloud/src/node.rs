@@ -1,6 +1,7 @@
 //! The cloud node's wiring: a disparity (`/plantstereo/stereo/disparity`; remap it to the registered
 //! one) synced with the ZED-left image (and with `sources` set, the stereo node's source image), plus the
-//! left camera_info, in; clouds and traits out. Each frame runs off the event loop, the newest first.
+//! left camera_info and the disparity's own (of its window, with `roi`), in; clouds and traits out. Each
+//! frame runs off the event loop, the newest first.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -15,6 +16,7 @@ use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
+use plantstereo_runtime::roi::BySize;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 
 enum Input {
@@ -35,6 +37,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         .map(|_| node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5)))
         .transpose()?;
     let info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
+    // The disparity's own camera_info: with `roi`, of the window it covers (image_proc's crop).
+    let window_info_sub = node.subscribe::<CameraInfo>(ours::STEREO_INFO, qos::reliable(5))?;
     let all_pub = node.publisher::<PointCloud2>(ours::CLOUD, qos::reliable(5))?;
     let plant_pub = node.publisher::<PointCloud2>(ours::CLOUD_PLANT, qos::reliable(5))?;
     let ground_pub = node.publisher::<PointCloud2>(ours::CLOUD_GROUND, qos::reliable(5))?;
@@ -49,7 +53,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     }
     let mut inputs = inputs::merge(streams);
     let mut infos = plantstereo_runtime::dds::merged(&info_subs);
-    let mut info: Option<CameraInfo> = None;
+    let mut window_infos = Box::pin(window_info_sub.async_stream());
+    let mut known = BySize::default();
     let mut sync = ApproximateTimeSync::new(2 + keep.is_some() as usize, params.slop, 5);
     let mut throttle = Throttle::new(Duration::from_secs(5));
     let mut jobs: NewestWins<(anyhow::Result<FrameOutput>, Time)> = NewestWins::new();
@@ -100,7 +105,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            Some(msg) = infos.next() => if let Ok((i, _)) = msg { info = Some(i) },
+            Some(msg) = infos.next() => if let Ok((i, _)) = msg { known.keep(i) },
+            Some(msg) = window_infos.next() => if let Ok((i, _)) = msg { known.keep(i) },
             Some(msg) = inputs.next() => {
                 let Some(input) = inputs::decoded(msg, &mut throttle, "a disparity or image") else { continue };
                 let (index, stamp) = match &input {
@@ -109,13 +115,14 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     Input::Source(s) => (2, s.header.stamp),
                 };
                 let Some(set) = sync.push(index, stamp, input) else { continue };
-                let Some(info) = info.clone() else {
-                    throttle.warn("missing info", "disparity and image received but no ZED left camera_info yet: no cloud");
-                    continue;
-                };
                 let mut set = set.into_iter();
                 let (Some(Input::Disparity(disparity)), Some(Input::Image(image))) = (set.next(), set.next()) else {
                     unreachable!("the sync returns one message per topic, in topic order");
+                };
+                let (w, h) = (disparity.image.width, disparity.image.height);
+                let Some(info) = known.of_size(w, h).cloned() else {
+                    throttle.warn("missing info", format!("a {w}×{h} disparity and an image received but no camera_info of that size yet (ZED left, or the disparity's own with roi): no cloud"));
+                    continue;
                 };
                 let source = match set.next() {
                     Some(Input::Source(s)) => Some(s),

@@ -26,8 +26,11 @@ pub struct Params {
     /// Statistical outlier removal over a (2r + 1)² pixel window; 0 off.
     pub outlier_radius: usize,
     pub outlier_std_ratio: f64,
-    /// Voxel down-sampling cube side (m); 0 off.
+    /// The published clouds' voxel down-sampling cube side (m); 0 off. Traits and PLY use every point.
     pub voxel_size: f64,
+    /// Points a published cloud holds at most, thinned evenly (an organised cloud: every s-th pixel row
+    /// and column); 0 no limit. 300 000 points are 4.8 MB a cloud: 15 Hz over DDS on one link.
+    pub max_points: usize,
     /// Disparity/image stamps closer than this (s) belong together.
     pub slop: f64,
     /// Keep only disparities of these sources (`matched`, `border`, `interpolated`, `plane`, comma
@@ -51,6 +54,7 @@ impl Default for Params {
             outlier_radius: 0,
             outlier_std_ratio: 2.0,
             voxel_size: 0.0,
+            max_points: 300_000,
             slop: 0.005,
             sources: String::new(),
         }
@@ -123,6 +127,7 @@ impl Params {
             outlier_radius: self.outlier_radius,
             outlier_std_ratio: self.outlier_std_ratio,
             voxel_size: self.voxel_size,
+            max_points: self.max_points,
         }
     }
 }

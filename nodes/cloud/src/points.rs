@@ -51,6 +51,17 @@ impl Cloud {
     pub fn is_empty(&self) -> bool {
         self.xyz.is_empty()
     }
+
+    /// The points at `indices`, in that order, on the same pixel grid.
+    pub fn select(&self, indices: &[usize]) -> Cloud {
+        Cloud {
+            width: self.width,
+            height: self.height,
+            xyz: indices.iter().map(|&i| self.xyz[i]).collect(),
+            rgb: indices.iter().map(|&i| self.rgb[i]).collect(),
+            pixel: indices.iter().map(|&i| self.pixel[i]).collect(),
+        }
+    }
 }
 
 /// Why a cloud cannot be made.

@@ -73,6 +73,10 @@ enum Command {
         methods: Vec<String>,
         #[arg(long, value_delimiter = ',', default_value = "tomato,spinach,pepper,pumpkin")]
         presets: Vec<String>,
+        /// What the ZED driver publishes: hd2k_native, hd2k_half (its default), hd1080_half or
+        /// paper_crop (the scene file's `zed.publish`).
+        #[arg(long, default_value = "hd2k_half", value_parser = ["hd2k_native", "hd2k_half", "hd1080_half", "paper_crop"])]
+        zed: String,
         /// Frames per preset.
         #[arg(long, default_value_t = 5)]
         frames: u32,
@@ -81,9 +85,9 @@ enum Command {
         /// fixed (--min-disparity, --num-disparities) or auto (the truth's range ± 8 px).
         #[arg(long, default_value = "auto", value_parser = ["fixed", "auto"])]
         window: String,
-        #[arg(long, default_value_t = 176)]
+        #[arg(long, default_value_t = 72)]
         min_disparity: i32,
-        #[arg(long, default_value_t = 96)]
+        #[arg(long, default_value_t = 64)]
         num_disparities: usize,
         /// Write the pairs as DIR/<preset>/<frame>_{left,right}.png and the window as <frame>_window.txt.
         #[arg(long)]
@@ -213,6 +217,7 @@ fn main() -> anyhow::Result<()> {
             presets,
             frames,
             seed,
+            zed,
             window,
             min_disparity,
             num_disparities,
@@ -232,8 +237,11 @@ fn main() -> anyhow::Result<()> {
                         .map_err(anyhow::Error::msg)
                 })
                 .collect::<anyhow::Result<Vec<_>>>()?;
+            let zed: plantstereo_sim::ZedPublish =
+                serde_yaml::from_str(&zed).map_err(|e| anyhow::anyhow!("--zed {zed}: {e}"))?;
             let run = scene::SceneRun {
                 frames,
+                zed,
                 seed,
                 window: (window == "fixed").then_some(Window {
                     min_disparity,

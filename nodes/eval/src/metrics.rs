@@ -3,6 +3,9 @@
 //! Two conventions for pixels the estimator left invalid (not finite or ≤ 0): `counted` (the estimate
 //! is taken as 0, so the error is d*; the reading behind the paper's BM/SGM table) and `valid_only`.
 
+use plantstereo_msgs::plantstereo::EvalMetrics;
+use plantstereo_msgs::roi::Window;
+use plantstereo_msgs::std_msgs::Header;
 use serde::Serialize;
 
 /// Which pixels count, and the bad-δ thresholds.
@@ -106,6 +109,40 @@ pub struct Evaluation {
 pub struct SizeMismatch {
     pub estimate: usize,
     pub truth: usize,
+}
+
+/// The message of one frame's metrics.
+pub fn to_message(m: &Metrics, header: Header, frames: u32) -> EvalMetrics {
+    EvalMetrics {
+        header,
+        thresholds: m.thresholds.clone(),
+        bad_counted: m.counted.bad.clone(),
+        bad_valid_only: m.valid_only.bad.clone(),
+        epe_counted: m.counted.epe,
+        rmse_counted: m.counted.rmse,
+        epe_valid_only: m.valid_only.epe,
+        rmse_valid_only: m.valid_only.rmse,
+        density: m.density,
+        gt_pixels: m.gt_pixels as u32,
+        frames,
+    }
+}
+
+/// The values of two images of windows `wa` and `wb` of one frame (row-major, each its window's size)
+/// over the part of the frame both cover; `None` when they do not overlap or a size is not its window's.
+pub fn common_part(a: &[f32], wa: Window, b: &[f32], wb: Window) -> Option<(Vec<f32>, Vec<f32>)> {
+    let both = wa.intersection(&wb)?;
+    let cut = |data: &[f32], w: Window| {
+        (data.len() as u64 == w.area()).then(|| {
+            let inner = Window {
+                x: both.x - w.x,
+                y: both.y - w.y,
+                ..both
+            };
+            inner.crop(data, w.width as usize, 1)
+        })
+    };
+    Some((cut(a, wa)?, cut(b, wb)?))
 }
 
 /// Scores `estimate` against `truth` (same size, row-major).
@@ -240,6 +277,45 @@ impl RegistrationErrors {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn windows_of_one_frame_are_compared_where_both_cover_it() {
+        // Frame pixel (x, y) has value 100·y + x in both images.
+        let image = |w: Window| -> Vec<f32> {
+            (w.y..w.y + w.height)
+                .flat_map(|y| (w.x..w.x + w.width).map(move |x| (100 * y + x) as f32))
+                .collect()
+        };
+        let full = Window::full(8, 6);
+        let part = Window {
+            x: 2,
+            y: 1,
+            width: 4,
+            height: 3,
+        };
+        let (a, b) = common_part(&image(full), full, &image(part), part).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a, image(part));
+        let other = Window {
+            x: 4,
+            y: 3,
+            width: 4,
+            height: 3,
+        };
+        let (a, b) = common_part(&image(part), part, &image(other), other).unwrap();
+        assert_eq!((a.clone(), b), (vec![304.0, 305.0], vec![304.0, 305.0]));
+        let apart = Window {
+            x: 7,
+            y: 5,
+            width: 1,
+            height: 1,
+        };
+        assert!(common_part(&image(part), part, &image(apart), apart).is_none());
+        assert!(
+            common_part(&a, part, &image(other), other).is_none(),
+            "not the window's size"
+        );
+    }
 
     #[test]
     fn hand_computed_values() {

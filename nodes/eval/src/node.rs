@@ -5,68 +5,17 @@
 use std::time::Duration;
 
 use futures::StreamExt;
-use plantstereo_eval::metrics::{evaluate, Aggregate, Metrics, Protocol, RegistrationErrors};
+use plantstereo_eval::metrics::{common_part, evaluate, to_message, Aggregate, Protocol, RegistrationErrors};
+use plantstereo_eval::params::Params;
 use plantstereo_eval::record::disparity_values;
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::plantstereo::{EvalMetrics, RegistrationCheck};
-use plantstereo_msgs::std_msgs::Header;
+use plantstereo_msgs::sensor_msgs::CameraInfo;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
+use plantstereo_runtime::roi::BySize;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
-use serde::Deserialize;
-
-/// Node parameters (`-p name:=value`, `--params-file`).
-#[derive(Debug, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct Params {
-    /// D_max: ground truth counts where 0 < d* < D_max.
-    max_disparity: f64,
-    thresholds: Vec<f64>,
-    /// Warn (rate-limited) when a frame's valid-only bad-3 exceeds this (%).
-    warn_bad3: f64,
-    /// Stereo and registered stamps closer than this (s) are one frame.
-    slop: f64,
-    /// Seconds the depth camera's stamps lag the exposure (the Mech-Eye interface stamps at publish
-    /// time): subtracted from registered stamps before pairing them with stereo frames.
-    depth_delay: f64,
-    /// Log the running summary every this many frames.
-    summary_every: u64,
-    /// Warn (rate-limited) when the register node measures a registration error above this (px): the
-    /// ground truth itself is that far off.
-    warn_registration_px: f64,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            max_disparity: 256.0,
-            thresholds: vec![1.0, 3.0, 5.0],
-            warn_bad3: 10.0,
-            slop: 0.03,
-            depth_delay: 0.0,
-            summary_every: 20,
-            warn_registration_px: 2.0,
-        }
-    }
-}
-
-/// The message of one frame's metrics.
-pub fn to_message(m: &Metrics, header: Header, frames: u32) -> EvalMetrics {
-    EvalMetrics {
-        header,
-        thresholds: m.thresholds.clone(),
-        bad_counted: m.counted.bad.clone(),
-        bad_valid_only: m.valid_only.bad.clone(),
-        epe_counted: m.counted.epe,
-        rmse_counted: m.counted.rmse,
-        epe_valid_only: m.valid_only.epe,
-        rmse_valid_only: m.valid_only.rmse,
-        density: m.density,
-        gt_pixels: m.gt_pixels as u32,
-        frames,
-    }
-}
 
 fn log_summary(all: &Aggregate, registration: &RegistrationErrors) {
     if registration.checks > 0 {
@@ -107,6 +56,17 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let registered = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::reliable(5))?;
     let publisher = node.publisher::<EvalMetrics>(ours::EVAL_METRICS, qos::reliable(10))?;
     let check_sub = node.subscribe::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(10))?;
+    // Where each disparity lies in the frame (with `roi`, the window it covers).
+    let info_subs =
+        [ours::STEREO_INFO, ours::REGISTERED_INFO].map(|t| node.subscribe::<CameraInfo>(t, qos::reliable(5)));
+    let (stereo_infos, registered_infos) = match info_subs {
+        [a, b] => (a?, b?),
+    };
+    let mut known = BySize::default();
+    let mut infos = inputs::merge(vec![
+        inputs::tagged(&stereo_infos, |i| i),
+        inputs::tagged(&registered_infos, |i| i),
+    ]);
     let mut checks = inputs::tagged(&check_sub, |c| c);
     let mut registration = RegistrationErrors::default();
     let depth_delay_ns = (params.depth_delay * 1e9).round() as i64;
@@ -128,11 +88,12 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     _ => msg.header.stamp,
                 };
                 let Some(pair) = sync.push(index, stamp, msg) else { continue };
-                score(&pair, &protocol, &params, &mut all, &mut throttle, &publisher);
+                score(&pair, &known, &protocol, &params, &mut all, &mut throttle, &publisher);
                 if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
                     log_summary(&all, &registration);
                 }
             },
+            Some(msg) = infos.next() => if let Some(info) = inputs::decoded(msg, &mut throttle, "a camera_info") { known.keep(info) },
             Some(msg) = checks.next() => if let Some(check) = inputs::decoded(msg, &mut throttle, "a registration check") {
                 registration.add(check.measured, check.error_px);
                 if check.measured && check.error_px > params.warn_registration_px {
@@ -143,16 +104,26 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     }
     // The last frame waits for a later message that will not come: score it now.
     if let Some(pair) = sync.flush() {
-        score(&pair, &protocol, &params, &mut all, &mut throttle, &publisher);
+        score(
+            &pair,
+            &known,
+            &protocol,
+            &params,
+            &mut all,
+            &mut throttle,
+            &publisher,
+        );
     }
     log_summary(&all, &registration);
     tracing::info!(frames = all.images(), "stopped");
     Ok(())
 }
 
-/// Scores one (stereo, registered) pair, publishes its metrics and adds it to the running summary.
+/// Scores one (stereo, registered) pair where both cover the frame, publishes its metrics and adds it
+/// to the running summary.
 fn score(
     pair: &[DisparityImage],
+    known: &BySize,
     protocol: &Protocol,
     params: &Params,
     all: &mut Aggregate,
@@ -161,8 +132,15 @@ fn score(
 ) {
     let stamp = pair[0].header.stamp;
     let scored = disparity_values(&pair[0])
-        .and_then(|(_, _, est)| Ok((est, disparity_values(&pair[1])?.2)))
-        .and_then(|(est, gt)| Ok(evaluate(&est, &gt, protocol)?));
+        .and_then(|est| Ok((est, disparity_values(&pair[1])?)))
+        .and_then(|((ew, eh, est), (gw, gh, gt))| {
+            if (ew, eh) == (gw, gh) {
+                return Ok(evaluate(&est, &gt, protocol)?);
+            }
+            let (we, wg) = (known.window_of(ew, eh), known.window_of(gw, gh));
+            let (est, gt) = we.zip(wg).and_then(|(we, wg)| common_part(&est, we, &gt, wg)).ok_or_else(|| anyhow::anyhow!("the stereo disparity is {ew}×{eh}, the registered {gw}×{gh}, and no camera_info places both in one frame"))?;
+            Ok(evaluate(&est, &gt, protocol)?)
+        });
     let scored = match scored {
         Ok(s) => s,
         Err(e) => {

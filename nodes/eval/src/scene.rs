@@ -8,7 +8,7 @@ use anyhow::Context;
 use image::RgbImage;
 use plantstereo_cloud::{plant_traits, points_from_disparity, segment, Cloud, CloudParams, Label};
 use plantstereo_cloud::{SegmentParams, StereoGeometry, TraitParams, Traits};
-use plantstereo_sim::{render, FrameSet, PlantKind, Scene, SceneConfig};
+use plantstereo_sim::{render, FrameSet, PlantKind, Scene, SceneConfig, ZedPublish};
 use plantstereo_stereo::window::{value_range, window_for};
 use plantstereo_stereo::Window;
 use serde::Serialize;
@@ -410,6 +410,8 @@ pub struct SceneRun {
     pub presets: Vec<PlantKind>,
     pub frames: u32,
     pub seed: u64,
+    /// What the ZED driver publishes of the scene (the whole half-HD2K frame by default).
+    pub zed: ZedPublish,
     /// A fixed window, or None for the truth's range ± 8 px (as the node's auto window).
     pub window: Option<Window>,
     /// Write `DIR/<preset>/<frame>_left.png`, `_right.png` and `<frame>_window.txt` (min, count).
@@ -432,6 +434,7 @@ pub fn run_scenes(
         let mut config = SceneConfig::default();
         config.scene.plant = preset;
         config.seed = run.seed;
+        config.zed.publish = run.zed;
         let scene = Scene::build(&config);
         let rig = &scene.rig;
         let geometry = StereoGeometry::of_pair(&rig.left.intrinsics, rig.baseline);

@@ -10,8 +10,10 @@ use std::collections::VecDeque;
 use nalgebra::Isometry3;
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::image_view::{Encoding, ImageView};
+use plantstereo_msgs::roi::Window;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
+use plantstereo_runtime::roi::{auto_window, Roi};
 use plantstereo_runtime::tf::{TfBuffer, TfError};
 
 use crate::calib::Intrinsics;
@@ -28,11 +30,13 @@ pub struct Settings {
     pub max_depth: f64,
     pub max_jump: f64,
     pub invalid_value: f32,
+    /// The window of ZED-left the outputs cover.
+    pub roi: Roi,
 }
 
 impl Default for Settings {
     /// The node's defaults: mesh mode, unit decided from the values, 0.3–1.5 m, triangles across
-    /// relative jumps over 3 % not drawn, unregistered pixels −1.
+    /// relative jumps over 3 % not drawn, unregistered pixels −1, outputs over the whole ZED-left frame.
     fn default() -> Self {
         Settings {
             mode: Mode::Mesh,
@@ -41,6 +45,7 @@ impl Default for Settings {
             max_depth: 1.5,
             max_jump: 0.03,
             invalid_value: -1.0,
+            roi: Roi::Full,
         }
     }
 }
@@ -65,6 +70,8 @@ pub enum FrameError {
         "no depth → ZED-left transform ({0}): set calibration_file or publish the calibration on /tf_static"
     )]
     Tf(TfError),
+    #[error("{0}")]
+    Roi(String),
     #[error("camera_info unusable: {0}")]
     BadInfo(#[from] plantstereo_msgs::camera_model::CameraError),
     #[error("depth image rejected: {0}")]
@@ -80,6 +87,7 @@ impl FrameError {
             FrameError::MissingInfo(_) | FrameError::NoInfoOfSize { .. } => "missing info",
             FrameError::Tf(_) => "missing tf",
             FrameError::BadInfo(_) => "bad info",
+            FrameError::Roi(_) => "roi",
             FrameError::Depth(_) | FrameError::UndecidedUnit => "bad depth",
         }
     }
@@ -231,6 +239,8 @@ impl Inputs {
 /// online check compares with the ZED.
 pub struct Processed {
     pub messages: RegisteredMessages,
+    /// The window of ZED-left the messages cover.
+    pub window: Window,
     pub density: f64,
     pub kept: Option<Kept>,
 }
@@ -243,8 +253,10 @@ pub struct Kept {
     pub depth_frame: String,
     pub registration: Registration,
     pub depth: crate::DepthMetres,
-    /// The registered disparity on ZED-left, NaN where empty.
+    /// The registered disparity on ZED-left (the whole frame), NaN where empty.
     pub disparity: Vec<f32>,
+    /// The window of ZED-left the published outputs cover (stereo's, with `roi: auto`).
+    pub window: Window,
 }
 
 /// Registers a prepared depth image: disparity, depth and camera_info on ZED-left, stamped with the
@@ -260,12 +272,15 @@ pub fn process(prepared: &Prepared, settings: &Settings, keep: bool) -> Result<P
     let metres = depth_in_metres(depth, *unit, settings.min_depth as f32, settings.max_depth as f32)?;
     let out = registration.register(&metres, settings.mode)?;
     let header = Header::new(depth.header.stamp, left.header.frame_id.clone());
+    let range = (settings.min_depth, settings.max_depth);
+    let window = output_window(registration, settings.roi, range)?;
     let messages = to_messages(
         registration,
         &out,
         header,
         left,
-        (settings.min_depth, settings.max_depth),
+        window,
+        range,
         settings.invalid_value,
     );
     let density = out.density();
@@ -276,10 +291,31 @@ pub fn process(prepared: &Prepared, settings: &Settings, keep: bool) -> Result<P
         registration: registration.clone(),
         depth: metres,
         disparity: out.disparity,
+        window,
     });
     Ok(Processed {
         messages,
+        window,
         density,
         kept,
     })
+}
+
+/// The window of ZED-left a registration's outputs cover: with `roi: auto` where the depth camera looks
+/// over `range` (the whole frame when it does not look into it).
+pub fn output_window(registration: &Registration, roi: Roi, range: (f64, f64)) -> Result<Window, FrameError> {
+    let zed = &registration.zed;
+    let auto = matches!(roi, Roi::Auto)
+        .then(|| {
+            auto_window(
+                zed,
+                registration.focal * registration.baseline,
+                &registration.depth_camera,
+                &registration.mech_to_zed,
+                range,
+            )
+        })
+        .flatten();
+    roi.window(zed.width as u32, zed.height as u32, auto)
+        .map_err(FrameError::Roi)
 }

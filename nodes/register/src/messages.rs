@@ -4,6 +4,7 @@
 use nalgebra::Isometry3;
 use plantstereo_msgs::camera_model::{CameraError, PinholeCamera, StereoCamera};
 use plantstereo_msgs::image_view::{from_f32, FloatImage};
+use plantstereo_msgs::roi::Window;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::{DisparityImage, DisparityMeta};
@@ -40,28 +41,32 @@ pub struct RegisteredMessages {
 
 /// Builds the messages: disparity 32FC1 with `invalid` where nothing registered (below min_disparity, as
 /// the message defines), min/max disparity from the depth range, the valid window; depth 32FC1 metres
-/// (NaN invalid, REP 118) in the ZED-left frame with ZED-left's camera_info.
+/// (NaN invalid, REP 118) in the ZED-left frame with ZED-left's camera_info. All three cover `window` of
+/// the ZED-left frame, as image_proc publishes a crop ([`plantstereo_msgs::roi`]).
 pub fn to_messages(
     reg: &Registration,
     out: &Registered,
     header: Header,
     left_info: &CameraInfo,
+    window: Window,
     depth_range: (f64, f64),
     invalid: f32,
 ) -> RegisteredMessages {
-    let (w, h) = (out.width as u32, out.height as u32);
+    let (w, h) = (window.width, window.height);
     let fb = reg.focal * reg.baseline;
     let min_disparity = (fb / depth_range.1) as f32;
     let max_disparity = (fb / depth_range.0) as f32;
-    let depth = FloatImage::from_raw(w, h, out.depth.clone()).expect("size");
-    let mut camera_info = left_info.clone();
+    let crop = |data: &[f32]| window.crop(data, out.width, 1);
+    let depth = FloatImage::from_raw(w, h, crop(&out.depth)).expect("the window's size");
+    // The window fits the frame (checked when chosen), and left_info is the frame's camera_info.
+    let mut camera_info = window.crop_info(left_info).unwrap_or_else(|_| left_info.clone());
     camera_info.header = header.clone();
     RegisteredMessages {
         disparity: DisparityImage::from_map(
             header.clone(),
-            out.width,
-            out.height,
-            &out.disparity,
+            w as usize,
+            h as usize,
+            &crop(&out.disparity),
             invalid,
             DisparityMeta {
                 f: reg.focal as f32,

@@ -107,7 +107,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut state = Inputs::default();
     let mut jobs: NewestWins<Outcome> = NewestWins::new();
     let mut throttle = Throttle::new(Duration::from_secs(5));
-    let mut published = 0u64;
+    let (mut published, mut last_window) = (0u64, None);
     // The depth camera can stop (or wait for a capture) while the ZED goes on: say so.
     let (mut last_depth, mut last_zed) = (Instant::now(), None::<Instant>);
     let mut watchdog = tokio::time::interval(Duration::from_secs(1));
@@ -124,8 +124,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         throttle.report("publish", depth_pub.send(m.depth));
         throttle.report("publish", info_pub.send(m.camera_info));
         published += 1;
-        if published == 1 {
-            tracing::info!(density = processed.density, "first registered frame published");
+        if last_window.replace(processed.window) != Some(processed.window) {
+            tracing::info!(density = processed.density, window = %processed.window, "registered frame published, of this window of ZED-left (roi)");
         }
         processed.kept
     };

@@ -10,6 +10,7 @@ use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::geometry_msgs::Transform;
 use plantstereo_msgs::image_view::{ImageError, ImageView};
 use plantstereo_msgs::plantstereo::{RegistrationCheck, StereoSource};
+use plantstereo_msgs::roi::Window;
 use plantstereo_msgs::sensor_msgs::Image;
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -46,6 +47,13 @@ pub enum EvidenceError {
         height: u32,
         want_w: usize,
         want_h: usize,
+    },
+    #[error("the stereo source image is {width}×{height}, the stereo disparity {want_w}×{want_h}")]
+    SourceSize {
+        width: u32,
+        height: u32,
+        want_w: u32,
+        want_h: u32,
     },
     #[error(
         "the stereo source image is {0}: expected mono8 (the stereo node's /plantstereo/stereo/confidence)"
@@ -87,8 +95,15 @@ pub struct ZedEvidence {
 }
 
 impl ZedEvidence {
-    /// Validates the messages against a `width`×`height` registered grid.
-    pub fn from_messages(m: &ZedMessages, width: usize, height: usize) -> Result<Self, EvidenceError> {
+    /// Validates the messages against a `width`×`height` registered grid. Stereo's disparity and
+    /// sources cover the whole grid or `window` of it (stereo with `roi`, cut as the registered outputs
+    /// are); the ZED's views are whole frames.
+    pub fn from_messages(
+        m: &ZedMessages,
+        width: usize,
+        height: usize,
+        window: Window,
+    ) -> Result<Self, EvidenceError> {
         let sized = |what: &'static str, image: &Image| {
             if (image.width as usize, image.height as usize) == (width, height) {
                 Ok(())
@@ -112,12 +127,25 @@ impl ZedEvidence {
             grey("the left image", &m.left)?,
             grey("the right image", &m.right)?,
         );
-        sized("the stereo disparity", &m.disparity.image)?;
+        let stereo_size = (m.disparity.image.width, m.disparity.image.height);
+        let placed = if stereo_size == (window.width, window.height) {
+            window
+        } else {
+            sized("the stereo disparity", &m.disparity.image)?;
+            Window::full(width as u32, height as u32)
+        };
+        if (m.source.width, m.source.height) != stereo_size {
+            return Err(EvidenceError::SourceSize {
+                width: m.source.width,
+                height: m.source.height,
+                want_w: stereo_size.0,
+                want_h: stereo_size.1,
+            });
+        }
         let values = m
             .disparity
             .values()
             .map_err(|e| EvidenceError::Image(e, "the stereo disparity"))?;
-        sized("the stereo source image", &m.source)?;
         if m.source.encoding != "mono8" {
             return Err(EvidenceError::SourceEncoding(m.source.encoding.clone()));
         }
@@ -125,18 +153,18 @@ impl ZedEvidence {
             .map_err(|e| EvidenceError::Image(e, "the stereo source image"))?
             .to_luma8()
             .map_err(|e| EvidenceError::Image(e, "the stereo source image"))?;
-        let stereo = values
-            .as_raw()
-            .iter()
-            .zip(source.as_raw())
-            .map(|(d, s)| {
-                if *s == StereoSource::Matched as u8 {
-                    *d
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect();
+        let mut stereo = vec![f32::NAN; width * height];
+        let matched = values.as_raw().iter().zip(source.as_raw()).map(|(d, s)| {
+            if *s == StereoSource::Matched as u8 {
+                *d
+            } else {
+                f32::NAN
+            }
+        });
+        let (x0, y0, w) = (placed.x as usize, placed.y as usize, placed.width as usize);
+        for (i, d) in matched.enumerate() {
+            stereo[(y0 + i / w) * width + x0 + i % w] = d;
+        }
         Ok(ZedEvidence { left, right, stereo })
     }
 }
@@ -159,7 +187,7 @@ pub fn check(
     params: &AlignParams,
 ) -> Result<Alignment, CheckError> {
     let reg = &frame.registration;
-    let zed = ZedEvidence::from_messages(zed, reg.zed.width, reg.zed.height)?;
+    let zed = ZedEvidence::from_messages(zed, reg.zed.width, reg.zed.height, frame.window)?;
     Ok(check_evidence(frame, &zed, texture, params)?)
 }
 
@@ -466,6 +494,7 @@ mod tests {
                 data: vec![1.0; 16],
             },
             disparity: vec![10.0; 16],
+            window: Window::full(4, 4),
         }
     }
 
@@ -554,12 +583,14 @@ mod tests {
 
     #[test]
     fn evidence_keeps_matched_disparities_and_names_what_does_not_fit() {
-        let e = ZedEvidence::from_messages(&zed(0, 1), 4, 4).unwrap();
+        let full = Window::full(4, 4);
+        let e = ZedEvidence::from_messages(&zed(0, 1), 4, 4, full).unwrap();
         assert_eq!(e.stereo[5], 5.0);
         assert_eq!(e.left[7], 7.0);
-        let filled = ZedEvidence::from_messages(&zed(0, StereoSource::Interpolated as u8), 4, 4).unwrap();
+        let filled =
+            ZedEvidence::from_messages(&zed(0, StereoSource::Interpolated as u8), 4, 4, full).unwrap();
         assert!(filled.stereo.iter().all(|d| d.is_nan()), "fills are no evidence");
-        let err = ZedEvidence::from_messages(&zed(0, 1), 5, 4)
+        let err = ZedEvidence::from_messages(&zed(0, 1), 5, 4, Window::full(5, 4))
             .err()
             .unwrap()
             .to_string();
@@ -568,8 +599,39 @@ mod tests {
         m.source.encoding = "mono16".into();
         m.source.step = 8;
         m.source.data = vec![0; 32];
-        let err = ZedEvidence::from_messages(&m, 4, 4).err().unwrap().to_string();
+        let err = ZedEvidence::from_messages(&m, 4, 4, full)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(err.contains("mono16: expected mono8"), "{err}");
+        // Stereo over the registered frame's window (roi): its values land at their frame pixels.
+        let mut frame = zed(0, 1);
+        frame.left = mono8(frame.left.header.clone(), 6, 5, (0..30).collect());
+        frame.right = frame.left.clone();
+        let window = Window {
+            x: 1,
+            y: 1,
+            width: 4,
+            height: 4,
+        };
+        let e = ZedEvidence::from_messages(&frame, 6, 5, window).unwrap();
+        let at = |x: usize, y: usize| e.stereo[y * 6 + x];
+        assert_eq!((at(1, 1), at(2, 1), at(1, 2), at(4, 4)), (0.0, 1.0, 4.0, 15.0));
+        assert!(at(0, 0).is_nan() && at(5, 4).is_nan() && at(0, 1).is_nan());
+        let other = Window { x: 0, ..window };
+        let e = ZedEvidence::from_messages(&frame, 6, 5, other).unwrap();
+        assert_eq!(e.stereo[6], 0.0, "the window it was cut from, whatever it is");
+        let err = ZedEvidence::from_messages(&frame, 6, 5, Window { width: 3, ..window })
+            .err()
+            .unwrap()
+            .to_string();
+        assert_eq!(err, "the stereo disparity is 4×4, the registered disparity 6×5");
+        frame.source = mono8(frame.left.header.clone(), 3, 4, vec![1; 12]);
+        let err = ZedEvidence::from_messages(&frame, 6, 5, window)
+            .err()
+            .unwrap()
+            .to_string();
+        assert_eq!(err, "the stereo source image is 3×4, the stereo disparity 4×4");
     }
 
     #[test]

@@ -5,6 +5,7 @@ use serde::Deserialize;
 
 use crate::frame::Settings;
 use crate::{DepthUnit, Mode};
+use plantstereo_runtime::roi::Roi;
 use plantstereo_runtime::Drivers;
 
 /// Node parameters (`-p name:=value` or `--params-file`).
@@ -43,6 +44,9 @@ pub struct Params {
     /// its texture in the check (the interface stamps each image when it publishes it); a depth frame
     /// waits 1–2 s for it once the camera sends them.
     pub texture_slop: f64,
+    /// The window of ZED-left the outputs cover: full (the default), auto (where the depth camera looks
+    /// over min_depth..max_depth, plus the disparity search's margin), or [x, y, width, height].
+    pub roi: Roi,
 }
 
 impl Default for Params {
@@ -63,6 +67,7 @@ impl Default for Params {
             check_slop: 0.02,
             depth_delay: 0.0,
             texture_slop: 0.2,
+            roi: s.roi,
         }
     }
 }
@@ -103,6 +108,7 @@ impl Params {
             max_depth: self.max_depth,
             max_jump: self.max_jump,
             invalid_value: self.invalid_value as f32,
+            roi: self.roi,
         }
     }
 }

@@ -25,7 +25,8 @@ fn the_measured_error_tracks_the_true_one() {
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     for kind in [PlantKind::Tomato, PlantKind::Pumpkin] {
-        let mut config = SceneConfig::default();
+        // The paper's crop of HD2K: its pixels are what the bounds above are in.
+        let mut config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap();
         config.scene.plant = kind;
         let scene = Scene::build(&config);
         let frames = render(&scene, 0);

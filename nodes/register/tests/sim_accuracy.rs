@@ -78,7 +78,8 @@ fn the_fast_rasteriser_fills_what_the_straightforward_one_does() {
             .filter(|(p, q)| p.is_finite() && q.is_finite() && (*p - *q).abs() > 1e-3)
             .count();
         eprintln!("{mode:?}: {filled} filled, {one_side} by one only, {apart} more than 0.001 px apart");
-        assert!(filled > ours.len() / 2, "{mode:?} filled {filled}");
+        // The depth camera sees a fifth of the whole half-HD2K frame.
+        assert!(filled > ours.len() / 6, "{mode:?} filled {filled}");
         assert!(
             one_side <= filled / 10_000,
             "{mode:?}: {one_side} pixels filled by one only"

@@ -196,6 +196,9 @@ pub mod ours {
     pub const REGISTRATION_CHECK: &str = "/plantstereo/registered/check";
     pub const REFINED_TRANSFORM: &str = "/plantstereo/registered/refined_transform";
     pub const STEREO_DISPARITY: &str = "/plantstereo/stereo/disparity";
+    /// ZED-left's camera_info of each stereo disparity, stamped as it: with `roi`, the window the
+    /// disparity covers, as image_proc publishes a crop (full-frame K and P, `roi` set).
+    pub const STEREO_INFO: &str = "/plantstereo/stereo/camera_info";
     /// With `dense: true`: where each stereo disparity came from (mono8: 0 none, 1 matched,
     /// 2 right-border fill, 3 interpolated, 4 ground plane), stamped as the disparity.
     pub const STEREO_SOURCE: &str = "/plantstereo/stereo/confidence";

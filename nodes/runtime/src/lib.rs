@@ -12,6 +12,7 @@ pub mod pace;
 pub mod params;
 pub mod qos;
 pub mod raw;
+pub mod roi;
 pub mod shutdown;
 pub mod simd;
 pub mod sync;

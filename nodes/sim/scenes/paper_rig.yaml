@@ -1,14 +1,18 @@
 # A scene file for `sim --scene FILE ...`: every field is optional; these are the defaults, the
-# PlantStereo rig (ZED at HD2K, rectified and cropped; Mech-Mind Pro S with its calibrated transform).
+# PlantStereo rig (ZED 2i calibrated at HD2K, published as zed-ros2-wrapper does; Mech-Mind Pro S with its
+# calibrated transform).
 seed: 0
 zed:
-  width: 1046              # published (cropped) image size
-  height: 606
-  f: 1384.4                # rectified focal length, px (the f of d = f·B/Z)
+  publish: hd2k_half       # the driver's whole rectified frame: hd2k_native 2208×1242 (grab HD2K,
+                           # pub_resolution NATIVE), hd2k_half 1104×621 (HD2K, CUSTOM ÷ 2), hd1080_half
+                           # 960×540 (a stock ZED 2i), or paper_crop (the paper's offline crop of HD2K)
+  width: null              # paper_crop only: the crop's size (null: the paper's 1046×606)
+  height: null
+  f: 1384.4                # rectified focal length at HD2K, px; scaled with the published size
   cx_full: 1093.5342       # principal point of the full 2208×1242 image
   cy_full: 606.4279
   baseline: 0.1216         # m; the right camera_info carries Tx = −f·B
-  crop: null               # [x, y] of the crop's top-left corner; null centres it on the Mech-Mind's view
+  crop: null               # paper_crop only: [x, y] of the crop's top-left corner; null centres it on the Mech-Mind's view
   supersampling: 2         # 2×2 samples per pixel (anti-aliasing)
 mech:
   width: 1920

@@ -67,37 +67,124 @@ pub enum InvalidDepth {
     Nan,
 }
 
-/// The ZED stereo pair, rectified: one focal length, the HD2K principal point, a crop.
+/// What the ZED driver publishes, as zed-ros2-wrapper does: the whole rectified frame at
+/// `general.grab_resolution` with `general.pub_resolution` NATIVE, or divided by
+/// `general.pub_downscale_factor` (2 by default) with CUSTOM (`zed_wrapper/config/common_stereo.yaml`;
+/// `zed_camera_component_main.cpp` rounds `grab / factor` to the published size). `paper_crop` is the
+/// paper's offline crop of HD2K around the depth camera's view.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ZedPublish {
+    /// HD2K grab, NATIVE: 2208×1242.
+    Hd2kNative,
+    /// HD2K grab, CUSTOM ÷ 2: 1104×621.
+    #[default]
+    Hd2kHalf,
+    /// HD1080 grab (a ZED 2i's stock `zed2i.yaml`), CUSTOM ÷ 2: 960×540.
+    Hd1080Half,
+    /// The paper's crop of the HD2K frame (`width` × `height` at `crop`).
+    PaperCrop,
+}
+
+/// The HD2K frame: the ZED's whole sensor area, the frame the calibration (`f`, `cx_full`, `cy_full`)
+/// describes.
+pub const HD2K: (u32, u32) = (2208, 1242);
+/// The HD1080 frame: the centred 1920×1080 of the HD2K one at the same pixel pitch (the SDK's FHD
+/// calibration has the HD2K focal length and a principal point moved by the margins).
+pub const HD1080: (u32, u32) = (1920, 1080);
+
+/// The published images' pinhole: size, focal length and principal point (rectified, square pixels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZedImaging {
+    pub width: u32,
+    pub height: u32,
+    pub f: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+/// The ZED stereo pair, rectified: the HD2K calibration and what the driver publishes of it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ZedConfig {
-    /// Size of the published (cropped) images.
-    pub width: u32,
-    pub height: u32,
-    /// Rectified focal length (px) — the f of d = f·B/Z.
+    /// The driver's published resolution.
+    pub publish: ZedPublish,
+    /// Size of the paper's crop (`publish: paper_crop` only).
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    /// Rectified focal length at HD2K (px); the published images' f is this times their scale.
     pub f: f64,
     /// Principal point of the full HD2K (2208×1242) rectified image.
     pub cx_full: f64,
     pub cy_full: f64,
     /// Baseline (m).
     pub baseline: f64,
-    /// Top-left corner of the crop in the full image; unset centres the crop on what the Mech-Mind sees.
+    /// Top-left corner of the paper's crop in the HD2K image (`publish: paper_crop` only); unset centres
+    /// the crop on what the Mech-Mind sees.
     pub crop: Option<[u32; 2]>,
     /// Samples per pixel along each axis for anti-aliasing (2 → 4 samples).
     pub supersampling: u32,
 }
 
+/// The paper's crop size (PlantStereo's 1046×606 images).
+pub const PAPER_CROP: (u32, u32) = (1046, 606);
+
 impl Default for ZedConfig {
     fn default() -> Self {
         ZedConfig {
-            width: 1046,
-            height: 606,
+            publish: ZedPublish::default(),
+            width: None,
+            height: None,
             f: 1384.4,
             cx_full: 1093.5342,
             cy_full: 606.4279,
             baseline: 0.1216,
             crop: None,
             supersampling: 2,
+        }
+    }
+}
+
+impl ZedConfig {
+    /// The paper crop's size (defaults 1046×606).
+    pub fn crop_size(&self) -> (u32, u32) {
+        (
+            self.width.unwrap_or(PAPER_CROP.0),
+            self.height.unwrap_or(PAPER_CROP.1),
+        )
+    }
+
+    /// The published images' pinhole. A whole frame at a downscale `s` has size `round(grab / s)` and
+    /// the calibration scaled by the size ratio, as the ZED SDK's `getCameraInformation(resolution)`
+    /// gives the wrapper for its camera_info (`fillCamInfo`, zed_camera_component_video_depth.cpp).
+    /// `crop` is the paper crop's top-left corner (from [`Self::crop`] or centred by the caller).
+    pub fn imaging(&self, crop: [u32; 2]) -> ZedImaging {
+        let scaled = |(gw, gh): (u32, u32), (dx, dy): (f64, f64), factor: f64| {
+            let (w, h) = ((gw as f64 / factor).round(), (gh as f64 / factor).round());
+            let (sx, sy) = (w / gw as f64, h / gh as f64);
+            ZedImaging {
+                width: w as u32,
+                height: h as u32,
+                f: self.f * sx,
+                cx: (self.cx_full - dx) * sx,
+                cy: (self.cy_full - dy) * sy,
+            }
+        };
+        let hd1080_margin = ((HD2K.0 - HD1080.0) as f64 / 2.0, (HD2K.1 - HD1080.1) as f64 / 2.0);
+        match self.publish {
+            ZedPublish::Hd2kNative => scaled(HD2K, (0.0, 0.0), 1.0),
+            ZedPublish::Hd2kHalf => scaled(HD2K, (0.0, 0.0), 2.0),
+            ZedPublish::Hd1080Half => scaled(HD1080, hd1080_margin, 2.0),
+            ZedPublish::PaperCrop => {
+                let (w, h) = self.crop_size();
+                ZedImaging {
+                    width: w,
+                    height: h,
+                    f: self.f,
+                    cx: self.cx_full - crop[0] as f64,
+                    cy: self.cy_full - crop[1] as f64,
+                }
+            }
         }
     }
 }
@@ -308,14 +395,40 @@ impl SceneConfig {
                 Err((field, format!("must be > 0, got {v}")))
             }
         };
-        if self.zed.width == 0 || self.zed.height == 0 {
+        if self.zed.publish != ZedPublish::PaperCrop {
+            for (field, set) in [
+                ("zed.width", self.zed.width.is_some()),
+                ("zed.height", self.zed.height.is_some()),
+                ("zed.crop", self.zed.crop.is_some()),
+            ] {
+                if set {
+                    return Err((
+                        field,
+                        "sizes the paper's crop: only with publish: paper_crop (the driver publishes whole frames)".into(),
+                    ));
+                }
+            }
+        }
+        let (w, h) = self.zed.crop_size();
+        if w == 0 || h == 0 || w > HD2K.0 || h > HD2K.1 {
             return Err((
                 "zed.width",
                 format!(
-                    "image size {}×{} must be non-zero",
-                    self.zed.width, self.zed.height
+                    "crop size {w}×{h} must be non-zero and within the HD2K frame {}×{}",
+                    HD2K.0, HD2K.1
                 ),
             ));
+        }
+        if let Some([x, y]) = self.zed.crop {
+            if x + w > HD2K.0 || y + h > HD2K.1 {
+                return Err((
+                    "zed.crop",
+                    format!(
+                        "[{x}, {y}] puts the {w}×{h} crop outside the HD2K frame {}×{}",
+                        HD2K.0, HD2K.1
+                    ),
+                ));
+            }
         }
         if !(1..=4).contains(&self.zed.supersampling) {
             return Err((
@@ -429,10 +542,9 @@ mod tests {
     #[test]
     fn defaults_are_the_papers_rig() {
         let c = SceneConfig::from_yaml("", "empty.yaml").unwrap();
-        assert_eq!(
-            (c.zed.width, c.zed.height, c.mech.width, c.mech.height),
-            (1046, 606, 1920, 1200)
-        );
+        assert_eq!(c.zed.publish, ZedPublish::Hd2kHalf);
+        assert_eq!(c.zed.crop_size(), (1046, 606));
+        assert_eq!((c.mech.width, c.mech.height), (1920, 1200));
         let iso = c.mech_to_zed();
         assert!((iso.translation.vector - Vector3::new(0.03682, -0.05459, -0.02353)).norm() < 1e-9);
         let r = iso.rotation.to_rotation_matrix();
@@ -459,6 +571,11 @@ mod tests {
             ("scene: {plant: cactus}", "scene.plant"),
             ("zed: {widht: 3}", "zed"),
             ("zed: {width: -3}", "zed.width"),
+            ("zed: {width: 800}", "zed.width"),
+            ("zed: {publish: hd2k_native, crop: [0, 0]}", "zed.crop"),
+            ("zed: {publish: paper_crop, width: 3000}", "zed.width"),
+            ("zed: {publish: paper_crop, crop: [2000, 0]}", "zed.crop"),
+            ("zed: {publish: vga}", "zed.publish"),
             ("mech: {r: [1, 0, 0, 0, 1, 0, 0, 0, 2]}", "mech.r"),
             ("mech: {r: [1, 0, 0]}", "mech.r"),
             ("scene: {plant_height_m: 0.9}", "scene.plant_height_m"),
@@ -478,5 +595,36 @@ mod tests {
                 "{text} → {err}"
             );
         }
+    }
+
+    #[test]
+    fn presets_publish_what_the_wrapper_publishes() {
+        let zed = |publish| ZedConfig {
+            publish,
+            ..ZedConfig::default()
+        };
+        let native = zed(ZedPublish::Hd2kNative).imaging([0, 0]);
+        assert_eq!((native.width, native.height), (2208, 1242));
+        assert_eq!((native.f, native.cx, native.cy), (1384.4, 1093.5342, 606.4279));
+        let half = zed(ZedPublish::Hd2kHalf).imaging([0, 0]);
+        assert_eq!((half.width, half.height), (1104, 621));
+        assert!((half.f - 692.2).abs() < 1e-9 && (half.cx - 546.7671).abs() < 1e-9);
+        assert!((half.cy - 303.21395).abs() < 1e-9);
+        // HD1080: the centred 1920×1080 of HD2K (144 and 81 px margins), then halved.
+        let fhd = zed(ZedPublish::Hd1080Half).imaging([0, 0]);
+        assert_eq!((fhd.width, fhd.height), (960, 540));
+        assert!((fhd.f - 692.2).abs() < 1e-9);
+        assert!((fhd.cx - (1093.5342 - 144.0) / 2.0).abs() < 1e-9);
+        assert!((fhd.cy - (606.4279 - 81.0) / 2.0).abs() < 1e-9);
+        // One ray, the same in every preset: a point's HD2K pixel maps by the preset's own geometry.
+        let (x, y, z) = (0.05, -0.03, 0.8);
+        let pixel = |i: ZedImaging| (i.f * x / z + i.cx, i.f * y / z + i.cy);
+        let (u2k, v2k) = pixel(native);
+        let (uh, vh) = pixel(half);
+        assert!((uh - u2k / 2.0).abs() < 1e-9 && (vh - v2k / 2.0).abs() < 1e-9);
+        let crop = zed(ZedPublish::PaperCrop).imaging([500, 300]);
+        assert_eq!((crop.width, crop.height), (1046, 606));
+        let (uc, vc) = pixel(crop);
+        assert!((uc - (u2k - 500.0)).abs() < 1e-9 && (vc - (v2k - 300.0)).abs() < 1e-9);
     }
 }

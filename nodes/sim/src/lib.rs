@@ -12,6 +12,6 @@ pub mod render;
 pub mod rng;
 pub mod scene;
 
-pub use config::{PlantKind, SceneConfig};
+pub use config::{PlantKind, SceneConfig, ZedPublish};
 pub use render::{render, FrameSet, GroundTruth};
 pub use scene::Scene;

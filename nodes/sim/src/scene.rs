@@ -4,14 +4,11 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::config::{BoardConfig, SceneConfig};
+use crate::config::{BoardConfig, SceneConfig, ZedPublish, HD2K};
 use crate::mesh::{Material, Mesh};
 use crate::noise::{fbm, value_noise, Texture};
 use crate::raster::{Camera, Pinhole};
 use crate::rng::{hash64, Rng};
-
-/// Full HD2K image size the ZED crop is taken from.
-pub const ZED_FULL: (u32, u32) = (2208, 1242);
 
 /// The cameras, all in ZED-left (world) coordinates.
 #[derive(Debug, Clone)]
@@ -23,8 +20,8 @@ pub struct Rig {
     pub projector: Camera,
     pub focal: f64,
     pub baseline: f64,
-    /// Top-left corner of the ZED crop in the full image.
-    pub crop: [u32; 2],
+    /// With `publish: paper_crop`, the crop's top-left corner in the HD2K image.
+    pub crop: Option<[u32; 2]>,
     /// P_zed = mech_to_zed · P_mech.
     pub mech_to_zed: Isometry3<f64>,
 }
@@ -35,25 +32,23 @@ impl Rig {
         let mech_to_zed = config.mech_to_zed();
         let k = Matrix3::from_row_slice(&config.mech.k);
         let crop = z.crop.unwrap_or_else(|| {
-            // Centre the crop on where the Mech-Mind's optical axis meets the scene.
+            // Centre the paper's crop on where the Mech-Mind's optical axis meets the scene.
+            let (w, h) = z.crop_size();
             let centre = mech_to_zed * Point3::new(0.0, 0.0, config.scene.ground_distance_m);
-            let u = z.f * centre.x / centre.z + z.cx_full - z.width as f64 / 2.0;
-            let v = z.f * centre.y / centre.z + z.cy_full - z.height as f64 / 2.0;
-            let clamp = |x: f64, max: u32| x.round().clamp(0.0, max.saturating_sub(1) as f64) as u32;
-            [
-                clamp(u, ZED_FULL.0 - z.width + 1),
-                clamp(v, ZED_FULL.1 - z.height + 1),
-            ]
+            let u = z.f * centre.x / centre.z + z.cx_full - w as f64 / 2.0;
+            let v = z.f * centre.y / centre.z + z.cy_full - h as f64 / 2.0;
+            let clamp = |x: f64, max: u32| x.round().clamp(0.0, max as f64) as u32;
+            [clamp(u, HD2K.0 - w), clamp(v, HD2K.1 - h)]
         });
-        let (cx, cy) = (z.cx_full - crop[0] as f64, z.cy_full - crop[1] as f64);
+        let imaging = z.imaging(crop);
         let zed = |offset: f64| Camera {
             intrinsics: Pinhole {
-                fx: z.f,
-                fy: z.f,
-                cx,
-                cy,
-                width: z.width as usize,
-                height: z.height as usize,
+                fx: imaging.f,
+                fy: imaging.f,
+                cx: imaging.cx,
+                cy: imaging.cy,
+                width: imaging.width as usize,
+                height: imaging.height as usize,
             },
             world_to_cam: Isometry3::translation(-offset, 0.0, 0.0),
         };
@@ -95,9 +90,9 @@ impl Rig {
             right: zed(z.baseline),
             mech,
             projector,
-            focal: z.f,
+            focal: imaging.f,
             baseline: z.baseline,
-            crop,
+            crop: (z.publish == ZedPublish::PaperCrop).then_some(crop),
             mech_to_zed,
         }
     }
@@ -391,14 +386,26 @@ mod tests {
 
     #[test]
     fn rig_matches_the_papers_geometry() {
-        let scene = Scene::build(&SceneConfig::default());
+        let config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap();
+        let scene = Scene::build(&config);
         let rig = &scene.rig;
-        // Plants at 0.65–0.85 m give disparities of ~200–260 px.
+        // Plants at 0.65–0.85 m give disparities of ~200–260 px at HD2K.
         let d = |z: f64| rig.focal * rig.baseline / z;
         assert!((d(0.65) - 259.0).abs() < 1.0 && (d(0.85) - 198.0).abs() < 1.0);
         assert_eq!(rig.right.centre(), Vector3::new(0.1216, 0.0, 0.0));
         // The crop lies inside the HD2K image and the Mech-Mind sees the crop centre.
-        assert!(rig.crop[0] + 1046 <= ZED_FULL.0 && rig.crop[1] + 606 <= ZED_FULL.1);
+        let [x, y] = rig.crop.unwrap();
+        assert!(x + 1046 <= HD2K.0 && y + 606 <= HD2K.1);
+        let (u, v, _) = rig.left.project(&scene.ground.base).unwrap();
+        assert!((u - 523.0).abs() < 60.0 && (v - 303.0).abs() < 60.0, "({u}, {v})");
+        // The whole half-HD2K frame (the default): half the focal length, the depth camera inside it.
+        let whole = Scene::build(&SceneConfig::default());
+        assert!((whole.rig.focal - 692.2).abs() < 1e-9 && whole.rig.crop.is_none());
+        let (u, v, _) = whole.rig.left.project(&scene.ground.base).unwrap();
+        assert!(
+            (0.0..1104.0).contains(&u) && (0.0..621.0).contains(&v),
+            "({u}, {v})"
+        );
         let (u, v, _) = rig.mech.project(&scene.ground.base).unwrap();
         assert!(
             (0.0..1920.0).contains(&u) && (0.0..1200.0).contains(&v),

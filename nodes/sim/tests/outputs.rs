@@ -33,7 +33,8 @@ fn read_tiff(path: &Path) -> Vec<f32> {
 #[test]
 fn dataset_has_the_plantstereo_layout_and_exact_values() {
     let root = scratch("dataset");
-    let mut config = SceneConfig::default();
+    // The PlantStereo dataset's own images: the paper's crop of HD2K.
+    let mut config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap();
     config.frames.count = 5;
     let n = produce::write_dataset(
         &config,
@@ -134,13 +135,15 @@ fn bag_carries_driver_topics_and_truth() {
     let disparity: Vec<(u64, DisparityImage)> = bag.decoded(topics::GT_DISPARITY).unwrap();
     let d = ImageView::new(&disparity[1].1.image).unwrap().to_f32().unwrap();
     assert_eq!(d.as_raw(), &frame1.truth.disparity);
-    assert!((disparity[1].1.f - 1384.4).abs() < 1e-3 && (disparity[1].1.t - 0.1216).abs() < 1e-6);
-    assert!(disparity[1].1.min_disparity > 150.0 && disparity[1].1.max_disparity < 270.0);
+    // The whole half-HD2K frame: f = 1384.4 / 2, disparities of 80–133 px.
+    assert!((disparity[1].1.f - 692.2).abs() < 1e-3 && (disparity[1].1.t - 0.1216).abs() < 1e-6);
+    assert!(disparity[1].1.min_disparity > 75.0 && disparity[1].1.max_disparity < 140.0);
+    assert_eq!((left[1].1.width, left[1].1.height), (1104, 621));
 
     let infos = |topic| bag.decoded::<CameraInfo>(topic).unwrap();
     let rig =
         StereoCamera::from_camera_infos(&infos(zed.left_info)[0].1, &infos(zed.right_info)[0].1).unwrap();
-    assert!((rig.baseline() - 0.1216).abs() < 1e-9 && (rig.focal() - 1384.4).abs() < 1e-9);
+    assert!((rig.baseline() - 0.1216).abs() < 1e-9 && (rig.focal() - 692.2).abs() < 1e-9);
     let depth: Vec<(u64, Image)> = bag.decoded(mech.depth).unwrap();
     assert_eq!(depth[0].1.encoding, "32FC1");
     assert_eq!((depth[0].1.width, depth[0].1.height), (1920, 1200));
@@ -199,7 +202,8 @@ fn bag_carries_driver_topics_and_truth() {
 
 #[test]
 fn projector_shadows_and_occlusions_are_marked() {
-    let scene = Scene::build(&SceneConfig::default());
+    // The paper's crop, which the depth camera covers (a whole frame it covers a fifth of).
+    let scene = Scene::build(&SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap());
     let frames = render(&scene, 0);
     let t = &frames.truth;
     let count = |v: &[bool]| v.iter().filter(|b| **b).count() as f64 / v.len() as f64;

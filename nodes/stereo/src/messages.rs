@@ -3,6 +3,7 @@
 
 use plantstereo_msgs::camera_model::{CameraError, StereoCamera};
 use plantstereo_msgs::image_view::{ImageError, ImageView};
+use plantstereo_msgs::roi::Window as Region;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::{DisparityImage, DisparityMeta};
@@ -27,6 +28,23 @@ pub enum PairError {
     InfoMismatch { iw: usize, ih: usize, cw: u32, ch: u32 },
     #[error("camera_info: {0}")]
     Camera(#[from] CameraError),
+    #[error("parameter roi: {0} (the ZED-left frame)")]
+    Region(plantstereo_msgs::roi::WindowError),
+}
+
+/// The `region` of a validated pair, and the rig's camera_infos for it (image_proc's crop convention).
+pub fn crop_pair(
+    (left, right): (image::RgbImage, image::RgbImage),
+    (left_info, right_info): (&CameraInfo, &CameraInfo),
+    region: Region,
+) -> Result<(image::RgbImage, image::RgbImage, StereoCamera, CameraInfo), PairError> {
+    let crop = |info: &CameraInfo| region.crop_info(info).map_err(PairError::Region);
+    let (li, ri) = (crop(left_info)?, crop(right_info)?);
+    let rig = StereoCamera::from_camera_infos(&li, &ri)?;
+    let cut = |img: &image::RgbImage| {
+        image::imageops::crop_imm(img, region.x, region.y, region.width, region.height).to_image()
+    };
+    Ok((cut(&left), cut(&right), rig, li))
 }
 
 /// Validated RGB pair and the rig.

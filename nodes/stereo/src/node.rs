@@ -1,18 +1,21 @@
 //! The stereo node's wiring: ZED left/right images and camera_infos in, `/plantstereo/stereo/disparity`
-//! out; matching runs off the event loop, and when it is slower than the camera the newest pair wins.
+//! and its camera_info out, over the `roi` window (with `auto` the register node's); matching runs off
+//! the event loop, and when it is slower than the camera the newest pair wins.
 
 use std::time::Duration;
 
 use futures::StreamExt;
 use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::roi::Window as Region;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::job::NewestWins;
+use plantstereo_runtime::roi::Follow;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 use plantstereo_stereo::matcher::{thread_pool, Matcher, MatcherConfig};
-use plantstereo_stereo::messages::{pair_from_messages, to_message};
+use plantstereo_stereo::messages::{crop_pair, pair_from_messages, to_message};
 use plantstereo_stereo::params::Params;
 use plantstereo_stereo::window::value_range;
 use plantstereo_stereo::{DisparityMap, Window};
@@ -22,8 +25,9 @@ enum Input {
     Right(Image),
 }
 
-/// A matched pair: the disparity message, the map, and with `dense` the source image.
-type Matched = (DisparityImage, DisparityMap, Option<Image>);
+/// A matched pair: the disparity message, its camera_info (the window matched), the map, and with
+/// `dense` the source image.
+type Matched = (DisparityImage, CameraInfo, DisparityMap, Option<Image>);
 type Outcome = (Result<Matched, String>, Time);
 
 pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
@@ -38,7 +42,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let left_info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
     let right_info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.right_info)?;
     let registered_sub = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::sensor_data())?;
+    let registered_info_sub = node.subscribe::<CameraInfo>(ours::REGISTERED_INFO, qos::reliable(5))?;
     let publisher = node.publisher::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
+    let info_publisher = node.publisher::<CameraInfo>(ours::STEREO_INFO, qos::reliable(5))?;
     let source_publisher = params
         .dense
         .then(|| node.publisher::<Image>(ours::STEREO_SOURCE, qos::reliable(5)))
@@ -51,6 +57,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut left_infos = plantstereo_runtime::dds::merged(&left_info_subs);
     let mut right_infos = plantstereo_runtime::dds::merged(&right_info_subs);
     let mut registered = Box::pin(registered_sub.async_stream());
+    let mut registered_infos = Box::pin(registered_info_sub.async_stream());
+    let mut follow = Follow::new(params.roi);
     let (mut left_info, mut right_info): (Option<CameraInfo>, Option<CameraInfo>) = (None, None);
     let mut sync = ApproximateTimeSync::new(2, params.slop, 5);
     let mut throttle = Throttle::new(Duration::from_secs(5));
@@ -64,9 +72,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut finish = |outcome: Result<Outcome, tokio::task::JoinError>,
                       throttle: &mut Throttle,
                       last_range: &mut Option<(f32, f32)>| match outcome {
-        Ok((Ok((msg, map, source)), _)) => {
+        Ok((Ok((msg, info, map, source)), _)) => {
             *last_range = value_range(&map.data).or(*last_range);
             throttle.report("publish", publisher.send(msg));
+            throttle.report("publish", info_publisher.send(info));
             if let (Some(p), Some(source)) = (&source_publisher, source) {
                 throttle.report("publish", p.send(source));
             }
@@ -86,6 +95,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
             _ = &mut shutdown => break,
             Some(msg) = left_infos.next() => if let Ok((info, _)) = msg { left_info = Some(info) },
             Some(msg) = right_infos.next() => if let Ok((info, _)) = msg { right_info = Some(info) },
+            Some(msg) = registered_infos.next() => if let Ok((info, _)) = msg { follow.follow(&info) },
             Some(msg) = registered.next() => if let Ok((d, _)) = msg {
                 let values = plantstereo_msgs::image_view::ImageView::new(&d.image).and_then(|v| v.to_f32());
                 if let Ok(values) = values {
@@ -101,9 +111,12 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     throttle.warn("missing info", "images received but no ZED left and right camera_info yet: not matching");
                     continue;
                 };
-                let window = params.window(registered_range.or(last_range));
-                let window = matcher.searched(window);
-                let how = How { matcher: matcher.clone(), pool: pool.clone(), window, invalid: params.invalid_value as f32, dense: params.dense };
+                let region = match follow.window(li.width, li.height) {
+                    Ok((region, note)) => { if let Some(note) = note { tracing::info!("{note}") } region }
+                    Err(e) => { throttle.warn("roi", e); continue }
+                };
+                let window = matcher.searched(params.window(registered_range.or(last_range)));
+                let how = How { matcher: matcher.clone(), pool: pool.clone(), window, region, invalid: params.invalid_value as f32, dense: params.dense };
                 jobs.submit(move || match_pair(&pair, &li, &ri, &how));
                 let skipped = jobs.skipped();
                 if skipped > 0 && skipped.is_power_of_two() {
@@ -121,12 +134,13 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// How a pair is matched: the matcher on its pool over `window`, `invalid` where nothing was found,
-/// and with `dense` the fill.
+/// How a pair is matched: the matcher on its pool over `window`, in `region` of the frame, `invalid`
+/// where nothing was found, and with `dense` the fill.
 struct How {
     matcher: Matcher,
     pool: std::sync::Arc<rayon::ThreadPool>,
     window: Window,
+    region: Region,
     invalid: f32,
     dense: bool,
 }
@@ -137,14 +151,16 @@ fn match_pair(pair: &[Image], left_info: &CameraInfo, right_info: &CameraInfo, h
         matcher,
         pool,
         window,
+        region,
         invalid,
         dense,
     } = how;
     let (window, invalid) = (*window, *invalid);
     let stamp = pair[0].header.stamp;
     let result = pair_from_messages(&pair[0], &pair[1], left_info, right_info)
+        .and_then(|(l, r, _)| crop_pair((l, r), (left_info, right_info), *region))
         .map_err(|e| e.to_string())
-        .and_then(|(l, r, rig)| {
+        .and_then(|(l, r, rig, mut info)| {
             let mut map = pool
                 .install(|| matcher.run(&l, &r, window))
                 .map_err(|e| format!("{e:#}"))?;
@@ -160,8 +176,10 @@ fn match_pair(pair: &[Image], left_info: &CameraInfo, right_info: &CameraInfo, h
                     filled.source,
                 ));
             }
+            info.header = pair[0].header.clone();
             Ok((
                 to_message(&map, pair[0].header.clone(), &rig, window, invalid),
+                info,
                 map,
                 source,
             ))

@@ -6,6 +6,7 @@ use serde::Deserialize;
 
 use crate::window::window_for;
 use crate::Window;
+use plantstereo_runtime::roi::Roi;
 use plantstereo_runtime::Drivers;
 
 #[derive(Debug, Deserialize)]
@@ -26,6 +27,9 @@ pub struct Params {
     /// Fill what matching rejected (`crate::dense`) and publish each pixel's source on
     /// `/plantstereo/stereo/confidence`.
     pub dense: bool,
+    /// The window of ZED-left to match and publish: auto (the register node's window, where the depth
+    /// camera looks; the whole frame until it publishes one), full, or [x, y, width, height].
+    pub roi: Roi,
 }
 
 impl Default for Params {
@@ -39,6 +43,7 @@ impl Default for Params {
             slop: 0.005,
             invalid_value: -1.0,
             dense: false,
+            roi: Roi::Auto,
         }
     }
 }

@@ -36,6 +36,11 @@ fn slanted_pair(w: u32, h: u32, a: f64, b: f64, c: f64) -> (RgbImage, RgbImage, 
     (left, right, truth)
 }
 
+/// The paper's crop of HD2K (disparities of 176..272), which these tests' windows and bounds are for.
+fn paper_crop() -> plantstereo_sim::SceneConfig {
+    plantstereo_sim::SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap()
+}
+
 #[test]
 fn slanted_plane_is_matched_to_a_fifth_of_a_pixel_in_every_path_mode() {
     let (w, h) = (420u32, 240u32);
@@ -88,9 +93,64 @@ fn slanted_plane_is_matched_to_a_fifth_of_a_pixel_in_every_path_mode() {
 }
 
 #[test]
+fn a_window_of_the_pair_matches_as_the_whole_frame_does() {
+    use plantstereo_msgs::camera_model::PinholeCamera;
+    use plantstereo_msgs::roi::Window as Region;
+    use plantstereo_msgs::std_msgs::Header;
+    use plantstereo_stereo::messages::crop_pair;
+    let (w, h) = (640u32, 200u32);
+    let (left, right, _) = slanted_pair(w, h, 100.0, 0.01, 0.01);
+    let window = Window {
+        min_disparity: 96,
+        num_disparities: 48,
+    };
+    let info = |tx: f64| {
+        PinholeCamera::rectified("zed", w, h, 700.0, 700.0, 320.0, 100.0, tx)
+            .to_camera_info(Header::default())
+    };
+    let (li, ri) = (info(0.0), info(-700.0 * 0.12));
+    // The region the stereo node cuts: what matters from x = 300, with the search's width to its left.
+    let region = Region {
+        x: 300 - 144,
+        y: 40,
+        width: 320,
+        height: 128,
+    };
+    let (l, r, rig, cropped_info) = crop_pair((left.clone(), right.clone()), (&li, &ri), region).unwrap();
+    assert_eq!((l.dimensions(), r.dimensions()), ((320, 128), (320, 128)));
+    assert_eq!((rig.left.cx(), rig.left.cy()), (320.0 - 156.0, 100.0 - 40.0));
+    assert_eq!(cropped_info.roi.x_offset, 156);
+    let params = SgmParams::default();
+    let full = compute(&left, &right, window, &params).unwrap();
+    let part = compute(&l, &r, window, &params).unwrap();
+    // Away from the window's own borders (where SGM's paths start afresh), the same disparities at the
+    // same frame pixels.
+    let mut diffs = Vec::new();
+    for y in 8..120usize {
+        for x in 160..312usize {
+            let (a, b) = (part.data[y * 320 + x], full.data[(y + 40) * w as usize + x + 156]);
+            if a.is_finite() && b.is_finite() {
+                diffs.push((a - b).abs());
+            }
+        }
+    }
+    assert!(diffs.len() > 152 * 112 * 9 / 10, "{} compared", diffs.len());
+    diffs.sort_by(f32::total_cmp);
+    let (median, p95) = (diffs[diffs.len() / 2], diffs[diffs.len() * 95 / 100]);
+    eprintln!("window vs frame: median {median} px, 95th percentile {p95} px");
+    assert!(median < 0.01 && p95 < 0.05, "median {median}, p95 {p95}");
+    let outside = Region { x: 400, ..region };
+    assert!(crop_pair((left, right), (&li, &ri), outside)
+        .unwrap_err()
+        .to_string()
+        .starts_with("parameter roi: window [400, 40, 320, 128]"));
+}
+
+#[test]
 fn simulated_plants_are_matched_and_occlusions_rejected() {
     use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
-    let mut config = SceneConfig::default();
+    // The paper's crop of HD2K: disparities of 200–260 px.
+    let mut config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap();
     config.scene.plant = PlantKind::Spinach;
     let frames = render(&Scene::build(&config), 0);
     let t = &frames.truth;
@@ -193,7 +253,7 @@ fn bad3_and_density(map: &plantstereo_stereo::DisparityMap, truth: &[f32]) -> (f
 fn census_cost_matches_plants_through_a_gain_and_offset_change() {
     use plantstereo_sim::{render, Scene, SceneConfig};
     use plantstereo_stereo::sgm::MatchingCost;
-    let frames = render(&Scene::build(&SceneConfig::default()), 0);
+    let frames = render(&Scene::build(&paper_crop()), 0);
     let truth = &frames.truth.disparity;
     // The right camera 30 % brighter with an offset of 25 levels: exposure differences between the
     // ZED's two sensors, which census descriptors ignore.
@@ -281,7 +341,7 @@ fn colour_adaptive_p2_keeps_leaf_edges_where_constant_p2_bridges_them() {
         num_disparities: 96,
     };
     for kind in [PlantKind::Tomato, PlantKind::Pepper] {
-        let mut config = SceneConfig::default();
+        let mut config = paper_crop();
         config.scene.plant = kind;
         let frames = render(&Scene::build(&config), 0);
         let constant = SgmParams {

@@ -229,12 +229,13 @@ fn pairs_the_network_cannot_take_are_errors() {
     assert!(err.to_string().contains("100×32 but right is 100×31"), "{err}");
 }
 
-/// A full-resolution simulator frame of `plant`: left, right, ground-truth disparity (0 = none).
+/// A full-resolution simulator frame of `plant` (the paper's crop of HD2K): left, right, ground-truth
+/// disparity (0 = none).
 fn sim_frame(plant: plantstereo_sim::PlantKind, seed: u64) -> (RgbImage, RgbImage, Vec<f32>, u32) {
     use plantstereo_sim::{render, Scene, SceneConfig};
     let mut config = SceneConfig {
         seed,
-        ..Default::default()
+        ..SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap()
     };
     config.scene.plant = plant;
     let frames = render(&Scene::build(&config), 0);

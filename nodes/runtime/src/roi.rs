@@ -1,0 +1,423 @@
+//! The `roi` parameter of the register, stereo and cloud nodes: which window of the ZED-left frame they
+//! match and publish. `auto` is the paper's crop made online: where the depth camera looks.
+//!
+//! Contract: [`auto_window`] is the bounding rectangle, in ZED-left pixels, of the depth camera's view
+//! frustum between `min_depth` and `max_depth` (its image corners at both depths, through the pose
+//! depth → ZED-left), widened on the left by the largest disparity in that range (a left pixel's match
+//! lies up to that far left in the right image, and both images are cut at the same columns), padded by
+//! [`PAD`] px for the matchers' windows, aligned to [`ALIGN`] px, and clipped to the frame. It is `None`
+//! when the frustum is not in front of the ZED or misses the frame. The register node decides it and
+//! publishes it; stereo follows ([`Follow`]). Every node publishes what it computed over the window as
+//! image_proc publishes a crop ([`plantstereo_msgs::roi`]), and reads a crop the same way.
+
+use nalgebra::{Isometry3, Point3};
+use plantstereo_msgs::camera_model::Pinhole;
+use plantstereo_msgs::roi::Window;
+use serde::{Deserialize, Deserializer};
+
+/// Pixels added around the frustum's rectangle: the matchers' aggregation and census windows.
+pub const PAD: u32 = 8;
+/// Window corners and sizes are multiples of this (SIMD-friendly rows, stable under small pose updates).
+pub const ALIGN: u32 = 16;
+
+/// The `roi` parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Roi {
+    /// Where the depth camera looks ([`auto_window`]); the whole frame while that is unknown.
+    #[default]
+    Auto,
+    /// The whole frame.
+    Full,
+    /// A window of the ZED-left frame: `[x, y, width, height]`.
+    Window(Window),
+}
+
+impl<'de> Deserialize<'de> for Roi {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Name(String),
+            Rect(Vec<i64>),
+        }
+        let expected = "expected auto, full or [x, y, width, height] in ZED-left pixels";
+        match Raw::deserialize(d).map_err(|_| serde::de::Error::custom(expected))? {
+            Raw::Name(name) if name == "auto" => Ok(Roi::Auto),
+            Raw::Name(name) if name == "full" => Ok(Roi::Full),
+            Raw::Name(name) => Err(serde::de::Error::custom(format!("'{name}': {expected}"))),
+            Raw::Rect(v) => {
+                let fields: Option<Vec<u32>> = v.iter().map(|&x| u32::try_from(x).ok()).collect();
+                match fields.as_deref() {
+                    Some(&[x, y, width, height]) if width > 0 && height > 0 => {
+                        Ok(Roi::Window(Window { x, y, width, height }))
+                    }
+                    _ => Err(serde::de::Error::custom(format!(
+                        "{v:?}: {expected} (four values ≥ 0, width and height ≥ 1)"
+                    ))),
+                }
+            }
+        }
+    }
+}
+
+impl Roi {
+    /// The window of a `width`×`height` frame this setting picks, given the auto window if known;
+    /// an explicit window must fit the frame.
+    pub fn window(&self, width: u32, height: u32, auto: Option<Window>) -> Result<Window, String> {
+        match self {
+            Roi::Auto => Ok(auto.unwrap_or(Window::full(width, height))),
+            Roi::Full => Ok(Window::full(width, height)),
+            Roi::Window(w) => w
+                .check(width, height)
+                .map_err(|e| format!("parameter roi: {e} (the ZED-left frame)")),
+        }
+    }
+}
+
+/// A node's `roi` when another node decides `auto`: the register node computes where the depth camera
+/// looks (it has the depth camera's camera_info and pose) and publishes it as the `roi` of
+/// `/plantstereo/registered/camera_info`; stereo follows it, so both cut their outputs alike.
+#[derive(Debug, Clone)]
+pub struct Follow {
+    roi: Roi,
+    /// The followed window and the size of the frame it is a window of.
+    followed: Option<((u32, u32), Window)>,
+    said_full: bool,
+}
+
+impl Follow {
+    pub fn new(roi: Roi) -> Self {
+        Follow {
+            roi,
+            followed: None,
+            said_full: false,
+        }
+    }
+
+    /// Takes the window of a camera_info from the node that decides (ignored when malformed).
+    pub fn follow(&mut self, info: &plantstereo_msgs::sensor_msgs::CameraInfo) {
+        if let Ok(window) = Window::of_info(info) {
+            self.followed = Some(((info.width, info.height), window));
+        }
+    }
+
+    /// The window of a `width`×`height` frame to use now, and once, when `auto` has nothing to follow
+    /// yet, a note saying the whole frame is used.
+    pub fn window(&mut self, width: u32, height: u32) -> Result<(Window, Option<&'static str>), String> {
+        let auto = self
+            .followed
+            .and_then(|(size, window)| (size == (width, height)).then_some(window));
+        let window = self.roi.window(width, height, auto)?;
+        let note = (self.roi == Roi::Auto && auto.is_none() && !std::mem::replace(&mut self.said_full, true)).then_some(
+            "roi auto: no registered camera_info for this frame size yet (where the depth camera looks is unknown): using the whole frame until one comes",
+        );
+        Ok((window, note))
+    }
+}
+
+/// Camera_infos kept by the size of the image they describe (their window's), the newest of each size:
+/// a disparity cut to a window is read with the camera_info of its size, a whole frame with the
+/// driver's.
+#[derive(Debug, Clone, Default)]
+pub struct BySize {
+    infos: Vec<plantstereo_msgs::sensor_msgs::CameraInfo>,
+}
+
+impl BySize {
+    /// Sizes kept at most (the driver's frame, a window or two while the window changes).
+    const KEPT: usize = 4;
+
+    /// Keeps a camera_info, replacing the one of its size (malformed ones are not kept).
+    pub fn keep(&mut self, info: plantstereo_msgs::sensor_msgs::CameraInfo) {
+        let Ok(window) = Window::of_info(&info) else {
+            return;
+        };
+        let size = (window.width, window.height);
+        self.infos
+            .retain(|i| Window::of_info(i).is_ok_and(|w| (w.width, w.height) != size));
+        self.infos.insert(0, info);
+        self.infos.truncate(Self::KEPT);
+    }
+
+    /// The newest camera_info of a `width`×`height` image.
+    pub fn of_size(&self, width: u32, height: u32) -> Option<&plantstereo_msgs::sensor_msgs::CameraInfo> {
+        self.infos
+            .iter()
+            .find(|i| Window::of_info(i).is_ok_and(|w| (w.width, w.height) == (width, height)))
+    }
+
+    /// Where a `width`×`height` image lies in its frame: the window of the newest camera_info of that
+    /// size, or the whole frame when a kept camera_info's frame is that size.
+    pub fn window_of(&self, width: u32, height: u32) -> Option<Window> {
+        self.of_size(width, height)
+            .and_then(|i| Window::of_info(i).ok())
+            .or_else(|| {
+                self.infos
+                    .iter()
+                    .any(|i| (i.width, i.height) == (width, height))
+                    .then_some(Window::full(width, height))
+            })
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.infos.is_empty()
+    }
+}
+
+/// The window of ZED-left where the depth camera looks (see the module's contract). `left` is the ZED
+/// left camera of the frame to cut (its own pixels), `disparity_per_metre` f·B of the pair,
+/// `depth_to_left` the depth camera's pose in the ZED-left optical frame.
+pub fn auto_window(
+    left: &Pinhole,
+    disparity_per_metre: f64,
+    depth: &Pinhole,
+    depth_to_left: &Isometry3<f64>,
+    (min_depth, max_depth): (f64, f64),
+) -> Option<Window> {
+    if !(min_depth > 0.0 && max_depth >= min_depth && max_depth.is_finite()) {
+        return None;
+    }
+    let (dw, dh) = (depth.width as f64, depth.height as f64);
+    let mut lo = (f64::INFINITY, f64::INFINITY);
+    let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let mut max_disparity: f64 = 0.0;
+    for z in [min_depth, max_depth] {
+        for (u, v) in [
+            (-0.5, -0.5),
+            (dw - 0.5, -0.5),
+            (-0.5, dh - 0.5),
+            (dw - 0.5, dh - 0.5),
+        ] {
+            let in_depth = Point3::new((u - depth.cx) * z / depth.fx, (v - depth.cy) * z / depth.fy, z);
+            let in_left = depth_to_left * in_depth;
+            let (x, y, _) = left.project(&in_left)?;
+            lo = (lo.0.min(x), lo.1.min(y));
+            hi = (hi.0.max(x), hi.1.max(y));
+            max_disparity = max_disparity.max(disparity_per_metre / in_left.z);
+        }
+    }
+    let pad = PAD as f64;
+    let (x0, y0) = (lo.0 - max_disparity - pad, lo.1 - pad);
+    let (x1, y1) = (hi.0 + pad, hi.1 + pad);
+    let (w, h) = (left.width as f64, left.height as f64);
+    if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite())
+        || x1 < 0.0
+        || y1 < 0.0
+        || x0 >= w
+        || y0 >= h
+    {
+        return None;
+    }
+    let align = ALIGN as f64;
+    let down = |x: f64| ((x / align).floor() * align).max(0.0);
+    let up = |x: f64, limit: f64| ((x / align).ceil() * align).min(limit);
+    let (x0, y0, x1, y1) = (down(x0), down(y0), up(x1, w), up(y1, h));
+    (x1 > x0 && y1 > y0).then(|| Window {
+        x: x0 as u32,
+        y: y0 as u32,
+        width: (x1 - x0) as u32,
+        height: (y1 - y0) as u32,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    fn pinhole(width: usize, height: usize, f: f64, cx: f64, cy: f64) -> Pinhole {
+        Pinhole {
+            fx: f,
+            fy: f,
+            cx,
+            cy,
+            width,
+            height,
+        }
+    }
+
+    fn zed(width: usize, height: usize, f: f64) -> Pinhole {
+        pinhole(width, height, f, width as f64 / 2.0, height as f64 / 2.0)
+    }
+
+    fn mech() -> Pinhole {
+        pinhole(1920, 1200, 2735.0, 965.0, 622.0)
+    }
+
+    fn back_project(c: &Pinhole, u: f64, v: f64, z: f64) -> Point3<f64> {
+        Point3::new((u - c.cx) * z / c.fx, (v - c.cy) * z / c.fy, z)
+    }
+
+    fn pose() -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(0.037, -0.055, -0.024),
+            UnitQuaternion::from_euler_angles(0.02, -0.14, 0.02),
+        )
+    }
+
+    #[test]
+    fn the_window_holds_every_pixel_the_depth_camera_sees_and_its_match() {
+        let left = zed(2208, 1242, 1384.4);
+        let fb = 1384.4 * 0.1216;
+        let (depth, iso) = (mech(), pose());
+        let w = auto_window(&left, fb, &depth, &iso, (0.5, 1.0)).unwrap();
+        assert_eq!((w.x % ALIGN, w.y % ALIGN), (0, 0));
+        assert!(w.x + w.width <= 2208 && w.y + w.height <= 1242);
+        // Under half the frame: the depth camera's 972×607 px of view at HD2K, moved by parallax over
+        // 0.5–1 m, and the 337 px of disparity at 0.5 m on the left.
+        assert!(w.area() * 2 < 2208 * 1242, "{w}");
+        assert!(w.width < 972 + 337 + 300 && w.height < 607 + 250, "{w}");
+        // Every depth pixel at every depth in range lands inside, and so does its right-image match.
+        for z in [0.5, 0.6, 0.75, 0.9, 1.0] {
+            for u in (0..1920).step_by(60).chain([1919]) {
+                for v in (0..1200).step_by(60).chain([1199]) {
+                    let p = iso * back_project(&depth, u as f64, v as f64, z);
+                    let (x, y, _) = left.project(&p).unwrap();
+                    let d = fb / p.z;
+                    let inside = |x: f64, y: f64| {
+                        x >= w.x as f64
+                            && x < (w.x + w.width) as f64
+                            && y >= w.y as f64
+                            && y < (w.y + w.height) as f64
+                    };
+                    assert!(
+                        inside(x, y) && inside(x - d, y),
+                        "({u}, {v}) at {z} m → ({x}, {y}), {w}"
+                    );
+                }
+            }
+        }
+        // Half the resolution: half the window, give or take the alignment.
+        let half = auto_window(&zed(1104, 621, 692.2), fb / 2.0, &depth, &iso, (0.5, 1.0)).unwrap();
+        assert!(
+            (half.width as f64 - w.width as f64 / 2.0).abs() <= ALIGN as f64 * 1.5,
+            "{half} vs {w}"
+        );
+    }
+
+    #[test]
+    fn nothing_in_view_is_none_and_the_frame_clips() {
+        let left = zed(1104, 621, 692.2);
+        let (depth, fb) = (mech(), 692.2 * 0.1216);
+        let behind = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::PI),
+        );
+        assert_eq!(auto_window(&left, fb, &depth, &behind, (0.5, 1.0)), None);
+        let aside = Isometry3::translation(5.0, 0.0, 0.0);
+        assert_eq!(auto_window(&left, fb, &depth, &aside, (0.5, 1.0)), None);
+        assert_eq!(auto_window(&left, fb, &depth, &pose(), (0.0, 1.0)), None);
+        assert_eq!(auto_window(&left, fb, &depth, &pose(), (1.0, f64::NAN)), None);
+        // A depth camera wider than the ZED: the window is the whole frame.
+        let wide = pinhole(1920, 1200, 300.0, 960.0, 600.0);
+        let all = auto_window(&left, fb, &wide, &Isometry3::identity(), (0.5, 1.0)).unwrap();
+        assert_eq!(all, Window::full(1104, 621));
+    }
+
+    #[test]
+    fn followers_take_the_window_of_the_deciding_node() {
+        let window = Window {
+            x: 96,
+            y: 48,
+            width: 512,
+            height: 320,
+        };
+        let full = plantstereo_msgs::sensor_msgs::CameraInfo {
+            width: 1104,
+            height: 621,
+            ..Default::default()
+        };
+        let mut follow = Follow::new(Roi::Auto);
+        // Nothing to follow: the whole frame, said once.
+        let (w, note) = follow.window(1104, 621).unwrap();
+        assert_eq!(w, Window::full(1104, 621));
+        assert!(note.unwrap().contains("using the whole frame"));
+        assert_eq!(follow.window(1104, 621).unwrap().1, None);
+        follow.follow(&window.crop_info(&full).unwrap());
+        assert_eq!(follow.window(1104, 621).unwrap(), (window, None));
+        // A window of another frame size does not apply; a malformed camera_info changes nothing.
+        assert_eq!(follow.window(2208, 1242).unwrap().0, Window::full(2208, 1242));
+        let mut bad = window.crop_info(&full).unwrap();
+        bad.roi.x_offset = 1000;
+        follow.follow(&bad);
+        assert_eq!(follow.window(1104, 621).unwrap().0, window);
+        // full and explicit windows ignore what is followed.
+        let mut whole = Follow::new(Roi::Full);
+        whole.follow(&window.crop_info(&full).unwrap());
+        assert_eq!(whole.window(1104, 621).unwrap(), (Window::full(1104, 621), None));
+        let mine = Window { x: 0, ..window };
+        assert_eq!(Follow::new(Roi::Window(mine)).window(1104, 621).unwrap().0, mine);
+        assert!(Follow::new(Roi::Window(mine)).window(300, 200).is_err());
+    }
+
+    #[test]
+    fn camera_infos_are_found_by_the_size_they_describe() {
+        let full = plantstereo_msgs::sensor_msgs::CameraInfo {
+            width: 1104,
+            height: 621,
+            ..Default::default()
+        };
+        let window = |x, width| Window {
+            x,
+            y: 16,
+            width,
+            height: 320,
+        };
+        let mut infos = BySize::default();
+        assert!(infos.is_empty() && infos.of_size(1104, 621).is_none());
+        infos.keep(full.clone());
+        infos.keep(window(32, 512).crop_info(&full).unwrap());
+        assert_eq!(infos.of_size(1104, 621), Some(&full));
+        assert_eq!(infos.of_size(512, 320).unwrap().roi.x_offset, 32);
+        // The newest of a size wins; other sizes stay; malformed ones are not kept.
+        infos.keep(window(48, 512).crop_info(&full).unwrap());
+        assert_eq!(infos.of_size(512, 320).unwrap().roi.x_offset, 48);
+        assert_eq!(infos.of_size(1104, 621), Some(&full));
+        let mut bad = window(48, 512).crop_info(&full).unwrap();
+        bad.roi.x_offset = 900;
+        infos.keep(bad);
+        assert_eq!(infos.of_size(512, 320).unwrap().roi.x_offset, 48);
+        for width in [16, 32, 64, 128, 256] {
+            infos.keep(window(0, width).crop_info(&full).unwrap());
+        }
+        assert!(
+            infos.of_size(1104, 621).is_none(),
+            "at most {} sizes",
+            BySize::KEPT
+        );
+        assert!(infos.of_size(256, 320).is_some());
+        // Where an image lies: its window, or the whole frame the kept windows are of.
+        assert_eq!(infos.window_of(256, 320), Some(window(0, 256)));
+        assert_eq!(infos.window_of(1104, 621), Some(Window::full(1104, 621)));
+        assert_eq!(infos.window_of(100, 100), None);
+    }
+
+    #[test]
+    fn the_parameter_reads_auto_full_and_windows() {
+        let parse = |text: &str| serde_yaml::from_str::<Roi>(text).map_err(|e| e.to_string());
+        assert_eq!(parse("auto"), Ok(Roi::Auto));
+        assert_eq!(parse("full"), Ok(Roi::Full));
+        let w = Window {
+            x: 16,
+            y: 32,
+            width: 640,
+            height: 480,
+        };
+        assert_eq!(parse("[16, 32, 640, 480]"), Ok(Roi::Window(w)));
+        for bad in ["crop", "[1, 2, 3]", "[0, 0, 0, 10]", "[-1, 0, 10, 10]", "{x: 1}"] {
+            let err = parse(bad).unwrap_err();
+            assert!(
+                err.contains("expected auto, full or [x, y, width, height]"),
+                "{bad}: {err}"
+            );
+        }
+        assert_eq!(Roi::Auto.window(100, 50, None), Ok(Window::full(100, 50)));
+        assert_eq!(Roi::Auto.window(1104, 621, Some(w)), Ok(w));
+        assert_eq!(Roi::Full.window(100, 50, Some(w)), Ok(Window::full(100, 50)));
+        let err = Roi::Window(w).window(600, 400, None).unwrap_err();
+        assert!(
+            err.starts_with("parameter roi: window [16, 32, 640, 480]"),
+            "{err}"
+        );
+    }
+}
