@@ -41,7 +41,11 @@ fn differing_pixels(a: &Path, b: &Path) -> usize {
 fn render(dir: &Path, plant: &str) -> std::path::PathBuf {
     let scene = dir.join(format!("{plant}.yaml"));
     // The paper's crop of HD2K (its disparities of 176..272), as the OpenCV comparison was made on.
-    std::fs::write(&scene, format!("seed: 5\nzed: {{publish: paper_crop}}\nscene: {{plant: {plant}}}\n")).unwrap();
+    std::fs::write(
+        &scene,
+        format!("seed: 5\nzed: {{publish: paper_crop}}\nscene: {{plant: {plant}}}\n"),
+    )
+    .unwrap();
     let frames = dir.join(plant);
     assert!(Command::new(bin("sim"))
         .arg("--scene")

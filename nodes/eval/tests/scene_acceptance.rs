@@ -17,9 +17,10 @@ fn dense_stereo_meets_the_pixel_and_cloud_targets_on_every_preset() {
         presets: PlantKind::ALL.to_vec(),
         frames: 5,
         seed: 3,
-        // The paper's crop of HD2K. On whole half-HD2K frames (hd2k_half) the tomato's and pepper's
-        // plant bad-3 is 4.2 and 5.0 %, plant IoU 0.934 and canopy error −4 and −12 %: finer leaves in
-        // half the pixels (issue "The frames a robot really sends").
+        // The paper's crop of HD2K. Not yet met on whole frames (issue "The frames a robot really
+        // sends"): `eval sim --zed hd2k_half` (20 pairs) gives dense flying points 2.3 % (raw 1.9 %),
+        // plant IoU down to 0.85, canopy error up to +37 %; `--zed hd2k_native` (8 pairs) flying 1.8 %
+        // (raw 1.0 %), canopy up to +43 %.
         zed: plantstereo_sim::ZedPublish::PaperCrop,
         window: None,
         pairs_out: None,

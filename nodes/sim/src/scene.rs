@@ -22,6 +22,9 @@ pub struct Rig {
     pub baseline: f64,
     /// With `publish: paper_crop`, the crop's top-left corner in the HD2K image.
     pub crop: Option<[u32; 2]>,
+    /// The ray (ZED-left, unit) through the centre of the paper's crop: where the scene is laid out,
+    /// whatever the driver publishes of it.
+    pub view_centre: Vector3<f64>,
     /// P_zed = mech_to_zed · P_mech.
     pub mech_to_zed: Isometry3<f64>,
 }
@@ -41,6 +44,13 @@ impl Rig {
             [clamp(u, HD2K.0 - w), clamp(v, HD2K.1 - h)]
         });
         let imaging = z.imaging(crop);
+        let (w, h) = z.crop_size();
+        let view_centre = Vector3::new(
+            (crop[0] as f64 + w as f64 / 2.0 - z.cx_full) / z.f,
+            (crop[1] as f64 + h as f64 / 2.0 - z.cy_full) / z.f,
+            1.0,
+        )
+        .normalize();
         let zed = |offset: f64| Camera {
             intrinsics: Pinhole {
                 fx: imaging.f,
@@ -93,6 +103,7 @@ impl Rig {
             focal: imaging.f,
             baseline: z.baseline,
             crop: (z.publish == ZedPublish::PaperCrop).then_some(crop),
+            view_centre,
             mech_to_zed,
         }
     }
@@ -230,14 +241,9 @@ impl Scene {
         let rig = Rig::new(config);
         let rng = Rng::new(config.seed);
         let layout = &config.scene;
-        // The ground meets the view centre at `ground_distance_m`, tilted so the top of the image is farther.
-        let c = &rig.left.intrinsics;
-        let centre_ray = Vector3::new(
-            (c.width as f64 / 2.0 - c.cx) / c.fx,
-            (c.height as f64 / 2.0 - c.cy) / c.fy,
-            1.0,
-        )
-        .normalize();
+        // The ground meets the view centre (the paper crop's, at HD2K) at `ground_distance_m`, tilted so
+        // the top of the image is farther: one world, whatever the ZED publishes of it.
+        let centre_ray = rig.view_centre;
         let base = centre_ray * layout.ground_distance_m;
         let tilt = layout.ground_tilt_deg.to_radians();
         let facing = -centre_ray;
@@ -401,6 +407,11 @@ mod tests {
         // The whole half-HD2K frame (the default): half the focal length, the depth camera inside it.
         let whole = Scene::build(&SceneConfig::default());
         assert!((whole.rig.focal - 692.2).abs() < 1e-9 && whole.rig.crop.is_none());
+        assert_eq!(
+            (whole.ground.base, whole.plant_height),
+            (scene.ground.base, scene.plant_height),
+            "one world"
+        );
         let (u, v, _) = whole.rig.left.project(&scene.ground.base).unwrap();
         assert!(
             (0.0..1104.0).contains(&u) && (0.0..621.0).contains(&v),

@@ -148,9 +148,9 @@ fn a_window_of_the_pair_matches_as_the_whole_frame_does() {
 
 #[test]
 fn simulated_plants_are_matched_and_occlusions_rejected() {
-    use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
+    use plantstereo_sim::{render, PlantKind, Scene};
     // The paper's crop of HD2K: disparities of 200–260 px.
-    let mut config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap();
+    let mut config = paper_crop();
     config.scene.plant = PlantKind::Spinach;
     let frames = render(&Scene::build(&config), 0);
     let t = &frames.truth;
@@ -251,7 +251,7 @@ fn bad3_and_density(map: &plantstereo_stereo::DisparityMap, truth: &[f32]) -> (f
 
 #[test]
 fn census_cost_matches_plants_through_a_gain_and_offset_change() {
-    use plantstereo_sim::{render, Scene, SceneConfig};
+    use plantstereo_sim::{render, Scene};
     use plantstereo_stereo::sgm::MatchingCost;
     let frames = render(&Scene::build(&paper_crop()), 0);
     let truth = &frames.truth.disparity;
@@ -315,7 +315,7 @@ fn census_cost_matches_plants_through_a_gain_and_offset_change() {
 
 #[test]
 fn colour_adaptive_p2_keeps_leaf_edges_where_constant_p2_bridges_them() {
-    use plantstereo_sim::{render, PlantKind, Scene, SceneConfig};
+    use plantstereo_sim::{render, PlantKind, Scene};
     // Over the pixels both cameras see: counted bad-3 on plant pixels (an invalid one counts), and
     // ground pixels matched more than 3 px nearer than they are (a leaf's disparity carried onto the
     // ground between its leaflets).
