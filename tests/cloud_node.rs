@@ -108,7 +108,16 @@ fn cloud_node_over_dds_publishes_what_numpy_recomputes() {
                 "-r",
                 "/plantstereo/stereo/disparity:=/sim/disparity",
             ])
-            .args(["-p", "organised:=true", "-p", "ply_every:=1", "-p"])
+            // Every point published, as numpy recomputes them (max_points thins by default).
+            .args([
+                "-p",
+                "organised:=true",
+                "-p",
+                "max_points:=0",
+                "-p",
+                "ply_every:=1",
+                "-p",
+            ])
             .arg(format!("ply_dir:={}", plys.display()))
             .stderr(Stdio::piped())
             .spawn()
@@ -160,7 +169,7 @@ fn cloud_node_over_dds_publishes_what_numpy_recomputes() {
     stop_recorder(recorder);
     let log = stop_node(&mut node);
     assert!(
-        log.contains("rejected: disparity is 2×2 but the image is 4×4"),
+        log.contains("a 2×2 disparity and an image received but no camera_info of that size yet"),
         "{log}"
     );
 
@@ -230,7 +239,11 @@ fn cloud_keeps_only_the_disparity_sources_asked_for() {
     let (dir, sim_bag) = scratch_with_bag("cloud-sources", "frames: {count: 3, rate_hz: 1}\n");
     let stereo = dense_stereo_on_the_sim_window(85);
     // Every source, and only the matched pixels (its outputs renamed).
-    let all = spawn_node("cloud", 85, &["--ros-args", "-p", "organised:=true"]);
+    let all = spawn_node(
+        "cloud",
+        85,
+        &["--ros-args", "-p", "organised:=true", "-p", "max_points:=0"],
+    );
     let mut matched = Guard(
         loopback(bin("cloud"), 85)
             .args([
@@ -239,6 +252,8 @@ fn cloud_keeps_only_the_disparity_sources_asked_for() {
                 "__node:=cloud_matched",
                 "-p",
                 "organised:=true",
+                "-p",
+                "max_points:=0",
                 "-p",
                 "sources:=matched",
             ])

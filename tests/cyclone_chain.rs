@@ -63,16 +63,17 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
     for d in &disparities {
         assert_eq!(
             (d["width"].as_u64(), d["height"].as_u64()),
-            (Some(1046), Some(606))
+            (Some(1104), Some(621))
         );
         assert_eq!(d["encoding"], "32FC1");
         assert!(
-            (d["f"].as_f64().unwrap() - 1384.4).abs() < 0.01
+            (d["f"].as_f64().unwrap() - 692.2).abs() < 0.01
                 && (d["t"].as_f64().unwrap() - 0.1216).abs() < 1e-4
         );
         let mean = d["mean"].as_f64().unwrap();
         assert!(
-            d["valid"].as_f64().unwrap() > 0.5 && (150.0..300.0).contains(&mean),
+            // The depth camera sees about a fifth of the whole frame.
+            d["valid"].as_f64().unwrap() > 0.15 && (75.0..150.0).contains(&mean),
             "{d}"
         );
     }

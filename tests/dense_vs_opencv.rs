@@ -1,6 +1,6 @@
 //! What a phenotyping user gets, side by side in one run on 20 simulated pairs (the four plant presets,
-//! five frames each, whole half-HD2K frames as the ZED wrapper publishes them, window 72..136), through
-//! `eval sim`: our SGM as the node runs it, SGM + dense
+//! five frames each, the paper's crop of HD2K, window 176..272; whole frames: see
+//! nodes/eval/tests/scene_acceptance.rs), through `eval sim`: our SGM as the node runs it, SGM + dense
 //! fill, OpenCV StereoSGBM and StereoSGBM + ximgproc's WLS filter (tests/python/sgbm_wls.py on the
 //! pairs `eval sim --pairs-out` wrote), scored with the paper's counted metrics over the pixels both
 //! cameras see, over every surface pixel and over plant pixels, and the clouds against the true
@@ -17,10 +17,12 @@ fn eval_sim(args: &[&str]) -> Vec<serde_json::Value> {
     let out = Command::new(bin("eval"))
         .args(["sim", "--frames", "5", "--seed", "3", "--window", "fixed"])
         .args([
+            "--zed",
+            "paper_crop",
             "--min-disparity",
-            "72",
+            "176",
             "--num-disparities",
-            "64",
+            "96",
             "--format",
             "json",
         ])
@@ -51,7 +53,7 @@ fn dense_beside_opencv_sgbm_and_wls_on_twenty_pairs() {
                     .arg(workspace().join("tests/python/sgbm_wls.py"))
                     .arg(pairs.join(preset).join(format!("{frame}_left.png")))
                     .arg(pairs.join(preset).join(format!("{frame}_right.png")))
-                    .args(["--min-disp", "72", "--num-disp", "64", "--sgbm-out"])
+                    .args(["--min-disp", "176", "--num-disp", "96", "--sgbm-out"])
                     .arg(sgbm.join(format!("{frame}.tiff")))
                     .arg("--wls-out")
                     .arg(wls.join(format!("{frame}.tiff"))),

@@ -229,7 +229,7 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
             "--subset",
             "tomato",
             "--min-density",
-            "0.3",
+            "0.1",
         ])
         .stdout(Stdio::piped())
         .spawn()
@@ -315,8 +315,9 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
                 "spinach",
                 "--ratios",
                 "1,0,1",
+                // The depth camera sees a fifth of the whole frame.
                 "--min-density",
-                "0.3",
+                "0.1",
             ])
             .as_bytes(),
         )

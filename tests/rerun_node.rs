@@ -157,7 +157,7 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         .as_array()
         .unwrap()
         .iter()
-        .all(|s| s == &serde_json::json!([1046, 606])));
+        .all(|s| s == &serde_json::json!([1104, 621])));
     assert_eq!(
         entity("/world/zed_left")["components"]["Pinhole:image_from_camera"],
         1

@@ -95,7 +95,7 @@ fn assert_chain(lines: &[serde_json::Value], optical: &str, log: &str) {
     }
     let stereo = of_kind(lines, "stereo");
     assert!(!stereo.is_empty(), "stereo disparity arrives\n{log}");
-    assert!(stereo.iter().all(|s| s["frame"] == optical && s["width"] == 1046));
+    assert!(stereo.iter().all(|s| s["frame"] == optical && s["width"] == 1104));
     let clouds = of_kind(lines, "cloud");
     assert!(!clouds.is_empty(), "clouds arrive\n{log}");
     assert!(
@@ -388,11 +388,11 @@ fn malformed_driver_messages_then_good_frames() {
         "dropped a depth image that does not decode",
         "that does not decode",
         // data shorter than claimed, claimed sizes, step
-        "image data is 1000 bytes but height 606",
+        "image data is 1000 bytes but height 621",
         "image data is 64 bytes but height",
         "height 200000",
         "height 300000",
-        "is smaller than width 1046 × 4 bytes per pixel",
+        "is smaller than width 1104 × 4 bytes per pixel",
         // encodings
         "unknown image encoding 'bgra9'",
         "unknown image encoding '32FC9'",
@@ -429,7 +429,7 @@ fn malformed_driver_messages_then_good_frames() {
     // (Their density is the analytic depth's business: its plane is not the bag's plants, so the auto
     // window it gives stereo fits them badly; the other tests check stereo's values.)
     assert!(stereo.len() >= 5, "{stereo:?}\n{log}");
-    assert!(stereo.iter().all(|s| s["width"] == 1046), "{stereo:?}");
+    assert!(stereo.iter().all(|s| s["width"] == 1104), "{stereo:?}");
     assert!(!of_kind(&lines, "cloud").is_empty(), "clouds arrive\n{log}");
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -96,11 +96,11 @@ fn live_simulator_serves_the_driver_topics() {
     assert_eq!(infos[0]["header"]["frame_id"], "zed_right_camera_frame_optical");
     assert_eq!(
         (infos[0]["width"].as_u64(), infos[0]["height"].as_u64()),
-        (Some(1046), Some(606))
+        (Some(1104), Some(621))
     );
     let tx = infos[0]["p"][3].as_f64().unwrap();
     assert!(
-        (tx + 1384.4 * 0.1216).abs() < 1e-6,
+        (tx + 692.2 * 0.1216).abs() < 1e-6,
         "right P carries the baseline: {tx}"
     );
     let mech = json_lines(&mech_info.wait_with_output().unwrap().stdout);

@@ -306,7 +306,11 @@ fn dense_mode_publishes_the_fill_and_each_pixels_source() {
 fn gwcnet_disparity_over_dds_matches_the_library_with_the_offset() {
     use plantstereo_stereo::gwcnet::{GwcNet, Runtime};
     let _serial = heavy_dds_test();
-    let (dir, sim_bag) = scratch_with_bag("stereo-node-gwcnet", "frames: {count: 2, rate_hz: 1}\n");
+    let (dir, sim_bag) = scratch_with_bag(
+        "stereo-node-gwcnet",
+        // The paper's crop: plants at 192..255 px, the tiny network's offset window.
+        "zed: {publish: paper_crop}\nframes: {count: 2, rate_hz: 1}\n",
+    );
     let model = plantstereo_e2e::workspace().join("nodes/stereo/tests/fixtures/gwcnet/tiny-gwcnet-gc.onnx");
     let model_param = format!("model:={}", model.display());
     let (mut node, recorder, recorded) = stereo_over_bag(

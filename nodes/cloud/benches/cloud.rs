@@ -22,7 +22,8 @@ fn median_ms(mut run: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    let scene = Scene::build(&SceneConfig::default());
+    let scene =
+        Scene::build(&SceneConfig::from_yaml("zed: {publish: paper_crop}", "paper_crop").expect("preset"));
     let frames = render(&scene, 0);
     let l = &scene.rig.left.intrinsics;
     let geometry = StereoGeometry {

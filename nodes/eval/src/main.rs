@@ -123,8 +123,9 @@ enum Command {
         /// Frames per split in each cycle: training, validation, testing.
         #[arg(long, value_delimiter = ',', default_values_t = [8, 1, 1])]
         ratios: Vec<u32>,
-        /// Frames whose registered disparity covers less than this share of pixels are skipped.
-        #[arg(long, default_value_t = 0.5)]
+        /// Frames whose registered disparity covers less than this share of pixels are skipped (the
+        /// depth camera sees about a fifth of a whole ZED frame).
+        #[arg(long, default_value_t = 0.1)]
         min_density: f64,
         #[arg(long, default_value = ZedDriver::Zed5.topics().left_image)]
         left: String,

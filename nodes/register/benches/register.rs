@@ -34,7 +34,8 @@ const ROUNDS: usize = 5;
 const OURS_A_ROUND: usize = 5;
 
 fn main() {
-    let scene = Scene::build(&SceneConfig::default());
+    let scene =
+        Scene::build(&SceneConfig::from_yaml("zed: {publish: paper_crop}", "paper_crop").expect("preset"));
     let frames = render(&scene, 0);
     let (reg, depth) = support::registration_and_depth(&scene, &frames);
     println!(

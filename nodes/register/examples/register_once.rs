@@ -10,7 +10,8 @@ use plantstereo_register::Mode;
 use plantstereo_sim::{render, Scene, SceneConfig};
 
 fn main() {
-    let scene = Scene::build(&SceneConfig::default());
+    let scene =
+        Scene::build(&SceneConfig::from_yaml("zed: {publish: paper_crop}", "paper_crop").expect("preset"));
     let frames = render(&scene, 0);
     let (reg, depth) = support::registration_and_depth(&scene, &frames);
     let mode = match std::env::args().nth(1).as_deref() {

@@ -10,7 +10,7 @@ fn main() {
     const REPEAT: u32 = 3;
     println!("{:<10} {:>12} {:>16}", "plant", "build (s)", "frame set (s)");
     for plant in PlantKind::ALL {
-        let mut config = SceneConfig::default();
+        let mut config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "paper_crop").expect("preset");
         config.scene.plant = plant;
         let started = Instant::now();
         let scene = Scene::build(&config);

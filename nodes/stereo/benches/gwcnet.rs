@@ -40,7 +40,10 @@ fn peak_rss_mib() -> f64 {
 fn child(args: &Args, runtime: &str) -> anyhow::Result<()> {
     let runtime = Runtime::parse(runtime, "cpu").map_err(anyhow::Error::msg)?;
     let frames = plantstereo_sim::render(
-        &plantstereo_sim::Scene::build(&plantstereo_sim::SceneConfig::default()),
+        &plantstereo_sim::Scene::build(
+            &plantstereo_sim::SceneConfig::from_yaml("zed: {publish: paper_crop}", "paper_crop")
+                .expect("preset"),
+        ),
         0,
     );
     let loaded = Instant::now();

@@ -147,7 +147,8 @@ fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let dir = std::env::temp_dir().join(format!("plantstereo-stereo-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let scene = Scene::build(&SceneConfig::default());
+    let scene =
+        Scene::build(&SceneConfig::from_yaml("zed: {publish: paper_crop}", "paper_crop").expect("preset"));
     let frames = render(&scene, 0);
     frames.left.save(dir.join("left.png")).unwrap();
     frames.right.save(dir.join("right.png")).unwrap();
