@@ -164,9 +164,11 @@ fn the_registration_check_on_the_drivers_stamps_and_2d_image() {
     // The bag's own plants, depth every 3rd ZED frame with the depth camera's 2D image: rclpy plays
     // them as the interface does, 0.8 s after their exposure and stamped then (the ZED frames paced by
     // stereo's disparities, so that no pair is skipped on a slow machine).
+    // The paper's crop of HD2K, as the check's other tests: on whole half-HD2K frames the third capture
+    // measures 3.1 px at the true calibration (issue "The frames a robot really sends").
     let (dir, bag) = scratch_with_bag(
         "ros2-check",
-        "frames: {count: 9, mech_every: 3}\nmech: {color_image: true}\n",
+        "zed: {publish: paper_crop}\nframes: {count: 9, mech_every: 3}\nmech: {color_image: true}\n",
     );
     let domain = 94;
     let launch = robot_launch(
