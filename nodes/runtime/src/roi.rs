@@ -212,7 +212,7 @@ pub fn auto_window(
     let down = |x: f64| ((x / align).floor() * align).max(0.0);
     let up = |x: f64, limit: f64| ((x / align).ceil() * align).min(limit);
     let (x0, y0, x1, y1) = (down(x0), down(y0), up(x1, w), up(y1, h));
-    (x1 > x0 && y1 > y0).then(|| Window {
+    (x1 > x0 && y1 > y0).then_some(Window {
         x: x0 as u32,
         y: y0 as u32,
         width: (x1 - x0) as u32,

@@ -2,7 +2,7 @@
 //! whole at HD2K (`zed.publish: hd2k_native`, 2208×1242), over the paper's 1046×606 crop of it, over the
 //! auto window (`plantstereo_runtime::roi::auto_window`: where the depth camera looks over its 0.5–1 m
 //! range, with the disparity margin) and over the whole frame; the same pair, disparity window and
-//! parameters in one run, on one thread and on two. Times are the fastest of 3 runs.
+//! parameters in one run, on one thread and on two. Times are the fastest of 5 runs.
 //! Run: `cargo bench -p plantstereo_stereo --bench roi`.
 
 use std::time::Instant;
@@ -12,8 +12,9 @@ use plantstereo_msgs::roi::Window as Region;
 use plantstereo_runtime::roi::auto_window;
 use plantstereo_sim::{render, Scene, SceneConfig};
 use plantstereo_stereo::matcher::MatcherConfig;
-use plantstereo_stereo::sgm::compute;
+use plantstereo_stereo::sgm::{compute, SgmParams};
 use plantstereo_stereo::window::{value_range, window_for};
+use plantstereo_stereo::Borders;
 
 fn cut(image: &RgbImage, r: Region) -> RgbImage {
     image::imageops::crop_imm(image, r.x, r.y, r.width, r.height).to_image()
@@ -57,7 +58,7 @@ fn main() {
     let window = window_for(value_range(&seen).expect("disparities in view"), 8.0, 16);
     let params = MatcherConfig::default_sgm();
     println!(
-        "SGM (node defaults) on one simulated HD2K pair, disparities {}..{}; fastest of 3",
+        "SGM (node defaults) on one simulated HD2K pair, disparities {}..{}; fastest of 5",
         window.min_disparity,
         window.min_disparity + window.num_disparities as i32
     );
@@ -71,13 +72,20 @@ fn main() {
             .build()
             .unwrap();
         let mut paper_s = f64::NAN;
-        for (name, region) in [
-            ("paper crop (1046×606)", paper),
-            ("roi: auto", auto),
-            ("roi: full", whole),
+        // With OpenCV's borders SGM leaves the columns left of min + D (the window's disparity margin)
+        // unmatched; the node's full borders match them too.
+        let opencv = SgmParams {
+            borders: Borders::OpenCv,
+            ..params
+        };
+        for (name, region, params) in [
+            ("paper crop (1046×606)", paper, params),
+            ("roi: auto", auto, params),
+            ("roi: auto, cv borders", auto, opencv),
+            ("roi: full", whole, params),
         ] {
             let (l, r) = (cut(&frames.left, region), cut(&frames.right, region));
-            let seconds = (0..3)
+            let seconds = (0..5)
                 .map(|_| {
                     let start = Instant::now();
                     pool.install(|| compute(&l, &r, window, &params))
