@@ -24,8 +24,8 @@ fn node_sgm() -> SgmParams {
     params
 }
 
-/// Starts the stereo node with `-p` `params` and a `bag record` of its disparity (into `dir`/stereo), then
-/// plays `bag` into it, all on domain 83.
+/// Starts the stereo node with `-p` `params` and a `bag record` of its disparity, sources and
+/// camera_info (into `dir`/stereo), then plays `bag` into it, all on domain 83.
 fn stereo_over_bag(
     dir: &std::path::Path,
     bag: &std::path::Path,
@@ -41,7 +41,11 @@ fn stereo_over_bag(
     let recorder = loopback(bin("bag"), 83)
         .args(["record", "-o"])
         .arg(&recorded)
-        .args(["/plantstereo/stereo/disparity", "/plantstereo/stereo/confidence"])
+        .args([
+            "/plantstereo/stereo/disparity",
+            "/plantstereo/stereo/confidence",
+            "/plantstereo/stereo/camera_info",
+        ])
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
@@ -157,28 +161,15 @@ fn a_window_is_matched_and_published_as_image_proc_publishes_a_crop() {
     let _serial = heavy_dds_test();
     // Whole half-HD2K frames, as the ZED wrapper publishes them by default.
     let (dir, sim_bag) = scratch_with_bag("stereo-roi", "frames: {count: 3, rate_hz: 2}\n");
-    let mut command = loopback(bin("stereo"), 83);
-    command.args([
-        "--ros-args",
-        "-p",
-        "min_disparity:=80",
-        "-p",
-        "num_disparities:=64",
-    ]);
-    command.args(["-p", "roi:=[304, 160, 480, 304]"]);
-    let mut node = Guard(command.stderr(Stdio::piped()).spawn().unwrap());
-    let recorded = dir.join("stereo");
-    let recorder = loopback(bin("bag"), 83)
-        .args(["record", "-o"])
-        .arg(&recorded)
-        .args(["/plantstereo/stereo/disparity", "/plantstereo/stereo/camera_info"])
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
-    assert!(play_bag(83, &sim_bag, &["--delay", "1.5"])
-        .wait()
-        .unwrap()
-        .success());
+    let (mut node, recorder, recorded) = stereo_over_bag(
+        &dir,
+        &sim_bag,
+        &[
+            "min_disparity:=80",
+            "num_disparities:=64",
+            "roi:=[304, 160, 480, 304]",
+        ],
+    );
     std::thread::sleep(Duration::from_millis(2500));
     stop_recorder(recorder);
     stop_node(&mut node);

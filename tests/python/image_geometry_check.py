@@ -16,10 +16,8 @@ import json
 import sys
 
 import numpy as np
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
 
-TS = get_typestore(Stores.ROS2_JAZZY)
+from check_cloud import read  # each topic's messages by stamp
 
 
 class PinholeCameraModel:
@@ -60,16 +58,6 @@ class PinholeCameraModel:
         y = (v - self.cy()) / self.fy()
         norm = np.sqrt(x * x + y * y + 1)
         return x / norm, y / norm, 1.0 / norm
-
-
-def read(bag, topics):
-    out = {t: {} for t in topics}
-    with Reader(bag) as reader:
-        for conn, _t, raw in reader.messages():
-            if conn.topic in out:
-                msg = TS.deserialize_cdr(raw, conn.msgtype)
-                out[conn.topic].setdefault((msg.header.stamp.sec, msg.header.stamp.nanosec), msg)
-    return out
 
 
 def points(model, u, v, z):
