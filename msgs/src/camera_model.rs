@@ -44,6 +44,13 @@ pub enum CameraError {
     },
     #[error("camera_info of frame '{frame}' has binning {x}×{y}: binned images are not supported (expected 0 or 1)")]
     Binning { frame: String, x: u32, y: u32 },
+    #[error("stereo camera_infos cut different windows: left roi at ({left_x}, {left_y}), right at ({right_x}, {right_y}) (a disparity needs the same columns in both)")]
+    RoiMismatch {
+        left_x: u32,
+        left_y: u32,
+        right_x: u32,
+        right_y: u32,
+    },
     #[error("stereo camera_infos differ: left {left_w}×{left_h}, right {right_w}×{right_h}")]
     SizeMismatch {
         left_w: u32,
@@ -304,9 +311,9 @@ pub struct StereoCamera {
 }
 
 impl StereoCamera {
-    pub fn from_camera_infos(left: &CameraInfo, right: &CameraInfo) -> Result<Self, CameraError> {
-        let left = PinholeCamera::from_camera_info(left)?;
-        let right = PinholeCamera::from_camera_info(right)?;
+    pub fn from_camera_infos(left_info: &CameraInfo, right_info: &CameraInfo) -> Result<Self, CameraError> {
+        let left = PinholeCamera::from_camera_info(left_info)?;
+        let right = PinholeCamera::from_camera_info(right_info)?;
         if (left.width, left.height) != (right.width, right.height) {
             return Err(CameraError::SizeMismatch {
                 left_w: left.width,
@@ -314,6 +321,21 @@ impl StereoCamera {
                 right_w: right.width,
                 right_h: right.height,
             });
+        }
+        // Both windows of one pair start at the same pixel (sizes checked above).
+        let (l, r) = (
+            crate::roi::Window::of_info(left_info),
+            crate::roi::Window::of_info(right_info),
+        );
+        if let (Ok(l), Ok(r)) = (l, r) {
+            if (l.x, l.y) != (r.x, r.y) {
+                return Err(CameraError::RoiMismatch {
+                    left_x: l.x,
+                    left_y: l.y,
+                    right_x: r.x,
+                    right_y: r.y,
+                });
+            }
         }
         if right.tx().is_nan() || right.tx() >= 0.0 {
             return Err(CameraError::NoBaseline {
@@ -398,6 +420,16 @@ mod tests {
         );
         assert!((a.x - 200.0 - b.x).abs() < 1e-9 && (a.y - 100.0 - b.y).abs() < 1e-9);
         assert!((cropped.left.back_project(b.x, b.y, 0.7) - point).norm() < 1e-12);
+        let shifted = crate::roi::Window { x: 216, ..window }.crop_info(&r).unwrap();
+        let err = StereoCamera::from_camera_infos(&lc, &shifted)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with(
+                "stereo camera_infos cut different windows: left roi at (200, 100), right at (216, 100)"
+            ),
+            "{err}"
+        );
         let mut binned = l.clone();
         binned.binning_x = 2;
         assert!(matches!(

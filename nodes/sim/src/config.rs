@@ -420,7 +420,9 @@ impl SceneConfig {
             ));
         }
         if let Some([x, y]) = self.zed.crop {
-            if x + w > HD2K.0 || y + h > HD2K.1 {
+            let beyond =
+                |offset: u32, size: u32, limit: u32| offset.checked_add(size).is_none_or(|end| end > limit);
+            if beyond(x, w, HD2K.0) || beyond(y, h, HD2K.1) {
                 return Err((
                     "zed.crop",
                     format!(
@@ -575,6 +577,7 @@ mod tests {
             ("zed: {publish: hd2k_native, crop: [0, 0]}", "zed.crop"),
             ("zed: {publish: paper_crop, width: 3000}", "zed.width"),
             ("zed: {publish: paper_crop, crop: [2000, 0]}", "zed.crop"),
+            ("zed: {publish: paper_crop, crop: [4294967295, 0]}", "zed.crop"),
             ("zed: {publish: vga}", "zed.publish"),
             ("mech: {r: [1, 0, 0, 0, 1, 0, 0, 0, 2]}", "mech.r"),
             ("mech: {r: [1, 0, 0]}", "mech.r"),
