@@ -3,6 +3,8 @@
 //! disparity of a window of the frame comes with the camera_info of that window (`roi`); the left image
 //! may be the whole frame.
 
+use std::borrow::Cow;
+
 use plantstereo_msgs::geometry_msgs::Vector3;
 use plantstereo_msgs::image_view::ImageView;
 use plantstereo_msgs::plantstereo::{PlantTraits, StereoSource};
@@ -116,34 +118,46 @@ impl std::str::FromStr for Sources {
 }
 
 /// The points a frame publishes, with their labels: the full-resolution cloud (what the traits and PLY
-/// use) voxel down-sampled per label with `voxel_size`, then thinned to `max_points`.
-pub fn published_points(cloud: &Cloud, labels: &[Label], settings: &Settings) -> (Cloud, Vec<Label>) {
-    let (mut shown, mut shown_labels) = (cloud.clone(), labels.to_vec());
+/// use) voxel down-sampled per label with `voxel_size`, then thinned to `max_points`; borrowed when
+/// neither applies (no copy of a frame's points on the node's path).
+pub fn published_points<'a>(
+    cloud: &'a Cloud,
+    labels: &'a [Label],
+    settings: &Settings,
+) -> (Cow<'a, Cloud>, Cow<'a, [Label]>) {
+    let (mut shown, mut shown_labels) = (Cow::Borrowed(cloud), Cow::Borrowed(labels));
     if settings.voxel_size > 0.0 {
         let mut merged = Cloud {
             width: cloud.width,
             height: cloud.height,
             ..Default::default()
         };
-        shown_labels.clear();
+        let mut merged_labels = Vec::new();
         for class in [Label::Plant, Label::Ground, Label::Other] {
             let of_class: Vec<usize> = (0..cloud.len()).filter(|&i| labels[i] == class).collect();
             let cubes = voxel_downsample(&cloud.select(&of_class), settings.voxel_size);
-            shown_labels.extend(std::iter::repeat_n(class, cubes.len()));
+            merged_labels.extend(std::iter::repeat_n(class, cubes.len()));
             merged.xyz.extend(cubes.xyz);
             merged.rgb.extend(cubes.rgb);
             merged.pixel.extend(cubes.pixel);
         }
-        shown = merged;
+        (shown, shown_labels) = (Cow::Owned(merged), Cow::Owned(merged_labels));
     }
-    if settings.organised {
-        let (thinned, kept) = thin_grid(&shown, settings.max_points);
-        shown_labels = kept.iter().map(|&i| shown_labels[i]).collect();
-        shown = thinned;
-    } else if settings.max_points > 0 && shown.len() > settings.max_points {
-        let kept = thin_evenly(shown.len(), settings.max_points);
-        shown_labels = kept.iter().map(|&i| shown_labels[i]).collect();
-        shown = shown.select(&kept);
+    let max = settings.max_points;
+    let too_many = if settings.organised {
+        shown.width * shown.height
+    } else {
+        shown.len()
+    } > max;
+    if max > 0 && too_many {
+        let (thinned, kept) = if settings.organised {
+            thin_grid(&shown, max)
+        } else {
+            let kept = thin_evenly(shown.len(), max);
+            (shown.select(&kept), kept)
+        };
+        shown_labels = Cow::Owned(kept.iter().map(|&i| shown_labels[i]).collect());
+        shown = Cow::Owned(thinned);
     }
     (shown, shown_labels)
 }
