@@ -1,12 +1,14 @@
 # The main job: a simulated plant scene published live on the real driver topics, through every node,
 # recorded for Rerun. Ends when the simulator has published its frames.
-#   launch launch_configs/demo.launch.yaml [out:=out] [frames:=30]
+#   launch launch_configs/demo.launch.yaml [out:=out] [frames:=30] [scene:=my_scene.yaml] [roi:=full]
 #   ros2 launch plantstereo demo.launch.yaml            (after scripts/install PREFIX; . PREFIX/setup.sh)
 launch:
 - arg: {name: out, default: out}
 - arg: {name: frames, default: "30", description: "Frame sets the simulator publishes"}
 - arg: {name: rate, default: "2", description: "ZED frames per second"}
 - arg: {name: rrd_footer, default: "true", description: "End demo.rrd with rerun's chunk manifest (held in memory until the end: fine for short runs); false for long runs"}
+- arg: {name: scene, default: $(find-pkg-share plantstereo)/config/demo_scene.yaml, description: "Scene file of the simulator (zed.publish picks the driver's resolution)"}
+- arg: {name: roi, default: auto, description: "auto | full | [x, y, width, height] (register and stereo)"}
 - arg: {name: pace, default: "", description: "Topic to wait for after each frame (e.g. /plantstereo/stereo/disparity): every frame is processed however slow the machine; empty: the rate alone"}
 - include:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
@@ -14,9 +16,11 @@ launch:
     - {name: out, value: $(var out)}
     - {name: rerun_save, value: $(var out)/demo.rrd}
     - {name: rerun_footer, value: $(var rrd_footer)}
+    - {name: dense, value: "true"}
+    - {name: roi, value: $(var roi)}
 - node:
     pkg: plantstereo
     exec: sim
     name: sim
-    args: --scene $(find-pkg-share plantstereo)/config/demo_scene.yaml live --count $(var frames) --rate $(var rate) --pace=$(var pace)
+    args: --scene $(var scene) live --count $(var frames) --rate $(var rate) --pace=$(var pace)
     on_exit: shutdown

@@ -13,6 +13,8 @@ launch:
 - arg: {name: eval_slop, default: "0.03", description: "Seconds between a stereo and a registered stamp that eval still pairs"}
 - arg: {name: depth_delay, default: "0.0", description: "Seconds the depth camera's stamps lag its exposure (eval subtracts it before pairing)"}
 - arg: {name: drivers, default: "zed5,mecheye2.3", description: "Driver releases whose topics to read: zed5 (zed-ros2-wrapper 5.1+) or zed4 (4.x–5.0), mecheye2.3 (Mech-Eye SDK 2.3.4+) or mecheye2.0"}
+- arg: {name: roi, default: auto, description: "Window of ZED-left that register and stereo cover: auto (where the depth camera's pixels land), full, or [x, y, width, height]"}
+- arg: {name: dense, default: "false", description: "stereo fills every pixel (/plantstereo/stereo/confidence says which were matched)"}
 - arg: {name: check, default: "false", description: "register measures its registration error against the ZED (/plantstereo/registered/check); stereo then matches densely"}
 - arg: {name: refine, default: "false", description: "register also corrects the depth camera → ZED-left transform online (implies check)"}
 - arg: {name: check_slop, default: "0.02", description: "Seconds between a depth image's exposure (stamp − depth_delay) and the ZED frame it is checked against"}
@@ -28,6 +30,7 @@ launch:
     - {name: refine, value: $(var refine)}
     - {name: check_slop, value: $(var check_slop)}
     - {name: depth_delay, value: $(var depth_delay)}
+    - {name: roi, value: $(var roi)}
 - node:
     pkg: plantstereo
     exec: stereo
@@ -35,9 +38,10 @@ launch:
     param:
     - from: $(find-pkg-share plantstereo)/config/nodes.yaml
     - {name: drivers, value: $(var drivers)}
+    - {name: roi, value: $(var roi)}
     # The check compares with matched disparities only (/plantstereo/stereo/confidence). $(or a b) is
     # launch's boolean substitution (launch/substitutions/boolean_substitution.py, Iron and later).
-    - {name: dense, value: $(or $(var check) $(var refine))}
+    - {name: dense, value: $(or $(var dense) $(or $(var check) $(var refine)))}
 - node:
     pkg: plantstereo
     exec: cloud

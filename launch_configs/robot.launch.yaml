@@ -14,6 +14,9 @@ launch:
 - arg: {name: eval_slop, default: "1.0"}
 # Registration check / online refinement (README "Registration you can trust"): a still plant, so a
 # depth image is checked against the ZED frame within check_slop of its stamp minus depth_delay.
+# Stereo over where the depth camera looks, every pixel filled (README "Whole frames and roi").
+- arg: {name: roi, default: auto, description: "auto | full | [x, y, width, height]"}
+- arg: {name: dense, default: "true", description: "stereo fills every pixel; /plantstereo/stereo/confidence marks the matched ones"}
 - arg: {name: check, default: "false"}
 - arg: {name: refine, default: "false"}
 - arg: {name: check_slop, default: "0.2"}
@@ -37,3 +40,5 @@ launch:
     - {name: check, value: $(var check)}
     - {name: refine, value: $(var refine)}
     - {name: check_slop, value: $(var check_slop)}
+    - {name: roi, value: $(var roi)}
+    - {name: dense, value: $(var dense)}

@@ -61,10 +61,9 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
     // camera stopped.
     assert!(!disparities.is_empty() && clouds.len() >= 4);
     for d in &disparities {
-        assert_eq!(
-            (d["width"].as_u64(), d["height"].as_u64()),
-            (Some(1104), Some(621))
-        );
+        // roi auto: the window of the half-HD2K frame where the depth camera's pixels land.
+        let (w, h) = (d["width"].as_u64().unwrap(), d["height"].as_u64().unwrap());
+        assert!(w < 1104 && h < 621 && w * h * 2 < 1104 * 621, "{d}");
         assert_eq!(d["encoding"], "32FC1");
         assert!(
             (d["f"].as_f64().unwrap() - 692.2).abs() < 0.01
@@ -72,8 +71,8 @@ fn cyclone_drivers_feed_the_chain_and_read_its_outputs() {
         );
         let mean = d["mean"].as_f64().unwrap();
         assert!(
-            // The depth camera sees about a fifth of the whole frame.
-            d["valid"].as_f64().unwrap() > 0.15 && (75.0..150.0).contains(&mean),
+            // The depth camera sees about a fifth of the whole frame, most of the window.
+            d["valid"].as_f64().unwrap() > 0.6 && (75.0..150.0).contains(&mean),
             "{d}"
         );
     }

@@ -11,7 +11,10 @@ use plantstereo_e2e::{
     bin, heavy_dds_test, json_lines, loopback, play_bag, python, record_topics, register_and_stereo,
     scratch_dir, scratch_with_bag, stop_recorder, workspace, Guard,
 };
+use plantstereo_eval::metrics::common_part;
 use plantstereo_msgs::plantstereo::EvalMetrics;
+use plantstereo_msgs::roi::Window;
+use plantstereo_msgs::sensor_msgs::CameraInfo;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 
 /// Runs `eval ARGS`, asserts success and returns stdout.
@@ -196,9 +199,8 @@ fn dataset_tables_for_sgm_and_bm() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// Writes a DisparityImage's values (0 where invalid) as a TIFF for `eval pair`.
-fn disparity_tiff(msg: &DisparityImage, path: &Path) {
-    let (w, h, values) = plantstereo_eval::record::disparity_values(msg).unwrap();
+/// Writes disparity values (0 where invalid) as a TIFF for `eval pair`.
+fn values_tiff(values: &[f32], w: u32, h: u32, path: &Path) {
     let zeroed: Vec<f32> = values
         .iter()
         .map(|d| if d.is_finite() { *d } else { 0.0 })
@@ -241,7 +243,9 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
         &[
             "/plantstereo/eval/metrics",
             "/plantstereo/stereo/disparity",
+            "/plantstereo/stereo/camera_info",
             "/plantstereo/registered/disparity",
+            "/plantstereo/registered/camera_info",
             "/zed/zed_node/left/color/rect/image",
             "/zed/zed_node/right/color/rect/image",
         ],
@@ -273,6 +277,9 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
     let metrics: Vec<(u64, EvalMetrics)> = bag.decoded("/plantstereo/eval/metrics").unwrap();
     let stereo: Vec<(u64, DisparityImage)> = bag.decoded("/plantstereo/stereo/disparity").unwrap();
     let registered: Vec<(u64, DisparityImage)> = bag.decoded("/plantstereo/registered/disparity").unwrap();
+    let stereo_infos: Vec<(u64, CameraInfo)> = bag.decoded("/plantstereo/stereo/camera_info").unwrap();
+    let registered_infos: Vec<(u64, CameraInfo)> =
+        bag.decoded("/plantstereo/registered/camera_info").unwrap();
     assert!(metrics.len() >= 2, "{} metrics messages", metrics.len());
     for (_, m) in &metrics {
         let (_, est) = stereo
@@ -283,9 +290,21 @@ fn online_metrics_equal_the_offline_cli_and_the_recorder_round_trips() {
             .iter()
             .min_by_key(|(_, r)| (r.header.stamp.as_nanos() - m.header.stamp.as_nanos()).abs())
             .unwrap();
+        // Both where they overlap in the frame (roi), each placed by the camera_info of its stamp.
+        let window = |infos: &[(u64, CameraInfo)], d: &DisparityImage| {
+            let (_, info) = infos
+                .iter()
+                .find(|(_, i)| i.header.stamp == d.header.stamp)
+                .expect("the camera_info published with the disparity");
+            Window::of_info(info).unwrap()
+        };
+        let (we, wg) = (window(&stereo_infos, est), window(&registered_infos, gt));
+        let values = |d: &DisparityImage| plantstereo_eval::record::disparity_values(d).unwrap().2;
+        let (est_part, gt_part) = common_part(&values(est), we, &values(gt), wg).expect("they overlap");
+        let part = we.intersection(&wg).unwrap();
         let (e, g) = (dir.join("e.tiff"), dir.join("g.tiff"));
-        disparity_tiff(est, &e);
-        disparity_tiff(gt, &g);
+        values_tiff(&est_part, part.width, part.height, &e);
+        values_tiff(&gt_part, part.width, part.height, &g);
         let offline = json_lines(eval(&["pair", path(&e), path(&g)]).as_bytes())
             .pop()
             .unwrap();

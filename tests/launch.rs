@@ -191,6 +191,14 @@ fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
         logs.contains("[eval]") && logs.contains("running summary"),
         "{logs}"
     );
+    // The demo matches densely: the summary scores the fill and stereo's matched pixels alone.
+    assert!(logs.contains("the disparity as published"), "{logs}");
+    assert!(logs.contains("raw: stereo's matched pixels only"), "{logs}");
+    let no_errors: Vec<&str> = logs
+        .lines()
+        .filter(|l| l.contains(" ERROR ") || l.contains("cannot publish"))
+        .collect();
+    assert!(no_errors.is_empty(), "{no_errors:#?}");
     let entities = json_output(
         Command::new(bin("rerun_node"))
             .arg("inspect")
@@ -219,4 +227,76 @@ fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
     let plys = std::fs::read_dir(&clouds).map(|d| d.count()).unwrap_or(0);
     assert!(plys >= 1, "no PLY written in {}", clouds.display());
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The demo chain at the driver's other resolutions (the default half-HD2K runs above, here with whole
+/// frames, `roi:=full`): at 2 Hz and unpaced, as a robot sends, nothing is logged as an error, no
+/// publish fails, every node stops cleanly, and Rerun shows the disparities over the preset's whole
+/// frame (a window placed in it by its camera_info).
+#[test]
+fn the_demo_chain_runs_clean_at_every_driver_resolution() {
+    let _serial = heavy_dds_test();
+    for (preset, size, roi) in [
+        ("hd1080_half", [960, 540], "auto"),
+        ("hd2k_native", [2208, 1242], "auto"),
+        ("hd2k_half", [1104, 621], "full"),
+        ("paper_crop", [1046, 606], "auto"),
+    ] {
+        let dir = scratch_dir(&format!("launch-{preset}"));
+        let (scene, out_dir) = (dir.join("scene.yaml"), dir.join("out"));
+        std::fs::write(
+            &scene,
+            format!("seed: 7\nscene: {{plant: tomato}}\nframes: {{count: 4}}\nzed: {{publish: {preset}}}\n"),
+        )
+        .unwrap();
+        let started = Instant::now();
+        let out = loopback(bin("launch"), 86)
+            .arg(workspace().join("launch_configs/demo.launch.yaml"))
+            .arg(format!("out:={}", out_dir.display()))
+            .arg(format!("scene:={}", scene.display()))
+            .arg(format!("roi:={roi}"))
+            // 8 s: stereo matches whole frames until register's first window, seconds at HD2K.
+            .args(["frames:=16", "rate:=2"])
+            .env("NO_COLOR", "1")
+            .output()
+            .unwrap();
+        let logs = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        eprintln!("{preset} (roi {roi}): {:.0} s", started.elapsed().as_secs_f64());
+        assert!(out.status.success(), "{preset}: {logs}");
+        for node in ["register", "stereo", "cloud", "eval", "rerun_node"] {
+            assert!(
+                logs.contains(&format!("process={node} code=0")),
+                "{preset}: {node}: {logs}"
+            );
+        }
+        let errors: Vec<&str> = logs
+            .lines()
+            .filter(|l| l.contains(" ERROR ") || l.contains("cannot publish"))
+            .collect();
+        assert!(errors.is_empty(), "{preset}: {errors:#?}");
+        let entities = json_output(
+            Command::new(bin("rerun_node"))
+                .arg("inspect")
+                .arg(out_dir.join("demo.rrd")),
+        );
+        for path in ["/disparity/stereo", "/disparity/registered"] {
+            let sizes = entities[path]["image_sizes"].as_array().unwrap();
+            assert!(!sizes.is_empty(), "{preset}: {path}");
+            assert!(
+                sizes.iter().all(|s| *s == serde_json::json!(size)),
+                "{preset}: {path} {sizes:?}"
+            );
+        }
+        // How many pairs stereo matched of the 16 depends on the machine (at HD2K NATIVE on 2 busy
+        // cores it skips most, newest first); that it matched and was shown does not.
+        assert!(
+            entities["/disparity/stereo"]["rows"].as_u64().unwrap() >= 1,
+            "{preset}"
+        );
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }

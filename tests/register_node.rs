@@ -73,6 +73,7 @@ fn registered_disparity_over_dds_matches_the_library() {
         got.iter().map(|(_, m)| m.header.stamp).collect::<Vec<_>>(),
         depths.iter().map(|(_, d)| d.header.stamp).collect::<Vec<_>>()
     );
+    let mut previous = None;
     for ((_, depth), (_, msg)) in depths.iter().zip(&got) {
         assert_eq!(msg.header.stamp, depth.header.stamp);
         assert_eq!(msg.header.frame_id, "zed_left_camera_frame_optical");
@@ -82,7 +83,8 @@ fn registered_disparity_over_dds_matches_the_library() {
                 Mode::Mesh,
             )
             .unwrap();
-        let window = output_window(&reg, Roi::Auto, (0.3, 1.5)).unwrap();
+        let window = output_window(&reg, Roi::Auto, (0.3, 1.5), &out.disparity, previous).unwrap();
+        previous = Some(window);
         assert!(
             window.area() < (left.width * left.height) as u64,
             "where the depth camera looks: {window}"

@@ -68,13 +68,56 @@ fn stop(mut launch: Guard) -> String {
     log
 }
 
+/// roi auto: a registered disparity's window (its camera_info's roi) is inside the frame and holds every
+/// ZED-left pixel the depth camera sees, but for a stray few (at most 1 %, unregistered ones).
+fn assert_window(r: &serde_json::Value, width: u64, height: u64) {
+    let roi: Vec<u64> = serde_json::from_value(r["roi"].clone()).unwrap_or_else(|_| panic!("no roi: {r}"));
+    assert!(roi[0] + roi[2] <= width && roi[1] + roi[3] <= height, "{r}");
+    assert!(
+        roi[2] * roi[3] < width * height,
+        "auto: less than the frame where the depth camera looks: {r}"
+    );
+    let (outside, seen) = (
+        r["seen_outside"].as_u64().unwrap(),
+        r["seen_pixels"].as_u64().unwrap(),
+    );
+    assert!(
+        outside * 100 <= seen,
+        "{outside} of {seen} seen pixels outside the window: {r}"
+    );
+}
+
+/// Stereo matches the frame until the register node's first window, then that window (it follows
+/// /plantstereo/registered/camera_info); each disparity's size is its camera_info's window.
+fn assert_stereo_follows(
+    stereo: &[&serde_json::Value],
+    registered: &[&serde_json::Value],
+    width: u64,
+    height: u64,
+) {
+    let windows: Vec<&serde_json::Value> = registered.iter().map(|r| &r["roi"]).collect();
+    let whole = serde_json::json!([0, 0, width, height]);
+    for s in stereo {
+        assert!(
+            s["roi"] == whole || windows.contains(&&s["roi"]),
+            "{s} vs {windows:?}"
+        );
+        assert_eq!(s["width"], s["roi"][2], "{s}");
+    }
+    assert!(
+        stereo.iter().any(|s| s["roi"] != whole),
+        "stereo follows the registered window: {stereo:?}"
+    );
+}
+
 fn of_kind<'a>(lines: &'a [serde_json::Value], kind: &str) -> Vec<&'a serde_json::Value> {
     lines.iter().filter(|l| l["kind"] == kind).collect()
 }
 
 /// What every run must show: registered disparity of the analytic plane at f·B/Z, stereo disparity,
 /// clouds, and our nodes in rclpy's graph.
-fn assert_chain(lines: &[serde_json::Value], optical: &str, log: &str) {
+/// `roi` is the launch's: auto (windows where the depth camera looks) or full (whole frames).
+fn assert_chain(lines: &[serde_json::Value], optical: &str, log: &str, roi: &str) {
     let sent = of_kind(lines, "sent")[0];
     assert_eq!(
         sent["rmw"], "rmw_fastrtps_cpp",
@@ -92,10 +135,23 @@ fn assert_chain(lines: &[serde_json::Value], optical: &str, log: &str) {
         assert_eq!(r["frame"], optical);
         assert!(r["density"].as_f64().unwrap() >= 0.95, "{r}");
         assert!(r["max_error"].as_f64().unwrap() <= 0.05, "f·B/Z to 0.05 px: {r}");
+        match roi {
+            "full" => assert_eq!(r["roi"], serde_json::json!([0, 0, 1104, 621]), "{r}"),
+            _ => assert_window(r, 1104, 621),
+        }
     }
     let stereo = of_kind(lines, "stereo");
     assert!(!stereo.is_empty(), "stereo disparity arrives\n{log}");
-    assert!(stereo.iter().all(|s| s["frame"] == optical && s["width"] == 1104));
+    assert!(stereo.iter().all(|s| s["frame"] == optical));
+    match roi {
+        "full" => assert!(
+            stereo
+                .iter()
+                .all(|s| s["roi"] == serde_json::json!([0, 0, 1104, 621]) && s["width"] == 1104),
+            "{stereo:?}"
+        ),
+        _ => assert_stereo_follows(&stereo, &registered, 1104, 621),
+    }
     let clouds = of_kind(lines, "cloud");
     assert!(!clouds.is_empty(), "clouds arrive\n{log}");
     assert!(
@@ -144,7 +200,7 @@ fn current_drivers_into_the_robot_launch_file() {
         ],
     );
     let log = stop(launch);
-    assert_chain(&lines, "zed_left_camera_frame_optical", &log);
+    assert_chain(&lines, "zed_left_camera_frame_optical", &log, "auto");
     let registered = of_kind(&lines, "registered");
     assert!(
         registered.iter().any(|r| r["after_move"] == true),
@@ -164,11 +220,12 @@ fn the_registration_check_on_the_drivers_stamps_and_2d_image() {
     // The bag's own plants, depth every 3rd ZED frame with the depth camera's 2D image: rclpy plays
     // them as the interface does, 0.8 s after their exposure and stamped then (the ZED frames paced by
     // stereo's disparities, so that no pair is skipped on a slow machine).
-    // The paper's crop of HD2K, as the check's other tests: on whole half-HD2K frames the third capture
-    // measures 3.1 px at the true calibration (issue "The frames a robot really sends").
+    // Whole HD2K NATIVE frames, checked where the depth camera looks (roi auto). On whole half-HD2K
+    // frames the third capture measures 3.1 px at the true calibration (the first two 0.004 and
+    // 0.008 px; issue "The frames a robot really sends").
     let (dir, bag) = scratch_with_bag(
         "ros2-check",
-        "zed: {publish: paper_crop}\nframes: {count: 9, mech_every: 3}\nmech: {color_image: true}\n",
+        "zed: {publish: hd2k_native}\nframes: {count: 9, mech_every: 3}\nmech: {color_image: true}\n",
     );
     let domain = 94;
     let launch = robot_launch(
@@ -246,7 +303,8 @@ fn legacy_drivers_with_the_one_switch() {
     );
     let domain = 92;
     let (launch, _judge) = (
-        robot_launch(&dir, domain, &["drivers:=zed4,mecheye2.0"]),
+        // And whole frames (roi: full) through the chain.
+        robot_launch(&dir, domain, &["drivers:=zed4,mecheye2.0", "roi:=full"]),
         renamed_node(domain),
     );
     // Depth in metres this time: auto decides, and the registration is the same.
@@ -265,7 +323,7 @@ fn legacy_drivers_with_the_one_switch() {
         ],
     );
     let log = stop(launch);
-    assert_chain(&lines, "zed_left_camera_optical_frame", &log);
+    assert_chain(&lines, "zed_left_camera_optical_frame", &log, "full");
     assert!(
         log.contains("depth_unit auto: the depth image's values are in M"),
         "{log}"
@@ -431,7 +489,7 @@ fn malformed_driver_messages_then_good_frames() {
     // (Their density is the analytic depth's business: its plane is not the bag's plants, so the auto
     // window it gives stereo fits them badly; the other tests check stereo's values.)
     assert!(stereo.len() >= 5, "{stereo:?}\n{log}");
-    assert!(stereo.iter().all(|s| s["width"] == 1104), "{stereo:?}");
+    assert_stereo_follows(&stereo, &of_kind(&lines, "registered"), 1104, 621);
     assert!(!of_kind(&lines, "cloud").is_empty(), "clouds arrive\n{log}");
     std::fs::remove_dir_all(dir).unwrap();
 }

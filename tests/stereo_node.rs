@@ -212,10 +212,17 @@ fn a_window_is_matched_and_published_as_image_proc_publishes_a_crop() {
         assert_eq!((msg.image.width, msg.image.height), (480, 304));
         // What the library matches on the window's pixels of the same pair.
         let (l, r, _, k) = played.pair_of(msg);
-        let (l, r, rig, _) =
-            plantstereo_stereo::messages::crop_pair((l, r), (&played.infos.0, &played.infos.1), region)
-                .unwrap();
-        let map = compute(&l, &r, window, &node_sgm()).unwrap();
+        // The node matches the window with the search's reach to its left in view.
+        let found = plantstereo_stereo::region::match_region(
+            &plantstereo_stereo::matcher::Matcher::Sgm(node_sgm()),
+            (&l, &r),
+            (&played.infos.0, &played.infos.1),
+            region,
+            window,
+            false,
+        )
+        .unwrap();
+        let (map, rig) = (found.map, found.rig);
         let expected = to_message(&map, played.lefts[k].1.header.clone(), &rig, window, -1.0);
         assert!(
             msg.image.data == expected.image.data,

@@ -128,6 +128,35 @@ impl Window {
             .collect()
     }
 
+    /// This window of an image (the window must lie inside it: [`Self::check`]).
+    pub fn cut<P: image::Pixel + 'static>(
+        &self,
+        image: &image::ImageBuffer<P, Vec<P::Subpixel>>,
+    ) -> image::ImageBuffer<P, Vec<P::Subpixel>> {
+        image::imageops::crop_imm(image, self.x, self.y, self.width, self.height).to_image()
+    }
+
+    /// The inverse of [`Self::crop`] for one value a pixel: a `width`×`height` frame holding `values`
+    /// (this window's, row-major) in the window and `fill` elsewhere; `None` when `values` is not the
+    /// window's size or the window does not fit the frame.
+    pub fn place<T: Copy>(&self, values: &[T], width: usize, height: usize, fill: T) -> Option<Vec<T>> {
+        let (x, y, w, h) = (
+            self.x as usize,
+            self.y as usize,
+            self.width as usize,
+            self.height as usize,
+        );
+        if w == 0 || values.len() != w * h || x + w > width || y + h > height {
+            return None;
+        }
+        let mut out = vec![fill; width * height];
+        for (row, src) in values.chunks_exact(w).enumerate() {
+            let start = (y + row) * width + x;
+            out[start..start + w].copy_from_slice(src);
+        }
+        Some(out)
+    }
+
     /// The smallest window holding both.
     pub fn union(&self, other: &Window) -> Window {
         let (x, y) = (self.x.min(other.x), self.y.min(other.y));
@@ -271,6 +300,30 @@ mod tests {
             w.crop(&data, 5, 2),
             vec![11, 11, 12, 12, 13, 13, 21, 21, 22, 22, 23, 23]
         );
+        let image = image::GrayImage::from_fn(5, 3, |c, r| image::Luma([(10 * r + c) as u8]));
+        assert_eq!(w.cut(&image).into_raw(), vec![11, 12, 13, 21, 22, 23]);
+    }
+
+    #[test]
+    fn place_puts_the_window_back_in_its_frame() {
+        let w = Window {
+            x: 3,
+            y: 1,
+            width: 2,
+            height: 2,
+        };
+        assert_eq!(
+            w.place(&[1, 2, 3, 4], 6, 4, 0).unwrap(),
+            vec![0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 3, 4, 0, 0, 0, 0, 0, 0, 0]
+        );
+        assert_eq!(w.place(&[1, 2, 3], 6, 4, 0), None, "not the window's size");
+        assert_eq!(w.place(&[1, 2, 3, 4], 4, 4, 0), None, "does not fit the frame");
+        let data: Vec<u8> = (0..24).collect();
+        assert_eq!(
+            w.crop(&w.place(&[1, 2, 3, 4], 6, 4, 0).unwrap(), 6, 1),
+            vec![1, 2, 3, 4]
+        );
+        assert_eq!(w.crop(&data, 6, 1).len(), 4);
     }
 
     #[test]

@@ -281,13 +281,18 @@ def main():
     color_pub = mech.create_publisher(Image, "/mechmind/color_image", mech_qos)
     mech_info_pub = mech.create_publisher(CameraInfo, "/mechmind/camera_info", mech_qos)
 
-    got = {"registered": [], "stereo": [], "cloud": []}
+    got = {"registered": [], "stereo": [], "cloud": [], "registered_info": [], "stereo_info": []}
     reliable5 = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
     listener.create_subscription(DisparityImage, "/plantstereo/registered/disparity",
                                  lambda m: got["registered"].append(m), reliable5)
     listener.create_subscription(DisparityImage, "/plantstereo/stereo/disparity",
                                  lambda m: got["stereo"].append(m), reliable5)
     listener.create_subscription(PointCloud2, "/plantstereo/cloud", lambda m: got["cloud"].append(m), reliable5)
+    # Each disparity's window of ZED-left (roi), in the camera_info published with it (same stamp).
+    listener.create_subscription(CameraInfo, "/plantstereo/registered/camera_info",
+                                 lambda m: got["registered_info"].append(m), reliable5)
+    listener.create_subscription(CameraInfo, "/plantstereo/stereo/camera_info",
+                                 lambda m: got["stereo_info"].append(m), reliable5)
     executor = rclpy.executors.SingleThreadedExecutor()
     for n in (zed, mech, listener):
         executor.add_node(n)
@@ -485,26 +490,46 @@ def main():
     # so the expectation stays the same only if the registration follows the new transform.
     if not args.scene_depth:
         expected, seen = expected_disparity(left_info, right_info, depth_info, depth_to_zed)
+    def window(kind, m):
+        """[x, y, width, height] of a disparity in ZED-left, as image_geometry reads its camera_info's roi
+        (a zero-size roi is the whole frame); None when its camera_info did not come."""
+        infos = [i for i in got[kind + "_info"] if i.header.stamp == m.header.stamp]
+        if not infos:
+            return None
+        i = infos[-1]
+        r = i.roi
+        if r.width == 0 or r.height == 0:
+            return [0, 0, i.width, i.height]
+        return [r.x_offset, r.y_offset, r.width, r.height]
+
     for m in got["registered"]:
+        roi = window("registered", m)
         if args.scene_depth:  # the bag's plants: no analytic expectation to compare with
             print(json.dumps({"kind": "registered", "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
-                              "frame": m.header.frame_id}), flush=True)
+                              "frame": m.header.frame_id, "roi": roi}), flush=True)
             continue
         d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
         valid = np.isfinite(d) & (d >= m.min_disparity)
-        err = np.abs(d - expected)[valid]
+        # The depth camera's view must lie inside the window: nothing it sees may be cut away.
+        seen_all = int(seen.sum())
+        x, y, w, h = roi if roi else [0, 0, m.image.width, m.image.height]
+        win = (slice(y, y + h), slice(x, x + w))
+        err = np.abs(d - expected[win])[valid]
+        seen_win = seen[win]
         stamp_s = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
         print(json.dumps({"kind": "registered", "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
                           "after_move": moved_at is not None and stamp_s > moved_at,
-                          "frame": m.header.frame_id, "f": float(m.f), "t": float(m.t),
+                          "frame": m.header.frame_id, "f": float(m.f), "t": float(m.t), "roi": roi,
                           # Over the ZED-left pixels the depth camera sees (nothing else can register).
-                          "density": float(valid[seen].mean()), "seen": float(seen.mean()),
+                          "density": float(valid[seen_win].sum() / max(seen_all, 1)), "seen": float(seen.mean()),
+                          "seen_pixels": seen_all, "seen_outside": seen_all - int(seen_win.sum()),
                           "mean_error": float(err.mean()) if err.size else None,
                           "p99_error": float(np.percentile(err, 99)) if err.size else None,
                           "max_error": float(err.max()) if err.size else None}), flush=True)
     for m in got["stereo"]:
         d = np.frombuffer(bytes(m.image.data), dtype="<f4").reshape(m.image.height, m.image.width)
         print(json.dumps({"kind": "stereo", "frame": m.header.frame_id, "width": int(m.image.width),
+                          "roi": window("stereo", m),
                           "stamp": [m.header.stamp.sec, m.header.stamp.nanosec],
                           "valid": float((np.isfinite(d) & (d >= m.min_disparity)).mean())}), flush=True)
     for m in got["cloud"]:

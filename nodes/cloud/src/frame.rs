@@ -226,7 +226,7 @@ pub fn process_with_sources(
             info.height
         );
         if rgb.dimensions() == (info.width, info.height) {
-            rgb = image::imageops::crop_imm(&rgb, window.x, window.y, window.width, window.height).to_image();
+            rgb = window.cut(&rgb);
         }
     }
     let mut cloud = points_from_disparity(&data, w, h, &rgb, &geometry(disparity, info), &settings.cloud)?;

@@ -120,7 +120,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     unreachable!("the sync returns one message per topic, in topic order");
                 };
                 let (w, h) = (disparity.image.width, disparity.image.height);
-                let Some(info) = known.of_size(w, h).cloned() else {
+                let Some(info) = known.of_image(disparity.header.stamp, w, h).cloned() else {
                     throttle.warn("missing info", format!("a {w}×{h} disparity and an image received but no camera_info of that size yet (ZED left, or the disparity's own with roi): no cloud"));
                     continue;
                 };

@@ -4,6 +4,7 @@
 
 pub mod dataset;
 pub mod metrics;
+pub mod online;
 pub mod params;
 pub mod record;
 pub mod report;

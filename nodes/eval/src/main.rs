@@ -85,6 +85,10 @@ enum Command {
         /// fixed (--min-disparity, --num-disparities) or auto (the truth's range ± 8 px).
         #[arg(long, default_value = "auto", value_parser = ["fixed", "auto"])]
         window: String,
+        /// What is matched and scored, as the nodes' `roi`: full (the whole frame, as outside matchers
+        /// get it), auto (where the depth camera's pixels land: the nodes' default) or [x, y, w, h].
+        #[arg(long, default_value = "full")]
+        roi: String,
         #[arg(long, default_value_t = 72)]
         min_disparity: i32,
         #[arg(long, default_value_t = 64)]
@@ -220,6 +224,7 @@ fn main() -> anyhow::Result<()> {
             seed,
             zed,
             window,
+            roi,
             min_disparity,
             num_disparities,
             pairs_out,
@@ -240,10 +245,13 @@ fn main() -> anyhow::Result<()> {
                 .collect::<anyhow::Result<Vec<_>>>()?;
             let zed: plantstereo_sim::ZedPublish =
                 serde_yaml::from_str(&zed).map_err(|e| anyhow::anyhow!("--zed {zed}: {e}"))?;
+            let roi: plantstereo_runtime::roi::Roi =
+                serde_yaml::from_str(&roi).map_err(|e| anyhow::anyhow!("--roi {roi}: {e}"))?;
             let run = scene::SceneRun {
                 frames,
                 zed,
                 seed,
+                roi,
                 window: (window == "fixed").then_some(Window {
                     min_disparity,
                     num_disparities,

@@ -5,19 +5,19 @@
 use std::time::Duration;
 
 use futures::StreamExt;
-use plantstereo_eval::metrics::{common_part, evaluate, to_message, Aggregate, Protocol, RegistrationErrors};
+use plantstereo_eval::metrics::{to_message, Protocol, RegistrationErrors};
+use plantstereo_eval::online::{self, Sources, Summaries};
 use plantstereo_eval::params::Params;
-use plantstereo_eval::record::disparity_values;
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::plantstereo::{EvalMetrics, RegistrationCheck};
-use plantstereo_msgs::sensor_msgs::CameraInfo;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::inputs;
 use plantstereo_runtime::roi::BySize;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 
-fn log_summary(all: &Aggregate, registration: &RegistrationErrors) {
+fn log_summary(all: &Summaries, registration: &RegistrationErrors) {
     if registration.checks > 0 {
         tracing::info!(
             checks = registration.checks,
@@ -28,20 +28,25 @@ fn log_summary(all: &Aggregate, registration: &RegistrationErrors) {
             "registration error measured by the register node"
         );
     }
-    if let Some(m) = all.pixel_weighted() {
-        let bad3 = m
-            .thresholds
-            .iter()
-            .position(|t| *t == 3.0)
-            .map(|k| m.valid_only.bad[k]);
-        tracing::info!(
-            frames = all.images(),
-            epe_valid_only = m.valid_only.epe,
-            bad3_valid_only = bad3,
-            epe_counted = m.counted.epe,
-            density = m.density,
-            "running summary (pixel-weighted)"
-        );
+    let bad3 = |b: &[f64], t: &[f64]| t.iter().position(|t| *t == 3.0).map(|k| b[k]);
+    // With dense stereo also its matched pixels alone (the fill's share is the difference).
+    let summaries = [
+        (&all.published, "the disparity as published"),
+        (&all.raw, "raw: stereo's matched pixels only"),
+    ];
+    for (aggregate, of) in summaries {
+        if let Some(m) = aggregate.pixel_weighted() {
+            tracing::info!(
+                of,
+                frames = aggregate.images(),
+                epe_valid_only = m.valid_only.epe,
+                bad3_valid_only = bad3(&m.valid_only.bad, &m.thresholds),
+                epe_counted = m.counted.epe,
+                bad3_counted = bad3(&m.counted.bad, &m.thresholds),
+                density = m.density,
+                "running summary (pixel-weighted)"
+            );
+        }
     }
 }
 
@@ -62,11 +67,15 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let (stereo_infos, registered_infos) = match info_subs {
         [a, b] => (a?, b?),
     };
-    let mut known = BySize::default();
+    // Each source's own: the two disparities of one frame may carry windows of the same size apart.
+    let mut known = [BySize::default(), BySize::default()];
     let mut infos = inputs::merge(vec![
-        inputs::tagged(&stereo_infos, |i| i),
-        inputs::tagged(&registered_infos, |i| i),
+        inputs::tagged(&stereo_infos, |i| (0, i)),
+        inputs::tagged(&registered_infos, |i| (1, i)),
     ]);
+    let source_sub = node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5))?;
+    let mut sources = Sources::default();
+    let mut source_stream = inputs::tagged(&source_sub, |s| s);
     let mut checks = inputs::tagged(&check_sub, |c| c);
     let mut registration = RegistrationErrors::default();
     let depth_delay_ns = (params.depth_delay * 1e9).round() as i64;
@@ -76,7 +85,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     ]);
     let mut sync = ApproximateTimeSync::new(2, params.slop, 10);
     let mut throttle = Throttle::new(Duration::from_secs(5));
-    let mut all = Aggregate::default();
+    let mut all = Summaries::default();
     let mut shutdown = inputs::shutdown();
     loop {
         tokio::select! {
@@ -88,12 +97,13 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                     _ => msg.header.stamp,
                 };
                 let Some(pair) = sync.push(index, stamp, msg) else { continue };
-                score(&pair, &known, &protocol, &params, &mut all, &mut throttle, &publisher);
-                if params.summary_every > 0 && (all.images() as u64).is_multiple_of(params.summary_every) {
+                score(&pair, &sources, &known, &protocol, &params, &mut all, &mut throttle, &publisher);
+                if params.summary_every > 0 && (all.published.images() as u64).is_multiple_of(params.summary_every) {
                     log_summary(&all, &registration);
                 }
             },
-            Some(msg) = infos.next() => if let Some(info) = inputs::decoded(msg, &mut throttle, "a camera_info") { known.keep(info) },
+            Some(msg) = infos.next() => if let Some((k, info)) = inputs::decoded(msg, &mut throttle, "a camera_info") { known[k].keep(info) },
+            Some(msg) = source_stream.next() => if let Some(image) = inputs::decoded(msg, &mut throttle, "a source image") { sources.keep(image) },
             Some(msg) = checks.next() => if let Some(check) = inputs::decoded(msg, &mut throttle, "a registration check") {
                 registration.add(check.measured, check.error_px);
                 if check.measured && check.error_px > params.warn_registration_px {
@@ -106,6 +116,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     if let Some(pair) = sync.flush() {
         score(
             &pair,
+            &sources,
             &known,
             &protocol,
             &params,
@@ -115,33 +126,26 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         );
     }
     log_summary(&all, &registration);
-    tracing::info!(frames = all.images(), "stopped");
+    tracing::info!(frames = all.published.images(), "stopped");
     Ok(())
 }
 
-/// Scores one (stereo, registered) pair where both cover the frame, publishes its metrics and adds it
-/// to the running summary.
+/// Scores one (stereo, registered) pair where both cover the frame (and stereo's matched pixels alone
+/// when its source image came), publishes its metrics and adds it to the running summaries.
+#[allow(clippy::too_many_arguments)]
 fn score(
     pair: &[DisparityImage],
-    known: &BySize,
+    sources: &Sources,
+    known: &[BySize; 2],
     protocol: &Protocol,
     params: &Params,
-    all: &mut Aggregate,
+    all: &mut Summaries,
     throttle: &mut Throttle,
     publisher: &impl Publish<EvalMetrics>,
 ) {
     let stamp = pair[0].header.stamp;
-    let scored = disparity_values(&pair[0])
-        .and_then(|est| Ok((est, disparity_values(&pair[1])?)))
-        .and_then(|((ew, eh, est), (gw, gh, gt))| {
-            if (ew, eh) == (gw, gh) {
-                return Ok(evaluate(&est, &gt, protocol)?);
-            }
-            let (we, wg) = (known.window_of(ew, eh), known.window_of(gw, gh));
-            let (est, gt) = we.zip(wg).and_then(|(we, wg)| common_part(&est, we, &gt, wg)).ok_or_else(|| anyhow::anyhow!("the stereo disparity is {ew}×{eh}, the registered {gw}×{gh}, and no camera_info places both in one frame"))?;
-            Ok(evaluate(&est, &gt, protocol)?)
-        });
-    let scored = match scored {
+    let source = sources.of(stamp);
+    let scored = match online::score(&pair[0], &pair[1], source, known, protocol) {
         Ok(s) => s,
         Err(e) => {
             throttle.warn(
@@ -155,7 +159,7 @@ fn score(
         }
     };
     all.add(&scored);
-    let m = scored.metrics();
+    let m = scored.published.metrics();
     if let Some(k) = m.thresholds.iter().position(|t| *t == 3.0) {
         if m.valid_only.bad[k] > params.warn_bad3 {
             throttle.warn(
@@ -169,6 +173,10 @@ fn score(
     }
     throttle.report(
         "publish",
-        publisher.send(to_message(&m, pair[0].header.clone(), all.images() as u32)),
+        publisher.send(to_message(
+            &m,
+            pair[0].header.clone(),
+            all.published.images() as u32,
+        )),
     );
 }

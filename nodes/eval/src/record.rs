@@ -131,6 +131,51 @@ impl DatasetWriter {
     }
 }
 
+/// The camera_info topic beside an image topic: the image's namespace and `camera_info`, as
+/// image_transport's `getCameraInfoTopic` makes it (`/plantstereo/registered/disparity` →
+/// `/plantstereo/registered/camera_info`).
+pub fn info_topic(image_topic: &str) -> String {
+    match image_topic.rsplit_once('/') {
+        Some((ns, _)) => format!("{ns}/camera_info"),
+        None => "camera_info".into(),
+    }
+}
+
+/// A frame's images and its registered disparity at one size: with `roi` the disparity covers a window
+/// of ZED-left (its camera_info's, `info`), and the images are cut to it — as the paper cut its
+/// dataset's crops where the depth camera looks.
+pub fn one_size(
+    left: RgbImage,
+    right: RgbImage,
+    (w, h): (u32, u32),
+    info: Option<&plantstereo_msgs::sensor_msgs::CameraInfo>,
+) -> anyhow::Result<(RgbImage, RgbImage)> {
+    if left.dimensions() == (w, h) {
+        return Ok((left, right));
+    }
+    let info = info.with_context(|| {
+        format!(
+            "the registered disparity is {w}×{h}, the images {}×{}, and no camera_info of its stamp \
+             says which window it covers (record its camera_info too)",
+            left.width(),
+            left.height()
+        )
+    })?;
+    let window = plantstereo_msgs::roi::Window::of_info(info)?;
+    anyhow::ensure!(
+        (window.width, window.height) == (w, h) && (info.width, info.height) == left.dimensions(),
+        "the registered camera_info describes a {}×{} window of a {}×{} frame; the disparity is {w}×{h}, \
+         the images {}×{}",
+        window.width,
+        window.height,
+        info.width,
+        info.height,
+        left.width(),
+        left.height()
+    );
+    Ok((window.cut(&left), window.cut(&right)))
+}
+
 /// One synchronised frame: ZED left and right and the registered disparity (NaN where invalid).
 pub struct Frame {
     pub left: RgbImage,
@@ -149,14 +194,17 @@ pub fn disparity_values(
 }
 
 /// The frames of a bag: each registered disparity with the left image nearest in stamp (within 30 ms,
-/// the depth camera lags the ZED a little) and the right image of that left image's stamp.
+/// the depth camera lags the ZED a little) and the right image of that left image's stamp; a disparity
+/// cut to a window with the images cut to it ([`one_size`], its camera_info from the bag).
 pub fn frames_from_bag(bag: &Path, left: &str, right: &str, disparity: &str) -> anyhow::Result<Vec<Frame>> {
-    use plantstereo_msgs::sensor_msgs::Image;
+    use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
     use plantstereo_msgs::stereo_msgs::DisparityImage;
     let reader = plantstereo_bag::BagReader::open(bag)?;
     let lefts: Vec<(u64, Image)> = reader.decoded(left)?;
     let rights: Vec<(u64, Image)> = reader.decoded(right)?;
     let disparities: Vec<(u64, DisparityImage)> = reader.decoded(disparity)?;
+    // Absent from a bag recorded before `roi` (whole frames need none).
+    let infos: Vec<(u64, CameraInfo)> = reader.decoded(&info_topic(disparity)).unwrap_or_default();
     for (topic, count) in [
         (left, lefts.len()),
         (right, rights.len()),
@@ -188,12 +236,60 @@ pub fn frames_from_bag(bag: &Path, left: &str, right: &str, disparity: &str) -> 
                 .and_then(|v| v.to_rgb8())
                 .map_err(|e| anyhow::anyhow!("{what} image: {e}"))
         };
-        let (_, _, values) = disparity_values(d)?;
+        let (w, h, values) = disparity_values(d)?;
+        let info = infos
+            .iter()
+            .map(|(_, i)| i)
+            .find(|i| i.header.stamp == d.header.stamp);
+        let (left, right) = one_size(to_rgb(l, "left")?, to_rgb(r, "right")?, (w, h), info)?;
         frames.push(Frame {
-            left: to_rgb(l, "left")?,
-            right: to_rgb(r, "right")?,
+            left,
+            right,
             disparity: values,
         });
     }
     Ok(frames)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plantstereo_msgs::roi::Window;
+    use plantstereo_msgs::sensor_msgs::CameraInfo;
+
+    #[test]
+    fn a_windowed_disparity_gets_its_window_of_the_images() {
+        assert_eq!(
+            info_topic("/plantstereo/registered/disparity"),
+            "/plantstereo/registered/camera_info"
+        );
+        assert_eq!(info_topic("disparity"), "camera_info");
+        let image = |v: u8| RgbImage::from_fn(6, 4, |x, y| image::Rgb([v, x as u8, y as u8]));
+        // Whole frames stay as they are, with or without a camera_info.
+        let (l, r) = one_size(image(1), image(2), (6, 4), None).unwrap();
+        assert_eq!((l, r), (image(1), image(2)));
+        let frame = CameraInfo {
+            width: 6,
+            height: 4,
+            ..Default::default()
+        };
+        let window = Window {
+            x: 2,
+            y: 1,
+            width: 3,
+            height: 2,
+        };
+        let info = window.crop_info(&frame).unwrap();
+        let (l, r) = one_size(image(1), image(2), (3, 2), Some(&info)).unwrap();
+        assert_eq!((l.dimensions(), r.dimensions()), ((3, 2), (3, 2)));
+        assert_eq!((l.get_pixel(0, 0).0, r.get_pixel(2, 1).0), ([1, 2, 1], [2, 4, 2]));
+        let err = one_size(image(1), image(2), (3, 2), None)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no camera_info of its stamp"), "{err}");
+        let err = one_size(image(1), image(2), (4, 2), Some(&info))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("describes a 3×2 window of a 6×4 frame"), "{err}");
+    }
 }

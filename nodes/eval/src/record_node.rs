@@ -4,10 +4,11 @@
 use std::time::Duration;
 
 use futures::StreamExt;
-use plantstereo_eval::record::{disparity_values, DatasetWriter};
+use plantstereo_eval::record::{disparity_values, info_topic, one_size, DatasetWriter};
 use plantstereo_msgs::image_view::ImageView;
-use plantstereo_msgs::sensor_msgs::Image;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::roi::BySize;
 use plantstereo_runtime::{inputs, qos, ApproximateTimeSync, RosNode, Throttle};
 
 enum RecordInput {
@@ -25,6 +26,10 @@ pub async fn record_live(
     let left = node.subscribe::<Image>(topics[0], qos::sensor_data())?;
     let right = node.subscribe::<Image>(topics[1], qos::sensor_data())?;
     let disparity = node.subscribe::<DisparityImage>(topics[2], qos::reliable(5))?;
+    // The window the registered disparity covers (roi), in the camera_info beside it.
+    let info_sub = node.subscribe::<CameraInfo>(&info_topic(topics[2]), qos::reliable(5))?;
+    let mut infos = inputs::tagged(&info_sub, |i| i);
+    let mut windows = BySize::default();
     let mut inputs = inputs::merge(vec![
         inputs::tagged(&left, |i| (0, RecordInput::Image(i))),
         inputs::tagged(&right, |i| (1, RecordInput::Image(i))),
@@ -42,20 +47,21 @@ pub async fn record_live(
                 let stamp = match &msg { RecordInput::Image(i) => i.header.stamp, RecordInput::Disparity(d) => d.header.stamp };
                 let Some(set) = sync.push(index, stamp, msg) else { continue };
                 frames += 1;
-                write_set(&set, writer, &mut throttle);
+                write_set(&set, &windows, writer, &mut throttle);
             },
+            Some(msg) = infos.next() => if let Some(info) = inputs::decoded(msg, &mut throttle, "a camera_info") { windows.keep(info) },
         }
     }
     // The last frame waits for a later message that will not come: write it now.
     if let Some(set) = sync.flush() {
         frames += 1;
-        write_set(&set, writer, &mut throttle);
+        write_set(&set, &windows, writer, &mut throttle);
     }
     Ok(frames)
 }
 
 /// Writes one synced (left, right, disparity) set as a dataset entry.
-fn write_set(set: &[RecordInput], writer: &mut DatasetWriter, throttle: &mut Throttle) {
+fn write_set(set: &[RecordInput], windows: &BySize, writer: &mut DatasetWriter, throttle: &mut Throttle) {
     let [RecordInput::Image(l), RecordInput::Image(r), RecordInput::Disparity(d)] = set else {
         unreachable!("the sync returns one message per topic, in topic order");
     };
@@ -66,7 +72,8 @@ fn write_set(set: &[RecordInput], writer: &mut DatasetWriter, throttle: &mut Thr
             .map_err(|e| anyhow::anyhow!("{e}"))
     };
     let added = rgb(l).and_then(|l| Ok((l, rgb(r)?))).and_then(|(l, r)| {
-        let (_, _, values) = disparity_values(d)?;
+        let (w, h, values) = disparity_values(d)?;
+        let (l, r) = one_size(l, r, (w, h), windows.of_image(stamp, w, h))?;
         writer.add(&l, &r, &values)
     });
     match added {

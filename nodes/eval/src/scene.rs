@@ -8,7 +8,11 @@ use anyhow::Context;
 use image::RgbImage;
 use plantstereo_cloud::{plant_traits, points_from_disparity, segment, Cloud, CloudParams, Label};
 use plantstereo_cloud::{SegmentParams, StereoGeometry, TraitParams, Traits};
+use plantstereo_msgs::roi::Window as Region;
+use plantstereo_msgs::sensor_msgs::CameraInfo;
+use plantstereo_runtime::roi::{footprint_window, Roi};
 use plantstereo_sim::{render, FrameSet, PlantKind, Scene, SceneConfig, ZedPublish};
+use plantstereo_stereo::region::match_region;
 use plantstereo_stereo::window::{value_range, window_for};
 use plantstereo_stereo::Window;
 use serde::Serialize;
@@ -362,32 +366,27 @@ impl SceneMethod {
         }
     }
 
-    /// The disparity of `frames` in `window` (NaN where invalid).
-    fn estimate(&self, preset: PlantKind, frames: &FrameSet, window: Window) -> anyhow::Result<Vec<f32>> {
+    /// The disparity of `frames` over `region` of the frame (NaN where invalid, the region's size),
+    /// searched over `window`; matched as the stereo node matches a window (`region::match_region`).
+    fn estimate(
+        &self,
+        preset: PlantKind,
+        frames: &FrameSet,
+        infos: (&CameraInfo, &CameraInfo),
+        region: Region,
+        window: Window,
+    ) -> anyhow::Result<Vec<f32>> {
         use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
-        let sgm = || -> anyhow::Result<plantstereo_stereo::DisparityMap> {
-            let Matcher::Sgm(params) = MatcherConfig::default().matcher()? else {
-                anyhow::bail!("the node's default matcher is not SGM")
-            };
-            Ok(plantstereo_stereo::sgm::compute(
-                &frames.left,
-                &frames.right,
-                window,
-                &params,
-            )?)
+        let pair = (&frames.left, &frames.right);
+        let matched = |matcher: &Matcher, dense: bool| -> anyhow::Result<Vec<f32>> {
+            Ok(match_region(matcher, pair, infos, region, window, dense)?
+                .map
+                .data)
         };
         Ok(match self {
-            SceneMethod::Sgm => sgm()?.data,
-            SceneMethod::Dense => {
-                let raw = sgm()?;
-                plantstereo_stereo::dense::densify(&raw, &frames.left, &frames.right, &Default::default())
-                    .map
-                    .data
-            }
-            SceneMethod::Bm => {
-                plantstereo_stereo::bm::compute(&frames.left, &frames.right, window, &Default::default())?
-                    .data
-            }
+            SceneMethod::Sgm => matched(&MatcherConfig::default().matcher()?, false)?,
+            SceneMethod::Dense => matched(&MatcherConfig::default().matcher()?, true)?,
+            SceneMethod::Bm => matched(&Matcher::Bm(Default::default()), false)?,
             SceneMethod::Folder { dir, .. } => {
                 let path = dir.join(preset.name()).join(format!("{}.tiff", frames.index));
                 let (w, h, data) = plantstereo_msgs::float_tiff::read(&path)?;
@@ -398,7 +397,7 @@ impl SceneMethod {
                     frames.left.width(),
                     frames.left.height()
                 );
-                data
+                region.crop(&data, w, 1)
             }
         })
     }
@@ -414,6 +413,10 @@ pub struct SceneRun {
     pub zed: ZedPublish,
     /// A fixed window, or None for the truth's range ± 8 px (as the node's auto window).
     pub window: Option<Window>,
+    /// Which part of the frame is matched and scored, as the nodes' `roi`: `auto`, where the depth
+    /// camera's pixels land (the register node's window, here from the simulator's truth of which
+    /// ZED-left pixels have a depth), `full`, or a window.
+    pub roi: Roi,
     /// Write `DIR/<preset>/<frame>_left.png`, `_right.png` and `<frame>_window.txt` (min, count).
     pub pairs_out: Option<PathBuf>,
     /// Rows for each preset too, not only over all pairs.
@@ -438,13 +441,37 @@ pub fn run_scenes(
         let scene = Scene::build(&config);
         let rig = &scene.rig;
         let geometry = StereoGeometry::of_pair(&rig.left.intrinsics, rig.baseline);
+        let (w, h) = (
+            rig.left.intrinsics.width as u32,
+            rig.left.intrinsics.height as u32,
+        );
+        let info = |camera, tx| plantstereo_sim::output::camera_info(camera, "zed", tx, Default::default());
+        let infos = (info(&rig.left, 0.0), info(&rig.right, -rig.focal * rig.baseline));
         for index in 0..run.frames {
             let frames = render(&scene, index);
             let t = &frames.truth;
+            let registered = t.registered_disparity();
+            let region = run
+                .roi
+                .window(w, h, footprint_window(&registered, w, h))
+                .map_err(anyhow::Error::msg)?;
+            // The truth, the left image and the camera of the region.
+            let crop = |v: &[f32]| region.crop(v, w as usize, 1);
+            let (disparity, visible_right, labels) = (
+                crop(&t.disparity),
+                region.crop(&t.visible_right, w as usize, 1),
+                region.crop(&t.labels, w as usize, 1),
+            );
+            let left = region.cut(&frames.left);
+            let geometry = StereoGeometry {
+                cx: geometry.cx - region.x as f64,
+                cy: geometry.cy - region.y as f64,
+                ..geometry
+            };
             let window = match run.window {
                 Some(w) => w,
                 None => window_for(
-                    value_range(&t.disparity).context("the simulated frame has no disparities")?,
+                    value_range(&disparity).context("the simulated frame has no disparities")?,
                     8.0,
                     16,
                 ),
@@ -460,22 +487,25 @@ pub fn run_scenes(
                 )?;
             }
             let truth = PairTruth {
-                width: t.width,
-                height: t.height,
-                disparity: &t.disparity,
-                visible_right: &t.visible_right,
-                labels: &t.labels,
-                first_column: window.min_disparity.max(0) as usize,
+                width: region.width as usize,
+                height: region.height as usize,
+                disparity: &disparity,
+                visible_right: &visible_right,
+                labels: &labels,
+                // Left of min_disparity in the frame nothing is seen by both; a region cut further
+                // right has its matches in view (match_region reaches left of it).
+                first_column: (window.min_disparity.max(0) as usize).saturating_sub(region.x as usize),
             };
             let sets = truth.sets();
-            let surfaces = TrueSurfaces::new(&frames.left, &truth, &sets, &geometry)
+            let surfaces = TrueSurfaces::new(&left, &truth, &sets, &geometry)
                 .with_context(|| format!("the true surfaces of {} frame {index}", preset.name()))?;
             for (m, method) in methods.iter().enumerate() {
                 let at = || format!("{} on {} frame {index}", method.name(), preset.name());
-                let estimate = method.estimate(preset, &frames, window).with_context(at)?;
+                let estimate = method
+                    .estimate(preset, &frames, (&infos.0, &infos.1), region, window)
+                    .with_context(at)?;
                 let pixels = score_pixels(&estimate, &sets).with_context(at)?;
-                let cloud =
-                    score_cloud(&estimate, &frames.left, &truth, &geometry, &surfaces).with_context(at)?;
+                let cloud = score_cloud(&estimate, &left, &truth, &geometry, &surfaces).with_context(at)?;
                 totals[m].add(&pixels, cloud);
                 per_preset[m].add(&pixels, cloud);
             }

@@ -1,6 +1,6 @@
 //! #18's acceptance for dense stereo on 20 simulated pairs (the four presets, five frames each, seed 3,
-//! the auto window), through the scene scores `eval sim` prints: over the pixels both cameras see
-//! counted bad-3 ≤ 5 % at ≥ 99 % density and ≤ 3 % on plant pixels; clouds with ≤ 1 % flying points,
+//! whole HD2K frames matched where the depth camera looks, the auto window), through the scene scores
+//! `eval sim` prints: over the pixels both cameras see counted bad-3 ≤ 5 % at ≥ 99 % density and ≤ 3 % on plant pixels; clouds with ≤ 1 % flying points,
 //! plant IoU ≥ 0.95, height error ≤ 3 mm and canopy area within 3 % — every pair of every preset.
 //!
 //! Height is measured against the true surfaces' height by the same estimator (their 99.9th
@@ -17,12 +17,14 @@ fn dense_stereo_meets_the_pixel_and_cloud_targets_on_every_preset() {
         presets: PlantKind::ALL.to_vec(),
         frames: 5,
         seed: 3,
-        // The paper's crop of HD2K. Not yet met on whole frames (issue "The frames a robot really
-        // sends"): `eval sim --zed hd2k_half` (20 pairs) gives dense flying points 2.3 % (raw 1.9 %),
-        // plant IoU down to 0.85, canopy error up to +37 %; `--zed hd2k_native` (8 pairs) flying 1.8 %
-        // (raw 1.0 %), canopy up to +43 %.
-        zed: plantstereo_sim::ZedPublish::PaperCrop,
+        // Whole frames as the ZED wrapper publishes them at HD2K NATIVE, matched where the depth
+        // camera looks (`roi: auto`, the nodes' default). At HD2K CUSTOM/2 (1104×621, half the
+        // resolution) dense stereo with `roi: auto` meets the pixel targets and flying points (0.21 %,
+        // worst 0.37 %) and height (≤ 2.4 mm) but not the tomato's thin leaves: plant IoU 0.936,
+        // canopy +4.2 % (`eval sim --zed hd2k_half --roi auto --by-preset`).
+        zed: plantstereo_sim::ZedPublish::Hd2kNative,
         window: None,
+        roi: plantstereo_runtime::roi::Roi::Auto,
         pairs_out: None,
         by_preset: true,
     };

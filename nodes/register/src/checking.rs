@@ -8,7 +8,7 @@ use std::time::Instant;
 use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::geometry_msgs::{Transform, TransformStamped};
 use plantstereo_msgs::plantstereo::RegistrationCheck;
-use plantstereo_msgs::sensor_msgs::Image;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::job::NewestWins;
@@ -26,6 +26,8 @@ pub enum ZedPart {
     Right(Image),
     Disparity(DisparityImage),
     Source(Image),
+    /// Stereo's camera_info of the disparity (its window).
+    Info(CameraInfo),
 }
 
 impl ZedPart {
@@ -35,6 +37,7 @@ impl ZedPart {
             ZedPart::Right(_) => 1,
             ZedPart::Disparity(_) => 2,
             ZedPart::Source(_) => 3,
+            ZedPart::Info(_) => 4,
         }
     }
 
@@ -42,23 +45,32 @@ impl ZedPart {
         match self {
             ZedPart::Left(i) | ZedPart::Right(i) | ZedPart::Source(i) => i.header.stamp,
             ZedPart::Disparity(d) => d.header.stamp,
+            ZedPart::Info(i) => i.header.stamp,
         }
     }
 
     /// A synchronised set (one of each, in index order) as messages.
     pub fn messages(set: Vec<ZedPart>) -> Option<ZedMessages> {
         let mut parts = set.into_iter();
-        match (parts.next(), parts.next(), parts.next(), parts.next()) {
+        match (
+            parts.next(),
+            parts.next(),
+            parts.next(),
+            parts.next(),
+            parts.next(),
+        ) {
             (
                 Some(ZedPart::Left(left)),
                 Some(ZedPart::Right(right)),
                 Some(ZedPart::Disparity(disparity)),
                 Some(ZedPart::Source(source)),
+                Some(ZedPart::Info(stereo_info)),
             ) => Some(ZedMessages {
                 left,
                 right,
                 disparity,
                 source,
+                stereo_info,
             }),
             _ => None,
         }
@@ -262,12 +274,17 @@ mod tests {
                 ZedPart::Right(image(2)),
                 ZedPart::Disparity(disparity.clone()),
                 ZedPart::Source(image(4)),
+                ZedPart::Info(CameraInfo {
+                    header: Header::new(Time { sec: 5, nanosec: 0 }, "zed_left"),
+                    width: 7,
+                    ..Default::default()
+                }),
             ]
         };
         let indices: Vec<usize> = parts().iter().map(ZedPart::index).collect();
-        assert_eq!(indices, vec![0, 1, 2, 3]);
+        assert_eq!(indices, vec![0, 1, 2, 3, 4]);
         let stamps: Vec<i32> = parts().iter().map(|p| p.stamp().sec).collect();
-        assert_eq!(stamps, vec![1, 2, 3, 4]);
+        assert_eq!(stamps, vec![1, 2, 3, 4, 5]);
         let m = ZedPart::messages(parts()).unwrap();
         assert_eq!(
             (
@@ -278,6 +295,7 @@ mod tests {
             ),
             (1, 2, 3, 4)
         );
+        assert_eq!(m.stereo_info.width, 7);
         let mut swapped = parts();
         swapped.swap(0, 1);
         assert!(ZedPart::messages(swapped).is_none());

@@ -13,7 +13,7 @@ use plantstereo_msgs::image_view::{Encoding, ImageView};
 use plantstereo_msgs::roi::Window;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
-use plantstereo_runtime::roi::{auto_window, Roi};
+use plantstereo_runtime::roi::{auto_window, footprint_window, steady, Roi};
 use plantstereo_runtime::tf::{TfBuffer, TfError};
 
 use crate::calib::Intrinsics;
@@ -36,7 +36,8 @@ pub struct Settings {
 
 impl Default for Settings {
     /// The node's defaults: mesh mode, unit decided from the values, 0.3–1.5 m, triangles across
-    /// relative jumps over 3 % not drawn, unregistered pixels −1, outputs over the whole ZED-left frame.
+    /// relative jumps over 3 % not drawn, unregistered pixels −1, outputs over where the depth camera looks
+    /// (`roi: auto`).
     fn default() -> Self {
         Settings {
             mode: Mode::Mesh,
@@ -45,7 +46,7 @@ impl Default for Settings {
             max_depth: 1.5,
             max_jump: 0.03,
             invalid_value: -1.0,
-            roi: Roi::Full,
+            roi: Roi::Auto,
         }
     }
 }
@@ -255,13 +256,18 @@ pub struct Kept {
     pub depth: crate::DepthMetres,
     /// The registered disparity on ZED-left (the whole frame), NaN where empty.
     pub disparity: Vec<f32>,
-    /// The window of ZED-left the published outputs cover (stereo's, with `roi: auto`).
-    pub window: Window,
 }
 
 /// Registers a prepared depth image: disparity, depth and camera_info on ZED-left, stamped with the
 /// depth image's stamp in the ZED-left frame; `keep` also returns the depth and the disparity.
-pub fn process(prepared: &Prepared, settings: &Settings, keep: bool) -> Result<Processed, FrameError> {
+/// `previous` is the window of the frame published before (`roi: auto` keeps it while it fits,
+/// `roi::steady`).
+pub fn process(
+    prepared: &Prepared,
+    settings: &Settings,
+    keep: bool,
+    previous: Option<Window>,
+) -> Result<Processed, FrameError> {
     let Prepared {
         depth,
         registration,
@@ -273,7 +279,7 @@ pub fn process(prepared: &Prepared, settings: &Settings, keep: bool) -> Result<P
     let out = registration.register(&metres, settings.mode)?;
     let header = Header::new(depth.header.stamp, left.header.frame_id.clone());
     let range = (settings.min_depth, settings.max_depth);
-    let window = output_window(registration, settings.roi, range)?;
+    let window = output_window(registration, settings.roi, range, &out.disparity, previous)?;
     let messages = to_messages(
         registration,
         &out,
@@ -291,7 +297,6 @@ pub fn process(prepared: &Prepared, settings: &Settings, keep: bool) -> Result<P
         registration: registration.clone(),
         depth: metres,
         disparity: out.disparity,
-        window,
     });
     Ok(Processed {
         messages,
@@ -301,21 +306,25 @@ pub fn process(prepared: &Prepared, settings: &Settings, keep: bool) -> Result<P
     })
 }
 
-/// The window of ZED-left a registration's outputs cover: with `roi: auto` where the depth camera looks
-/// over `range` (the whole frame when it does not look into it).
-pub fn output_window(registration: &Registration, roi: Roi, range: (f64, f64)) -> Result<Window, FrameError> {
+/// The window of ZED-left a registration's outputs cover: with `roi: auto` where this frame's depth
+/// pixels landed (`disparity`, the registered disparity on the whole ZED-left frame), or with none
+/// where the depth camera looks over `range`, the `previous` frame's while that holds it
+/// (`roi::steady`); the whole frame when the depth camera does not look into it.
+pub fn output_window(
+    registration: &Registration,
+    roi: Roi,
+    range: (f64, f64),
+    disparity: &[f32],
+    previous: Option<Window>,
+) -> Result<Window, FrameError> {
     let zed = &registration.zed;
+    let (w, h) = (zed.width as u32, zed.height as u32);
     let auto = matches!(roi, Roi::Auto)
         .then(|| {
-            auto_window(
-                zed,
-                registration.focal * registration.baseline,
-                &registration.depth_camera,
-                &registration.mech_to_zed,
-                range,
-            )
+            footprint_window(disparity, w, h)
+                .or_else(|| auto_window(zed, &registration.depth_camera, &registration.mech_to_zed, range))
+                .map(|needed| steady(previous, needed))
         })
         .flatten();
-    roi.window(zed.width as u32, zed.height as u32, auto)
-        .map_err(FrameError::Roi)
+    roi.window(w, h, auto).map_err(FrameError::Roi)
 }

@@ -64,6 +64,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                 node.subscribe::<Image>(zed.right_image, qos::sensor_data())?,
                 node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?,
                 node.subscribe::<Image>(ours::STEREO_SOURCE, qos::reliable(5))?,
+                node.subscribe::<CameraInfo>(ours::STEREO_INFO, qos::reliable(5))?,
             ))
         })
         .transpose()?;
@@ -79,17 +80,20 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         .refine
         .then(|| node.publisher::<TransformStamped>(ours::REFINED_TRANSFORM, qos::latched()))
         .transpose()?;
-    let mut zed_parts = inputs::merge(check_subs.iter().flat_map(|(left, right, disparity, source)| {
-        [
-            inputs::tagged(left, ZedPart::Left),
-            inputs::tagged(right, ZedPart::Right),
-            inputs::tagged(disparity, ZedPart::Disparity),
-            inputs::tagged(source, ZedPart::Source),
-        ]
-    }));
-    // Stereo publishes a pair's disparity and sources stamped as its left image, up to a second after
+    let mut zed_parts = inputs::merge(check_subs.iter().flat_map(
+        |(left, right, disparity, source, info)| {
+            [
+                inputs::tagged(left, ZedPart::Left),
+                inputs::tagged(right, ZedPart::Right),
+                inputs::tagged(disparity, ZedPart::Disparity),
+                inputs::tagged(source, ZedPart::Source),
+                inputs::tagged(info, ZedPart::Info),
+            ]
+        },
+    ));
+    // Stereo publishes a pair's disparity, sources and camera_info stamped as its left image, up to a second after
     // it: the views wait for it in queues of 15 (1 s at the ZED's 15 Hz).
-    let mut zed_sync: ApproximateTimeSync<ZedPart> = ApproximateTimeSync::new(4, 0.01, 15);
+    let mut zed_sync: ApproximateTimeSync<ZedPart> = ApproximateTimeSync::new(5, 0.01, 15);
     let mut pairing = Pairing::new(params.check_slop, params.depth_delay, 2);
     let mut checks: NewestWins<checking::Checked> = NewestWins::new();
     let mut refiner: Option<Refiner> = None;
@@ -107,7 +111,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let mut state = Inputs::default();
     let mut jobs: NewestWins<Outcome> = NewestWins::new();
     let mut throttle = Throttle::new(Duration::from_secs(5));
-    let (mut published, mut last_window) = (0u64, None);
+    // The window last published: the next frame's auto window stays it while that fits (roi::steady).
+    let (mut published, last_window) = (0u64, std::cell::Cell::new(None));
     // The depth camera can stop (or wait for a capture) while the ZED goes on: say so.
     let (mut last_depth, mut last_zed) = (Instant::now(), None::<Instant>);
     let mut watchdog = tokio::time::interval(Duration::from_secs(1));
@@ -124,7 +129,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         throttle.report("publish", depth_pub.send(m.depth));
         throttle.report("publish", info_pub.send(m.camera_info));
         published += 1;
-        if last_window.replace(processed.window) != Some(processed.window) {
+        if last_window.replace(Some(processed.window)) != Some(processed.window) {
             tracing::info!(density = processed.density, window = %processed.window, "registered frame published, of this window of ZED-left (roi)");
         }
         processed.kept
@@ -159,7 +164,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
                         if let Some(unit) = prepared.decided_unit {
                             tracing::info!(?unit, "depth_unit auto: the depth image's values are in {unit:?}");
                         }
-                        jobs.submit(move || frame::process(&prepared, &settings, checking));
+                        let previous = last_window.get();
+                        jobs.submit(move || frame::process(&prepared, &settings, checking, previous));
                     }
                     Err(e) => throttle.warn(e.kind(), e),
                 }

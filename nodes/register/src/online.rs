@@ -11,7 +11,7 @@ use plantstereo_msgs::geometry_msgs::Transform;
 use plantstereo_msgs::image_view::{ImageError, ImageView};
 use plantstereo_msgs::plantstereo::{RegistrationCheck, StereoSource};
 use plantstereo_msgs::roi::Window;
-use plantstereo_msgs::sensor_msgs::Image;
+use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::std_msgs::Header;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 
@@ -27,6 +27,8 @@ pub struct ZedMessages {
     pub right: Image,
     pub disparity: DisparityImage,
     pub source: Image,
+    /// Stereo's camera_info published with the disparity: the window of ZED-left it covers (roi).
+    pub stereo_info: CameraInfo,
 }
 
 impl ZedMessages {
@@ -59,6 +61,19 @@ pub enum EvidenceError {
         "the stereo source image is {0}: expected mono8 (the stereo node's /plantstereo/stereo/confidence)"
     )]
     SourceEncoding(String),
+    #[error("the stereo camera_info: {0}")]
+    StereoWindow(#[from] plantstereo_msgs::roi::WindowError),
+    #[error("the stereo camera_info describes a {width}×{height} window of a {frame_w}×{frame_h} frame, the stereo disparity is {want_w}×{want_h} and the registered disparity {reg_w}×{reg_h}")]
+    StereoInfo {
+        width: u32,
+        height: u32,
+        frame_w: u32,
+        frame_h: u32,
+        want_w: u32,
+        want_h: u32,
+        reg_w: usize,
+        reg_h: usize,
+    },
     #[error("the depth camera's 2D image is {width}×{height}, its depth image {want_w}×{want_h}: only a 2D image in the depth image's pixels is compared (a separate 2D camera's is not)")]
     TextureSize {
         width: u32,
@@ -96,14 +111,9 @@ pub struct ZedEvidence {
 
 impl ZedEvidence {
     /// Validates the messages against a `width`×`height` registered grid. Stereo's disparity and
-    /// sources cover the whole grid or `window` of it (stereo with `roi`, cut as the registered outputs
-    /// are); the ZED's views are whole frames.
-    pub fn from_messages(
-        m: &ZedMessages,
-        width: usize,
-        height: usize,
-        window: Window,
-    ) -> Result<Self, EvidenceError> {
+    /// sources cover the window of ZED-left its camera_info's roi says (the whole frame, or with `roi`
+    /// a window of it); the ZED's views are whole frames.
+    pub fn from_messages(m: &ZedMessages, width: usize, height: usize) -> Result<Self, EvidenceError> {
         let sized = |what: &'static str, image: &Image| {
             if (image.width as usize, image.height as usize) == (width, height) {
                 Ok(())
@@ -128,12 +138,23 @@ impl ZedEvidence {
             grey("the right image", &m.right)?,
         );
         let stereo_size = (m.disparity.image.width, m.disparity.image.height);
-        let placed = if stereo_size == (window.width, window.height) {
-            window
-        } else {
-            sized("the stereo disparity", &m.disparity.image)?;
-            Window::full(width as u32, height as u32)
+        let placed = Window::of_info(&m.stereo_info)?;
+        let info = &m.stereo_info;
+        let mismatch = || EvidenceError::StereoInfo {
+            width: placed.width,
+            height: placed.height,
+            frame_w: info.width,
+            frame_h: info.height,
+            want_w: stereo_size.0,
+            want_h: stereo_size.1,
+            reg_w: width,
+            reg_h: height,
         };
+        if (info.width as usize, info.height as usize) != (width, height)
+            || (placed.width, placed.height) != stereo_size
+        {
+            return Err(mismatch());
+        }
         if (m.source.width, m.source.height) != stereo_size {
             return Err(EvidenceError::SourceSize {
                 width: m.source.width,
@@ -153,18 +174,21 @@ impl ZedEvidence {
             .map_err(|e| EvidenceError::Image(e, "the stereo source image"))?
             .to_luma8()
             .map_err(|e| EvidenceError::Image(e, "the stereo source image"))?;
-        let mut stereo = vec![f32::NAN; width * height];
-        let matched = values.as_raw().iter().zip(source.as_raw()).map(|(d, s)| {
-            if *s == StereoSource::Matched as u8 {
-                *d
-            } else {
-                f32::NAN
-            }
-        });
-        let (x0, y0, w) = (placed.x as usize, placed.y as usize, placed.width as usize);
-        for (i, d) in matched.enumerate() {
-            stereo[(y0 + i / w) * width + x0 + i % w] = d;
-        }
+        let matched: Vec<f32> = values
+            .as_raw()
+            .iter()
+            .zip(source.as_raw())
+            .map(|(d, s)| {
+                if *s == StereoSource::Matched as u8 {
+                    *d
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
+        let stereo = placed
+            .place(&matched, width, height, f32::NAN)
+            .ok_or_else(mismatch)?;
         Ok(ZedEvidence { left, right, stereo })
     }
 }
@@ -187,7 +211,7 @@ pub fn check(
     params: &AlignParams,
 ) -> Result<Alignment, CheckError> {
     let reg = &frame.registration;
-    let zed = ZedEvidence::from_messages(zed, reg.zed.width, reg.zed.height, frame.window)?;
+    let zed = ZedEvidence::from_messages(zed, reg.zed.width, reg.zed.height)?;
     Ok(check_evidence(frame, &zed, texture, params)?)
 }
 
@@ -494,7 +518,6 @@ mod tests {
                 data: vec![1.0; 16],
             },
             disparity: vec![10.0; 16],
-            window: Window::full(4, 4),
         }
     }
 
@@ -510,11 +533,18 @@ mod tests {
             delta_d: 0.0625,
         };
         let disparity = DisparityImage::from_map(header.clone(), 4, 4, &values, -1.0, meta);
+        let stereo_info = CameraInfo {
+            header: header.clone(),
+            width: 4,
+            height: 4,
+            ..Default::default()
+        };
         ZedMessages {
             left: grey.clone(),
             right: grey,
             disparity,
             source: mono8(header, 4, 4, vec![source; 16]),
+            stereo_info,
         }
     }
 
@@ -583,14 +613,12 @@ mod tests {
 
     #[test]
     fn evidence_keeps_matched_disparities_and_names_what_does_not_fit() {
-        let full = Window::full(4, 4);
-        let e = ZedEvidence::from_messages(&zed(0, 1), 4, 4, full).unwrap();
+        let e = ZedEvidence::from_messages(&zed(0, 1), 4, 4).unwrap();
         assert_eq!(e.stereo[5], 5.0);
         assert_eq!(e.left[7], 7.0);
-        let filled =
-            ZedEvidence::from_messages(&zed(0, StereoSource::Interpolated as u8), 4, 4, full).unwrap();
+        let filled = ZedEvidence::from_messages(&zed(0, StereoSource::Interpolated as u8), 4, 4).unwrap();
         assert!(filled.stereo.iter().all(|d| d.is_nan()), "fills are no evidence");
-        let err = ZedEvidence::from_messages(&zed(0, 1), 5, 4, Window::full(5, 4))
+        let err = ZedEvidence::from_messages(&zed(0, 1), 5, 4)
             .err()
             .unwrap()
             .to_string();
@@ -599,12 +627,9 @@ mod tests {
         m.source.encoding = "mono16".into();
         m.source.step = 8;
         m.source.data = vec![0; 32];
-        let err = ZedEvidence::from_messages(&m, 4, 4, full)
-            .err()
-            .unwrap()
-            .to_string();
+        let err = ZedEvidence::from_messages(&m, 4, 4).err().unwrap().to_string();
         assert!(err.contains("mono16: expected mono8"), "{err}");
-        // Stereo over the registered frame's window (roi): its values land at their frame pixels.
+        // Stereo over a window (roi): its values land at the frame pixels its camera_info says.
         let mut frame = zed(0, 1);
         frame.left = mono8(frame.left.header.clone(), 6, 5, (0..30).collect());
         frame.right = frame.left.clone();
@@ -614,20 +639,42 @@ mod tests {
             width: 4,
             height: 4,
         };
-        let e = ZedEvidence::from_messages(&frame, 6, 5, window).unwrap();
+        let whole = CameraInfo {
+            width: 6,
+            height: 5,
+            ..Default::default()
+        };
+        frame.stereo_info = window.crop_info(&whole).unwrap();
+        let e = ZedEvidence::from_messages(&frame, 6, 5).unwrap();
         let at = |x: usize, y: usize| e.stereo[y * 6 + x];
         assert_eq!((at(1, 1), at(2, 1), at(1, 2), at(4, 4)), (0.0, 1.0, 4.0, 15.0));
         assert!(at(0, 0).is_nan() && at(5, 4).is_nan() && at(0, 1).is_nan());
-        let other = Window { x: 0, ..window };
-        let e = ZedEvidence::from_messages(&frame, 6, 5, other).unwrap();
-        assert_eq!(e.stereo[6], 0.0, "the window it was cut from, whatever it is");
-        let err = ZedEvidence::from_messages(&frame, 6, 5, Window { width: 3, ..window })
+        frame.stereo_info = Window { x: 0, ..window }.crop_info(&whole).unwrap();
+        let e = ZedEvidence::from_messages(&frame, 6, 5).unwrap();
+        assert_eq!(
+            e.stereo[6], 0.0,
+            "the window its camera_info says, whatever it is"
+        );
+        frame.stereo_info = Window { width: 3, ..window }.crop_info(&whole).unwrap();
+        let err = ZedEvidence::from_messages(&frame, 6, 5)
             .err()
             .unwrap()
             .to_string();
-        assert_eq!(err, "the stereo disparity is 4×4, the registered disparity 6×5");
+        assert_eq!(
+            err,
+            "the stereo camera_info describes a 3×4 window of a 6×5 frame, the stereo disparity is 4×4 \
+             and the registered disparity 6×5"
+        );
+        frame.stereo_info = window.crop_info(&whole).unwrap();
+        frame.stereo_info.roi.x_offset = 5;
+        let err = ZedEvidence::from_messages(&frame, 6, 5)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.starts_with("the stereo camera_info: "), "{err}");
+        frame.stereo_info = window.crop_info(&whole).unwrap();
         frame.source = mono8(frame.left.header.clone(), 3, 4, vec![1; 12]);
-        let err = ZedEvidence::from_messages(&frame, 6, 5, window)
+        let err = ZedEvidence::from_messages(&frame, 6, 5)
             .err()
             .unwrap()
             .to_string();

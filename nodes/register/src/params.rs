@@ -44,8 +44,9 @@ pub struct Params {
     /// its texture in the check (the interface stamps each image when it publishes it); a depth frame
     /// waits 1–2 s for it once the camera sends them.
     pub texture_slop: f64,
-    /// The window of ZED-left the outputs cover: full (the default), auto (where the depth camera looks
-    /// over min_depth..max_depth, plus the disparity search's margin), or [x, y, width, height].
+    /// The window of ZED-left the outputs cover: auto (the default: where this frame's depth pixels
+    /// land, or with none where the depth camera looks over min_depth..max_depth), full, or
+    /// [x, y, width, height].
     pub roi: Roi,
 }
 

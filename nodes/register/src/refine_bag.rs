@@ -247,7 +247,7 @@ fn one_frame(
 ) -> anyhow::Result<(FrameReport, Isometry3<f64>)> {
     let stamp_ns = depth.header.stamp.as_nanos();
     let prepared = inputs.prepare(depth, settings, extrinsics)?;
-    let kept = frame::process(&prepared, settings, true)?
+    let kept = frame::process(&prepared, settings, true, None)?
         .kept
         .expect("kept when asked");
     let zed = stereo_evidence(&kept, left, right)?;

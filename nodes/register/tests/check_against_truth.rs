@@ -25,7 +25,10 @@ fn the_measured_error_tracks_the_true_one() {
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     for kind in [PlantKind::Tomato, PlantKind::Pumpkin] {
-        // The paper's crop of HD2K: its pixels are what the bounds above are in.
+        // The paper's crop of HD2K: its pixels are what the bounds above are in. On whole HD2K NATIVE
+        // frames (stereo where the depth camera looks) this older estimator measures the pumpkin's true
+        // transform as 1.04 px and a 2.12 px error as 0.89 px: outside the bounds (the online check,
+        // refine_against_truth, holds there).
         let mut config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap();
         config.scene.plant = kind;
         let scene = Scene::build(&config);

@@ -52,10 +52,11 @@ fn grey(image: &image::RgbImage) -> Vec<f32> {
 
 /// The scene's true registration and `count` frames (the plant turns between them).
 fn scene_frames(kind: PlantKind, seed: u64, count: u32) -> (Registration, Vec<Frame>) {
-    // The paper's crop of HD2K, whose pixels these bounds are in. On whole half-HD2K frames two of these
-    // tests do not hold yet (issue "The frames a robot really sends"): a 2.17 px true error measured
+    // Whole HD2K NATIVE frames (the paper's pixels, which these bounds are in), stereo where the depth
+    // camera looks (roi auto, as the nodes run). On whole half-HD2K frames (matched whole) two of these
+    // tests did not hold (issue "The frames a robot really sends"): a 2.17 px true error measured
     // 1.05 px, and one scene's evidence gathered for one step of three.
-    let mut config = SceneConfig::from_yaml("zed: {publish: paper_crop}", "crop.yaml").unwrap();
+    let mut config = SceneConfig::from_yaml("zed: {publish: hd2k_native}", "native.yaml").unwrap();
     config.scene.plant = kind;
     config.seed = seed;
     config.mech.color_image = true;

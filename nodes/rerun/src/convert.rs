@@ -1,9 +1,12 @@
 //! ROS messages → the plain data Rerun archetypes take: float images, metres from disparity, points and
 //! colours from PointCloud2 (read through `cloud_view::CloudView`), with a point budget.
 
+use plantstereo_msgs::builtin_interfaces::Time;
 use plantstereo_msgs::cloud_view::{CloudError, CloudView};
+use plantstereo_msgs::roi::Window;
 use plantstereo_msgs::sensor_msgs::PointCloud2;
 use plantstereo_msgs::stereo_msgs::DisparityImage;
+use plantstereo_runtime::roi::BySize;
 
 /// Why a message cannot be shown.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -12,6 +15,34 @@ pub enum ConvertError {
     Image(String),
     #[error(transparent)]
     Cloud(#[from] CloudError),
+}
+
+/// Where an image cut to a window of its frame lies in the frame (image_proc's crop convention: the
+/// camera_info of its size says, `runtime::roi::BySize`). Rerun shows every disparity over the whole
+/// ZED-left camera, so a window's pixels are placed into a frame-sized image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Placement {
+    /// The frame's size.
+    pub frame: (u32, u32),
+    pub window: Window,
+}
+
+impl Placement {
+    /// The placement of a `width`×`height` image stamped `stamp` from the camera_infos kept
+    /// (`BySize::of_image`); `None` when it is a whole frame or no camera_info of its size came yet.
+    pub fn of(windows: &BySize, stamp: Time, width: u32, height: u32) -> Option<Placement> {
+        let info = windows.of_image(stamp, width, height)?;
+        let window = Window::of_info(info).ok()?;
+        let frame = (info.width, info.height);
+        (window != Window::full(frame.0, frame.1)).then_some(Placement { frame, window })
+    }
+
+    /// A frame-sized image with `values` (the window's, row-major) in the window and `fill` elsewhere;
+    /// `None` when `values` is not the window's size.
+    pub fn place<T: Copy>(&self, values: &[T], fill: T) -> Option<Vec<T>> {
+        let (w, h) = self.frame;
+        self.window.place(values, w as usize, h as usize, fill)
+    }
 }
 
 /// A disparity image as (width, height, raw disparity px, depth m); NaN where invalid.
@@ -108,5 +139,48 @@ mod tests {
         assert_eq!(raw[0], 240.0);
         assert!(raw[1].is_nan() && depth[1].is_nan());
         assert!((depth[0] - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_window_is_placed_in_its_frame_by_its_camera_info() {
+        use plantstereo_msgs::sensor_msgs::CameraInfo;
+        let frame = CameraInfo {
+            width: 6,
+            height: 4,
+            ..Default::default()
+        };
+        let window = Window {
+            x: 3,
+            y: 1,
+            width: 2,
+            height: 2,
+        };
+        let mut windows = BySize::default();
+        assert_eq!(
+            Placement::of(&windows, Time::default(), 2, 2),
+            None,
+            "no camera_info yet"
+        );
+        windows.keep(frame.clone());
+        assert_eq!(
+            Placement::of(&windows, Time::default(), 6, 4),
+            None,
+            "a whole frame stays as it is"
+        );
+        windows.keep(window.crop_info(&frame).unwrap());
+        let placed = Placement::of(&windows, Time::default(), 2, 2).unwrap();
+        assert_eq!(
+            placed,
+            Placement {
+                frame: (6, 4),
+                window
+            }
+        );
+        let out = placed.place(&[1, 2, 3, 4], 0).unwrap();
+        assert_eq!(
+            out,
+            vec![0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 0, 0, 0, 0, 3, 4, 0, 0, 0, 0, 0, 0, 0]
+        );
+        assert_eq!(placed.place(&[1, 2, 3], 0), None, "not the window's size");
     }
 }

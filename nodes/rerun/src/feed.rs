@@ -9,6 +9,9 @@ use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, RegistrationCheck}
 use plantstereo_msgs::sensor_msgs::{Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::roi::BySize;
+
+use crate::convert::Placement;
 
 use crate::scene::{CloudKind, DisparitySource};
 use crate::Scene;
@@ -16,9 +19,10 @@ use crate::Scene;
 /// A message to show.
 pub enum Input {
     Left(Image),
-    Disparity(DisparitySource, DisparityImage),
-    /// The stereo node's per-pixel sources (dense mode).
-    Source(Image),
+    /// A disparity, and where it lies in the ZED-left frame when cut to a window.
+    Disparity(DisparitySource, DisparityImage, Option<Placement>),
+    /// The stereo node's per-pixel sources (dense mode), placed as its disparity.
+    Source(Image, Option<Placement>),
     Cloud(CloudKind, PointCloud2),
     Traits(PlantTraits),
     Metrics(EvalMetrics),
@@ -31,9 +35,9 @@ impl Input {
     pub fn topic(&self, left: &'static str) -> &'static str {
         match self {
             Input::Left(_) => left,
-            Input::Disparity(DisparitySource::Stereo, _) => ours::STEREO_DISPARITY,
-            Input::Disparity(DisparitySource::Registered, _) => ours::REGISTERED_DISPARITY,
-            Input::Source(_) => ours::STEREO_SOURCE,
+            Input::Disparity(DisparitySource::Stereo, ..) => ours::STEREO_DISPARITY,
+            Input::Disparity(DisparitySource::Registered, ..) => ours::REGISTERED_DISPARITY,
+            Input::Source(..) => ours::STEREO_SOURCE,
             Input::Cloud(CloudKind::All, _) => ours::CLOUD,
             Input::Cloud(CloudKind::Plant, _) => ours::CLOUD_PLANT,
             Input::Cloud(CloudKind::Ground, _) => ours::CLOUD_GROUND,
@@ -43,16 +47,77 @@ impl Input {
         }
     }
 
+    /// With the placement of a windowed disparity or source image, from the camera_infos kept by size
+    /// (the ZED's and our windows'); [`Placed::Waits`] when no kept camera_info describes it yet: a
+    /// window whose camera_info is still on its way (publishers send it after the image), which
+    /// [`Waiting`] holds until it comes.
+    pub fn placed(self, windows: &BySize) -> Placed {
+        let known = |w: u32, h: u32| windows.is_empty() || windows.window_of(w, h).is_some();
+        match self {
+            Input::Disparity(source, m, _) => {
+                let (w, h) = (m.image.width, m.image.height);
+                if !known(w, h) {
+                    return Placed::Waits(Input::Disparity(source, m, None));
+                }
+                let at = Placement::of(windows, m.header.stamp, w, h);
+                Placed::Ready(Input::Disparity(source, m, at))
+            }
+            Input::Source(m, _) => {
+                if !known(m.width, m.height) {
+                    return Placed::Waits(Input::Source(m, None));
+                }
+                let at = Placement::of(windows, m.header.stamp, m.width, m.height);
+                Placed::Ready(Input::Source(m, at))
+            }
+            other => Placed::Ready(other),
+        }
+    }
+
     fn stamp_ns(&self) -> i64 {
         match self {
             Input::Left(m) => m.header.stamp.as_nanos(),
-            Input::Disparity(_, m) => m.header.stamp.as_nanos(),
-            Input::Source(m) => m.header.stamp.as_nanos(),
+            Input::Disparity(_, m, _) => m.header.stamp.as_nanos(),
+            Input::Source(m, _) => m.header.stamp.as_nanos(),
             Input::Cloud(_, m) => m.header.stamp.as_nanos(),
             Input::Traits(m) => m.header.stamp.as_nanos(),
             Input::Metrics(m) => m.header.stamp.as_nanos(),
             Input::Check(m) => m.header.stamp.as_nanos(),
         }
+    }
+}
+
+/// What [`Input::placed`] makes of a message.
+pub enum Placed {
+    /// To show now.
+    Ready(Input),
+    /// A window waiting for its camera_info.
+    Waits(Input),
+}
+
+/// Windowed images waiting for their camera_info, the newest of each topic.
+#[derive(Default)]
+pub struct Waiting {
+    inputs: Vec<Input>,
+}
+
+impl Waiting {
+    /// Holds an image [`Input::placed`] gave back (replacing an older one of its topic).
+    pub fn hold(&mut self, input: Input, left: &'static str) {
+        let topic = input.topic(left);
+        self.inputs.retain(|i| i.topic(left) != topic);
+        self.inputs.push(input);
+    }
+
+    /// The held images a camera_info now places.
+    pub fn release(&mut self, windows: &BySize) -> Vec<Input> {
+        let mut placed = Vec::new();
+        for input in std::mem::take(&mut self.inputs) {
+            match input.placed(windows) {
+                Placed::Ready(input) => placed.push(input),
+                Placed::Waits(input) => self.inputs.push(input),
+            }
+        }
+        placed
     }
 }
 
@@ -157,8 +222,8 @@ pub fn log_job(scene: &mut Scene, job: Job, left: &'static str) -> Vec<String> {
         let topic = input.topic(left);
         let result = match &input {
             Input::Left(m) => scene.left_image(m),
-            Input::Disparity(source, m) => scene.disparity(*source, m),
-            Input::Source(m) => scene.disparity_source(m),
+            Input::Disparity(source, m, at) => scene.disparity(*source, m, at.as_ref()),
+            Input::Source(m, at) => scene.disparity_source(m, at.as_ref()),
             Input::Cloud(kind, m) => scene.cloud(*kind, m).map(|_| ()),
             Input::Traits(m) => scene.traits(m),
             Input::Metrics(m) => scene.metrics(m),
@@ -209,5 +274,59 @@ mod tests {
         figures.sort_by(|a, b| a.0.cmp(&b.0));
         assert_eq!(figures[0], ("/plantstereo/traits".to_string(), 2.0, None, 1));
         assert_eq!(figures[1].0, "/zed/left");
+    }
+
+    #[test]
+    fn windowed_disparities_are_placed_and_unknown_windows_wait() {
+        use plantstereo_msgs::roi::Window;
+        use plantstereo_msgs::sensor_msgs::CameraInfo;
+        let disparity = |w: u32, h: u32| {
+            let mut d = DisparityImage::default();
+            (d.image.width, d.image.height) = (w, h);
+            Input::Disparity(DisparitySource::Stereo, d, None)
+        };
+        let mut windows = BySize::default();
+        // Nothing kept (an older publisher, no camera_infos): shown as it comes.
+        assert!(matches!(
+            disparity(64, 32).placed(&windows),
+            Placed::Ready(Input::Disparity(_, _, None))
+        ));
+        let frame = CameraInfo {
+            width: 1104,
+            height: 621,
+            ..Default::default()
+        };
+        windows.keep(frame.clone());
+        assert!(matches!(
+            disparity(1104, 621).placed(&windows),
+            Placed::Ready(Input::Disparity(_, _, None))
+        ));
+        // A window whose camera_info is still on its way waits for it (the newest per topic).
+        let mut waiting = Waiting::default();
+        for _ in 0..2 {
+            let Placed::Waits(early) = disparity(64, 32).placed(&windows) else {
+                panic!("not described yet")
+            };
+            waiting.hold(early, "/zed/left");
+        }
+        assert!(waiting.release(&windows).is_empty());
+        let window = Window {
+            x: 96,
+            y: 48,
+            width: 64,
+            height: 32,
+        };
+        windows.keep(window.crop_info(&frame).unwrap());
+        let released = waiting.release(&windows);
+        assert_eq!(released.len(), 1, "one per topic");
+        let Input::Disparity(_, _, Some(at)) = &released[0] else {
+            panic!("placed")
+        };
+        assert_eq!((at.frame, at.window), ((1104, 621), window));
+        assert!(waiting.release(&windows).is_empty());
+        assert!(matches!(
+            traits(1).placed(&windows),
+            Placed::Ready(Input::Traits(_))
+        ));
     }
 }

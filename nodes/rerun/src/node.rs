@@ -8,11 +8,12 @@ use futures::StreamExt;
 use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, RegistrationCheck};
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_rerun::feed::{log_job, Feed, Input};
+use plantstereo_rerun::feed::{log_job, Feed, Input, Placed, Waiting};
 use plantstereo_rerun::scene::{CloudKind, DisparitySource};
 use plantstereo_rerun::sinks::{recording, Sinks};
 use plantstereo_rerun::{Scene, SceneOptions};
 use plantstereo_runtime::drivers::ours;
+use plantstereo_runtime::roi::BySize;
 use plantstereo_runtime::{inputs, qos, Drivers, RosNode, TfBuffer, TfListener, Throttle};
 
 use crate::Cli;
@@ -73,13 +74,18 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     let checks = node.subscribe::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(10))?;
     let left_infos = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
     let mech_infos = node.subscribe_streamed_or_latched::<CameraInfo>(depth.topics().info)?;
+    // The windows our disparities are cut to (roi), by the camera_info published with each.
+    let window_infos = [ours::STEREO_INFO, ours::REGISTERED_INFO]
+        .map(|topic| node.subscribe::<CameraInfo>(topic, qos::reliable(5)));
     let tf_listener = TfListener::new(&mut node)?;
 
     let mut inputs = inputs::merge(vec![
         inputs::tagged(&left, Input::Left),
-        inputs::tagged(&stereo, |m| Input::Disparity(DisparitySource::Stereo, m)),
-        inputs::tagged(&registered, |m| Input::Disparity(DisparitySource::Registered, m)),
-        inputs::tagged(&sources, Input::Source),
+        inputs::tagged(&stereo, |m| Input::Disparity(DisparitySource::Stereo, m, None)),
+        inputs::tagged(&registered, |m| {
+            Input::Disparity(DisparitySource::Registered, m, None)
+        }),
+        inputs::tagged(&sources, |m| Input::Source(m, None)),
         inputs::tagged(&all, |m| Input::Cloud(CloudKind::All, m)),
         inputs::tagged(&plant, |m| Input::Cloud(CloudKind::Plant, m)),
         inputs::tagged(&ground, |m| Input::Cloud(CloudKind::Ground, m)),
@@ -87,6 +93,13 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         inputs::tagged(&metrics, Input::Metrics),
         inputs::tagged(&checks, Input::Check),
     ]);
+    let [stereo_infos, registered_infos] = window_infos;
+    let (stereo_infos, registered_infos) = (stereo_infos?, registered_infos?);
+    let mut window_infos = inputs::merge(vec![
+        inputs::tagged(&stereo_infos, |i| i),
+        inputs::tagged(&registered_infos, |i| i),
+    ]);
+    let (mut windows, mut waiting) = (BySize::default(), Waiting::default());
     let mut left_infos = plantstereo_runtime::dds::merged(&left_infos);
     let mut mech_infos = plantstereo_runtime::dds::merged(&mech_infos);
     let mut tf_updates = tf_listener.updates();
@@ -106,7 +119,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
             // Cameras are re-logged only when their calibration changes (drivers repeat it every frame).
             Some(msg) = left_infos.next() => if let Ok((mut i, _)) = msg {
                 i.header.stamp = Default::default();
-                if left_info.as_ref() != Some(&i) { left_info = Some(i); cameras_logged.0 = false }
+                if left_info.as_ref() != Some(&i) { windows.keep(i.clone()); left_info = Some(i); cameras_logged.0 = false }
             },
             // The depth camera's own camera_info only (the shared topic also carries the 2D camera's).
             Some(msg) = mech_infos.next() => if let Ok((mut i, _)) = msg {
@@ -117,8 +130,15 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
                 Ok(()) => cameras_logged.1 = false,
                 Err(e) => throttle.warn("decode", e),
             },
+            Some(msg) = window_infos.next() => if let Some(info) = inputs::decoded(msg, &mut throttle, "a camera_info") {
+                windows.keep(info);
+                for input in waiting.release(&windows) { feed.receive(input, Instant::now()) }
+            },
             Some(msg) = inputs.next() => if let Some(input) = inputs::decoded(msg, &mut throttle, "a message") {
-                feed.receive(input, Instant::now());
+                match input.placed(&windows) {
+                    Placed::Ready(input) => feed.receive(input, Instant::now()),
+                    Placed::Waits(early) => waiting.hold(early, zed.left_image),
+                }
             },
             result = finished => {
                 job = None;

@@ -15,7 +15,7 @@ use rerun::blueprint::{
 };
 use rerun::RecordingStream;
 
-use crate::convert::{cloud_points, disparity_and_depth};
+use crate::convert::{cloud_points, disparity_and_depth, Placement};
 
 /// Label colours: plant green, ground soil brown.
 const PLANT: [u8; 3] = [40, 200, 60];
@@ -195,9 +195,23 @@ impl Scene {
         Ok(())
     }
 
-    /// A disparity: raw pixels under `disparity/…`, metres on the camera.
-    pub fn disparity(&self, source: DisparitySource, msg: &DisparityImage) -> anyhow::Result<()> {
-        let (w, h, raw, depth) = disparity_and_depth(msg)?;
+    /// A disparity: raw pixels under `disparity/…`, metres on the camera; a window's placed in the
+    /// whole frame (NaN around it), which the ZED-left camera's pinhole describes.
+    pub fn disparity(
+        &self,
+        source: DisparitySource,
+        msg: &DisparityImage,
+        at: Option<&Placement>,
+    ) -> anyhow::Result<()> {
+        let (mut w, mut h, mut raw, mut depth) = disparity_and_depth(msg)?;
+        if let Some(at) = at {
+            let place = |v: &[f32]| {
+                at.place(v, f32::NAN)
+                    .ok_or_else(|| anyhow::anyhow!("disparity: not its window's size"))
+            };
+            (raw, depth) = (place(&raw)?, place(&depth)?);
+            (w, h) = at.frame;
+        }
         self.at(msg.header.stamp);
         let (raw_path, depth_path) = match source {
             DisparitySource::Stereo => ("disparity/stereo", "world/zed_left/stereo_depth"),
@@ -224,8 +238,8 @@ impl Scene {
 
     /// Where each stereo disparity came from (the stereo node's mono8 source image with `dense: true`),
     /// a segmentation over the stereo disparity: matched pixels clear, fills coloured by kind.
-    pub fn disparity_source(&self, msg: &Image) -> anyhow::Result<()> {
-        let (w, h) = (msg.width, msg.height);
+    pub fn disparity_source(&self, msg: &Image, at: Option<&Placement>) -> anyhow::Result<()> {
+        let (mut w, mut h) = (msg.width, msg.height);
         anyhow::ensure!(
             msg.encoding == "mono8" && msg.step == w && msg.data.len() == (w * h) as usize,
             "source image: {} {w}×{h}, step {}, {} bytes (expected mono8, one byte per pixel)",
@@ -233,12 +247,21 @@ impl Scene {
             msg.step,
             msg.data.len()
         );
+        let data = match at {
+            // Around a window nothing was filled: clear, as matched pixels are.
+            Some(at) => {
+                (w, h) = at.frame;
+                at.place(&msg.data, StereoSource::Matched as u8)
+                    .ok_or_else(|| anyhow::anyhow!("source image: not its window's size"))?
+            }
+            None => msg.data.clone(),
+        };
         self.at(msg.header.stamp);
         let format =
             rerun::datatypes::ImageFormat::segmentation([w, h], rerun::datatypes::ChannelDatatype::U8);
         self.rec.log(
             SOURCE_PATH,
-            &rerun::SegmentationImage::new(msg.data.clone(), format).with_opacity(0.5),
+            &rerun::SegmentationImage::new(data, format).with_opacity(0.5),
         )?;
         Ok(())
     }
@@ -370,9 +393,9 @@ mod tests {
             data: vec![1, 1, 2, 3, 4, 4, 0, 1],
             ..Default::default()
         };
-        scene.disparity_source(&source).unwrap();
+        scene.disparity_source(&source, None).unwrap();
         source.encoding = "rgb8".into();
-        let err = scene.disparity_source(&source).unwrap_err().to_string();
+        let err = scene.disparity_source(&source, None).unwrap_err().to_string();
         assert!(
             err.contains("source image: rgb8 4×2") && err.contains("expected mono8"),
             "{err}"

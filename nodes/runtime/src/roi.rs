@@ -1,14 +1,16 @@
 //! The `roi` parameter of the register, stereo and cloud nodes: which window of the ZED-left frame they
-//! match and publish. `auto` is the paper's crop made online: where the depth camera looks.
+//! match and publish. `auto` is the paper's crop made online: where the depth camera's pixels land.
 //!
-//! Contract: [`auto_window`] is the bounding rectangle, in ZED-left pixels, of the depth camera's view
-//! frustum between `min_depth` and `max_depth` (its image corners at both depths, through the pose
-//! depth → ZED-left), widened on the left by the largest disparity in that range (a left pixel's match
-//! lies up to that far left in the right image, and both images are cut at the same columns), padded by
-//! [`PAD`] px for the matchers' windows, aligned to [`ALIGN`] px, and clipped to the frame. It is `None`
-//! when the frustum is not in front of the ZED or misses the frame. The register node decides it and
-//! publishes it; stereo follows ([`Follow`]). Every node publishes what it computed over the window as
-//! image_proc publishes a crop ([`plantstereo_msgs::roi`]), and reads a crop the same way.
+//! Contract: with `auto` the register node decides the window of each frame and publishes it as the
+//! `roi` of its camera_info; stereo follows ([`Follow`]). The window is [`footprint_window`], the
+//! bounding rectangle of the frame's registered pixels on ZED-left, or, when the frame registered
+//! none, [`auto_window`], the bounding rectangle of the depth camera's view frustum between
+//! `min_depth` and `max_depth`. Either is padded by [`PAD`] px for the matchers' windows, aligned to
+//! [`ALIGN`] px and clipped to the frame. The window holds no disparity margin: a left pixel's match
+//! lies up to the largest searched disparity to its left in the right image, and stereo reaches for it
+//! there (`plantstereo_stereo::region`), so the matched area is the window's. Every node publishes what
+//! it computed over the window as image_proc publishes a crop ([`plantstereo_msgs::roi`]), and reads a
+//! crop the same way.
 
 use nalgebra::{Isometry3, Point3};
 use plantstereo_msgs::camera_model::Pinhole;
@@ -115,17 +117,22 @@ impl Follow {
     }
 }
 
-/// Camera_infos kept by the size of the image they describe (their window's), the newest of each size:
-/// a disparity cut to a window is read with the camera_info of its size, a whole frame with the
-/// driver's.
+/// Camera_infos kept by the size of the image they describe (their window's): a disparity cut to a
+/// window is read with the camera_info published with it (the same stamp and size) while that is among
+/// the recent ones, else with the newest of its size; a whole frame with the driver's.
 #[derive(Debug, Clone, Default)]
 pub struct BySize {
+    /// The newest of each size, newest first.
     infos: Vec<plantstereo_msgs::sensor_msgs::CameraInfo>,
+    /// The last [`Self::RECENT`] kept, newest last.
+    recent: std::collections::VecDeque<plantstereo_msgs::sensor_msgs::CameraInfo>,
 }
 
 impl BySize {
     /// Sizes kept at most (the driver's frame, a window or two while the window changes).
     const KEPT: usize = 4;
+    /// Camera_infos kept by stamp: a second of two topics at 15 Hz.
+    const RECENT: usize = 32;
 
     /// Keeps a camera_info, replacing the one of its size (malformed ones are not kept).
     pub fn keep(&mut self, info: plantstereo_msgs::sensor_msgs::CameraInfo) {
@@ -135,8 +142,12 @@ impl BySize {
         let size = (window.width, window.height);
         self.infos
             .retain(|i| Window::of_info(i).is_ok_and(|w| (w.width, w.height) != size));
-        self.infos.insert(0, info);
+        self.infos.insert(0, info.clone());
         self.infos.truncate(Self::KEPT);
+        if self.recent.len() == Self::RECENT {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(info);
     }
 
     /// The newest camera_info of a `width`×`height` image.
@@ -146,17 +157,50 @@ impl BySize {
             .find(|i| Window::of_info(i).is_ok_and(|w| (w.width, w.height) == (width, height)))
     }
 
+    /// The camera_info of a `width`×`height` image stamped `stamp`: the one published with it (same
+    /// stamp and size) when kept, else the newest of its size.
+    pub fn of_image(
+        &self,
+        stamp: plantstereo_msgs::builtin_interfaces::Time,
+        width: u32,
+        height: u32,
+    ) -> Option<&plantstereo_msgs::sensor_msgs::CameraInfo> {
+        self.recent
+            .iter()
+            .rev()
+            .find(|i| {
+                i.header.stamp == stamp
+                    && Window::of_info(i).is_ok_and(|w| (w.width, w.height) == (width, height))
+            })
+            .or_else(|| self.of_size(width, height))
+    }
+
     /// Where a `width`×`height` image lies in its frame: the window of the newest camera_info of that
     /// size, or the whole frame when a kept camera_info's frame is that size.
     pub fn window_of(&self, width: u32, height: u32) -> Option<Window> {
         self.of_size(width, height)
             .and_then(|i| Window::of_info(i).ok())
-            .or_else(|| {
-                self.infos
-                    .iter()
-                    .any(|i| (i.width, i.height) == (width, height))
-                    .then_some(Window::full(width, height))
-            })
+            .or_else(|| self.whole(width, height))
+    }
+
+    /// Where a `width`×`height` image stamped `stamp` lies in its frame ([`Self::of_image`]'s window, or
+    /// the whole frame when a kept camera_info's frame is that size).
+    pub fn window_of_image(
+        &self,
+        stamp: plantstereo_msgs::builtin_interfaces::Time,
+        width: u32,
+        height: u32,
+    ) -> Option<Window> {
+        self.of_image(stamp, width, height)
+            .and_then(|i| Window::of_info(i).ok())
+            .or_else(|| self.whole(width, height))
+    }
+
+    fn whole(&self, width: u32, height: u32) -> Option<Window> {
+        self.infos
+            .iter()
+            .any(|i| (i.width, i.height) == (width, height))
+            .then_some(Window::full(width, height))
     }
 
     pub fn is_empty(&self) -> bool {
@@ -164,12 +208,13 @@ impl BySize {
     }
 }
 
-/// The window of ZED-left where the depth camera looks (see the module's contract). `left` is the ZED
-/// left camera of the frame to cut (its own pixels), `disparity_per_metre` f·B of the pair,
-/// `depth_to_left` the depth camera's pose in the ZED-left optical frame.
+/// The window of ZED-left where the depth camera looks over its working range (see the module's
+/// contract). `left` is the ZED left camera of the frame to cut (its own pixels), `depth_to_left` the
+/// depth camera's pose in the ZED-left optical frame. The frustum between two depths is the convex hull
+/// of its eight corners, and a pinhole maps it to the convex hull of their images: every pixel the
+/// depth camera can see in range lands inside.
 pub fn auto_window(
     left: &Pinhole,
-    disparity_per_metre: f64,
     depth: &Pinhole,
     depth_to_left: &Isometry3<f64>,
     (min_depth, max_depth): (f64, f64),
@@ -180,7 +225,6 @@ pub fn auto_window(
     let (dw, dh) = (depth.width as f64, depth.height as f64);
     let mut lo = (f64::INFINITY, f64::INFINITY);
     let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-    let mut max_disparity: f64 = 0.0;
     for z in [min_depth, max_depth] {
         for (u, v) in [
             (-0.5, -0.5),
@@ -189,20 +233,76 @@ pub fn auto_window(
             (dw - 0.5, dh - 0.5),
         ] {
             let in_depth = Point3::new((u - depth.cx) * z / depth.fx, (v - depth.cy) * z / depth.fy, z);
-            let in_left = depth_to_left * in_depth;
-            let (x, y, _) = left.project(&in_left)?;
+            let (x, y, _) = left.project(&(depth_to_left * in_depth))?;
             lo = (lo.0.min(x), lo.1.min(y));
             hi = (hi.0.max(x), hi.1.max(y));
-            max_disparity = max_disparity.max(disparity_per_metre / in_left.z);
         }
     }
+    padded(lo, hi, left.width as u32, left.height as u32)
+}
+
+/// The window of a `width`×`height` frame where a registered disparity (row-major, NaN where empty)
+/// has values: where this frame's depth pixels landed, padded and aligned (see the module's contract);
+/// `None` when it has none.
+pub fn footprint_window(disparity: &[f32], width: u32, height: u32) -> Option<Window> {
+    let (w, h) = (width as usize, height as usize);
+    if w == 0 || disparity.len() != w * h {
+        return None;
+    }
+    let mut lo = (usize::MAX, usize::MAX);
+    let mut hi = (0, 0);
+    for (y, row) in disparity.chunks_exact(w).enumerate() {
+        let Some(first) = row.iter().position(|d| d.is_finite()) else {
+            continue;
+        };
+        let last = row.iter().rposition(|d| d.is_finite()).unwrap_or(first);
+        lo = (lo.0.min(first), lo.1.min(y));
+        hi = (hi.0.max(last), y);
+    }
+    if lo.0 == usize::MAX {
+        return None;
+    }
+    // Pixel x covers [x − ½, x + ½].
+    let (first, last) = ((lo.0 as f64, lo.1 as f64), (hi.0 as f64, hi.1 as f64));
+    padded(
+        (first.0 - 0.5, first.1 - 0.5),
+        (last.0 + 0.5, last.1 + 0.5),
+        width,
+        height,
+    )
+}
+
+/// The auto window of a frame whose predecessor's was `previous`, when this frame needs `needed`: the
+/// previous one while it holds all that is needed and is not much larger (`needed` at least
+/// [`STEADY_SHARE`] of its area), so the window, and with it every output's size, stays put while the
+/// plants move within it; else `needed`.
+pub fn steady(previous: Option<Window>, needed: Window) -> Window {
+    match previous {
+        Some(p)
+            if p.intersection(&needed) == Some(needed)
+                && needed.area() as f64 >= STEADY_SHARE * p.area() as f64 =>
+        {
+            p
+        }
+        _ => needed,
+    }
+}
+
+/// The least share of the kept window's area a new frame's window may need before the window shrinks
+/// to it ([`steady`]).
+pub const STEADY_SHARE: f64 = 0.8;
+
+/// The rectangle from `lo` to `hi` (pixel coordinates, centres at integers) padded by [`PAD`], aligned
+/// to [`ALIGN`] and clipped to a `width`×`height` frame; `None` when it misses the frame.
+fn padded(lo: (f64, f64), hi: (f64, f64), width: u32, height: u32) -> Option<Window> {
     let pad = PAD as f64;
-    let (x0, y0) = (lo.0 - max_disparity - pad, lo.1 - pad);
-    let (x1, y1) = (hi.0 + pad, hi.1 + pad);
-    let (w, h) = (left.width as f64, left.height as f64);
+    // Pixel x's area is [x − ½, x + ½]: the first pixel a rectangle edge e covers is round(e).
+    let (x0, y0) = (lo.0 + 0.5 - pad, lo.1 + 0.5 - pad);
+    let (x1, y1) = (hi.0 + 0.5 + pad, hi.1 + 0.5 + pad);
+    let (w, h) = (width as f64, height as f64);
     if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite())
-        || x1 < 0.0
-        || y1 < 0.0
+        || x1 <= 0.0
+        || y1 <= 0.0
         || x0 >= w
         || y0 >= h
     {
@@ -256,61 +356,114 @@ mod tests {
     }
 
     #[test]
-    fn the_window_holds_every_pixel_the_depth_camera_sees_and_its_match() {
+    fn the_window_holds_every_pixel_the_depth_camera_sees() {
         let left = zed(2208, 1242, 1384.4);
-        let fb = 1384.4 * 0.1216;
         let (depth, iso) = (mech(), pose());
-        let w = auto_window(&left, fb, &depth, &iso, (0.5, 1.0)).unwrap();
+        let w = auto_window(&left, &depth, &iso, (0.5, 1.0)).unwrap();
         assert_eq!((w.x % ALIGN, w.y % ALIGN), (0, 0));
         assert!(w.x + w.width <= 2208 && w.y + w.height <= 1242);
-        // Under half the frame: the depth camera's 972×607 px of view at HD2K, moved by parallax over
-        // 0.5–1 m, and the 337 px of disparity at 0.5 m on the left.
-        assert!(w.area() * 2 < 2208 * 1242, "{w}");
-        assert!(w.width < 972 + 337 + 300 && w.height < 607 + 250, "{w}");
-        // Every depth pixel at every depth in range lands inside, and so does its right-image match.
+        // The depth camera's 972×607 px of view at HD2K, widened by the rotation's keystone and moved by
+        // parallax over 0.5–1 m: about a third of the frame, no disparity margin.
+        assert!(w.area() * 3 < 2208 * 1242, "{w}");
+        assert!(w.width < 972 + 200 && w.height < 607 + 220, "{w}");
+        // Every depth pixel at every depth in range lands inside.
         for z in [0.5, 0.6, 0.75, 0.9, 1.0] {
             for u in (0..1920).step_by(60).chain([1919]) {
                 for v in (0..1200).step_by(60).chain([1199]) {
                     let p = iso * back_project(&depth, u as f64, v as f64, z);
                     let (x, y, _) = left.project(&p).unwrap();
-                    let d = fb / p.z;
-                    let inside = |x: f64, y: f64| {
+                    let (x, y) = ((x + 0.5).floor(), (y + 0.5).floor());
+                    assert!(
                         x >= w.x as f64
                             && x < (w.x + w.width) as f64
                             && y >= w.y as f64
-                            && y < (w.y + w.height) as f64
-                    };
-                    assert!(
-                        inside(x, y) && inside(x - d, y),
+                            && y < (w.y + w.height) as f64,
                         "({u}, {v}) at {z} m → ({x}, {y}), {w}"
                     );
                 }
             }
         }
         // Half the resolution: half the window, give or take the alignment.
-        let half = auto_window(&zed(1104, 621, 692.2), fb / 2.0, &depth, &iso, (0.5, 1.0)).unwrap();
+        let half = auto_window(&zed(1104, 621, 692.2), &depth, &iso, (0.5, 1.0)).unwrap();
         assert!(
             (half.width as f64 - w.width as f64 / 2.0).abs() <= ALIGN as f64 * 1.5,
             "{half} vs {w}"
         );
+        // A narrower range: a smaller window inside.
+        let near = auto_window(&left, &depth, &iso, (0.7, 0.8)).unwrap();
+        assert!(
+            near.area() < w.area() && near.intersection(&w) == Some(near),
+            "{near} in {w}"
+        );
+    }
+
+    #[test]
+    fn the_footprint_is_where_the_registered_pixels_are() {
+        let (width, height) = (200u32, 100u32);
+        let mut d = vec![f32::NAN; 200 * 100];
+        assert_eq!(footprint_window(&d, width, height), None);
+        assert_eq!(footprint_window(&d[1..], width, height), None, "wrong length");
+        // Pixels at columns 40..=129 of rows 30..=59: padded by 8, out to 16s.
+        for y in 30..60 {
+            for x in 40..130 {
+                d[y * 200 + x] = 50.0;
+            }
+        }
+        let w = footprint_window(&d, width, height).unwrap();
+        assert_eq!((w.x, w.y, w.width, w.height), (32, 16, 112, 64), "{w}");
+        // One stray pixel at the frame's corner widens it to there, clipped to the frame.
+        d[99 * 200 + 199] = 10.0;
+        let w = footprint_window(&d, width, height).unwrap();
+        assert_eq!(
+            (w.x, w.y, w.x + w.width, w.y + w.height),
+            (32, 16, 200, 100),
+            "{w}"
+        );
+        d[0] = f32::INFINITY;
+        assert_eq!(footprint_window(&d, width, height), Some(w), "±∞ is no value");
+    }
+
+    #[test]
+    fn the_window_stays_while_what_is_needed_fits_it() {
+        let kept = Window {
+            x: 96,
+            y: 48,
+            width: 512,
+            height: 320,
+        };
+        assert_eq!(steady(None, kept), kept);
+        let moved = Window { x: 112, ..kept };
+        let inside = Window {
+            x: 112,
+            width: 480,
+            ..kept
+        };
+        assert_eq!(steady(Some(kept), inside), kept, "inside and 94 % of it: kept");
+        assert_eq!(steady(Some(kept), moved), moved, "sticks out: the new one");
+        let small = Window {
+            width: 384,
+            height: 320,
+            ..kept
+        };
+        assert_eq!(steady(Some(kept), small), small, "75 % of it: shrinks");
     }
 
     #[test]
     fn nothing_in_view_is_none_and_the_frame_clips() {
         let left = zed(1104, 621, 692.2);
-        let (depth, fb) = (mech(), 692.2 * 0.1216);
+        let depth = mech();
         let behind = Isometry3::from_parts(
             Translation3::new(0.0, 0.0, 0.0),
             UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::PI),
         );
-        assert_eq!(auto_window(&left, fb, &depth, &behind, (0.5, 1.0)), None);
+        assert_eq!(auto_window(&left, &depth, &behind, (0.5, 1.0)), None);
         let aside = Isometry3::translation(5.0, 0.0, 0.0);
-        assert_eq!(auto_window(&left, fb, &depth, &aside, (0.5, 1.0)), None);
-        assert_eq!(auto_window(&left, fb, &depth, &pose(), (0.0, 1.0)), None);
-        assert_eq!(auto_window(&left, fb, &depth, &pose(), (1.0, f64::NAN)), None);
+        assert_eq!(auto_window(&left, &depth, &aside, (0.5, 1.0)), None);
+        assert_eq!(auto_window(&left, &depth, &pose(), (0.0, 1.0)), None);
+        assert_eq!(auto_window(&left, &depth, &pose(), (1.0, f64::NAN)), None);
         // A depth camera wider than the ZED: the window is the whole frame.
         let wide = pinhole(1920, 1200, 300.0, 960.0, 600.0);
-        let all = auto_window(&left, fb, &wide, &Isometry3::identity(), (0.5, 1.0)).unwrap();
+        let all = auto_window(&left, &wide, &Isometry3::identity(), (0.5, 1.0)).unwrap();
         assert_eq!(all, Window::full(1104, 621));
     }
 
@@ -390,6 +543,52 @@ mod tests {
         assert_eq!(infos.window_of(256, 320), Some(window(0, 256)));
         assert_eq!(infos.window_of(1104, 621), Some(Window::full(1104, 621)));
         assert_eq!(infos.window_of(100, 100), None);
+    }
+
+    #[test]
+    fn an_image_is_read_with_the_camera_info_of_its_stamp() {
+        use plantstereo_msgs::builtin_interfaces::Time;
+        let full = plantstereo_msgs::sensor_msgs::CameraInfo {
+            width: 1104,
+            height: 621,
+            ..Default::default()
+        };
+        let stamped = |sec: i32, x: u32| {
+            let mut i = Window {
+                x,
+                y: 16,
+                width: 512,
+                height: 320,
+            }
+            .crop_info(&full)
+            .unwrap();
+            i.header.stamp = Time { sec, nanosec: 0 };
+            i
+        };
+        let mut infos = BySize::default();
+        infos.keep(full.clone());
+        infos.keep(stamped(1, 32));
+        infos.keep(stamped(2, 48));
+        // Same size, other offsets: each image its own window; an unknown stamp the newest.
+        let at = |infos: &BySize, sec| {
+            infos
+                .window_of_image(Time { sec, nanosec: 0 }, 512, 320)
+                .map(|w| w.x)
+        };
+        assert_eq!(
+            (at(&infos, 1), at(&infos, 2), at(&infos, 9)),
+            (Some(32), Some(48), Some(48))
+        );
+        assert_eq!(
+            infos.window_of_image(Time::default(), 1104, 621),
+            Some(Window::full(1104, 621))
+        );
+        assert_eq!(infos.window_of_image(Time::default(), 100, 100), None);
+        // Only the recent ones are kept by stamp.
+        for sec in 10..10 + BySize::RECENT as i32 {
+            infos.keep(stamped(sec, 64));
+        }
+        assert_eq!(at(&infos, 1), Some(64), "forgotten: the newest of its size");
     }
 
     #[test]

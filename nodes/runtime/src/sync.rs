@@ -1,4 +1,4 @@
-//! Approximate-time synchronisation of 2–4 topics by header stamp, with message_filters' ApproximateTime
+//! Approximate-time synchronisation of 2–9 topics (message_filters' ApproximateTime takes up to 9) by header stamp, with message_filters' ApproximateTime
 //! contract: each message is used at most once, sets are emitted in time order, spread ≤ slop, queues bounded.
 //! One difference: a message stamped far in the future does not stall its topic (message_filters drops
 //! every later message of that topic as out of order until the clock reaches the bad stamp); see
@@ -30,11 +30,11 @@ pub struct ApproximateTimeSync<M> {
 }
 
 impl<M> ApproximateTimeSync<M> {
-    /// `topics` in 2..=4, `slop` in seconds, `queue_size` ≥ 1 messages per topic.
+    /// `topics` in 2..=9, `slop` in seconds, `queue_size` ≥ 1 messages per topic.
     pub fn new(topics: usize, slop: f64, queue_size: usize) -> Self {
         assert!(
-            (2..=4).contains(&topics),
-            "ApproximateTimeSync handles 2 to 4 topics, got {topics}"
+            (2..=9).contains(&topics),
+            "ApproximateTimeSync handles 2 to 9 topics, got {topics}"
         );
         ApproximateTimeSync {
             queues: (0..topics).map(|_| VecDeque::new()).collect(),
@@ -194,6 +194,27 @@ mod tests {
         );
         assert_eq!(sync.push(0, ms(132), 2), Some(vec![1, 101]));
         assert_eq!(sync.dropped(), 1, "left 0 had no partner");
+    }
+
+    #[test]
+    fn five_topics_match_as_two_do() {
+        // The register check's set: left, right, disparity, sources, camera_info of one ZED frame.
+        let mut sync = ApproximateTimeSync::new(5, 0.01, 15);
+        for topic in [4, 0, 1, 2] {
+            assert!(sync.push(topic, ms(100), topic).is_none());
+        }
+        assert!(
+            sync.push(3, ms(101), 3).is_none(),
+            "a later frame could still come closer"
+        );
+        for topic in 0..5 {
+            let set = sync.push(topic, ms(200), 10 + topic);
+            assert_eq!(set.is_some(), topic == 4, "{topic}");
+            if let Some(set) = set {
+                assert_eq!(set, vec![0, 1, 2, 3, 4]);
+            }
+        }
+        assert_eq!(sync.flush(), Some(vec![10, 11, 12, 13, 14]));
     }
 
     #[test]

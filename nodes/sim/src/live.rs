@@ -59,9 +59,19 @@ pub async fn run(
     let mut ticker = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut sent = 0u64;
+    // When the first and the last 256 frame sets went out: the rate over the run, and over the second
+    // half of those (after start-up: stereo matches whole frames until register's first window).
+    const KEPT: usize = 256;
+    let (mut first, mut ticks) = (None, std::collections::VecDeque::with_capacity(KEPT));
     let publish_loop = async {
         while count.is_none_or(|n| sent < n) {
             ticker.tick().await;
+            let now = std::time::Instant::now();
+            first.get_or_insert(now);
+            if ticks.len() == KEPT {
+                ticks.pop_front();
+            }
+            ticks.push_back(now);
             if let Some(pacer) = &mut pacer {
                 pacer.arm();
             }
@@ -97,6 +107,15 @@ pub async fn run(
         _ = plantstereo_runtime::shutdown::signal() => {}
     }
     drop(tf_publishers);
-    tracing::info!(sent, "stopped");
+    // The rate achieved: with `pace`, how fast the chain took the frames (frame sets per second).
+    let end = std::time::Instant::now();
+    let rate = |from: Option<&std::time::Instant>, n: usize| {
+        let seconds = from.map_or(0.0, |t| (end - *t).as_secs_f64());
+        (seconds, if seconds > 0.0 { n as f64 / seconds } else { 0.0 })
+    };
+    let half = ticks.len() / 2;
+    let (seconds, rate_hz) = rate(first.as_ref(), sent as usize);
+    let (_, steady_rate_hz) = rate(ticks.get(half), ticks.len() - half);
+    tracing::info!(sent, seconds, rate_hz, steady_rate_hz, "stopped");
     Ok(())
 }

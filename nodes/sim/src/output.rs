@@ -44,7 +44,9 @@ pub struct FrameMessages {
     pub gt_labels: Image,
 }
 
-fn camera_info(camera: &Camera, frame: &str, tx: f64, stamp: Time) -> CameraInfo {
+/// The rectified pinhole of `camera` as the ZED wrapper's camera_info (`tx` = −f·B for the right
+/// camera, 0 for the left), in `frame`, stamped `stamp`.
+pub fn camera_info(camera: &Camera, frame: &str, tx: f64, stamp: Time) -> CameraInfo {
     let camera = &camera.intrinsics;
     PinholeCamera::rectified(
         frame,

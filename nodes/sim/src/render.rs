@@ -30,6 +30,18 @@ pub struct GroundTruth {
     pub plant_height: f64,
 }
 
+impl GroundTruth {
+    /// The true disparity where the depth camera has a depth, NaN elsewhere: what registering its
+    /// depth exactly gives on ZED-left (and where the register node's `roi: auto` window is).
+    pub fn registered_disparity(&self) -> Vec<f32> {
+        self.disparity
+            .iter()
+            .zip(&self.visible_mech)
+            .map(|(d, seen)| if *seen { *d } else { f32::NAN })
+            .collect()
+    }
+}
+
 /// One rendered frame of every camera.
 #[derive(Debug, Clone)]
 pub struct FrameSet {

@@ -1,24 +1,28 @@
 //! What `roi` saves: SGM as the node runs it (its parameters' defaults) on one simulated pair published
-//! whole at HD2K (`zed.publish: hd2k_native`, 2208×1242), over the paper's 1046×606 crop of it, over the
-//! auto window (`plantstereo_runtime::roi::auto_window`: where the depth camera looks over its 0.5–1 m
-//! range, with the disparity margin) and over the whole frame; the same pair, disparity window and
-//! parameters in one run, on one thread and on two. Times are the fastest of 5 runs.
+//! whole at HD2K (`zed.publish: hd2k_native`, 2208×1242): over the paper's 1046×606 crop of it, as a
+//! window of the frame (every pixel of it matched, as the node matches a window: the baseline) and as
+//! an image of its own (as the paper matched its crops: the columns left of min + D have a part of the
+//! search or none, so fewer pixels are matched); over the auto window as the node matches it
+//! (`plantstereo_stereo::region::match_region`, the search's reach to the window's left in view), the
+//! window being where the frame's depth pixels land (`plantstereo_runtime::roi::footprint_window`, here of
+//! the simulator's truth of which ZED-left pixels have a depth) or, for a frame without depth, the
+//! depth camera's frustum over its 0.5–1 m range (`auto_window`); and over the whole frame. The same
+//! pair, disparity window and parameters in one run, on one thread and on two; round robin over the regions, the fastest of 9
+//! rounds after a warm-up.
 //! Run: `cargo bench -p plantstereo_stereo --bench roi`.
 
 use std::time::Instant;
 
-use image::RgbImage;
 use plantstereo_msgs::roi::Window as Region;
-use plantstereo_runtime::roi::auto_window;
+use plantstereo_runtime::roi::{auto_window, footprint_window};
 use plantstereo_sim::{render, Scene, SceneConfig};
-use plantstereo_stereo::matcher::MatcherConfig;
-use plantstereo_stereo::sgm::{compute, SgmParams};
+use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
+use plantstereo_stereo::region::match_region;
+use plantstereo_stereo::sgm::compute;
 use plantstereo_stereo::window::{value_range, window_for};
-use plantstereo_stereo::Borders;
 
-fn cut(image: &RgbImage, r: Region) -> RgbImage {
-    image::imageops::crop_imm(image, r.x, r.y, r.width, r.height).to_image()
-}
+/// Timed rounds over every region.
+const ROUNDS: usize = 9;
 
 fn main() {
     let config = |publish: &str| {
@@ -40,17 +44,21 @@ fn main() {
         height: 606,
     };
     let range = (native.mech.min_range_m, native.mech.max_range_m);
-    let auto = auto_window(
+    let (w, h) = (frames.left.width(), frames.left.height());
+    let t = &frames.truth;
+    let registered = t.registered_disparity();
+    let footprint = footprint_window(&registered, w, h).expect("the depth camera sees the scene");
+    let frustum = auto_window(
         &rig.left.intrinsics,
-        rig.focal * rig.baseline,
         &rig.mech.intrinsics,
         &rig.mech_to_zed,
         range,
     )
     .expect("the depth camera looks into the frame");
     let whole = Region::full(2208, 1242);
+    let info = |camera, tx| plantstereo_sim::output::camera_info(camera, "zed", tx, Default::default());
+    let (left_info, right_info) = (info(&rig.left, 0.0), info(&rig.right, -rig.focal * rig.baseline));
     // One disparity window for all: the node's auto window over what the depth camera sees.
-    let t = &frames.truth;
     let seen: Vec<f32> = (0..t.disparity.len())
         .filter(|&k| t.visible_mech[k])
         .map(|k| t.disparity[k])
@@ -58,7 +66,7 @@ fn main() {
     let window = window_for(value_range(&seen).expect("disparities in view"), 8.0, 16);
     let params = MatcherConfig::default_sgm();
     println!(
-        "SGM (node defaults) on one simulated HD2K pair, disparities {}..{}; fastest of 5",
+        "SGM (node defaults) on one simulated HD2K pair, disparities {}..{}; fastest of {ROUNDS} rounds",
         window.min_disparity,
         window.min_disparity + window.num_disparities as i32
     );
@@ -71,36 +79,51 @@ fn main() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let mut paper_s = f64::NAN;
-        // With OpenCV's borders SGM leaves the columns left of min + D (the window's disparity margin)
-        // unmatched; the node's full borders match them too.
-        let opencv = SgmParams {
-            borders: Borders::OpenCv,
-            ..params
+        let (paper_l, paper_r) = (paper.cut(&frames.left), paper.cut(&frames.right));
+        let infos = (&left_info, &right_info);
+        let matcher = Matcher::Sgm(params);
+        let regions = [
+            ("paper crop, a window", paper),
+            ("paper crop, an image", paper),
+            ("roi: auto", footprint),
+            ("roi: auto, no depth", frustum),
+            ("roi: full", whole),
+        ];
+        let run = |name: &str, region: Region| {
+            let start = Instant::now();
+            pool.install(|| {
+                if name == "paper crop, an image" {
+                    compute(&paper_l, &paper_r, window, &params).expect("matches");
+                } else {
+                    match_region(
+                        &matcher,
+                        (&frames.left, &frames.right),
+                        infos,
+                        region,
+                        window,
+                        false,
+                    )
+                    .expect("matches");
+                }
+            });
+            start.elapsed().as_secs_f64()
         };
-        for (name, region, params) in [
-            ("paper crop (1046×606)", paper, params),
-            ("roi: auto", auto, params),
-            ("roi: auto, cv borders", auto, opencv),
-            ("roi: full", whole, params),
-        ] {
-            let (l, r) = (cut(&frames.left, region), cut(&frames.right, region));
-            let seconds = (0..5)
-                .map(|_| {
-                    let start = Instant::now();
-                    pool.install(|| compute(&l, &r, window, &params))
-                        .expect("matches");
-                    start.elapsed().as_secs_f64()
-                })
-                .fold(f64::INFINITY, f64::min);
-            if name.starts_with("paper") {
-                paper_s = seconds;
+        // Round robin (a slow spell of a shared machine hits every region alike), after a warm-up.
+        let mut fastest = [f64::INFINITY; 5];
+        for round in 0..=ROUNDS {
+            for (k, (name, region)) in regions.iter().enumerate() {
+                let seconds = run(name, *region);
+                if round > 0 {
+                    fastest[k] = fastest[k].min(seconds);
+                }
             }
+        }
+        for ((name, region), seconds) in regions.iter().zip(fastest) {
             println!(
                 "{name:<22} {:>22} {:>9.2} {threads:>3} {seconds:>8.3} {:>14.2}",
                 format!("{}×{}+{}+{}", region.width, region.height, region.x, region.y),
                 region.area() as f64 / 1e6,
-                seconds / paper_s
+                seconds / fastest[0]
             );
         }
     }

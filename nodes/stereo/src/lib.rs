@@ -9,6 +9,7 @@ pub mod gwcnet;
 pub mod matcher;
 pub mod messages;
 pub mod params;
+pub mod region;
 pub mod sgm;
 mod simd;
 pub use simd::Avx2;

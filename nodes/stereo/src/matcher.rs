@@ -182,6 +182,18 @@ impl Matcher {
         }
     }
 
+    /// This matcher with SGM's OpenCV borders (its first matched column min + D): for a pair cut with
+    /// that reach left of what is wanted (`region`). Other methods are unchanged.
+    pub fn with_opencv_borders(&self) -> Matcher {
+        match self {
+            Matcher::Sgm(p) => Matcher::Sgm(SgmParams {
+                borders: crate::Borders::OpenCv,
+                ..*p
+            }),
+            other => other.clone(),
+        }
+    }
+
     /// Matches one rectified pair over `window`.
     pub fn run(
         &self,

@@ -34,17 +34,14 @@ pub enum PairError {
 
 /// The `region` of a validated pair, and the rig's camera_infos for it (image_proc's crop convention).
 pub fn crop_pair(
-    (left, right): (image::RgbImage, image::RgbImage),
+    (left, right): (&image::RgbImage, &image::RgbImage),
     (left_info, right_info): (&CameraInfo, &CameraInfo),
     region: Region,
 ) -> Result<(image::RgbImage, image::RgbImage, StereoCamera, CameraInfo), PairError> {
     let crop = |info: &CameraInfo| region.crop_info(info).map_err(PairError::Region);
     let (li, ri) = (crop(left_info)?, crop(right_info)?);
     let rig = StereoCamera::from_camera_infos(&li, &ri)?;
-    let cut = |img: &image::RgbImage| {
-        image::imageops::crop_imm(img, region.x, region.y, region.width, region.height).to_image()
-    };
-    Ok((cut(&left), cut(&right), rig, li))
+    Ok((region.cut(left), region.cut(right), rig, li))
 }
 
 /// Validated RGB pair and the rig.

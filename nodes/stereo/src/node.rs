@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use futures::StreamExt;
 use plantstereo_msgs::builtin_interfaces::Time;
+use plantstereo_msgs::image_view::mono8;
 use plantstereo_msgs::roi::Window as Region;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
@@ -15,8 +16,9 @@ use plantstereo_runtime::job::NewestWins;
 use plantstereo_runtime::roi::Follow;
 use plantstereo_runtime::{qos, ApproximateTimeSync, Publish, RosNode, Throttle};
 use plantstereo_stereo::matcher::{thread_pool, Matcher, MatcherConfig};
-use plantstereo_stereo::messages::{crop_pair, pair_from_messages, to_message};
+use plantstereo_stereo::messages::{pair_from_messages, to_message};
 use plantstereo_stereo::params::Params;
+use plantstereo_stereo::region::{match_region, RegionMatch};
 use plantstereo_stereo::window::value_range;
 use plantstereo_stereo::{DisparityMap, Window};
 
@@ -158,31 +160,31 @@ fn match_pair(pair: &[Image], left_info: &CameraInfo, right_info: &CameraInfo, h
     let (window, invalid) = (*window, *invalid);
     let stamp = pair[0].header.stamp;
     let result = pair_from_messages(&pair[0], &pair[1], left_info, right_info)
-        .and_then(|(l, r, _)| crop_pair((l, r), (left_info, right_info), *region))
         .map_err(|e| e.to_string())
-        .and_then(|(l, r, rig, mut info)| {
-            let mut map = pool
-                .install(|| matcher.run(&l, &r, window))
-                .map_err(|e| format!("{e:#}"))?;
-            let mut source = None;
-            if *dense {
-                let filled =
-                    pool.install(|| plantstereo_stereo::dense::densify(&map, &l, &r, &Default::default()));
-                map = filled.map;
-                source = Some(plantstereo_msgs::image_view::mono8(
-                    pair[0].header.clone(),
-                    map.width as u32,
-                    map.height as u32,
-                    filled.source,
-                ));
-            }
-            info.header = pair[0].header.clone();
-            Ok((
-                to_message(&map, pair[0].header.clone(), &rig, window, invalid),
-                info,
+        .and_then(|(l, r, _)| {
+            pool.install(|| {
+                match_region(
+                    matcher,
+                    (&l, &r),
+                    (left_info, right_info),
+                    *region,
+                    window,
+                    *dense,
+                )
+            })
+            .map_err(|e| format!("{e:#}"))
+        })
+        .map(|found| {
+            let RegionMatch {
                 map,
                 source,
-            ))
+                rig,
+                mut info,
+            } = found;
+            let header = pair[0].header.clone();
+            let source = source.map(|s| mono8(header.clone(), map.width as u32, map.height as u32, s));
+            info.header = header.clone();
+            (to_message(&map, header, &rig, window, invalid), info, map, source)
         });
     (result, stamp)
 }

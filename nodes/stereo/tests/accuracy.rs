@@ -97,7 +97,8 @@ fn a_window_of_the_pair_matches_as_the_whole_frame_does() {
     use plantstereo_msgs::camera_model::PinholeCamera;
     use plantstereo_msgs::roi::Window as Region;
     use plantstereo_msgs::std_msgs::Header;
-    use plantstereo_stereo::messages::crop_pair;
+    use plantstereo_stereo::matcher::{Matcher, MatcherConfig};
+    use plantstereo_stereo::region::{match_region, widened};
     let (w, h) = (640u32, 200u32);
     let (left, right, _) = slanted_pair(w, h, 100.0, 0.01, 0.01);
     let window = Window {
@@ -109,41 +110,96 @@ fn a_window_of_the_pair_matches_as_the_whole_frame_does() {
             .to_camera_info(Header::default())
     };
     let (li, ri) = (info(0.0), info(-700.0 * 0.12));
-    // The region the stereo node cuts: what matters from x = 300, with the search's width to its left.
-    let region = Region {
-        x: 300 - 144,
-        y: 40,
-        width: 320,
-        height: 128,
-    };
-    let (l, r, rig, cropped_info) = crop_pair((left.clone(), right.clone()), (&li, &ri), region).unwrap();
-    assert_eq!((l.dimensions(), r.dimensions()), ((320, 128), (320, 128)));
-    assert_eq!((rig.left.cx(), rig.left.cy()), (320.0 - 156.0, 100.0 - 40.0));
-    assert_eq!(cropped_info.roi.x_offset, 156);
-    let params = SgmParams::default();
+    // The node's SGM (full borders); the frame matched whole, and windows of it.
+    let params = MatcherConfig::default_sgm();
+    let matcher = Matcher::Sgm(params);
     let full = compute(&left, &right, window, &params).unwrap();
-    let part = compute(&l, &r, window, &params).unwrap();
-    // Away from the window's own borders (where SGM's paths start afresh), the same disparities at the
-    // same frame pixels.
-    let mut diffs = Vec::new();
-    for y in 8..120usize {
-        for x in 160..312usize {
-            let (a, b) = (part.data[y * 320 + x], full.data[(y + 40) * w as usize + x + 156]);
-            if a.is_finite() && b.is_finite() {
-                diffs.push((a - b).abs());
+    let compare = |region: Region, columns: std::ops::Range<u32>| {
+        let found = match_region(&matcher, (&left, &right), (&li, &ri), region, window, false).unwrap();
+        assert_eq!(
+            (found.map.width as u32, found.map.height as u32),
+            (region.width, region.height)
+        );
+        assert_eq!(
+            (
+                found.info.roi.x_offset,
+                found.info.roi.y_offset,
+                found.info.roi.width
+            ),
+            (region.x, region.y, region.width)
+        );
+        assert_eq!(
+            (found.rig.left.cx(), found.rig.left.cy()),
+            (320.0 - region.x as f64, 100.0 - region.y as f64)
+        );
+        // Away from the window's top and bottom (where SGM's vertical paths start afresh), the same
+        // disparities at the same frame pixels from the window's padding (roi::PAD, 8 px) on.
+        let (mut diffs, mut compared, mut disagree) = (Vec::new(), 0, 0);
+        for y in 8..region.height as usize - 8 {
+            for x in columns.clone() {
+                let a = found.map.data[y * region.width as usize + (x - region.x) as usize];
+                let b = full.data[(y + region.y as usize) * w as usize + x as usize];
+                disagree += usize::from(a.is_finite() != b.is_finite());
+                if a.is_finite() && b.is_finite() {
+                    diffs.push((a - b).abs());
+                }
+                compared += 1;
             }
         }
-    }
-    assert!(diffs.len() > 152 * 112 * 9 / 10, "{} compared", diffs.len());
-    diffs.sort_by(f32::total_cmp);
-    let (median, p95) = (diffs[diffs.len() / 2], diffs[diffs.len() * 95 / 100]);
-    eprintln!("window vs frame: median {median} px, 95th percentile {p95} px");
-    assert!(median < 0.01 && p95 < 0.05, "median {median}, p95 {p95}");
-    let outside = Region { x: 400, ..region };
-    assert!(crop_pair((left, right), (&li, &ri), outside)
-        .unwrap_err()
-        .to_string()
-        .starts_with("parameter roi: window [400, 40, 320, 128]"));
+        assert!(diffs.len() > compared * 9 / 10, "{} of {compared}", diffs.len());
+        assert!(
+            disagree * 100 < compared,
+            "{region}: matched in one, not the other: {disagree} of {compared}"
+        );
+        diffs.sort_by(f32::total_cmp);
+        let (median, p95) = (diffs[diffs.len() / 2], diffs[diffs.len() * 95 / 100]);
+        eprintln!("{region} vs frame: median {median} px, 95th percentile {p95} px");
+        assert!(
+            median < 0.01 && p95 < 0.05,
+            "{region}: median {median}, p95 {p95}"
+        );
+    };
+    // A window with the search's reach (min + D = 144 px) to its left: cut 144 px wider, matched from
+    // the window's first column on.
+    let region = Region {
+        x: 300,
+        y: 40,
+        width: 176,
+        height: 128,
+    };
+    assert_eq!(
+        widened(region, window),
+        (
+            Region {
+                x: 156,
+                width: 320,
+                ..region
+            },
+            144
+        )
+    );
+    compare(region, 308..476);
+    // Near the frame's left edge the reach is clipped: the node's borders there, as on the frame.
+    let edge = Region { x: 112, ..region };
+    assert_eq!(
+        widened(edge, window),
+        (
+            Region {
+                x: 0,
+                width: 288,
+                ..edge
+            },
+            112
+        )
+    );
+    compare(edge, 120..288);
+    let outside = Region { x: 500, ..region };
+    assert!(
+        match_region(&matcher, (&left, &right), (&li, &ri), outside, window, false)
+            .unwrap_err()
+            .to_string()
+            .starts_with("parameter roi: window [500, 40, 176, 128]")
+    );
 }
 
 #[test]

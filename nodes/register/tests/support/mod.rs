@@ -128,14 +128,47 @@ pub fn true_error(a: &Registration, b: &Registration, depth: &DepthMetres) -> f6
     sum / n as f64
 }
 
-/// The stereo reference the registration is checked against: SGM (node defaults) over the frame's
-/// true disparity range, only its matches that pass the photometric check (what dense mode marks
-/// matched; raw SGM's edges stand out 1–2 px, foreground fattening). NaN elsewhere.
+/// The stereo reference the registration is checked against: SGM (node defaults) as the stereo node
+/// runs it with `roi: auto` (over where the depth camera looks, its true disparity range there), only
+/// its matches that pass the photometric check (what dense mode marks matched; raw SGM's edges stand
+/// out 1–2 px, foreground fattening). NaN elsewhere, on the whole frame.
 pub fn checked_stereo(frames: &FrameSet) -> plantstereo_stereo::DisparityMap {
+    use plantstereo_msgs::camera_model::PinholeCamera;
+    use plantstereo_msgs::std_msgs::Header;
+    use plantstereo_stereo::matcher::Matcher;
     use plantstereo_stereo::window::{value_range, window_for};
     let sgm = plantstereo_stereo::matcher::MatcherConfig::default_sgm();
-    let window = window_for(value_range(&frames.truth.disparity).unwrap(), 8.0, 16);
-    let mut stereo = plantstereo_stereo::sgm::compute(&frames.left, &frames.right, window, &sgm).unwrap();
+    let t = &frames.truth;
+    let (w, h) = (frames.left.width(), frames.left.height());
+    // Where the depth camera looks (roi auto: the register node's window), as the stereo node matches it.
+    let registered = t.registered_disparity();
+    let region = plantstereo_runtime::roi::footprint_window(&registered, w, h).unwrap();
+    let window = window_for(
+        value_range(&region.crop(&t.disparity, w as usize, 1)).unwrap(),
+        8.0,
+        16,
+    );
+    let info = |tx: f64| {
+        PinholeCamera::rectified("zed", w, h, 1.0, 1.0, 0.0, 0.0, tx).to_camera_info(Header::default())
+    };
+    let found = plantstereo_stereo::region::match_region(
+        &Matcher::Sgm(sgm),
+        (&frames.left, &frames.right),
+        (&info(0.0), &info(-0.1)),
+        region,
+        window,
+        false,
+    )
+    .unwrap();
+    // On the whole frame, NaN around the window.
+    let data = region
+        .place(&found.map.data, w as usize, h as usize, f32::NAN)
+        .unwrap();
+    let mut stereo = plantstereo_stereo::DisparityMap {
+        width: w as usize,
+        height: h as usize,
+        data,
+    };
     plantstereo_stereo::dense::photometric_check(
         &mut stereo,
         &frames.left,
