@@ -9,6 +9,12 @@ launch:
 - arg: {name: rrd_footer, default: "true", description: "End demo.rrd with rerun's chunk manifest (held in memory until the end: fine for short runs); false for long runs"}
 - arg: {name: scene, default: $(find-pkg-share plantstereo)/config/demo_scene.yaml, description: "Scene file of the simulator (zed.publish picks the driver's resolution)"}
 - arg: {name: roi, default: auto, description: "auto | full | [x, y, width, height] (register and stereo)"}
+- arg: {name: rerun_exact, default: "false", description: "Record exact images and whole clouds (demo.rrd grows ~8x)"}
+- arg: {name: rerun_jpeg_quality, default: "90"}
+- arg: {name: rerun_view_points, default: "0", description: "Cloud points shown; 0: 12 000"}
+- arg: {name: rerun_image_every, default: "1"}
+- arg: {name: rerun_cloud_every, default: "1"}
+- arg: {name: rerun_serve_web, default: "false", description: "Also serve the web viewer on http://127.0.0.1:9090"}
 - arg: {name: pace, default: "", description: "Topic to wait for after each frame (e.g. /plantstereo/stereo/disparity): every frame is processed however slow the machine; empty: the rate alone"}
 - include:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
@@ -18,6 +24,12 @@ launch:
     - {name: rerun_footer, value: $(var rrd_footer)}
     - {name: dense, value: "true"}
     - {name: roi, value: $(var roi)}
+    - {name: rerun_exact, value: $(var rerun_exact)}
+    - {name: rerun_jpeg_quality, value: $(var rerun_jpeg_quality)}
+    - {name: rerun_view_points, value: $(var rerun_view_points)}
+    - {name: rerun_image_every, value: $(var rerun_image_every)}
+    - {name: rerun_cloud_every, value: $(var rerun_cloud_every)}
+    - {name: rerun_serve_web, value: $(var rerun_serve_web)}
 - node:
     pkg: plantstereo
     exec: sim

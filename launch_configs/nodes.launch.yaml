@@ -5,10 +5,18 @@
 launch:
 - arg: {name: out, default: out, description: "Folder for recordings and PLY clouds"}
 - arg: {name: rerun_connect, default: "", description: "Rerun viewer URL to stream to (e.g. rerun+http://HOST:9876/proxy); with no sink set: the local viewer"}
-- arg: {name: rerun_save, default: "", description: ".rrd file to record to; empty: none"}
+- arg: {name: rerun_save, default: "", description: "Record to FILE.rrd, or to a folder of files that rotate (rerun_max_file_mb, rerun_max_file_s); empty: none"}
+- arg: {name: rerun_max_file_mb, default: "0", description: "Folder recording: begin a new file at this size (MB); 0: never"}
+- arg: {name: rerun_max_file_s, default: "0", description: "Folder recording: begin a new file after this many seconds; 0: never"}
+- arg: {name: rerun_exact, default: "false", description: "Record exact images (RGB, float depth and disparity) and whole clouds instead of JPEG, 16-bit PNG and clouds thinned for viewing"}
+- arg: {name: rerun_jpeg_quality, default: "90", description: "JPEG quality of the recorded colour image (1-100)"}
+- arg: {name: rerun_view_points, default: "0", description: "Clouds are thinned to this many points for viewing; 0: 12 000 (with rerun_exact: all)"}
+- arg: {name: rerun_image_every, default: "1", description: "Log every Nth image of each image entity"}
+- arg: {name: rerun_cloud_every, default: "1", description: "Log every Nth cloud of each cloud"}
 - arg: {name: rerun_footer, default: "false", description: "End the .rrd with rerun's chunk manifest (held in memory until the end: short runs only)"}
 - arg: {name: rerun_serve, default: "false", description: "Serve the stream over gRPC for viewers on the network (port 9876)"}
-- arg: {name: rerun_bind, default: "127.0.0.1", description: "Address rerun_serve listens on (0.0.0.0: every interface)"}
+- arg: {name: rerun_serve_web, default: "false", description: "Also serve rerun's web viewer for a browser (port 9090; implies rerun_serve)"}
+- arg: {name: rerun_bind, default: "127.0.0.1", description: "Address rerun_serve and rerun_serve_web listen on (0.0.0.0: every interface)"}
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use /tf_static"}
 - arg: {name: eval_slop, default: "0.03", description: "Seconds between a stereo and a registered stamp that eval still pairs"}
 - arg: {name: depth_delay, default: "0.0", description: "Seconds the depth camera's stamps lag its exposure (eval subtracts it before pairing)"}
@@ -68,4 +76,12 @@ launch:
     - {name: save, value: $(var rerun_save)}
     - {name: save_footer, value: $(var rerun_footer)}
     - {name: serve, value: $(var rerun_serve)}
+    - {name: serve_web, value: $(var rerun_serve_web)}
     - {name: bind, value: $(var rerun_bind)}
+    - {name: max_file_mb, value: $(var rerun_max_file_mb)}
+    - {name: max_file_s, value: $(var rerun_max_file_s)}
+    - {name: exact, value: $(var rerun_exact)}
+    - {name: jpeg_quality, value: $(var rerun_jpeg_quality)}
+    - {name: view_points, value: $(var rerun_view_points)}
+    - {name: image_every, value: $(var rerun_image_every)}
+    - {name: cloud_every, value: $(var rerun_cloud_every)}

@@ -4,7 +4,8 @@
 # 2.3.4+); drivers:=zed4,mecheye2.0 selects the legacy topic names. README "On the robot".
 #   launch launch_configs/robot.launch.yaml [drivers:=zed4,mecheye2.0] [calibration:=mech_to_zed.yaml]
 #                                    [check:=true | refine:=true]
-#                                    [rerun_connect:=rerun+http://HOST:9876/proxy | rerun_serve:=true rerun_bind:=0.0.0.0]
+#                                    [rerun_connect:=rerun+http://HOST:9876/proxy | rerun_serve_web:=true rerun_bind:=0.0.0.0]
+#                                    [rerun_save:=/data/rerun rerun_max_file_mb:=256]
 launch:
 - arg: {name: calibration, default: "", description: "Mech-Mind → ZED calibration file; empty: use the tf tree"}
 - arg: {name: drivers, default: "zed5,mecheye2.3", description: "zed5 | zed4, mecheye2.3 | mecheye2.0"}
@@ -22,9 +23,11 @@ launch:
 - arg: {name: check_slop, default: "0.2"}
 - arg: {name: out, default: out}
 - arg: {name: rerun_connect, default: "", description: "Rerun viewer URL; nothing set: the local viewer"}
-- arg: {name: rerun_save, default: "", description: ".rrd file to record to"}
+- arg: {name: rerun_save, default: "", description: "FILE.rrd, or a folder of rotating files"}
+- arg: {name: rerun_max_file_mb, default: "0", description: "Folder recording: begin a new file at this size (MB; e.g. 256); 0: never"}
 - arg: {name: rerun_serve, default: "false", description: "Serve the stream for viewers on the network"}
-- arg: {name: rerun_bind, default: "127.0.0.1", description: "Address rerun_serve listens on"}
+- arg: {name: rerun_serve_web, default: "false", description: "Also serve the web viewer (port 9090) for a browser or tablet"}
+- arg: {name: rerun_bind, default: "127.0.0.1", description: "Address rerun_serve and rerun_serve_web listen on"}
 - include:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
     arg:
@@ -32,6 +35,8 @@ launch:
     - {name: rerun_connect, value: $(var rerun_connect)}
     - {name: rerun_save, value: $(var rerun_save)}
     - {name: rerun_serve, value: $(var rerun_serve)}
+    - {name: rerun_serve_web, value: $(var rerun_serve_web)}
+    - {name: rerun_max_file_mb, value: $(var rerun_max_file_mb)}
     - {name: rerun_bind, value: $(var rerun_bind)}
     - {name: calibration, value: $(var calibration)}
     - {name: drivers, value: $(var drivers)}

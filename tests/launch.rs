@@ -211,6 +211,18 @@ fn the_demo_launch_leaves_a_recording_clouds_and_a_summary() {
     );
     assert!(entities["/disparity/stereo"]["rows"].as_u64().unwrap() >= 8);
     assert!(entities["/disparity/registered"]["rows"].as_u64().unwrap() >= 2);
+    // Compact by default: at most 1 MB a frame set (JPEG colour, 16-bit PNG depth and disparity, clouds
+    // thinned for viewing), start-up, layout and metrics included.
+    let bytes = std::fs::metadata(out_dir.join("demo.rrd")).unwrap().len();
+    let frames = entities["/world/zed_left/image"]["rows"].as_u64().unwrap();
+    eprintln!(
+        "demo.rrd: {bytes} bytes, {frames} frame sets, {:.0} kB each",
+        bytes as f64 / frames as f64 / 1e3
+    );
+    assert!(
+        bytes <= frames * 1_000_000,
+        "{bytes} bytes for {frames} frame sets"
+    );
     assert!(entities["/metrics/bad3_valid_only"]["rows"].as_u64().unwrap() >= 1);
     let heights: Vec<f64> = entities["/traits/plant_height_m"]["scalars"]
         .as_array()

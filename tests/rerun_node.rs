@@ -33,6 +33,41 @@ fn rerun_cli(dir: &Path) -> Command {
     cmd
 }
 
+/// The web viewer served by the node (`--serve-web` on 9883, its gRPC stream on 9882), opened in headless
+/// Chromium (tests/python/browser_view.py): the ZED image view and the 3-D view show detail. The
+/// screenshot is kept in target/artefacts/rerun-web.png. Skipped, saying so, where no Chromium is
+/// installed (scripts/setup-system installs Debian's).
+fn web_view_shows_the_stream(dir: &Path) {
+    if Command::new("chromium").arg("--version").output().is_err() {
+        eprintln!("SKIPPED the browser view: no chromium on PATH (Debian: apt-get install chromium)");
+        return;
+    }
+    // The page the node logs ("serving the web viewer"): the viewer, told which stream to show.
+    let page = "http://127.0.0.1:9883/?url=rerun%2Bhttp%3A%2F%2F127%2E0%2E0%2E1%3A9882%2Fproxy";
+    let shot = dir.join("web.png");
+    let out = Command::new(python())
+        .arg(plantstereo_e2e::workspace().join("tests/python/browser_view.py"))
+        .arg(page)
+        .arg(&shot)
+        // The left column (ZED image, disparities) and the 3-D view, between the viewer's side panels.
+        .args(["--region", "0.14,0.08,0.33,0.3", "--region", "0.36,0.2,0.56,0.6"])
+        .args(["--timeout", "240"])
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&out.stdout);
+    eprintln!("browser view: {report}");
+    if shot.exists() {
+        let artefact = plantstereo_e2e::workspace().join("target/artefacts");
+        std::fs::create_dir_all(&artefact).unwrap();
+        std::fs::copy(&shot, artefact.join("rerun-web.png")).unwrap();
+    }
+    assert!(
+        out.status.success(),
+        "the web viewer shows no data: {report} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn inspect(file: &Path) -> serde_json::Value {
     let out = Command::new(bin("rerun_node"))
         .arg("inspect")
@@ -78,9 +113,11 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
             .args([
                 "--connect",
                 "rerun+http://127.0.0.1:9881/proxy",
-                "--serve",
+                "--serve-web",
                 "--port",
                 "9882",
+                "--web-port",
+                "9883",
             ])
             .stderr(Stdio::piped())
             .spawn()
@@ -114,6 +151,9 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
         std::net::TcpStream::connect_timeout(&"127.0.0.1:9882".parse().unwrap(), Duration::from_secs(2))
             .is_ok()
     );
+    // --serve-web: rerun's web viewer, in a real headless browser, shows the stream (a late viewer: it
+    // gets the history the server kept).
+    web_view_shows_the_stream(&dir);
     interrupt(&recorder);
     assert!(recorder.wait_with_output().unwrap().status.success());
     interrupt(&viewer_node.0);
@@ -173,8 +213,12 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
     assert_eq!(rows("/world/zed_left/registered_depth"), 3);
     // Clouds of the registered frames... and of the stereo ones: the cloud node follows the stereo disparity.
     let points = entity("/world/cloud/rgb")["points"].as_array().unwrap().clone();
+    // Thinned for viewing to the default 12 000 points (the whole cloud stays on DDS and in PLY).
     assert!(
-        points.len() >= 8 && points.iter().all(|p| p.as_u64().unwrap() > 50_000),
+        points.len() >= 8
+            && points
+                .iter()
+                .all(|p| (9_000..=12_000).contains(&p.as_u64().unwrap())),
         "{points:?}"
     );
     assert!(rows("/world/cloud/labels/plant") >= 8 && rows("/world/cloud/labels/ground") >= 8);
@@ -276,5 +320,91 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
     let artefact = plantstereo_e2e::workspace().join("target/artefacts");
     std::fs::create_dir_all(&artefact).unwrap();
     std::fs::copy(&shot, artefact.join("rerun-chain.png")).unwrap();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// `--save DIR --max-file-s`: the recording rotates into files named by their start time, each of which
+/// the viewer's own `rerun rrd verify` accepts and which stands alone (its own layout, axes and
+/// camera), and whose ZED frames add up to the frames published.
+#[test]
+fn rotating_recordings_each_stand_alone_and_add_up() {
+    let _serial = heavy_dds_test();
+    let frames = 12;
+    let (dir, sim_bag) = scratch_with_bag(
+        "rerun-rotate",
+        &format!("frames: {{count: {frames}, mech_every: 6}}\n"),
+    );
+    let domain = 79;
+    let save = dir.join("recordings");
+    let mut node = Guard(
+        loopback(bin("rerun_node"), domain)
+            .arg("--save")
+            .arg(&save)
+            .args(["--max-file-s", "1", "--max-file-mb", "64"])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    // 15 Hz played at a tenth: a frame every 0.67 s, several files.
+    assert!(play_bag(domain, &sim_bag, &["--delay", "3", "--rate", "0.1"])
+        .wait()
+        .unwrap()
+        .success());
+    std::thread::sleep(Duration::from_millis(1500));
+    interrupt(&node.0);
+    let out = std::mem::replace(&mut node.0, Command::new("true").spawn().unwrap())
+        .wait_with_output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains("dropped=0"), "{log}");
+    let mut files: Vec<_> = std::fs::read_dir(&save)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 3, "{files:?}");
+    let mut images = 0;
+    for file in &files {
+        let name = file.file_name().unwrap().to_string_lossy().to_string();
+        assert!(
+            name.starts_with("plantstereo_20") && name.ends_with("Z.rrd"),
+            "{name}"
+        );
+        let verify = rerun_cli(&dir)
+            .args(["rrd", "verify"])
+            .arg(file)
+            .output()
+            .unwrap();
+        assert!(
+            verify.status.success(),
+            "rerun rrd verify {name}: {}",
+            String::from_utf8_lossy(&verify.stderr)
+        );
+        let summary = inspect(file);
+        // Each file starts with the static data: the world's axes, and with images the ZED-left camera.
+        assert!(
+            summary["/world"]["components"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .any(|c| c.starts_with("ViewCoordinates")),
+            "{name}: {}",
+            summary["/world"]
+        );
+        let rows = summary
+            .get("/world/zed_left/image")
+            .map(|e| e["rows"].as_u64().unwrap())
+            .unwrap_or(0);
+        if rows > 0 {
+            assert_eq!(
+                summary["/world/zed_left"]["components"]["Pinhole:image_from_camera"], 1,
+                "{name}"
+            );
+        }
+        images += rows;
+    }
+    assert_eq!(images, frames, "ZED frames over {} files", files.len());
     std::fs::remove_dir_all(dir).unwrap();
 }

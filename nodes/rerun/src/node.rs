@@ -10,53 +10,23 @@ use plantstereo_msgs::sensor_msgs::{CameraInfo, Image, PointCloud2};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
 use plantstereo_rerun::feed::{log_job, Feed, Input, Placed, Waiting};
 use plantstereo_rerun::scene::{CloudKind, DisparitySource};
-use plantstereo_rerun::sinks::{recording, Sinks};
-use plantstereo_rerun::{Scene, SceneOptions};
+use plantstereo_rerun::sinks::recording;
+use plantstereo_rerun::Scene;
 use plantstereo_runtime::drivers::ours;
 use plantstereo_runtime::roi::BySize;
-use plantstereo_runtime::{inputs, qos, Drivers, RosNode, TfBuffer, TfListener, Throttle};
+use plantstereo_runtime::{inputs, qos, RosNode, TfBuffer, TfListener, Throttle};
 
+use crate::settings::Params;
 use crate::Cli;
-
-/// Node parameters (`-p name:=value`, `--params-file`). The sinks are flags (see `Cli`) or these
-/// parameters — what a launch file can pass one value at a time (`connect`, `save`: empty is off);
-/// a flag given on the command line wins.
-#[derive(Debug, Default, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct Params {
-    /// Which driver releases' topics to show (`drivers.zed`, `drivers.depth`).
-    drivers: Drivers,
-    connect: String,
-    save: String,
-    save_footer: bool,
-    serve: bool,
-    bind: String,
-}
-
-/// The text of a parameter, `None` when empty.
-fn set(text: &str) -> Option<&str> {
-    Some(text).filter(|t| !t.is_empty())
-}
 
 pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result<()> {
     let mut node = RosNode::new("rerun_node", &ros)?;
-    let params: Params = node.params.deserialize()?;
-    let (zed, depth) = (params.drivers.zed.topics(), params.drivers.depth);
-    let bind = cli.bind.as_deref().or(set(&params.bind)).unwrap_or("127.0.0.1");
-    let rec = recording(&Sinks {
-        save: cli
-            .save
-            .as_deref()
-            .or(set(&params.save).map(std::path::Path::new)),
-        save_footer: cli.save_footer || params.save_footer,
-        serve: (cli.serve || params.serve).then_some((bind, cli.port, cli.serve_history_mb * 1_000_000)),
-        connect: cli.connect.as_deref().or(set(&params.connect)),
-    })?;
-    let options = SceneOptions {
-        point_budget: cli.point_budget,
-        ..Default::default()
-    };
-    let mut scene = Some(Scene::new(rec.clone(), options)?);
+    let settings = node.params.deserialize::<Params>()?.with(cli)?;
+    let (zed, depth) = (settings.drivers.zed.topics(), settings.drivers.depth);
+    // Held to the end: it keeps the web viewer's server up while the node runs.
+    let sinks = recording(&settings.sinks())?;
+    let rec = sinks.rec.clone();
+    let mut scene = Some(Scene::new(rec.clone(), settings.options)?);
 
     let left = node.subscribe::<Image>(zed.left_image, qos::sensor_data())?;
     let disparity = |n: &mut RosNode, topic| n.subscribe::<DisparityImage>(topic, qos::reliable(5));
@@ -191,6 +161,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         }
     }
     rec.flush_blocking()?;
+    drop(sinks);
     tracing::info!(dropped = feed.dropped(), "stopped");
     Ok(())
 }

@@ -15,27 +15,53 @@ use rerun::blueprint::{
 };
 use rerun::RecordingStream;
 
+use crate::compact::{self, Precision};
 use crate::convert::{cloud_points, disparity_and_depth, Placement};
 
 /// Label colours: plant green, ground soil brown.
 const PLANT: [u8; 3] = [40, 200, 60];
 const GROUND: [u8; 3] = [150, 100, 60];
 
-/// How much is drawn.
+/// How much is drawn, at what precision, and how often.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SceneOptions {
-    /// Clouds above this many points are evenly thinned to it.
-    pub point_budget: usize,
+    /// The whole cloud is evenly thinned to at most this many points, the plant and ground clouds to half
+    /// as many each (the full clouds stay on DDS and in PLY).
+    pub view_points: usize,
     /// Point radius (m).
     pub point_radius: f32,
+    /// Compact images (JPEG, 16-bit PNG depth and disparity) or the messages' exact ones.
+    pub precision: Precision,
+    /// Log every Nth message of each image entity (ZED image, disparities, sources); 1: all.
+    pub image_every: u32,
+    /// Log every Nth message of each cloud; 1: all.
+    pub cloud_every: u32,
 }
 
 impl Default for SceneOptions {
     fn default() -> Self {
         SceneOptions {
-            point_budget: 300_000,
+            view_points: 12_000,
             point_radius: 0.0015,
+            precision: Precision::default(),
+            image_every: 1,
+            cloud_every: 1,
         }
+    }
+}
+
+/// Every Nth message of one entity: the first, the (N+1)th, …
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Every {
+    seen: u64,
+}
+
+impl Every {
+    /// Whether this message (the next one seen) is logged.
+    pub fn admits(&mut self, n: u32) -> bool {
+        let admitted = self.seen.is_multiple_of(u64::from(n.max(1)));
+        self.seen += 1;
+        admitted
     }
 }
 
@@ -44,6 +70,8 @@ pub struct Scene {
     rec: RecordingStream,
     options: SceneOptions,
     frame: i64,
+    /// Per entity path: how many of its messages came.
+    every: std::collections::HashMap<&'static str, Every>,
 }
 
 /// Which disparity a message is.
@@ -63,6 +91,8 @@ pub enum CloudKind {
 
 /// The stereo disparity's sources, drawn over it.
 pub const SOURCE_PATH: &str = "disparity/stereo/source";
+/// The ZED-left image.
+pub const LEFT_IMAGE: &str = "world/zed_left/image";
 
 /// The layout sent at start: images and disparities left, clouds and cameras centre, plots right.
 pub fn blueprint() -> Blueprint {
@@ -131,11 +161,17 @@ impl Scene {
             rec,
             options,
             frame: 0,
+            every: Default::default(),
         })
     }
 
     pub fn recording(&self) -> &RecordingStream {
         &self.rec
+    }
+
+    /// Whether the next message of `path` is logged (`image_every` or `cloud_every`).
+    fn admits(&mut self, path: &'static str, every: u32) -> bool {
+        self.every.entry(path).or_default().admits(every)
     }
 
     fn at(&self, stamp: Time) {
@@ -180,29 +216,48 @@ impl Scene {
         Ok(())
     }
 
-    /// The ZED-left image; advances the `frame` timeline.
+    /// The ZED-left image (JPEG unless exact); advances the `frame` timeline, logged or not.
     pub fn left_image(&mut self, msg: &Image) -> anyhow::Result<()> {
+        self.frame += 1;
+        if !self.admits(LEFT_IMAGE, self.options.image_every) {
+            return Ok(());
+        }
         let rgb = ImageView::new(msg)
             .and_then(|v| v.to_rgb8())
             .map_err(|e| anyhow::anyhow!("left image: {e}"))?;
-        self.frame += 1;
         self.at(msg.header.stamp);
         let (w, h) = rgb.dimensions();
-        self.rec.log(
-            "world/zed_left/image",
-            &rerun::Image::from_rgb24(rgb.into_raw(), [w, h]),
-        )?;
+        match self.options.precision {
+            Precision::Exact => self
+                .rec
+                .log(LEFT_IMAGE, &rerun::Image::from_rgb24(rgb.into_raw(), [w, h]))?,
+            Precision::Compact { jpeg_quality } => {
+                let bytes = compact::jpeg(&rgb, jpeg_quality)
+                    .map_err(|e| anyhow::anyhow!("left image: JPEG: {e}"))?;
+                self.rec.log(
+                    LEFT_IMAGE,
+                    &rerun::EncodedImage::from_file_contents(bytes).with_media_type(rerun::MediaType::JPEG),
+                )?
+            }
+        }
         Ok(())
     }
 
     /// A disparity: raw pixels under `disparity/…`, metres on the camera; a window's placed in the
     /// whole frame (NaN around it), which the ZED-left camera's pinhole describes.
     pub fn disparity(
-        &self,
+        &mut self,
         source: DisparitySource,
         msg: &DisparityImage,
         at: Option<&Placement>,
     ) -> anyhow::Result<()> {
+        let (raw_path, depth_path) = match source {
+            DisparitySource::Stereo => ("disparity/stereo", "world/zed_left/stereo_depth"),
+            DisparitySource::Registered => ("disparity/registered", "world/zed_left/registered_depth"),
+        };
+        if !self.admits(raw_path, self.options.image_every) {
+            return Ok(());
+        }
         let (mut w, mut h, mut raw, mut depth) = disparity_and_depth(msg)?;
         if let Some(at) = at {
             let place = |v: &[f32]| {
@@ -213,32 +268,46 @@ impl Scene {
             (w, h) = at.frame;
         }
         self.at(msg.header.stamp);
-        let (raw_path, depth_path) = match source {
-            DisparitySource::Stereo => ("disparity/stereo", "world/zed_left/stereo_depth"),
-            DisparitySource::Registered => ("disparity/registered", "world/zed_left/registered_depth"),
-        };
-        let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-        let image = |v: &[f32], meter: f32, colormap| {
-            rerun::DepthImage::from_data_type_and_bytes(
-                bytes(v),
-                [w, h],
-                rerun::datatypes::ChannelDatatype::F32,
-            )
-            .with_meter(meter)
-            .with_colormap(colormap)
-        };
-        self.rec
-            .log(raw_path, &image(&raw, 1.0, rerun::components::Colormap::Viridis))?;
-        self.rec.log(
-            depth_path,
-            &image(&depth, 1.0, rerun::components::Colormap::Turbo),
-        )?;
+        use rerun::components::Colormap;
+        match self.options.precision {
+            Precision::Exact => {
+                let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+                let image = |v: &[f32], colormap| {
+                    rerun::DepthImage::from_data_type_and_bytes(
+                        bytes(v),
+                        [w, h],
+                        rerun::datatypes::ChannelDatatype::F32,
+                    )
+                    .with_meter(1.0)
+                    .with_colormap(colormap)
+                };
+                self.rec.log(raw_path, &image(&raw, Colormap::Viridis))?;
+                self.rec.log(depth_path, &image(&depth, Colormap::Turbo))?;
+            }
+            Precision::Compact { .. } => {
+                let image = |v: &[f32], units: f32, colormap| -> anyhow::Result<rerun::EncodedDepthImage> {
+                    let png = compact::png16(compact::fixed_point(v, units), w, h)
+                        .map_err(|e| anyhow::anyhow!("disparity: PNG: {e}"))?;
+                    Ok(rerun::EncodedDepthImage::new(png)
+                        .with_media_type(rerun::MediaType::PNG)
+                        .with_meter(units)
+                        .with_colormap(colormap))
+                };
+                let disparity = image(&raw, compact::DISPARITY_UNITS_PER_PX, Colormap::Viridis)?;
+                self.rec.log(raw_path, &disparity)?;
+                let depth = image(&depth, compact::DEPTH_UNITS_PER_M, Colormap::Turbo)?;
+                self.rec.log(depth_path, &depth)?;
+            }
+        }
         Ok(())
     }
 
     /// Where each stereo disparity came from (the stereo node's mono8 source image with `dense: true`),
     /// a segmentation over the stereo disparity: matched pixels clear, fills coloured by kind.
-    pub fn disparity_source(&self, msg: &Image, at: Option<&Placement>) -> anyhow::Result<()> {
+    pub fn disparity_source(&mut self, msg: &Image, at: Option<&Placement>) -> anyhow::Result<()> {
+        if !self.admits(SOURCE_PATH, self.options.image_every) {
+            return Ok(());
+        }
         let (mut w, mut h) = (msg.width, msg.height);
         anyhow::ensure!(
             msg.encoding == "mono8" && msg.step == w && msg.data.len() == (w * h) as usize,
@@ -266,9 +335,24 @@ impl Scene {
         Ok(())
     }
 
-    /// A cloud: the whole one coloured by rgb, plant and ground ones by label. Returns the points drawn.
-    pub fn cloud(&self, kind: CloudKind, msg: &PointCloud2) -> anyhow::Result<usize> {
-        let (positions, colours, _total) = cloud_points(msg, self.options.point_budget)?;
+    /// A cloud: the whole one coloured by rgb, plant and ground ones by label, thinned to
+    /// `view_points`. Returns the points drawn (0 for a cloud `cloud_every` leaves out).
+    pub fn cloud(&mut self, kind: CloudKind, msg: &PointCloud2) -> anyhow::Result<usize> {
+        let path = match kind {
+            CloudKind::All => "world/cloud/rgb",
+            CloudKind::Plant => "world/cloud/labels/plant",
+            CloudKind::Ground => "world/cloud/labels/ground",
+        };
+        if !self.admits(path, self.options.cloud_every) {
+            return Ok(0);
+        }
+        // The whole cloud is thinned to `view_points`; the plant and ground clouds (parts of it, drawn
+        // by label) to half as many each, so that the plant, often a tenth of the whole, keeps its detail.
+        let budget = match kind {
+            CloudKind::All => self.options.view_points,
+            CloudKind::Plant | CloudKind::Ground => self.options.view_points / 2,
+        };
+        let (positions, colours, _total) = cloud_points(msg, budget)?;
         self.at(msg.header.stamp);
         let n = positions.len();
         let points = rerun::Points3D::new(positions).with_radii([self.options.point_radius]);
@@ -280,21 +364,17 @@ impl Scene {
                     }
                     None => points,
                 };
-                self.rec.log("world/cloud/rgb", &points)?;
+                self.rec.log(path, &points)?;
             }
             CloudKind::Plant => {
                 let [r, g, b] = PLANT;
-                self.rec.log(
-                    "world/cloud/labels/plant",
-                    &points.with_colors([rerun::Color::from_rgb(r, g, b)]),
-                )?;
+                self.rec
+                    .log(path, &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
             }
             CloudKind::Ground => {
                 let [r, g, b] = GROUND;
-                self.rec.log(
-                    "world/cloud/labels/ground",
-                    &points.with_colors([rerun::Color::from_rgb(r, g, b)]),
-                )?;
+                self.rec
+                    .log(path, &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
             }
         }
         Ok(n)
@@ -384,7 +464,7 @@ mod tests {
         let rec = rerun::RecordingStreamBuilder::new("plantstereo-test")
             .save(&path)
             .unwrap();
-        let scene = Scene::new(rec.clone(), SceneOptions::default()).unwrap();
+        let mut scene = Scene::new(rec.clone(), SceneOptions::default()).unwrap();
         let mut source = Image {
             encoding: "mono8".into(),
             width: 4,
