@@ -9,6 +9,8 @@ launch:
 - arg: {name: rrd_footer, default: "true", description: "End demo.rrd with rerun's chunk manifest (held in memory until the end: fine for short runs); false for long runs"}
 - arg: {name: scene, default: $(find-pkg-share plantstereo)/config/demo_scene.yaml, description: "Scene file of the simulator (zed.publish picks the driver's resolution)"}
 - arg: {name: roi, default: auto, description: "auto | full | [x, y, width, height] (register and stereo)"}
+- arg: {name: rerun_save, default: $(var out)/demo.rrd, description: "FILE.rrd, or a folder of files that rotate (rerun_max_file_mb)"}
+- arg: {name: rerun_max_file_mb, default: "0", description: "Folder recording: begin a new file at this size (MB); 0: never"}
 - arg: {name: rerun_exact, default: "false", description: "Record exact images and whole clouds (demo.rrd grows ~8x)"}
 - arg: {name: rerun_jpeg_quality, default: "90"}
 - arg: {name: rerun_view_points, default: "0", description: "Cloud points shown; 0: 12 000"}
@@ -20,7 +22,8 @@ launch:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
     arg:
     - {name: out, value: $(var out)}
-    - {name: rerun_save, value: $(var out)/demo.rrd}
+    - {name: rerun_save, value: $(var rerun_save)}
+    - {name: rerun_max_file_mb, value: $(var rerun_max_file_mb)}
     - {name: rerun_footer, value: $(var rrd_footer)}
     - {name: dense, value: "true"}
     - {name: roi, value: $(var roi)}

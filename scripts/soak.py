@@ -4,6 +4,11 @@ rate for a while, every node's resident memory and CPU sampled, then a table, th
 node, a CSV and a PNG plot.
 
   scripts/soak MINUTES [--rate HZ] [--warmup S] [--every S] [--out DIR] [--max-growth MB]
+               [--rotate-mb MB]
+
+With --rotate-mb, rerun_node records into OUT/rerun/ as files that rotate at that size; afterwards each
+is checked with `rerun rrd verify` (rerun-sdk) and their ZED frames are added up against the frames the
+rerun_node says it logged.
 
 Growth is the least-squares trend after the warm-up (slope × duration). Exits 1 when a node's exceeds
 --max-growth MB (when given).
@@ -96,6 +101,27 @@ def plot(path, series, duration, warmup):
     return True
 
 
+def rotated_files_hold_every_frame(folder, frames):
+    """Each rotated file verifies (`rerun rrd verify`) and their ZED frames add up to `frames` (those
+    rerun_node logged)."""
+    files = sorted(os.path.join(folder, f) for f in os.listdir(folder) if f.endswith(".rrd"))
+    rerun = os.path.join(ROOT, ".venv/bin/rerun")
+    total, ok = 0, True
+    print(f"\n| file | MB | ZED frames | rerun rrd verify |\n|---|---|---|---|")
+    for path in files:
+        verify = subprocess.run([rerun, "rrd", "verify", path], capture_output=True, text=True,
+                                env=dict(os.environ, RERUN_ANALYTICS="0"))
+        entities = json.loads(subprocess.run([os.path.join(ROOT, "target/release/rerun_node"), "inspect", path],
+                                             capture_output=True, text=True, check=True).stdout)
+        n = entities.get("/world/zed_left/image", {}).get("rows", 0)
+        total += n
+        ok &= verify.returncode == 0
+        print(f"| {os.path.basename(path)} | {os.path.getsize(path) / 1e6:.0f} | {n} | "
+              f"{'ok' if verify.returncode == 0 else 'FAILED: ' + verify.stderr.strip()[-200:]} |")
+    print(f"{len(files)} files, {total} ZED frames; rerun_node logged {frames}")
+    return ok and total == frames
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("minutes", type=float)
@@ -104,6 +130,7 @@ def main():
     ap.add_argument("--every", type=float, default=10.0, help="seconds between samples")
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "soak"))
     ap.add_argument("--max-growth", type=float, default=None, help="MB a node may grow after the warm-up")
+    ap.add_argument("--rotate-mb", type=float, default=None, help="record to rotating files of this size")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     frames = max(1, int(args.minutes * 60 * args.rate))
@@ -113,7 +140,9 @@ def main():
     launcher = subprocess.Popen(
         [os.path.join(ROOT, "target/release/launch"), os.path.join(ROOT, "launch_configs/demo.launch.yaml"),
          f"out:={args.out}", f"frames:={frames}", f"rate:={args.rate}",
-         "rrd_footer:=false"],  # hours-long recordings: no manifest held in memory
+         "rrd_footer:=false"]  # hours-long recordings: no manifest held in memory
+        + ([f"rerun_save:={os.path.join(args.out, 'rerun')}", f"rerun_max_file_mb:={args.rotate_mb}"]
+           if args.rotate_mb else []),
         stdout=log, stderr=subprocess.STDOUT, env=env, cwd=args.out)
     series, cpu_first, cpu_last = {}, {}, {}
     start = time.time()
@@ -166,6 +195,14 @@ def main():
     if launcher.returncode != 0:
         print(f"the launch failed (exit {launcher.returncode}): see {log.name}", file=sys.stderr)
         return 1
+    if args.rotate_mb:
+        # The ZED frames rerun_node says it logged ("stopped ... images=N"), against the files'.
+        logged = None
+        for line in open(log.name, errors="replace"):
+            if line.startswith("[rerun_node]") and " stopped" in line and "images=" in line:
+                logged = int(line.split("images=")[1].split()[0])
+        if logged is None or not rotated_files_hold_every_frame(os.path.join(args.out, "rerun"), logged):
+            return 1
     if failed:
         print("growth above --max-growth: " + ", ".join(failed), file=sys.stderr)
         return 1

@@ -128,3 +128,74 @@ ros_message!(
     "std_msgs/Header header\nbool measured\nfloat64 error_px\nuint32 points\nuint32 inliers\nfloat64 median_residual\nbool refining\nstring status\ngeometry_msgs/Transform transform\nfloat64 seconds\n",
     [Header, crate::geometry_msgs::Transform]
 );
+
+#[cfg(test)]
+mod interface_package {
+    //! The ROS interface package (`msgs/ros/plantstereo_msgs`, what rosidl builds for rclpy and rclcpp)
+    //! says what the Rust definitions say: each `.msg`, without its comments and blank lines, is the
+    //! definition text our nodes publish with, and every message of ours has one.
+
+    use super::PlantTraits;
+    use crate::RosMessage;
+
+    /// A `.msg` file's fields, as rosidl reads them: comments (`#` to the end of the line) and blank
+    /// lines dropped, whitespace between type and name made one space.
+    fn fields(msg: &str) -> String {
+        msg.lines()
+            .map(|l| {
+                l.split('#')
+                    .next()
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+            .filter(|l| !l.is_empty())
+            .map(|l| l + "\n")
+            .collect()
+    }
+
+    #[test]
+    fn every_msg_file_matches_its_rust_definition() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("ros/plantstereo_msgs/msg");
+        let ours: Vec<_> = crate::all_definitions()
+            .into_iter()
+            .filter(|d| d.type_name.starts_with("plantstereo_msgs/"))
+            .collect();
+        assert_eq!(ours.len(), 3);
+        let mut files: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        files.sort();
+        let mut expected: Vec<String> = ours
+            .iter()
+            .map(|d| format!("{}.msg", d.type_name.rsplit('/').next().unwrap()))
+            .collect();
+        expected.sort();
+        assert_eq!(files, expected, "one .msg per message of ours, no other");
+        for def in ours {
+            let name = def.type_name.rsplit('/').next().unwrap();
+            let text = std::fs::read_to_string(dir.join(format!("{name}.msg"))).unwrap();
+            assert_eq!(fields(&text), def.text, "{name}.msg");
+        }
+        assert_eq!(PlantTraits::DEF.type_name, "plantstereo_msgs/msg/PlantTraits");
+    }
+
+    #[test]
+    fn the_cmake_file_generates_every_msg() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("ros/plantstereo_msgs");
+        let cmake = std::fs::read_to_string(root.join("CMakeLists.txt")).unwrap();
+        for name in ["PlantTraits", "EvalMetrics", "RegistrationCheck"] {
+            assert!(cmake.contains(&format!("\"msg/{name}.msg\"")), "{name}");
+        }
+        let xml = std::fs::read_to_string(root.join("package.xml")).unwrap();
+        assert!(xml.contains("<member_of_group>rosidl_interface_packages</member_of_group>"));
+        for dep in ["std_msgs", "geometry_msgs"] {
+            assert!(
+                xml.contains(&format!("<depend>{dep}</depend>")) && cmake.contains(dep),
+                "{dep}"
+            );
+        }
+    }
+}

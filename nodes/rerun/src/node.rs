@@ -155,13 +155,15 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
     // What was accepted is still logged before the file is closed.
     if let (Some(mut s), Some(work)) = (scene.take(), feed.take_job()) {
         let left_topic = feed.left_topic();
-        let errors = tokio::task::spawn_blocking(move || log_job(&mut s, work, left_topic)).await?;
+        let (errors, s) = tokio::task::spawn_blocking(move || (log_job(&mut s, work, left_topic), s)).await?;
+        scene = Some(s);
         for e in errors {
             throttle.warn("log", e);
         }
     }
     rec.flush_blocking()?;
     drop(sinks);
-    tracing::info!(dropped = feed.dropped(), "stopped");
+    let images = scene.as_ref().map_or(0, Scene::images_logged);
+    tracing::info!(dropped = feed.dropped(), images, "stopped");
     Ok(())
 }

@@ -72,6 +72,7 @@ pub struct Scene {
     frame: i64,
     /// Per entity path: how many of its messages came.
     every: std::collections::HashMap<&'static str, Every>,
+    logged_images: u64,
 }
 
 /// Which disparity a message is.
@@ -162,11 +163,17 @@ impl Scene {
             options,
             frame: 0,
             every: Default::default(),
+            logged_images: 0,
         })
     }
 
     pub fn recording(&self) -> &RecordingStream {
         &self.rec
+    }
+
+    /// How many ZED-left images were logged (`image_every` leaves some out).
+    pub fn images_logged(&self) -> u64 {
+        self.logged_images
     }
 
     /// Whether the next message of `path` is logged (`image_every` or `cloud_every`).
@@ -240,6 +247,7 @@ impl Scene {
                 )?
             }
         }
+        self.logged_images += 1;
         Ok(())
     }
 
