@@ -358,7 +358,7 @@ fn rotating_recordings_each_stand_alone_and_add_up() {
         .unwrap();
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{log}");
-    assert!(log.contains("dropped=0"), "{log}");
+    assert!(log.contains(&format!("dropped=0 images={frames}")), "{log}");
     let mut files: Vec<_> = std::fs::read_dir(&save)
         .unwrap()
         .map(|e| e.unwrap().path())

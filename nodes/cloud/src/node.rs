@@ -39,10 +39,10 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
     // The disparity's own camera_info: with `roi`, of the window it covers (image_proc's crop).
     let window_info_sub = node.subscribe::<CameraInfo>(ours::STEREO_INFO, qos::reliable(5))?;
-    let all_pub = node.publisher::<PointCloud2>(ours::CLOUD, qos::reliable(5))?;
-    let plant_pub = node.publisher::<PointCloud2>(ours::CLOUD_PLANT, qos::reliable(5))?;
-    let ground_pub = node.publisher::<PointCloud2>(ours::CLOUD_GROUND, qos::reliable(5))?;
-    let traits_pub = node.publisher::<PlantTraits>(ours::TRAITS, qos::reliable(10))?;
+    let all_pub = node.advertise::<PointCloud2>(ours::CLOUD)?;
+    let plant_pub = node.advertise::<PointCloud2>(ours::CLOUD_PLANT)?;
+    let ground_pub = node.advertise::<PointCloud2>(ours::CLOUD_GROUND)?;
+    let traits_pub = node.advertise::<PlantTraits>(ours::TRAITS)?;
 
     let mut streams = vec![
         inputs::tagged(&disparity_sub, Input::Disparity),

@@ -59,7 +59,7 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     };
     let stereo = node.subscribe::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
     let registered = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::reliable(5))?;
-    let publisher = node.publisher::<EvalMetrics>(ours::EVAL_METRICS, qos::reliable(10))?;
+    let publisher = node.advertise::<EvalMetrics>(ours::EVAL_METRICS)?;
     let check_sub = node.subscribe::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(10))?;
     // Where each disparity lies in the frame (with `roi`, the window it covers).
     let info_subs =

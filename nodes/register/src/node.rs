@@ -47,9 +47,9 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let left_infos = node.subscribe_streamed_or_latched::<CameraInfo>(zed.left_info)?;
     let right_infos = node.subscribe_streamed_or_latched::<CameraInfo>(zed.right_info)?;
     let tf = TfListener::new(&mut node)?;
-    let disparity_pub = node.publisher(ours::REGISTERED_DISPARITY, qos::reliable(5))?;
-    let depth_pub = node.publisher(ours::REGISTERED_DEPTH, qos::reliable(5))?;
-    let info_pub = node.publisher(ours::REGISTERED_INFO, qos::reliable(5))?;
+    let disparity_pub = node.advertise(ours::REGISTERED_DISPARITY)?;
+    let depth_pub = node.advertise(ours::REGISTERED_DEPTH)?;
+    let info_pub = node.advertise(ours::REGISTERED_INFO)?;
     // Depth images are ~9 MB: subscribe reliably when the driver publishes reliably (a best-effort
     // reader loses the whole image to one lost fragment); keep a few, so a busy moment drops none.
     let depth_sub = node.subscribe_matching::<Image>(depth_topics.depth, 4).await?;
@@ -74,11 +74,11 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
         .transpose()?;
     let mut textures = Textures::new(params.texture_slop, Duration::from_secs(1));
     let check_pub = checking
-        .then(|| node.publisher::<RegistrationCheck>(ours::REGISTRATION_CHECK, qos::reliable(5)))
+        .then(|| node.advertise::<RegistrationCheck>(ours::REGISTRATION_CHECK))
         .transpose()?;
     let refined_pub = params
         .refine
-        .then(|| node.publisher::<TransformStamped>(ours::REFINED_TRANSFORM, qos::latched()))
+        .then(|| node.advertise::<TransformStamped>(ours::REFINED_TRANSFORM))
         .transpose()?;
     let mut zed_parts = inputs::merge(check_subs.iter().flat_map(
         |(left, right, disparity, source, info)| {

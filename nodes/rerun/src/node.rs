@@ -153,7 +153,8 @@ pub async fn run(ros: plantstereo_runtime::RosArgs, cli: &Cli) -> anyhow::Result
         }
     }
     // What was accepted is still logged before the file is closed.
-    if let (Some(mut s), Some(work)) = (scene.take(), feed.take_job()) {
+    if let (Some(work), true) = (feed.take_job(), scene.is_some()) {
+        let mut s = scene.take().expect("checked above");
         let left_topic = feed.left_topic();
         let (errors, s) = tokio::task::spawn_blocking(move || (log_job(&mut s, work, left_topic), s)).await?;
         scene = Some(s);

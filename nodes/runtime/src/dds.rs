@@ -300,6 +300,20 @@ impl RosNode {
         Ok(publisher)
     }
 
+    /// Advertises one of our own topics with the type and QoS that `topics::PUBLISHED` gives it (what
+    /// docs/topics.md tells subscribers); an error when it is not there or `M` is not its type.
+    pub fn advertise<M: RosMessage>(&mut self, name: &'static str) -> anyhow::Result<Publisher<M>> {
+        let spec = crate::topics::published(name)
+            .ok_or_else(|| anyhow::anyhow!("{name}: not one of our topics (runtime::topics::PUBLISHED)"))?;
+        anyhow::ensure!(
+            spec.type_name == M::DEF.type_name,
+            "{name} carries {} (runtime::topics::PUBLISHED), not {}",
+            spec.type_name,
+            M::DEF.type_name
+        );
+        self.publisher(name, spec.qos.profile())
+    }
+
     /// The resolved name of `name` for this node.
     pub fn resolve(&self, name: &str) -> anyhow::Result<String> {
         Ok(self.resolver.resolve(name)?)

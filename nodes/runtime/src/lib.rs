@@ -18,6 +18,7 @@ pub mod simd;
 pub mod sync;
 pub mod tf;
 pub mod throttle;
+pub mod topics;
 
 pub use args::{parse_command_line, CommandLine, RosArgs};
 pub use dds::{DdsEnvironment, Publish, RosNode};

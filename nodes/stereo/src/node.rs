@@ -45,11 +45,11 @@ pub async fn run(ros: plantstereo_runtime::RosArgs) -> anyhow::Result<()> {
     let right_info_subs = node.subscribe_streamed_or_latched::<CameraInfo>(zed.right_info)?;
     let registered_sub = node.subscribe::<DisparityImage>(ours::REGISTERED_DISPARITY, qos::sensor_data())?;
     let registered_info_sub = node.subscribe::<CameraInfo>(ours::REGISTERED_INFO, qos::reliable(5))?;
-    let publisher = node.publisher::<DisparityImage>(ours::STEREO_DISPARITY, qos::reliable(5))?;
-    let info_publisher = node.publisher::<CameraInfo>(ours::STEREO_INFO, qos::reliable(5))?;
+    let publisher = node.advertise::<DisparityImage>(ours::STEREO_DISPARITY)?;
+    let info_publisher = node.advertise::<CameraInfo>(ours::STEREO_INFO)?;
     let source_publisher = params
         .dense
-        .then(|| node.publisher::<Image>(ours::STEREO_SOURCE, qos::reliable(5)))
+        .then(|| node.advertise::<Image>(ours::STEREO_SOURCE))
         .transpose()?;
 
     let mut images = inputs::merge(vec![
