@@ -408,3 +408,71 @@ fn rotating_recordings_each_stand_alone_and_add_up() {
     assert_eq!(images, frames, "ZED frames over {} files", files.len());
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// What compact recording costs, as the viewer shows it: the same simulator frames recorded by
+/// `rerun_node` at its defaults (JPEG) and with `--exact` (raw RGB), each rendered by the viewer
+/// headless (lavapipe): the ZED-left view of the two screenshots is within 35 dB PSNR. The pair is kept
+/// in target/artefacts/rerun-{default,exact}.png.
+#[test]
+fn the_default_recording_looks_like_the_exact_one() {
+    let _serial = heavy_dds_test();
+    let (dir, sim_bag) = scratch_with_bag("rerun-exact", "frames: {count: 3, mech_every: 3}\n");
+    let mut shots = Vec::new();
+    for (k, mode) in ["default", "exact"].iter().enumerate() {
+        let domain = 72 + k as u16;
+        let file = dir.join(format!("{mode}.rrd"));
+        let mut cmd = loopback(bin("rerun_node"), domain);
+        cmd.arg("--save").arg(&file).arg("--save-footer");
+        if *mode == "exact" {
+            cmd.arg("--exact");
+        }
+        let mut node = Guard(cmd.spawn().unwrap());
+        std::thread::sleep(Duration::from_millis(1500));
+        assert!(play_bag(domain, &sim_bag, &["--delay", "3", "--rate", "0.2"])
+            .wait()
+            .unwrap()
+            .success());
+        std::thread::sleep(Duration::from_millis(1000));
+        interrupt(&node.0);
+        assert!(node.0.wait().unwrap().success());
+        let shot = dir.join(format!("{mode}.png"));
+        let render = rerun_cli(&dir)
+            .args(["--headless", "--window-size", "1600x1000", "--screenshot-to"])
+            .arg(&shot)
+            .arg(&file)
+            .output()
+            .unwrap();
+        assert!(
+            render.status.success(),
+            "screenshot: {}",
+            String::from_utf8_lossy(&render.stderr)
+        );
+        let artefact = plantstereo_e2e::workspace().join("target/artefacts");
+        std::fs::create_dir_all(&artefact).unwrap();
+        std::fs::copy(&shot, artefact.join(format!("rerun-{mode}.png"))).unwrap();
+        shots.push(image::open(&shot).unwrap().to_rgb8());
+    }
+    let (a, b) = (&shots[0], &shots[1]);
+    assert_eq!(a.dimensions(), b.dimensions());
+    let (w, h) = a.dimensions();
+    // The ZED-left view: the top of the layout's left column, between the viewer's side panels.
+    let (x0, x1, y0, y1) = (w * 13 / 100, w * 35 / 100, h * 6 / 100, h * 26 / 100);
+    let (mut sum, mut n, mut spread) = (0.0f64, 0usize, Vec::new());
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let (p, q) = (a.get_pixel(x, y).0, b.get_pixel(x, y).0);
+            for c in 0..3 {
+                sum += (p[c] as f64 - q[c] as f64).powi(2);
+                n += 1;
+            }
+            spread.push(p[1] as f64);
+        }
+    }
+    let psnr = 10.0 * (255.0f64.powi(2) / (sum / n as f64)).log10();
+    let mean = spread.iter().sum::<f64>() / spread.len() as f64;
+    let std = (spread.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / spread.len() as f64).sqrt();
+    eprintln!("ZED-left view, default against --exact: PSNR {psnr:.1} dB (view spread {std:.1})");
+    assert!(std > 8.0, "the ZED-left view looks blank (spread {std:.1})");
+    assert!(psnr >= 35.0, "PSNR {psnr:.1} dB");
+    std::fs::remove_dir_all(dir).unwrap();
+}

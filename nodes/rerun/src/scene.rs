@@ -99,8 +99,10 @@ pub const LEFT_IMAGE: &str = "world/zed_left/image";
 pub fn blueprint() -> Blueprint {
     Blueprint::new(Horizontal::new([
         Vertical::new([
+            // The image alone: the depth images under the camera are shown in 3-D.
             Spatial2DView::new("ZED left")
                 .with_origin("world/zed_left")
+                .with_contents(["+ $origin/image"])
                 .into(),
             Spatial2DView::new("Stereo disparity (px)")
                 .with_origin("disparity/stereo")
