@@ -4,6 +4,7 @@
 # and from the checkout (target/ament, laid out by scripts/build), with `launch` and with `ros2 launch`.
 launch:
 - arg: {name: out, default: out, description: "Folder for recordings and PLY clouds"}
+- arg: {name: ply_every, default: "10", description: "The cloud node writes every Nth cloud as a PLY into OUT/clouds (never removed); 0: none"}
 - arg: {name: rerun_connect, default: "", description: "Rerun viewer URL to stream to (e.g. rerun+http://HOST:9876/proxy); with no sink set: the local viewer"}
 - arg: {name: rerun_save, default: "", description: "Record to FILE.rrd, or to a folder of files that rotate (rerun_max_file_mb, rerun_max_file_s); empty: none"}
 - arg: {name: rerun_max_file_mb, default: "0", description: "Folder recording: begin a new file at this size (MB); 0: never"}
@@ -57,6 +58,7 @@ launch:
     param:
     - from: $(find-pkg-share plantstereo)/config/nodes.yaml
     - {name: ply_dir, value: $(var out)/clouds}
+    - {name: ply_every, value: $(var ply_every)}
     - {name: drivers, value: $(var drivers)}
 - node:
     pkg: plantstereo

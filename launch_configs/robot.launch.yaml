@@ -1,7 +1,7 @@
 # On the robot: the ZED (zed-ros2-wrapper, node /zed/zed_node) and Mech-Eye drivers are running; this
 # starts every plantstereo node on their topics and streams to a Rerun viewer. Defaults follow the current
 # releases (zed-ros2-wrapper 5.1+ with video.publish_left_right:=true, Mech-Eye ROS 2 interface for SDK
-# 2.3.4+); drivers:=zed4,mecheye2.0 selects the legacy topic names. README "On the robot".
+# 2.3.4+); drivers:=zed4,mecheye2.0 selects the legacy topic names. docs/robot.md.
 #   launch launch_configs/robot.launch.yaml [drivers:=zed4,mecheye2.0] [calibration:=mech_to_zed.yaml]
 #                                    [check:=true | refine:=true]
 #                                    [rerun_connect:=rerun+http://HOST:9876/proxy | rerun_serve_web:=true rerun_bind:=0.0.0.0]
@@ -13,15 +13,17 @@ launch:
 # registered frame with the stereo frame nearest its stamp minus depth_delay, within eval_slop.
 - arg: {name: depth_delay, default: "0.5"}
 - arg: {name: eval_slop, default: "1.0"}
-# Registration check / online refinement (README "Registration you can trust"): a still plant, so a
+# Registration check / online refinement (docs/registration.md): a still plant, so a
 # depth image is checked against the ZED frame within check_slop of its stamp minus depth_delay.
-# Stereo over where the depth camera looks, every pixel filled (README "Whole frames and roi").
+# Stereo over where the depth camera looks, every pixel filled (docs/stereo.md).
 - arg: {name: roi, default: auto, description: "auto | full | [x, y, width, height]"}
 - arg: {name: dense, default: "true", description: "stereo fills every pixel; /plantstereo/stereo/confidence marks the matched ones"}
 - arg: {name: check, default: "false"}
 - arg: {name: refine, default: "false"}
 - arg: {name: check_slop, default: "0.2"}
 - arg: {name: out, default: out}
+# PLY files pile up for as long as the robot runs: none unless asked (e.g. ply_every:=30).
+- arg: {name: ply_every, default: "0", description: "Write every Nth cloud as a PLY into OUT/clouds; 0: none"}
 - arg: {name: rerun_connect, default: "", description: "Rerun viewer URL; nothing set: the local viewer"}
 - arg: {name: rerun_save, default: "", description: "FILE.rrd, or a folder of rotating files"}
 - arg: {name: rerun_max_file_mb, default: "0", description: "Folder recording: begin a new file at this size (MB; e.g. 256); 0: never"}
@@ -32,6 +34,7 @@ launch:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
     arg:
     - {name: out, value: $(var out)}
+    - {name: ply_every, value: $(var ply_every)}
     - {name: rerun_connect, value: $(var rerun_connect)}
     - {name: rerun_save, value: $(var rerun_save)}
     - {name: rerun_serve, value: $(var rerun_serve)}

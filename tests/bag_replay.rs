@@ -126,7 +126,7 @@ fn record_play_record_keeps_count_bytes_and_timing() {
         median as f64 * 1e-6,
         max as f64 * 1e-6
     );
-    // Paced sending spreads each 1.9 MB image over ~4 ms (README, Big messages), which moves its
+    // Paced sending spreads each 1.9 MB image over ~4 ms (docs/transport.md), which moves its
     // arrival by a few ms from message to message: the gaps stay within 10 ms of a 67 ms period.
     assert!(median <= 10_000_000, "median gap error {median} ns");
     for dir in [source, first, second] {

@@ -410,7 +410,7 @@ fn node_processes(launch_pid: u32) -> Vec<(String, u64)> {
         .collect()
 }
 
-/// README "Bad input", through the running chain: stock rclpy (and Cyclone DDS for /tf_static) sends
+/// docs/bad-input.md, through the running chain: stock rclpy (and Cyclone DDS for /tf_static) sends
 /// malformed messages of every kind on every input `robot.launch.yaml` reads — CDR cut short, data
 /// shorter than claimed, claimed sizes of 200000² pixels, a bad step, unknown and wrong encodings,
 /// mismatched and 1-pixel pairs, f = 0 and NaN camera_infos, zero and far-future stamps, a zero

@@ -6,7 +6,7 @@ stereo:
     # The registered disparity (or the last frame) sets the search window: ~100 disparities, not 256.
     window: auto
     auto_margin: 8.0
-    # GwcNet instead (README "GwcNet"): the window's minimum becomes the disparity offset.
+    # GwcNet instead (docs/gwcnet.md): the window's minimum becomes the disparity offset.
     # method: gwcnet
     # model: /path/to/gwcnet-gc-192.onnx   # sidecar gwcnet-gc-192.json beside it
     # runtime: ort                         # tract (CPU, default) or ort (ORT_DYLIB_PATH)

@@ -227,7 +227,7 @@ def main():
     ap.add_argument("--pace-by-stereo", action="store_true",
                     help="publish the next ZED frame only once stereo's disparity of this one came")
     ap.add_argument("--bad-input", action="store_true",
-                    help="first, malformed messages on every driver topic (README \"Bad input\"), then good "
+                    help="first, malformed messages on every driver topic (docs/bad-input.md), then good "
                          "frames whose depth holds NaN, negative and infinite patches")
     ap.add_argument("--timeout", type=float, default=120.0)
     args = ap.parse_args()

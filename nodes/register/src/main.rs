@@ -85,6 +85,21 @@ enum Command {
     },
 }
 
+/// The `static_transform_publisher` line that puts `mech_to_zed_left` on `/tf_static`: parent the
+/// ZED-left optical frame, child the depth image's frame (the current releases' names; tf's
+/// parent → child transform is x_parent = R·x_child + t, which is the calibration's direction).
+fn tf_static_command(mech_to_zed_left: &Isometry3<f64>) -> String {
+    let t = mech_to_zed_left.translation.vector;
+    let q = mech_to_zed_left.rotation.coords;
+    let (zed_left, _) = plantstereo_runtime::drivers::ZedDriver::Zed5.optical_frames();
+    let depth = plantstereo_runtime::drivers::DepthDriver::MechEye2_3.depth_frame();
+    format!(
+        "on /tf_static: ros2 run tf2_ros static_transform_publisher --x {:.6} --y {:.6} --z {:.6} \
+         --qx {:.8} --qy {:.8} --qz {:.8} --qw {:.8} --frame-id {zed_left} --child-frame-id {depth}",
+        t.x, t.y, t.z, q.x, q.y, q.z, q.w
+    )
+}
+
 #[derive(Deserialize)]
 struct PosePair {
     zed: PoseText,
@@ -203,6 +218,7 @@ fn main() -> anyhow::Result<()> {
                 spread.translation_max_mm,
                 out.display()
             );
+            println!("{}", tf_static_command(&mean));
             Ok(())
         }
         Some(Command::Report {
@@ -313,5 +329,29 @@ fn main() -> anyhow::Result<()> {
             Ok(())
         }
         None => tokio::runtime::Runtime::new()?.block_on(node::run(ros)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tf_line_publishes_the_calibration_from_zed_left_to_the_depth_frame() {
+        // Depth camera 3 cm right of ZED-left, turned 90° about z.
+        let iso = Isometry3::new(
+            Vector3::new(0.03, 0.0, -0.01),
+            Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+        );
+        let line = tf_static_command(&iso);
+        assert!(line.starts_with("on /tf_static: ros2 run tf2_ros static_transform_publisher --x 0.030000 --y 0.000000 --z -0.010000 --qx"), "{line}");
+        assert!(line.contains("--qz 0.70710678 --qw 0.70710678"), "{line}");
+        assert!(
+            line.ends_with(
+                "--frame-id zed_left_camera_frame_optical --child-frame-id mechmind_camera/depth_map"
+            ),
+            "{line}"
+        );
+        assert!(!line.contains('\n'), "one line");
     }
 }

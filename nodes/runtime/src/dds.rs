@@ -108,7 +108,7 @@ impl DdsEnvironment {
     /// A ros2-client context for these settings.
     pub fn context(&self) -> anyhow::Result<Context> {
         // Depth images are ~9 MB: a receive buffer smaller than one sample loses fragments faster than
-        // DDS repairs them. The kernel caps this at net.core.rmem_max (see README).
+        // DDS repairs them. The kernel caps this at net.core.rmem_max (docs/transport.md).
         let mut builder = DomainParticipantBuilder::new(self.domain_id)
             .socket_receive_buffer_size(RECEIVE_BUFFER_BYTES)
             .pacing(self.pacing);
