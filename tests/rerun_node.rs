@@ -68,6 +68,28 @@ fn web_view_shows_the_stream(dir: &Path) {
     );
 }
 
+/// `rerun_node ARGS` alone in `domain` while the simulator bag plays at `rate`; stopped with SIGINT
+/// after it, its exit and log returned.
+fn rerun_node_over_bag(domain: u16, bag: &Path, args: &[String], rate: &str) -> std::process::Output {
+    let mut node = Guard(
+        loopback(bin("rerun_node"), domain)
+            .args(args)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(play_bag(domain, bag, &["--delay", "3", "--rate", rate])
+        .wait()
+        .unwrap()
+        .success());
+    std::thread::sleep(Duration::from_millis(1500));
+    interrupt(&node.0);
+    std::mem::replace(&mut node.0, Command::new("true").spawn().unwrap())
+        .wait_with_output()
+        .unwrap()
+}
+
 fn inspect(file: &Path) -> serde_json::Value {
     let out = Command::new(bin("rerun_node"))
         .arg("inspect")
@@ -336,26 +358,10 @@ fn rotating_recordings_each_stand_alone_and_add_up() {
     );
     let domain = 79;
     let save = dir.join("recordings");
-    let mut node = Guard(
-        loopback(bin("rerun_node"), domain)
-            .arg("--save")
-            .arg(&save)
-            .args(["--max-file-s", "1", "--max-file-mb", "64"])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    std::thread::sleep(Duration::from_millis(1500));
     // 15 Hz played at a tenth: a frame every 0.67 s, several files.
-    assert!(play_bag(domain, &sim_bag, &["--delay", "3", "--rate", "0.1"])
-        .wait()
-        .unwrap()
-        .success());
-    std::thread::sleep(Duration::from_millis(1500));
-    interrupt(&node.0);
-    let out = std::mem::replace(&mut node.0, Command::new("true").spawn().unwrap())
-        .wait_with_output()
-        .unwrap();
+    let mut args = vec!["--save".to_string(), save.display().to_string()];
+    args.extend(["--max-file-s", "1", "--max-file-mb", "64"].map(String::from));
+    let out = rerun_node_over_bag(domain, &sim_bag, &args, "0.1");
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{log}");
     assert!(log.contains(&format!("dropped=0 images={frames}")), "{log}");
@@ -421,20 +427,16 @@ fn the_default_recording_looks_like_the_exact_one() {
     for (k, mode) in ["default", "exact"].iter().enumerate() {
         let domain = 72 + k as u16;
         let file = dir.join(format!("{mode}.rrd"));
-        let mut cmd = loopback(bin("rerun_node"), domain);
-        cmd.arg("--save").arg(&file).arg("--save-footer");
+        let mut args = vec![
+            "--save".to_string(),
+            file.display().to_string(),
+            "--save-footer".into(),
+        ];
         if *mode == "exact" {
-            cmd.arg("--exact");
+            args.push("--exact".into());
         }
-        let mut node = Guard(cmd.spawn().unwrap());
-        std::thread::sleep(Duration::from_millis(1500));
-        assert!(play_bag(domain, &sim_bag, &["--delay", "3", "--rate", "0.2"])
-            .wait()
-            .unwrap()
-            .success());
-        std::thread::sleep(Duration::from_millis(1000));
-        interrupt(&node.0);
-        assert!(node.0.wait().unwrap().success());
+        let out = rerun_node_over_bag(domain, &sim_bag, &args, "0.2");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let shot = dir.join(format!("{mode}.png"));
         let render = rerun_cli(&dir)
             .args(["--headless", "--window-size", "1600x1000", "--screenshot-to"])
