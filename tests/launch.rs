@@ -5,7 +5,9 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use plantstereo_e2e::{bin, heavy_dds_test, json_output, loopback, scratch_dir, workspace};
+use plantstereo_e2e::{
+    bin, heavy_dds_test, json_lines, json_output, loopback, python, scratch_dir, workspace,
+};
 
 fn launch_file(dir: &std::path::Path, text: &str) -> std::path::PathBuf {
     let path = dir.join("test.launch.yaml");
@@ -311,4 +313,66 @@ fn the_demo_chain_runs_clean_at_every_driver_resolution() {
         );
         std::fs::remove_dir_all(dir).unwrap();
     }
+}
+
+/// `examples/rclpy_subscriber.py`, the README's own-subscriber example, as a user runs it: stock rclpy
+/// (Jazzy, Fast DDS) beside the demo chain, reading the stereo disparity with its window and the cloud.
+/// What it decodes is checked: valid pixels are those at or above min_disparity and the others are
+/// exactly -1, depths lie at the plant's distance, clouds hold points in the ZED-left frame.
+#[test]
+fn the_rclpy_example_reads_the_demo_chain() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("launch-rclpy-example");
+    let domain = 85;
+    let example = loopback(python(), domain)
+        .arg(workspace().join("examples/rclpy_subscriber.py"))
+        .args(["--count", "3", "--timeout", "150"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let demo = loopback(bin("launch"), domain)
+        .arg(workspace().join("launch_configs/demo.launch.yaml"))
+        .arg(format!("out:={}", dir.join("out").display()))
+        .args(["frames:=10", "rate:=2", "pace:=/plantstereo/stereo/disparity"])
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    assert!(demo.status.success(), "{}", String::from_utf8_lossy(&demo.stderr));
+    let out = example.wait_with_output().unwrap();
+    let lines = json_lines(&out.stdout);
+    assert!(
+        out.status.success(),
+        "example: {lines:?} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let of = |topic: &str| lines.iter().filter(|l| l["topic"] == topic).collect::<Vec<_>>();
+    let (disparities, clouds) = (of("disparity"), of("cloud"));
+    assert!(disparities.len() >= 3 && clouds.len() >= 3, "{lines:?}");
+    for d in &disparities {
+        let (w, h) = (d["width"].as_u64().unwrap(), d["height"].as_u64().unwrap());
+        let (valid, minus_one) = (
+            d["valid"].as_u64().unwrap(),
+            d["invalid_minus_one"].as_u64().unwrap(),
+        );
+        assert_eq!(valid + minus_one, w * h, "every pixel is valid or -1: {d}");
+        assert!(valid * 2 > w * h, "{d}");
+        let z = d["median_depth_m"].as_f64().unwrap();
+        assert!((0.2..1.5).contains(&z), "{d}");
+        assert_eq!(d["frame_id"], "zed_left_camera_frame_optical");
+        // A window (roi auto) names where it lies in the 1104×621 frame, or the disparity is the frame.
+        match d["window"].as_array() {
+            Some(win) => {
+                let v: Vec<u64> = win.iter().map(|x| x.as_u64().unwrap()).collect();
+                assert_eq!((v[2], v[3]), (w, h), "{d}");
+                assert!(v[0] + v[2] <= 1104 && v[1] + v[3] <= 621, "{d}");
+            }
+            None => assert_eq!((w, h), (1104, 621), "{d}"),
+        }
+    }
+    for c in &clouds {
+        assert!(c["points"].as_u64().unwrap() > 10_000, "{c}");
+        assert!((0.2..1.5).contains(&c["median_z_m"].as_f64().unwrap()), "{c}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
 }
