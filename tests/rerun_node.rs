@@ -90,6 +90,12 @@ fn rerun_node_over_bag(domain: u16, bag: &Path, args: &[String], rate: &str) -> 
         .unwrap()
 }
 
+/// The standard deviation of grey levels: how much a screenshot's view shows (a blank view: ~0).
+fn spread_of(values: &[f64]) -> f64 {
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt()
+}
+
 fn inspect(file: &Path) -> serde_json::Value {
     let out = Command::new(bin("rerun_node"))
         .arg("inspect")
@@ -330,8 +336,7 @@ fn recording_of_the_whole_chain_holds_what_was_published() {
             .flat_map(|y| (x0..x1).map(move |x| (x, y)))
             .map(|(x, y)| img.get_pixel(x, y).0[0] as f64)
             .collect();
-        let mean = values.iter().sum::<f64>() / values.len() as f64;
-        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt()
+        spread_of(&values)
     };
     let (left_view, centre_view) = (spread(w / 20, w / 4), spread(w * 3 / 8, w * 5 / 8));
     eprintln!("screenshot {w}×{h}: image column spread {left_view:.1}, 3-D view spread {centre_view:.1}");
@@ -471,8 +476,7 @@ fn the_default_recording_looks_like_the_exact_one() {
         }
     }
     let psnr = 10.0 * (255.0f64.powi(2) / (sum / n as f64)).log10();
-    let mean = spread.iter().sum::<f64>() / spread.len() as f64;
-    let std = (spread.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / spread.len() as f64).sqrt();
+    let std = spread_of(&spread);
     eprintln!("ZED-left view, default against --exact: PSNR {psnr:.1} dB (view spread {std:.1})");
     assert!(std > 8.0, "the ZED-left view looks blank (spread {std:.1})");
     assert!(psnr >= 35.0, "PSNR {psnr:.1} dB");

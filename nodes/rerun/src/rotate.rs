@@ -115,11 +115,6 @@ impl RotatingFiles {
         })
     }
 
-    /// The files this sink has begun so far, oldest first.
-    pub fn files(&self) -> Vec<PathBuf> {
-        self.lock().written.iter().cloned().collect()
-    }
-
     fn lock(&self) -> std::sync::MutexGuard<'_, State> {
         // A panic while holding the lock cannot leave the state half-changed in a way that matters
         // for writing on: take it as it is.
@@ -127,8 +122,9 @@ impl RotatingFiles {
     }
 
     fn due(&self, open: &Open) -> bool {
-        let bytes = std::fs::metadata(&open.path).map(|m| m.len()).unwrap_or(0);
-        self.limits.max_file_bytes.is_some_and(|max| bytes >= max)
+        // The file's size on disk (the writer thread's, a little behind), read only with a size limit.
+        let size = || std::fs::metadata(&open.path).map(|m| m.len()).unwrap_or(0);
+        self.limits.max_file_bytes.is_some_and(|max| size() >= max)
             || self
                 .limits
                 .max_file_age

@@ -348,45 +348,28 @@ impl Scene {
     /// A cloud: the whole one coloured by rgb, plant and ground ones by label, thinned to
     /// `view_points`. Returns the points drawn (0 for a cloud `cloud_every` leaves out).
     pub fn cloud(&mut self, kind: CloudKind, msg: &PointCloud2) -> anyhow::Result<usize> {
-        let path = match kind {
-            CloudKind::All => "world/cloud/rgb",
-            CloudKind::Plant => "world/cloud/labels/plant",
-            CloudKind::Ground => "world/cloud/labels/ground",
+        // The whole cloud is thinned to `view_points`; the plant and ground clouds (parts of it, drawn
+        // by label) to half as many each, so that the plant, often a tenth of the whole, keeps its detail.
+        let half = self.options.view_points / 2;
+        let (path, budget, label) = match kind {
+            CloudKind::All => ("world/cloud/rgb", self.options.view_points, None),
+            CloudKind::Plant => ("world/cloud/labels/plant", half, Some(PLANT)),
+            CloudKind::Ground => ("world/cloud/labels/ground", half, Some(GROUND)),
         };
         if !self.admits(path, self.options.cloud_every) {
             return Ok(0);
         }
-        // The whole cloud is thinned to `view_points`; the plant and ground clouds (parts of it, drawn
-        // by label) to half as many each, so that the plant, often a tenth of the whole, keeps its detail.
-        let budget = match kind {
-            CloudKind::All => self.options.view_points,
-            CloudKind::Plant | CloudKind::Ground => self.options.view_points / 2,
-        };
         let (positions, colours, _total) = cloud_points(msg, budget)?;
         self.at(msg.header.stamp);
         let n = positions.len();
         let points = rerun::Points3D::new(positions).with_radii([self.options.point_radius]);
-        match kind {
-            CloudKind::All => {
-                let points = match colours {
-                    Some(c) => {
-                        points.with_colors(c.into_iter().map(|[r, g, b]| rerun::Color::from_rgb(r, g, b)))
-                    }
-                    None => points,
-                };
-                self.rec.log(path, &points)?;
-            }
-            CloudKind::Plant => {
-                let [r, g, b] = PLANT;
-                self.rec
-                    .log(path, &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
-            }
-            CloudKind::Ground => {
-                let [r, g, b] = GROUND;
-                self.rec
-                    .log(path, &points.with_colors([rerun::Color::from_rgb(r, g, b)]))?;
-            }
-        }
+        let colour = |[r, g, b]: [u8; 3]| rerun::Color::from_rgb(r, g, b);
+        let points = match (label, colours) {
+            (Some(label), _) => points.with_colors([colour(label)]),
+            (None, Some(c)) => points.with_colors(c.into_iter().map(colour)),
+            (None, None) => points,
+        };
+        self.rec.log(path, &points)?;
         Ok(n)
     }
 

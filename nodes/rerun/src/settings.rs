@@ -71,9 +71,9 @@ pub struct Settings {
     pub options: SceneOptions,
 }
 
-/// Positive values only: 0 (or less) is "not set".
-fn positive(v: f64) -> Option<f64> {
-    (v > 0.0 && v.is_finite()).then_some(v)
+/// The flag if given, else the parameter; 0, a negative or a non-finite value is "not set".
+fn limit(flag: Option<f64>, param: f64) -> Option<f64> {
+    Some(flag.unwrap_or(param)).filter(|v| *v > 0.0 && v.is_finite())
 }
 
 impl Params {
@@ -81,18 +81,17 @@ impl Params {
     pub fn with(self, cli: &Cli) -> anyhow::Result<Settings> {
         let text =
             |flag: &Option<String>, param: String| flag.clone().or((!param.is_empty()).then_some(param));
-        let bytes = |flag: Option<f64>, param: f64| {
-            flag.or(positive(param))
-                .map(|mb| (mb * 1e6) as u64)
-                .filter(|b| *b > 0)
-        };
+        // Megabytes to bytes (a float cast saturates: an absurd size is just "never").
+        let bytes = |flag, param| limit(flag, param).map(|mb| (mb * 1e6) as u64).filter(|b| *b > 0);
+        let max_file_age = limit(cli.max_file_s, self.max_file_s)
+            .map(|s| {
+                Duration::try_from_secs_f64(s)
+                    .map_err(|e| anyhow::anyhow!("max_file_s {s}: not a duration ({e})"))
+            })
+            .transpose()?;
         let rotate = Limits {
             max_file_bytes: bytes(cli.max_file_mb, self.max_file_mb),
-            max_file_age: cli
-                .max_file_s
-                .or(positive(self.max_file_s))
-                .filter(|s| *s > 0.0 && s.is_finite())
-                .map(Duration::from_secs_f64),
+            max_file_age,
             max_total_bytes: bytes(cli.max_total_mb, self.max_total_mb),
         };
         let serve_web = cli.serve_web || self.serve_web;
@@ -150,5 +149,33 @@ impl Settings {
             web_port: self.web_port,
             connect: self.connect.as_deref(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn settings(args: &[&str]) -> anyhow::Result<Settings> {
+        let cli = Cli::parse_from(std::iter::once("rerun_node").chain(args.iter().copied()));
+        Params::default().with(&cli)
+    }
+
+    #[test]
+    fn limits_come_from_flags_and_zero_is_off() {
+        let s = settings(&["--save", "/tmp/d", "--max-file-mb", "256", "--max-file-s", "1.5"]).unwrap();
+        assert_eq!(s.rotate.max_file_bytes, Some(256_000_000));
+        assert_eq!(s.rotate.max_file_age, Some(Duration::from_millis(1500)));
+        assert_eq!(s.rotate.max_total_bytes, None);
+        let s = settings(&["--max-file-mb", "0", "--max-file-s=-3"]).unwrap();
+        assert_eq!((s.rotate.max_file_bytes, s.rotate.max_file_age), (None, None));
+        let err = settings(&["--max-file-s", "1e30"]).err().unwrap().to_string();
+        assert!(
+            err.contains("max_file_s 1000000000000000000000000000000: not a duration"),
+            "{err}"
+        );
+        let err = settings(&["--jpeg-quality", "0"]).err().unwrap().to_string();
+        assert!(err.contains("jpeg_quality 0: expected 1 to 100"), "{err}");
     }
 }
