@@ -83,7 +83,7 @@ class Listener(Node):
         line = {
             "topic": "disparity", "stamp": stamp, "frame_id": msg.header.frame_id,
             "width": int(msg.image.width), "height": int(msg.image.height),
-            "valid": int(valid.sum()), "invalid_minus_one": int((d == -1.0).sum()),
+            "valid": int(valid.sum()), "invalid": int((~valid).sum()), "invalid_minus_one": int((d == -1.0).sum()),
             "median_depth_m": float(np.median(depth)) if depth.size else None,
         }
         if stamp in self.windows:

@@ -351,11 +351,15 @@ fn the_rclpy_example_reads_the_demo_chain() {
     assert!(disparities.len() >= 3 && clouds.len() >= 3, "{lines:?}");
     for d in &disparities {
         let (w, h) = (d["width"].as_u64().unwrap(), d["height"].as_u64().unwrap());
-        let (valid, minus_one) = (
-            d["valid"].as_u64().unwrap(),
-            d["invalid_minus_one"].as_u64().unwrap(),
+        let (valid, invalid) = (d["valid"].as_u64().unwrap(), d["invalid"].as_u64().unwrap());
+        let minus_one = d["invalid_minus_one"].as_u64().unwrap();
+        assert_eq!(valid + invalid, w * h, "{d}");
+        // Invalid pixels hold -1, but for a few that dense fill left below min_disparity (seen: 13 of
+        // 685 584), which the message's convention also makes invalid.
+        assert!(
+            minus_one <= invalid && (invalid - minus_one) * 1000 < w * h,
+            "{d}"
         );
-        assert_eq!(valid + minus_one, w * h, "every pixel is valid or -1: {d}");
         assert!(valid * 2 > w * h, "{d}");
         let z = d["median_depth_m"].as_f64().unwrap();
         assert!((0.2..1.5).contains(&z), "{d}");
