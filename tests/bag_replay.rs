@@ -134,6 +134,57 @@ fn record_play_record_keeps_count_bytes_and_timing() {
     }
 }
 
+/// `bag play` stays until its last image has left, also for a best-effort subscriber (a viewer's
+/// sensor-data QoS, which acknowledges nothing): with pacing slowed to 8 MB/s a 2.8 MB image takes
+/// ~0.35 s on the wire, and a player that exited after its last write cut that image short.
+#[test]
+fn the_last_image_reaches_a_best_effort_subscriber() {
+    let _serial = heavy_dds_test();
+    let source = scratch("last-image");
+    let frames = 3;
+    write_recording(&source, frames, 15.0, 1280, 720);
+    let domain = 74;
+    let mut reader = Guard(
+        loopback(python(), domain)
+            .arg(workspace().join("tests/python/sensor_reader.py"))
+            .args([
+                "/zed/zed_node/left/color/rect/image",
+                "--count",
+                &frames.to_string(),
+            ])
+            .args(["--timeout", "20"])
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut ready = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(reader.0.stdout.as_mut().unwrap()),
+        &mut ready,
+    )
+    .unwrap();
+    assert!(ready.contains("ready"), "{ready}");
+    let played = loopback(bin("bag"), domain)
+        .env("PLANTSTEREO_DDS_PACING", "8,64")
+        .arg("play")
+        .arg(&source)
+        .args(["--delay", "2"])
+        .status()
+        .unwrap();
+    assert!(played.success());
+    let out = std::mem::replace(&mut reader.0, Command::new("true").spawn().unwrap())
+        .wait_with_output()
+        .unwrap();
+    assert!(out.status.success());
+    let summary = json_lines(&out.stdout).pop().expect("the reader's summary");
+    let images = summary["images"].as_array().unwrap();
+    let stamps: Vec<u64> = images.iter().map(|i| i[0].as_u64().unwrap()).collect();
+    let expected: Vec<u64> = fingerprint(&source).iter().map(|(t, _)| *t).collect();
+    assert_eq!(stamps, expected, "images received (stamps)");
+    assert!(images.iter().all(|i| i[1] == 1280 * 720 * 3), "{images:?}");
+    std::fs::remove_dir_all(source).unwrap();
+}
+
 #[test]
 fn sigkilled_recorder_leaves_a_bag_that_reindex_repairs() {
     let _serial = heavy_dds_test();
