@@ -354,12 +354,9 @@ fn the_rclpy_example_reads_the_demo_chain() {
         let (valid, invalid) = (d["valid"].as_u64().unwrap(), d["invalid"].as_u64().unwrap());
         let minus_one = d["invalid_minus_one"].as_u64().unwrap();
         assert_eq!(valid + invalid, w * h, "{d}");
-        // Invalid pixels hold -1, but for a few that dense fill left below min_disparity (seen: 13 of
-        // 685 584), which the message's convention also makes invalid.
-        assert!(
-            minus_one <= invalid && (invalid - minus_one) * 1000 < w * h,
-            "{d}"
-        );
+        // Every invalid pixel holds -1: dense fills beyond the searched range are emptied, not left
+        // below min_disparity.
+        assert_eq!(minus_one, invalid, "{d}");
         assert!(valid * 2 > w * h, "{d}");
         let z = d["median_depth_m"].as_f64().unwrap();
         assert!((0.2..1.5).contains(&z), "{d}");

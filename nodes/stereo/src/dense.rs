@@ -234,6 +234,23 @@ pub fn fill(matched: &DisparityMap, left: &RgbImage, params: &DenseParams) -> De
     }
 }
 
+impl Dense {
+    /// Empties (NaN, [`Source::None`]) every pixel whose disparity lies outside `lo..=hi`: a fill that
+    /// continued a surface past the searched range, which a DisparityImage of that range cannot carry
+    /// (below its `min_disparity` reads as invalid). Matches lie inside by construction.
+    pub fn within(&mut self, lo: f32, hi: f32) -> usize {
+        let mut emptied = 0;
+        for (d, s) in self.map.data.iter_mut().zip(&mut self.source) {
+            if d.is_finite() && !(lo..=hi).contains(d) {
+                *d = f32::NAN;
+                *s = Source::None as u8;
+                emptied += 1;
+            }
+        }
+        emptied
+    }
+}
+
 /// Half size of the neighbourhood that decides whether a rejected match comes back, how many of its
 /// pixels must have a disparity, and how many times the decision is repeated (each round reaches
 /// one window further into a vein or along a stem).
@@ -768,6 +785,18 @@ fn refine(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fills_beyond_the_searched_range_are_emptied() {
+        let mut dense = Dense {
+            map: map(5, &[vec![f32::NAN, 3.5, 10.0, 15.2, -0.5]]),
+            source: [0, 2, 1, 3, 4].to_vec(),
+        };
+        assert_eq!(dense.within(0.0, 15.0), 2);
+        let got: Vec<String> = dense.map.data.iter().map(|d| format!("{d}")).collect();
+        assert_eq!(got, ["NaN", "3.5", "10", "NaN", "NaN"]);
+        assert_eq!(dense.source, [0, 2, 1, 0, 0]);
+    }
 
     #[test]
     fn window_extremes_are_the_finite_extremes_within_reach() {
