@@ -17,6 +17,7 @@ launch:
 - arg: {name: rerun_image_every, default: "1"}
 - arg: {name: rerun_cloud_every, default: "1"}
 - arg: {name: rerun_serve_web, default: "false", description: "Also serve the web viewer on http://127.0.0.1:9090"}
+- arg: {name: check, default: "false", description: "register measures its registration error against the ZED on /plantstereo/registered/check"}
 - arg: {name: pace, default: "", description: "Topic to wait for after each frame (e.g. /plantstereo/stereo/disparity): every frame is processed however slow the machine; empty: the rate alone"}
 - include:
     file: $(find-pkg-share plantstereo)/launch/nodes.launch.yaml
@@ -27,6 +28,7 @@ launch:
     - {name: rerun_footer, value: $(var rrd_footer)}
     - {name: dense, value: "true"}
     - {name: roi, value: $(var roi)}
+    - {name: check, value: $(var check)}
     - {name: rerun_exact, value: $(var rerun_exact)}
     - {name: rerun_jpeg_quality, value: $(var rerun_jpeg_quality)}
     - {name: rerun_view_points, value: $(var rerun_view_points)}

@@ -1,0 +1,153 @@
+//! Our messages as a ROS 2 user links against them: `scripts/install PREFIX` builds the interface
+//! package (msgs/ros/plantstereo_msgs: rosidl_generate_interfaces under ament_cmake, as colcon builds it)
+//! with the ROS 2 it finds, here PyPI's Jazzy rosidl and ament_cmake wheels in the .venv (an ament
+//! prefix); rclpy, after `. PREFIX/setup.sh`, imports the generated Python messages and subscribes to
+//! `PlantTraits`, `RegistrationCheck` and `EvalMetrics` from the demo chain (with the registration check
+//! on), and every field of every message it received equals what our nodes published, recorded beside it
+//! by `bag record` and decoded by our own types.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use plantstereo_bag::BagReader;
+use plantstereo_e2e::{
+    bin, heavy_dds_test, json_lines, loopback, python, record_topics, scratch_dir, stop_recorder, workspace,
+};
+use plantstereo_msgs::plantstereo::{EvalMetrics, PlantTraits, RegistrationCheck};
+use serde_json::Value;
+
+const TRAITS: &str = "/plantstereo/traits";
+const CHECK: &str = "/plantstereo/registered/check";
+const METRICS: &str = "/plantstereo/eval/metrics";
+
+/// JSON values equal field for field; numbers to the last bit but one (JSON text of a double read back).
+fn same(a: &Value, b: &Value) -> bool {
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            x.len() == y.len() && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| same(v, w)))
+        }
+        (Value::Array(x), Value::Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(v, w)| same(v, w)),
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            x == y || (x - y).abs() <= 2.0 * f64::EPSILON * x.abs().max(y.abs())
+        }
+        _ => a == b,
+    }
+}
+
+/// Our recorded messages of `topic` as JSON (serde field names are the .msg names).
+fn recorded<M: plantstereo_msgs::RosMessage + serde::Serialize>(bag: &BagReader, topic: &str) -> Vec<Value> {
+    bag.decoded::<M>(topic)
+        .unwrap()
+        .into_iter()
+        .map(|(_, m)| serde_json::to_value(m).unwrap())
+        .collect()
+}
+
+#[test]
+fn rclpy_receives_our_messages_field_for_field_from_the_installed_interface_package() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("interface-package");
+    let prefix = dir.join("install");
+    let venv = workspace().join(".venv");
+    let path = format!(
+        "{}:{}",
+        venv.join("bin").display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let install = Command::new(workspace().join("scripts/install"))
+        .arg(&prefix)
+        .arg("--no-build")
+        .env("PATH", &path)
+        .env("AMENT_PREFIX_PATH", &venv)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&install.stdout);
+    assert!(
+        install.status.success() && said.contains("plantstereo_msgs built"),
+        "{said}{}",
+        String::from_utf8_lossy(&install.stderr)
+    );
+    let share = prefix.join("share/plantstereo_msgs");
+    for name in ["PlantTraits", "EvalMetrics", "RegistrationCheck"] {
+        assert!(
+            share.join(format!("msg/{name}.msg")).is_file(),
+            "{name}.msg installed"
+        );
+    }
+
+    let domain = 83;
+    let reader_cmd = format!(
+        ". '{}/setup.sh' && exec '{}' '{}' --traits 3 --checks 1 --timeout 150",
+        prefix.display(),
+        python().display(),
+        workspace().join("tests/python/interface_reader.py").display()
+    );
+    let mut reader = loopback("sh", domain)
+        .args(["-c", &reader_cmd])
+        .env("AMENT_PREFIX_PATH", &venv)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = BufReader::new(reader.stdout.take().unwrap());
+    let mut first = String::new();
+    stdout.read_line(&mut first).unwrap();
+    assert!(first.contains("ready"), "rclpy reader: {first}");
+    let rec = dir.join("ours");
+    let recorder = record_topics(domain, &rec, &[TRAITS, CHECK, METRICS]);
+    std::thread::sleep(Duration::from_secs(2));
+    let demo = loopback(bin("launch"), domain)
+        .arg(workspace().join("launch_configs/demo.launch.yaml"))
+        .arg(format!("out:={}", dir.join("out").display()))
+        .args([
+            "frames:=12",
+            "rate:=2",
+            "pace:=/plantstereo/stereo/disparity",
+            "check:=true",
+        ])
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    assert!(demo.status.success(), "{}", String::from_utf8_lossy(&demo.stderr));
+    let mut rest = Vec::new();
+    std::io::Read::read_to_end(&mut stdout, &mut rest).unwrap();
+    let status = reader.wait().unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    stop_recorder(recorder);
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut reader.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "rclpy reader: {err}");
+    let lines = json_lines(&rest);
+
+    let bag = BagReader::open(&rec).unwrap();
+    let ours = [
+        (TRAITS, recorded::<PlantTraits>(&bag, TRAITS)),
+        (CHECK, recorded::<RegistrationCheck>(&bag, CHECK)),
+        (METRICS, recorded::<EvalMetrics>(&bag, METRICS)),
+    ];
+    for (topic, published) in &ours {
+        let got: Vec<&Value> = lines
+            .iter()
+            .filter(|l| l["topic"] == *topic)
+            .map(|l| &l["msg"])
+            .collect();
+        eprintln!(
+            "{topic}: rclpy received {}, we published {}",
+            got.len(),
+            published.len()
+        );
+        let least = if *topic == TRAITS { 3 } else { 1 };
+        assert!(got.len() >= least, "{topic}: {got:?}\n{err}");
+        for m in &got {
+            let twin = published.iter().find(|p| p["header"] == m["header"]);
+            let twin = twin.unwrap_or_else(|| panic!("{topic}: rclpy's {m} was not published"));
+            assert!(same(m, twin), "{topic}: rclpy read\n{m}\nwe published\n{twin}");
+        }
+    }
+    // The check measured (the demo's calibration is the true one): its fields carry real values.
+    let check = lines.iter().find(|l| l["topic"] == CHECK).unwrap();
+    assert_eq!(check["msg"]["measured"], true, "{check}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
