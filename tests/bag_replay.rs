@@ -448,7 +448,15 @@ fn recorded_bags_open_in_rosbag2s_own_reading_paths() {
         assert_eq!(file["metadata"]["message_count"], 1);
         assert_eq!(file["statistics_messages"], 1);
         assert_eq!(file["channels"]["/tf_static"]["qos_profiles"], 1);
-        assert_eq!(file["channels"]["/tf_static"]["topic_type_hash"], "");
+        // tf2_msgs/msg/TFMessage's RIHS01 (tests/interface_package.rs checks it against rosidl).
+        let tf_hash = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087";
+        assert_eq!(file["channels"]["/tf_static"]["topic_type_hash"], tf_hash);
+        let in_metadata = &report["metadata_yaml"]["topics"]["/tf_static"]["type_description_hash"];
+        if v >= 7 {
+            assert_eq!(in_metadata, tf_hash);
+        } else {
+            assert!(in_metadata.is_null(), "{in_metadata}");
+        }
         assert_eq!(file["channels"]["/tf_static"]["schema_encoding"], "ros2msg");
         if v == 9 {
             assert_eq!(file["metadata"]["ros_distro"], "jazzy");

@@ -7,6 +7,7 @@
 //! by `bag record` and decoded by our own types.
 
 use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
@@ -43,6 +44,76 @@ fn recorded<M: plantstereo_msgs::RosMessage + serde::Serialize>(bag: &BagReader,
         .into_iter()
         .map(|(_, m)| serde_json::to_value(m).unwrap())
         .collect()
+}
+
+/// Every message type we define or speak has the RIHS01 hash rosidl computes for it: the one in its
+/// package's type description (`share/<pkg>/msg/<Name>.json`), from PyPI's Jazzy wheels for ROS's own
+/// packages and from the build above for ours; for a package PyPI has no wheel of (tf2_msgs), what
+/// rosidl's own `rosidl hash` computes from the .msg text, its dependencies from the wheels.
+fn type_hashes_are_rosidls(prefix: &Path, venv: &Path, scratch: &Path) {
+    for def in plantstereo_msgs::all_definitions() {
+        let root = if def.package() == "plantstereo_msgs" {
+            prefix
+        } else {
+            venv
+        };
+        let mut file = root.join(format!("share/{}/msg/{}.json", def.package(), def.name()));
+        if !file.exists() {
+            file = rosidl_hash(def, venv, scratch);
+        }
+        let text = std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let description: Value = serde_json::from_str(&text).unwrap();
+        let rosidl = description["type_hashes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|h| h["type_name"] == def.type_name)
+            .unwrap_or_else(|| panic!("{}: no hash of {}", file.display(), def.type_name));
+        let ours = plantstereo_msgs::type_hash::type_hash(def).unwrap();
+        assert_eq!(ours, rosidl["hash_string"].as_str().unwrap(), "{}", def.type_name);
+    }
+}
+
+/// `rosidl hash` of a definition's .msg text: the type description JSON it writes.
+fn rosidl_hash(def: &plantstereo_msgs::MsgDef, venv: &Path, scratch: &Path) -> PathBuf {
+    let pkg = scratch.join(format!("hash-{}", def.package()));
+    std::fs::create_dir_all(pkg.join("msg")).unwrap();
+    std::fs::write(pkg.join(format!("msg/{}.msg", def.name())), def.text).unwrap();
+    let mut cmd = Command::new(venv.join("bin/rosidl"));
+    cmd.args(["hash", "-o"])
+        .arg(pkg.join("out"))
+        .env("AMENT_PREFIX_PATH", venv);
+    for dep in ["builtin_interfaces", "std_msgs", "geometry_msgs"] {
+        cmd.arg("-I").arg(venv.join("share").join(dep));
+    }
+    let out = cmd
+        .arg(def.package())
+        .arg(format!("{}:msg/{}.msg", pkg.display(), def.name()))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "rosidl hash {}: {}",
+        def.type_name,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let found = walk(&pkg.join("out"))
+        .into_iter()
+        .find(|p| p.ends_with(format!("{}.json", def.name())));
+    found.unwrap_or_else(|| panic!("rosidl hash wrote no {}.json", def.name()))
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            out.extend(walk(&path));
+        } else {
+            out.push(path);
+        }
+    }
+    out
 }
 
 #[test]

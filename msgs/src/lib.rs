@@ -17,6 +17,7 @@ pub mod shared;
 pub mod std_msgs;
 pub mod stereo_msgs;
 pub mod tf2_msgs;
+pub mod type_hash;
 
 pub use cdr::{decode, encode, CdrError};
 pub use shared::Shared;

@@ -108,7 +108,8 @@ def decode_bag_metadata(node, where):
                 qos_count = decode_qos_text(qos, version, f"{at}.offered_qos_profiles")
         if version >= 7 and not isinstance(need(md, "type_description_hash", f"{at}.topic_metadata"), str):
             raise DecodeError(f"{at}.type_description_hash: not a string")
-        out["topics"][name] = {"count": need(t, "message_count", at), "qos_profiles": qos_count}
+        out["topics"][name] = {"count": need(t, "message_count", at), "qos_profiles": qos_count,
+                               "type_description_hash": md.get("type_description_hash")}
     if version >= 3:
         need(node, "compression_format", where)
         need(node, "compression_mode", where)

@@ -82,13 +82,17 @@ impl McapFile {
                     }
                 };
                 // The keys Jazzy's rosbag2_storage_mcap writes (`create_topic`); Humble reads only the
-                // first, Jazzy takes `topic_type_hash` as the type description hash (empty: unknown).
+                // first, Jazzy takes `topic_type_hash` as the type description hash (RIHS01 of the types we
+                // define, empty for others: unknown).
                 let metadata = BTreeMap::from([
                     (
                         "offered_qos_profiles".to_owned(),
                         channel.offered_qos_profiles.clone(),
                     ),
-                    ("topic_type_hash".to_owned(), String::new()),
+                    (
+                        "topic_type_hash".to_owned(),
+                        crate::type_description_hash(&channel.type_name),
+                    ),
                 ]);
                 let id = self
                     .mcap

@@ -201,7 +201,7 @@ fn topic_metadata(channel: &ChannelInfo) -> TopicMetadata {
         type_name: channel.type_name.clone(),
         serialization_format: "cdr".into(),
         offered_qos_profiles: channel.offered_qos_profiles.clone(),
-        type_description_hash: String::new(),
+        type_description_hash: crate::type_description_hash(&channel.type_name),
     }
 }
 

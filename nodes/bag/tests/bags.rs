@@ -352,10 +352,30 @@ fn reindex_rebuilds_metadata_and_repairs_a_cut_file() {
     let report = plantstereo_bag::reindex::reindex(&dir).unwrap();
     assert!(report.repaired.is_empty());
     assert_eq!(report.info.message_count, original.message_count);
+    // The same topics; the rebuilt metadata also has each type's hash from its MCAP channel
+    // (`topic_type_hash`), which the version 5 metadata.yaml written first has no key for.
+    let without_hash = |topics: &[plantstereo_bag::metadata::TopicWithCount]| {
+        topics
+            .iter()
+            .map(|t| {
+                let mut t = t.clone();
+                t.topic_metadata.type_description_hash.clear();
+                t
+            })
+            .collect::<Vec<_>>()
+    };
     assert_eq!(
-        report.info.topics_with_message_count,
-        original.topics_with_message_count
+        without_hash(&report.info.topics_with_message_count),
+        without_hash(&original.topics_with_message_count)
     );
+    for t in &report.info.topics_with_message_count {
+        let md = &t.topic_metadata;
+        assert_eq!(
+            md.type_description_hash,
+            plantstereo_bag::type_description_hash(&md.type_name)
+        );
+        assert!(md.type_description_hash.starts_with("RIHS01_"), "{md:?}");
+    }
     assert_eq!(report.info.duration, original.duration);
 
     let file = dir.join(&original.relative_file_paths[0]);
