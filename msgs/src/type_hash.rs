@@ -341,3 +341,21 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod doc {
+    /// docs/topics.md lists our own types' hashes (what `ros2 topic info -v` and rosbag2 show): each
+    /// row is what [`super::type_hash`] computes.
+    #[test]
+    fn the_topics_reference_lists_our_types_hashes() {
+        let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/topics.md")).unwrap();
+        for def in crate::all_definitions() {
+            if def.package() != "plantstereo_msgs" {
+                continue;
+            }
+            let hash = super::type_hash(def).unwrap();
+            let row = format!("| `{}` | `{hash}` |", def.type_name);
+            assert!(doc.contains(&row), "docs/topics.md lacks the row {row}");
+        }
+    }
+}
