@@ -282,7 +282,7 @@ fn dense_mode_publishes_the_fill_and_each_pixels_source() {
         );
         let (l, r, rig, k) = played.pair_of(msg);
         let raw = compute(&l, &r, window, &node_sgm()).unwrap();
-        let dense = plantstereo_stereo::dense::densify(&raw, &l, &r, &Default::default());
+        let dense = plantstereo_stereo::dense::densify_for(&raw, &l, &r, &Default::default(), window);
         let expected = to_message(&dense.map, played.lefts[k].1.header.clone(), &rig, window, -1.0);
         assert!(
             msg.image.data == expected.image.data,

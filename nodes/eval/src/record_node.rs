@@ -1,5 +1,7 @@
 //! The dataset recorder's wiring on live topics (`eval record` without `--bag`): ZED left, right and the
-//! registered disparity, approximately synced, each set written as a PlantStereo entry until SIGINT.
+//! registered disparity, approximately synced, each set written as a PlantStereo entry until SIGINT. A
+//! set whose disparity is cut to a window waits for the camera_info published with it (its own topic,
+//! which may come later), so that its images are cut to that window (`roi::AwaitingWindow`).
 
 use std::time::Duration;
 
@@ -8,7 +10,7 @@ use plantstereo_eval::record::{disparity_values, info_topic, one_size, DatasetWr
 use plantstereo_msgs::image_view::ImageView;
 use plantstereo_msgs::sensor_msgs::{CameraInfo, Image};
 use plantstereo_msgs::stereo_msgs::DisparityImage;
-use plantstereo_runtime::roi::BySize;
+use plantstereo_runtime::roi::{AwaitingWindow, BySize};
 use plantstereo_runtime::{inputs, qos, ApproximateTimeSync, RosNode, Throttle};
 
 enum RecordInput {
@@ -36,6 +38,8 @@ pub async fn record_live(
         inputs::tagged(&disparity, |d| (2, RecordInput::Disparity(d))),
     ]);
     let mut sync = ApproximateTimeSync::new(3, 0.03, 10);
+    // Sets waiting for their window's camera_info: a few seconds of depth frames.
+    let mut awaiting = AwaitingWindow::new(16);
     let mut throttle = Throttle::new(Duration::from_secs(5));
     let mut frames = 0u64;
     let mut shutdown = inputs::shutdown();
@@ -47,17 +51,55 @@ pub async fn record_live(
                 let stamp = match &msg { RecordInput::Image(i) => i.header.stamp, RecordInput::Disparity(d) => d.header.stamp };
                 let Some(set) = sync.push(index, stamp, msg) else { continue };
                 frames += 1;
-                write_set(&set, &windows, writer, &mut throttle);
+                place(set, &windows, &mut awaiting, writer, &mut throttle);
             },
-            Some(msg) = infos.next() => if let Some(info) = inputs::decoded(msg, &mut throttle, "a camera_info") { windows.keep(info) },
+            Some(msg) = infos.next() => if let Some(info) = inputs::decoded(msg, &mut throttle, "a camera_info") {
+                windows.keep(info);
+                for set in awaiting.release(&windows) { write_set(&set, &windows, writer, &mut throttle) }
+            },
         }
     }
-    // The last frame waits for a later message that will not come: write it now.
+    // Camera_infos already received, then the last frame, which waits for a later message that will not
+    // come, and the sets still waiting for a window (with the newest window of their size, if any).
+    while let Some(Some(msg)) = futures::FutureExt::now_or_never(infos.next()) {
+        if let Some(info) = inputs::decoded(msg, &mut throttle, "a camera_info") {
+            windows.keep(info);
+        }
+    }
     if let Some(set) = sync.flush() {
         frames += 1;
+        place(set, &windows, &mut awaiting, writer, &mut throttle);
+    }
+    for set in awaiting.release(&windows).into_iter().chain(awaiting.drain()) {
         write_set(&set, &windows, writer, &mut throttle);
     }
     Ok(frames)
+}
+
+/// Writes a synced set now, or holds it while its disparity is a window whose camera_info has not come
+/// (the oldest held set is written with the newest window of its size when too many wait).
+fn place(
+    set: Vec<RecordInput>,
+    windows: &BySize,
+    awaiting: &mut AwaitingWindow<Vec<RecordInput>>,
+    writer: &mut DatasetWriter,
+    throttle: &mut Throttle,
+) {
+    let (Some(RecordInput::Image(l)), Some(RecordInput::Disparity(d))) = (set.first(), set.get(2)) else {
+        unreachable!("the sync returns one message per topic, in topic order");
+    };
+    let (w, h) = (d.image.width, d.image.height);
+    let whole = (w, h) == (l.width, l.height);
+    if whole || AwaitingWindow::<()>::placed(windows, d.header.stamp, w, h) {
+        return write_set(&set, windows, writer, throttle);
+    }
+    if let Some(oldest) = awaiting.hold(d.header.stamp, w, h, set) {
+        throttle.warn(
+            "window",
+            "a windowed disparity's camera_info did not come: written with the newest window of its size",
+        );
+        write_set(&oldest, windows, writer, throttle);
+    }
 }
 
 /// Writes one synced (left, right, disparity) set as a dataset entry.

@@ -165,14 +165,22 @@ impl BySize {
         width: u32,
         height: u32,
     ) -> Option<&plantstereo_msgs::sensor_msgs::CameraInfo> {
-        self.recent
-            .iter()
-            .rev()
-            .find(|i| {
-                i.header.stamp == stamp
-                    && Window::of_info(i).is_ok_and(|w| (w.width, w.height) == (width, height))
-            })
+        self.published_with(stamp, width, height)
             .or_else(|| self.of_size(width, height))
+    }
+
+    /// The camera_info published with a `width`×`height` image stamped `stamp` (same stamp and size),
+    /// when it is among the recent ones.
+    pub fn published_with(
+        &self,
+        stamp: plantstereo_msgs::builtin_interfaces::Time,
+        width: u32,
+        height: u32,
+    ) -> Option<&plantstereo_msgs::sensor_msgs::CameraInfo> {
+        self.recent.iter().rev().find(|i| {
+            i.header.stamp == stamp
+                && Window::of_info(i).is_ok_and(|w| (w.width, w.height) == (width, height))
+        })
     }
 
     /// Where a `width`×`height` image lies in its frame: the window of the newest camera_info of that
@@ -205,6 +213,83 @@ impl BySize {
 
     pub fn is_empty(&self) -> bool {
         self.infos.is_empty()
+    }
+}
+
+/// Messages cut to a window that wait for the camera_info published with them (their stamp and size),
+/// which travels on its own topic and may come later: a consumer that must not guess a window (a
+/// recorder, which writes what it is given) holds them here, in arrival order, and takes each back once
+/// [`BySize`] has its camera_info.
+///
+/// Contract: [`Self::hold`] keeps at most `capacity` messages (the oldest beyond it comes back to the
+/// caller, who decides: write it with the newest window of its size, or report it); [`Self::release`]
+/// gives back, in arrival order, every held message whose own camera_info has come; [`Self::drain`]
+/// gives back the rest (at shutdown). Nothing is dropped silently.
+#[derive(Debug)]
+pub struct AwaitingWindow<T> {
+    held: std::collections::VecDeque<(plantstereo_msgs::builtin_interfaces::Time, u32, u32, T)>,
+    capacity: usize,
+}
+
+impl<T> AwaitingWindow<T> {
+    pub fn new(capacity: usize) -> Self {
+        AwaitingWindow {
+            held: std::collections::VecDeque::new(),
+            capacity: capacity.max(1),
+        }
+    }
+
+    /// Whether a `width`×`height` message stamped `stamp` can be placed now: its own camera_info is
+    /// kept, or it is a whole frame of a kept camera_info.
+    pub fn placed(
+        windows: &BySize,
+        stamp: plantstereo_msgs::builtin_interfaces::Time,
+        width: u32,
+        height: u32,
+    ) -> bool {
+        windows.published_with(stamp, width, height).is_some() || windows.whole(width, height).is_some()
+    }
+
+    /// Holds a message until its camera_info comes; the oldest one held when there is no room.
+    pub fn hold(
+        &mut self,
+        stamp: plantstereo_msgs::builtin_interfaces::Time,
+        width: u32,
+        height: u32,
+        message: T,
+    ) -> Option<T> {
+        self.held.push_back((stamp, width, height, message));
+        (self.held.len() > self.capacity)
+            .then(|| self.held.pop_front().map(|(_, _, _, m)| m))
+            .flatten()
+    }
+
+    /// The held messages `windows` now places, in arrival order.
+    pub fn release(&mut self, windows: &BySize) -> Vec<T> {
+        let mut out = Vec::new();
+        let mut kept = std::collections::VecDeque::new();
+        for (stamp, w, h, m) in std::mem::take(&mut self.held) {
+            if Self::placed(windows, stamp, w, h) {
+                out.push(m);
+            } else {
+                kept.push_back((stamp, w, h, m));
+            }
+        }
+        self.held = kept;
+        out
+    }
+
+    /// Every message still held, in arrival order.
+    pub fn drain(&mut self) -> Vec<T> {
+        self.held.drain(..).map(|(_, _, _, m)| m).collect()
+    }
+
+    pub fn len(&self) -> usize {
+        self.held.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.held.is_empty()
     }
 }
 
@@ -589,6 +674,52 @@ mod tests {
             infos.keep(stamped(sec, 64));
         }
         assert_eq!(at(&infos, 1), Some(64), "forgotten: the newest of its size");
+    }
+
+    #[test]
+    fn windowed_messages_wait_for_their_own_camera_info_in_order() {
+        use plantstereo_msgs::builtin_interfaces::Time;
+        let full = plantstereo_msgs::sensor_msgs::CameraInfo {
+            width: 1104,
+            height: 621,
+            ..Default::default()
+        };
+        let stamped = |sec: i32, x: u32| {
+            let mut i = Window {
+                x,
+                y: 16,
+                width: 512,
+                height: 320,
+            }
+            .crop_info(&full)
+            .unwrap();
+            i.header.stamp = Time { sec, nanosec: 0 };
+            i
+        };
+        let t = |sec| Time { sec, nanosec: 0 };
+        let mut windows = BySize::default();
+        let mut held = AwaitingWindow::new(3);
+        // A window of the same size at another stamp does not place it: its own camera_info does.
+        windows.keep(stamped(1, 32));
+        assert!(!AwaitingWindow::<()>::placed(&windows, t(2), 512, 320));
+        assert!(held.hold(t(2), 512, 320, "a").is_none());
+        assert!(held.hold(t(3), 512, 320, "b").is_none());
+        assert!(held.hold(t(4), 512, 320, "c").is_none());
+        assert_eq!(held.release(&windows), Vec::<&str>::new());
+        windows.keep(stamped(3, 48));
+        assert_eq!(held.release(&windows), ["b"]);
+        windows.keep(stamped(2, 40));
+        assert_eq!(held.release(&windows), ["a"]);
+        // Full: the oldest comes back to the caller; the rest at shutdown, in order.
+        assert!(held.hold(t(5), 512, 320, "d").is_none());
+        assert!(held.hold(t(6), 512, 320, "e").is_none());
+        assert_eq!(held.hold(t(7), 512, 320, "f"), Some("c"));
+        assert_eq!(held.len(), 3);
+        assert_eq!(held.drain(), ["d", "e", "f"]);
+        assert!(held.is_empty());
+        // A whole frame of a kept camera_info's frame is placed at once.
+        windows.keep(full.clone());
+        assert!(AwaitingWindow::<()>::placed(&windows, t(9), 1104, 621));
     }
 
     #[test]

@@ -275,6 +275,21 @@ pub fn densify(matched: &DisparityMap, left: &RgbImage, right: &RgbImage, params
     dense
 }
 
+/// [`densify`], then [`Dense::within`] the range `window` searched: what the stereo node publishes (a
+/// DisparityImage of that range cannot carry a fill beyond it).
+pub fn densify_for(
+    matched: &DisparityMap,
+    left: &RgbImage,
+    right: &RgbImage,
+    params: &DenseParams,
+    window: crate::Window,
+) -> Dense {
+    let mut dense = densify(matched, left, right, params);
+    let lo = window.min_disparity as f32;
+    dense.within(lo, lo + window.num_disparities as f32 - 1.0);
+    dense
+}
+
 /// Gives back each match of `matched` that `dense` left empty where the median of the disparities in
 /// its 5×5 window (at least 12 of them) agrees with it to 1 px; twice, so a restored match can
 /// support its neighbour.

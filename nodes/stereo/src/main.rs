@@ -70,8 +70,9 @@ fn offline(cli: &Cli, left_path: &PathBuf) -> anyhow::Result<()> {
     let started = Instant::now();
     let mut map = pool.install(|| matcher.run(&left, &right, window))?;
     if cli.dense {
-        let dense =
-            pool.install(|| plantstereo_stereo::dense::densify(&map, &left, &right, &Default::default()));
+        let dense = pool.install(|| {
+            plantstereo_stereo::dense::densify_for(&map, &left, &right, &Default::default(), window)
+        });
         if let Some(path) = &cli.source_out {
             image::GrayImage::from_raw(map.width as u32, map.height as u32, dense.source)
                 .expect("one source per pixel")

@@ -71,11 +71,7 @@ pub fn match_region(
     let mut map = matcher.run(&l, &r, window)?;
     let mut source = None;
     if dense {
-        let mut filled = crate::dense::densify(&map, &l, &r, &Default::default());
-        // The message's range is the search window's: a fill outside it would read as invalid (or
-        // as a disparity the window never searched) though `source` marked it filled.
-        let hi = window.min_disparity as f32 + window.num_disparities as f32 - 1.0;
-        filled.within(window.min_disparity as f32, hi);
+        let filled = crate::dense::densify_for(&map, &l, &r, &Default::default(), window);
         map = filled.map;
         source = Some(filled.source);
     }
