@@ -71,6 +71,7 @@ fn type_hashes_are_rosidls(prefix: &Path, venv: &Path, scratch: &Path) {
             .unwrap_or_else(|| panic!("{}: no hash of {}", file.display(), def.type_name));
         let ours = plantstereo_msgs::type_hash::type_hash(def).unwrap();
         assert_eq!(ours, rosidl["hash_string"].as_str().unwrap(), "{}", def.type_name);
+        eprintln!("{}: {ours} (rosidl's, {})", def.type_name, file.display());
     }
 }
 
@@ -147,6 +148,7 @@ fn rclpy_receives_our_messages_field_for_field_from_the_installed_interface_pack
             "{name}.msg installed"
         );
     }
+    type_hashes_are_rosidls(&prefix, &venv, &dir);
 
     let domain = 83;
     let reader_cmd = format!(
