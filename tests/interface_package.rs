@@ -224,3 +224,68 @@ fn rclpy_receives_our_messages_field_for_field_from_the_installed_interface_pack
     assert_eq!(check["msg"]["measured"], true, "{check}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// colcon, as in a user's workspace: `colcon build` over `msgs/ros` finds the package by its package.xml
+/// and builds it with the ROS 2 on AMENT_PREFIX_PATH; after `. install/local_setup.sh` rclpy's Python
+/// imports the messages with the fields of our definitions, in their order.
+#[test]
+fn colcon_builds_the_interface_package_in_a_workspace() {
+    let _serial = heavy_dds_test();
+    let dir = scratch_dir("interface-colcon");
+    let venv = workspace().join(".venv");
+    let path = format!(
+        "{}:{}",
+        venv.join("bin").display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let built = Command::new(venv.join("bin/colcon"))
+        .current_dir(&dir)
+        .arg("build")
+        .arg("--base-paths")
+        .arg(workspace().join("msgs/ros"))
+        .args(["--cmake-args", "-DBUILD_TESTING=OFF"])
+        .arg(format!("-DPython3_EXECUTABLE={}", python().display()))
+        .env("PATH", &path)
+        .env("AMENT_PREFIX_PATH", &venv)
+        .env("CMAKE_PREFIX_PATH", &venv)
+        .output()
+        .unwrap();
+    assert!(
+        built.status.success(),
+        "colcon build: {}{}",
+        String::from_utf8_lossy(&built.stdout),
+        String::from_utf8_lossy(&built.stderr)
+    );
+    let fields = Command::new("sh")
+        .current_dir(&dir)
+        .arg("-c")
+        .arg(format!(
+            ". install/local_setup.sh && exec '{}' -c 'import json; from plantstereo_msgs import msg; \
+             print(json.dumps({{n: list(getattr(msg, n).get_fields_and_field_types()) \
+             for n in (\"PlantTraits\", \"EvalMetrics\", \"RegistrationCheck\")}}))'",
+            python().display()
+        ))
+        .env("AMENT_PREFIX_PATH", &venv)
+        .output()
+        .unwrap();
+    assert!(
+        fields.status.success(),
+        "{}",
+        String::from_utf8_lossy(&fields.stderr)
+    );
+    let fields: Value = serde_json::from_slice(&fields.stdout).unwrap();
+    for def in plantstereo_msgs::all_definitions()
+        .into_iter()
+        .filter(|d| d.package() == "plantstereo_msgs")
+    {
+        let ours: Vec<&str> = def
+            .text
+            .lines()
+            .map(|l| l.split('#').next().unwrap().trim())
+            .filter(|l| !l.is_empty() && !l.contains('='))
+            .map(|l| l.split_whitespace().nth(1).unwrap())
+            .collect();
+        assert_eq!(fields[def.name()], serde_json::json!(ours), "{}", def.type_name);
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
