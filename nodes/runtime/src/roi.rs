@@ -630,26 +630,38 @@ mod tests {
         assert_eq!(infos.window_of(100, 100), None);
     }
 
-    #[test]
-    fn an_image_is_read_with_the_camera_info_of_its_stamp() {
-        use plantstereo_msgs::builtin_interfaces::Time;
-        let full = plantstereo_msgs::sensor_msgs::CameraInfo {
+    /// The camera_info of a 1104×621 frame.
+    fn frame_info() -> plantstereo_msgs::sensor_msgs::CameraInfo {
+        plantstereo_msgs::sensor_msgs::CameraInfo {
             width: 1104,
             height: 621,
             ..Default::default()
-        };
-        let stamped = |sec: i32, x: u32| {
-            let mut i = Window {
-                x,
-                y: 16,
-                width: 512,
-                height: 320,
-            }
-            .crop_info(&full)
-            .unwrap();
-            i.header.stamp = Time { sec, nanosec: 0 };
-            i
-        };
+        }
+    }
+
+    /// The camera_info of its 512×320 window at (x, 16), stamped `sec`.
+    fn window_info(
+        full: &plantstereo_msgs::sensor_msgs::CameraInfo,
+        sec: i32,
+        x: u32,
+    ) -> plantstereo_msgs::sensor_msgs::CameraInfo {
+        let mut i = Window {
+            x,
+            y: 16,
+            width: 512,
+            height: 320,
+        }
+        .crop_info(full)
+        .unwrap();
+        i.header.stamp = plantstereo_msgs::builtin_interfaces::Time { sec, nanosec: 0 };
+        i
+    }
+
+    #[test]
+    fn an_image_is_read_with_the_camera_info_of_its_stamp() {
+        use plantstereo_msgs::builtin_interfaces::Time;
+        let full = frame_info();
+        let stamped = |sec, x| window_info(&full, sec, x);
         let mut infos = BySize::default();
         infos.keep(full.clone());
         infos.keep(stamped(1, 32));
@@ -679,23 +691,8 @@ mod tests {
     #[test]
     fn windowed_messages_wait_for_their_own_camera_info_in_order() {
         use plantstereo_msgs::builtin_interfaces::Time;
-        let full = plantstereo_msgs::sensor_msgs::CameraInfo {
-            width: 1104,
-            height: 621,
-            ..Default::default()
-        };
-        let stamped = |sec: i32, x: u32| {
-            let mut i = Window {
-                x,
-                y: 16,
-                width: 512,
-                height: 320,
-            }
-            .crop_info(&full)
-            .unwrap();
-            i.header.stamp = Time { sec, nanosec: 0 };
-            i
-        };
+        let full = frame_info();
+        let stamped = |sec, x| window_info(&full, sec, x);
         let t = |sec| Time { sec, nanosec: 0 };
         let mut windows = BySize::default();
         let mut held = AwaitingWindow::new(3);
