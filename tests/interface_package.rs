@@ -278,13 +278,7 @@ fn colcon_builds_the_interface_package_in_a_workspace() {
         .into_iter()
         .filter(|d| d.package() == "plantstereo_msgs")
     {
-        let ours: Vec<&str> = def
-            .text
-            .lines()
-            .map(|l| l.split('#').next().unwrap().trim())
-            .filter(|l| !l.is_empty() && !l.contains('='))
-            .map(|l| l.split_whitespace().nth(1).unwrap())
-            .collect();
+        let ours = plantstereo_msgs::type_hash::field_names(def).unwrap();
         assert_eq!(fields[def.name()], serde_json::json!(ours), "{}", def.type_name);
     }
     std::fs::remove_dir_all(dir).unwrap();

@@ -61,6 +61,12 @@ pub fn type_hash(def: &MsgDef) -> Result<String, TypeHashError> {
     Ok(out)
 }
 
+/// The field names of `def` in order, as rosidl reads its `.msg` text (constants and comments left
+/// out): what the generated message classes have.
+pub fn field_names(def: &MsgDef) -> Result<Vec<String>, TypeHashError> {
+    Ok(fields(def)?.into_iter().map(|f| f.name).collect())
+}
+
 /// Adds the individual descriptions of `def` and of every type it reaches, by full type name.
 fn describe(def: &MsgDef, out: &mut BTreeMap<String, Vec<Field>>) -> Result<(), TypeHashError> {
     if out.contains_key(def.type_name) {

@@ -70,7 +70,8 @@ pub async fn record_live(
         frames += 1;
         place(set, &windows, &mut awaiting, writer, &mut throttle);
     }
-    for set in awaiting.release(&windows).into_iter().chain(awaiting.drain()) {
+    // In arrival order; each with its own window when it came, else the newest of its size.
+    for set in awaiting.drain() {
         write_set(&set, &windows, writer, &mut throttle);
     }
     Ok(frames)
@@ -90,7 +91,7 @@ fn place(
     };
     let (w, h) = (d.image.width, d.image.height);
     let whole = (w, h) == (l.width, l.height);
-    if whole || AwaitingWindow::<()>::placed(windows, d.header.stamp, w, h) {
+    if whole || windows.places(d.header.stamp, w, h) {
         return write_set(&set, windows, writer, throttle);
     }
     if let Some(oldest) = awaiting.hold(d.header.stamp, w, h, set) {

@@ -183,6 +183,12 @@ impl BySize {
         })
     }
 
+    /// Whether a `width`×`height` image stamped `stamp` is placed without guessing: its own camera_info
+    /// is kept, or it is the whole frame of a kept camera_info.
+    pub fn places(&self, stamp: plantstereo_msgs::builtin_interfaces::Time, width: u32, height: u32) -> bool {
+        self.published_with(stamp, width, height).is_some() || self.whole(width, height).is_some()
+    }
+
     /// Where a `width`×`height` image lies in its frame: the window of the newest camera_info of that
     /// size, or the whole frame when a kept camera_info's frame is that size.
     pub fn window_of(&self, width: u32, height: u32) -> Option<Window> {
@@ -239,17 +245,6 @@ impl<T> AwaitingWindow<T> {
         }
     }
 
-    /// Whether a `width`×`height` message stamped `stamp` can be placed now: its own camera_info is
-    /// kept, or it is a whole frame of a kept camera_info.
-    pub fn placed(
-        windows: &BySize,
-        stamp: plantstereo_msgs::builtin_interfaces::Time,
-        width: u32,
-        height: u32,
-    ) -> bool {
-        windows.published_with(stamp, width, height).is_some() || windows.whole(width, height).is_some()
-    }
-
     /// Holds a message until its camera_info comes; the oldest one held when there is no room.
     pub fn hold(
         &mut self,
@@ -269,7 +264,7 @@ impl<T> AwaitingWindow<T> {
         let mut out = Vec::new();
         let mut kept = std::collections::VecDeque::new();
         for (stamp, w, h, m) in std::mem::take(&mut self.held) {
-            if Self::placed(windows, stamp, w, h) {
+            if windows.places(stamp, w, h) {
                 out.push(m);
             } else {
                 kept.push_back((stamp, w, h, m));
@@ -698,7 +693,7 @@ mod tests {
         let mut held = AwaitingWindow::new(3);
         // A window of the same size at another stamp does not place it: its own camera_info does.
         windows.keep(stamped(1, 32));
-        assert!(!AwaitingWindow::<()>::placed(&windows, t(2), 512, 320));
+        assert!(!windows.places(t(2), 512, 320));
         assert!(held.hold(t(2), 512, 320, "a").is_none());
         assert!(held.hold(t(3), 512, 320, "b").is_none());
         assert!(held.hold(t(4), 512, 320, "c").is_none());
@@ -716,7 +711,7 @@ mod tests {
         assert!(held.is_empty());
         // A whole frame of a kept camera_info's frame is placed at once.
         windows.keep(full.clone());
-        assert!(AwaitingWindow::<()>::placed(&windows, t(9), 1104, 621));
+        assert!(windows.places(t(9), 1104, 621));
     }
 
     #[test]
